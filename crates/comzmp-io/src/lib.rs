@@ -1,0 +1,1 @@
+//! comzmp-io (placeholder crate root, filled below).

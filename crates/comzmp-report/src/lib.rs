@@ -1,0 +1,1 @@
+//! comzmp-report (placeholder crate root, filled below).
