@@ -1,1 +1,52 @@
-fn main() {}
+//! `comzmp`: the command-line program. Raw arguments -> validated configuration -> library calls ->
+//! output and exit code (0 success, 2 bad input or failure, broken pipe treated as success).
+
+mod params;
+mod portrait_cmd;
+mod region_cmd;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+/// comzmp identifies how a person controls lateral standing balance with the COM-ZMP model and a
+/// saturated piecewise-linear ZMP controller (Kaneta, Murai, Sugihara).
+#[derive(Debug, Parser)]
+#[command(name = "comzmp", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// The exact stable region of a controller: kind, share of the capture strip, boundary; or
+    /// classify states from a CSV file.
+    #[command(after_help = region_cmd::EXAMPLES)]
+    Region(region_cmd::RegionArgs),
+    /// Draw a phase portrait (paper Fig. 2 style) as SVG or PNG, optionally with measured loci.
+    #[command(after_help = portrait_cmd::EXAMPLES)]
+    Portrait(portrait_cmd::PortraitArgs),
+}
+
+fn is_broken_pipe(e: &anyhow::Error) -> bool {
+    e.chain().any(|c| {
+        c.downcast_ref::<std::io::Error>()
+            .is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
+    })
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Region(a) => region_cmd::run(&a),
+        Command::Portrait(a) => portrait_cmd::run(&a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) if is_broken_pipe(&e) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("comzmp: error: {e:#}");
+            ExitCode::from(2)
+        }
+    }
+}

@@ -336,6 +336,36 @@ impl StableRegion {
         self.contains([s.x, s.xd])
     }
 
+    /// The x intervals of the row `xd = y` inside `x_range` that are stable, appended to `out` in
+    /// increasing order (exact up to the polyline sampling of the manifolds).
+    pub fn row_intervals(&self, y: f64, x_range: (f64, f64), out: &mut Vec<(f64, f64)>) {
+        if let RegionKind::Degenerate { .. } = self.kind {
+            return;
+        }
+        let w = self.cl.omega();
+        let sup = self.cl.support();
+        // The strip's part of the row, then cut by the manifolds' crossings.
+        let lo = x_range.0.max(sup.zmp_min() - y / w);
+        let hi = x_range.1.min(sup.zmp_max() - y / w);
+        if lo >= hi {
+            return;
+        }
+        let mut cuts = vec![lo, hi];
+        for m in &self.manifolds {
+            m.polygon.row_crossings(y, &mut cuts);
+        }
+        cuts.retain(|&x| x >= lo && x <= hi);
+        cuts.sort_by(f64::total_cmp);
+        for pair in cuts.windows(2) {
+            if pair[1] > pair[0] && self.contains([0.5 * (pair[0] + pair[1]), y]) {
+                match out.last_mut() {
+                    Some(last) if last.1 >= pair[0] => last.1 = pair[1],
+                    _ => out.push((pair[0], pair[1])),
+                }
+            }
+        }
+    }
+
     /// Stable area, strip area and their ratio inside a box, by exact scan lines (`rows` of them,
     /// midpoint rule in xd; exact in x up to the polyline sampling).
     pub fn area_share(&self, bx: &PhaseBox, rows: usize) -> AreaShare {
@@ -345,32 +375,15 @@ impl StableRegion {
         let sup = self.cl.support();
         let mut stable = 0.0;
         let mut strip = 0.0;
-        let mut cuts = Vec::new();
+        let mut intervals = Vec::new();
         for i in 0..rows {
             let y = bx.xd.0 + (i as f64 + 0.5) * dy;
-            cuts.clear();
-            cuts.push(bx.x.0);
-            cuts.push(bx.x.1);
-            cuts.push(sup.zmp_min() - y / w);
-            cuts.push(sup.zmp_max() - y / w);
-            for m in &self.manifolds {
-                m.polygon.row_crossings(y, &mut cuts);
-            }
-            cuts.retain(|&x| x >= bx.x.0 && x <= bx.x.1);
-            cuts.sort_by(f64::total_cmp);
-            for pair in cuts.windows(2) {
-                let len = pair[1] - pair[0];
-                if len <= 0.0 {
-                    continue;
-                }
-                let mid = [0.5 * (pair[0] + pair[1]), y];
-                if self.in_strip(mid) {
-                    strip += len;
-                    if self.contains(mid) {
-                        stable += len;
-                    }
-                }
-            }
+            let lo = bx.x.0.max(sup.zmp_min() - y / w);
+            let hi = bx.x.1.min(sup.zmp_max() - y / w);
+            strip += (hi - lo).max(0.0);
+            intervals.clear();
+            self.row_intervals(y, bx.x, &mut intervals);
+            stable += intervals.iter().map(|(a, b)| b - a).sum::<f64>();
         }
         let strip_area = strip * dy;
         let stable_area = stable * dy;

@@ -1,1 +1,14 @@
-//! comzmp-io (placeholder crate root, filled below).
+//! # comzmp-io
+//!
+//! Reading and writing the files comzmp works with, converting to SI on read:
+//!
+//! - [`phase_csv`]: phase-plane CSV files (`x,xd` states in m and m/s; loci with optional `label` and
+//!   `trial` columns), with errors that name the file, the line and the fix.
+//! - [`atomic`]: outputs written atomically (temporary file in the target folder, then rename), never
+//!   over an input.
+//!
+//! ## Reference
+//! Kaneta, Murai, Sugihara, section III (the loci of COM in the phase plane).
+
+pub mod atomic;
+pub mod phase_csv;

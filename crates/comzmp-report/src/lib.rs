@@ -1,1 +1,14 @@
-//! comzmp-report (placeholder crate root, filled below).
+//! # comzmp-report
+//!
+//! Figures of comzmp, drawn with plotters into SVG or PNG (an embedded DejaVu Sans font, so no system
+//! fonts are needed):
+//!
+//! - [`portrait`]: phase portraits with switching lines, capture-strip edges, the exact stable region
+//!   and measured loci (the paper's Figs. 2, 6 and 10).
+//!
+//! ## Reference
+//! Kaneta, Murai, Sugihara, Figs. 2, 6, 9 and 10.
+
+pub mod portrait;
+
+pub use portrait::{PlotError, PortraitOptions, portrait_png, portrait_svg};

@@ -1,0 +1,194 @@
+//! The controller parameters shared by `region` and `portrait`, and the parsers of their values.
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use comzmp_core::geometry::PhaseBox;
+use comzmp_core::model::{ClosedLoop, Gains, PoleFactors};
+use num_complex::Complex64;
+
+/// The closed loop on the command line (paper eqs. 3-8).
+#[derive(Debug, Args, Clone)]
+pub struct LoopArgs {
+    /// ω = sqrt((z̈ + g)/z) in 1/s (rad/s), > 0; e.g. 3.13 for a COM height of 1 m.
+    #[arg(long, value_name = "W", allow_negative_numbers = true)]
+    pub omega: f64,
+    /// Position of the lower support edge x_Zmin (m), same frame as x.
+    #[arg(long, value_name = "A", allow_negative_numbers = true)]
+    pub zmp_min: f64,
+    /// Position of the upper support edge x_Zmax (m), same frame as x.
+    #[arg(long, value_name = "B", allow_negative_numbers = true)]
+    pub zmp_max: f64,
+    /// Pole factors "Q1,Q2": the S2 poles are -ω q1, -ω q2. Complex as "0.76+0.67i,0.76-0.67i" or
+    /// the pair shorthand "0.76+-0.67i".
+    #[arg(
+        long,
+        value_name = "Q1,Q2",
+        allow_hyphen_values = true,
+        conflicts_with = "gains",
+        required_unless_present = "gains"
+    )]
+    pub poles: Option<String>,
+    /// Feedback gains "K1,K2" (k1 dimensionless, k2 in s).
+    #[arg(long, value_name = "K1,K2", allow_hyphen_values = true)]
+    pub gains: Option<String>,
+    /// Reference position of the COM, dx (m), same frame as x.
+    #[arg(
+        long,
+        value_name = "D",
+        default_value_t = 0.0,
+        allow_negative_numbers = true
+    )]
+    pub reference: f64,
+}
+
+impl LoopArgs {
+    /// The validated closed loop.
+    pub fn closed_loop(&self) -> Result<ClosedLoop> {
+        if !(self.omega.is_finite() && self.omega > 0.0) {
+            bail!(
+                "--omega {} must be a positive number (1/s); for a COM height z use sqrt(9.8/z), e.g. 3.13",
+                self.omega
+            );
+        }
+        if self.zmp_min.is_nan() || self.zmp_max.is_nan() || self.zmp_min >= self.zmp_max {
+            bail!(
+                "--zmp-min {} must be smaller than --zmp-max {} (positions of the support edges, m)",
+                self.zmp_min,
+                self.zmp_max
+            );
+        }
+        let gains = match (&self.poles, &self.gains) {
+            (Some(p), _) => parse_poles(p)
+                .with_context(|| format!("--poles {p:?}"))?
+                .to_gains(self.omega),
+            (None, Some(g)) => {
+                let (k1, k2) = parse_pair(g).with_context(|| format!("--gains {g:?}"))?;
+                Gains { k1, k2 }
+            }
+            (None, None) => bail!("give --poles Q1,Q2 or --gains K1,K2"),
+        };
+        Ok(ClosedLoop::from_parts(
+            self.omega,
+            self.zmp_min,
+            self.zmp_max,
+            gains,
+            self.reference,
+        )?)
+    }
+}
+
+/// Parse "A,B" into two finite numbers.
+pub fn parse_pair(s: &str) -> Result<(f64, f64)> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    if parts.len() != 2 {
+        bail!("expected two numbers separated by a comma, such as -0.3,0.3");
+    }
+    let num = |t: &str| -> Result<f64> {
+        let v: f64 = t
+            .parse()
+            .with_context(|| format!("`{t}` is not a number"))?;
+        if !v.is_finite() {
+            bail!("`{t}` is not finite");
+        }
+        Ok(v)
+    };
+    Ok((num(parts[0])?, num(parts[1])?))
+}
+
+/// Parse a range "A,B" with A < B.
+pub fn parse_range(s: &str, flag: &str) -> Result<(f64, f64)> {
+    let (a, b) = parse_pair(s).with_context(|| format!("{flag} {s:?}"))?;
+    if a >= b {
+        bail!("{flag} {s:?}: the first number must be smaller than the second");
+    }
+    Ok((a, b))
+}
+
+/// The box from optional `--x-range`/`--xd-range`, falling back to `default`.
+pub fn phase_box(x: Option<&str>, xd: Option<&str>, default: PhaseBox) -> Result<PhaseBox> {
+    Ok(PhaseBox {
+        x: match x {
+            Some(s) => parse_range(s, "--x-range")?,
+            None => default.x,
+        },
+        xd: match xd {
+            Some(s) => parse_range(s, "--xd-range")?,
+            None => default.xd,
+        },
+    })
+}
+
+/// Parse one real or complex number: "0.5", "-0.2", "0.76+0.67i", "0.76-0.67i", "0.67i".
+fn parse_complex(t: &str) -> Result<Complex64> {
+    let t = t.trim().replace(' ', "");
+    let bad = || anyhow::anyhow!("`{t}` is not a real or complex number such as 0.5 or 0.76+0.67i");
+    if let Some(body) = t.strip_suffix('i').or_else(|| t.strip_suffix('j')) {
+        // Split at the last sign that is not at the start and not part of an exponent.
+        let bytes = body.as_bytes();
+        let mut split = None;
+        for k in (1..bytes.len()).rev() {
+            if (bytes[k] == b'+' || bytes[k] == b'-') && !matches!(bytes[k - 1], b'e' | b'E') {
+                split = Some(k);
+                break;
+            }
+        }
+        let (re, im) = match split {
+            Some(k) => (&body[..k], &body[k..]),
+            None => ("0", body),
+        };
+        let im = match im {
+            "+" | "" => "1",
+            "-" => "-1",
+            s => s,
+        };
+        let re: f64 = re.parse().map_err(|_| bad())?;
+        let im: f64 = im.parse().map_err(|_| bad())?;
+        Ok(Complex64::new(re, im))
+    } else {
+        Ok(Complex64::new(t.parse().map_err(|_| bad())?, 0.0))
+    }
+}
+
+/// Parse the `--poles` value.
+pub fn parse_poles(s: &str) -> Result<PoleFactors> {
+    let s = s.trim();
+    for sep in ["+-", "±"] {
+        if let Some((re, im)) = s.split_once(sep) {
+            let re: f64 = re.trim().parse().context("the real part is not a number")?;
+            let im = im.trim().trim_end_matches(['i', 'j']);
+            let im: f64 = im.parse().context("the imaginary part is not a number")?;
+            return Ok(PoleFactors::new(
+                Complex64::new(re, im),
+                Complex64::new(re, -im),
+            )?);
+        }
+    }
+    let parts: Vec<&str> = s.split(',').collect();
+    if parts.len() != 2 {
+        bail!(
+            "expected two pole factors separated by a comma, such as 0.2,0.6 or 0.76+0.67i,0.76-0.67i"
+        );
+    }
+    Ok(PoleFactors::new(
+        parse_complex(parts[0])?,
+        parse_complex(parts[1])?,
+    )?)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn poles_forms() {
+        let p = parse_poles("0.2,0.6").unwrap();
+        assert!(!p.is_complex());
+        let p = parse_poles("0.76+0.67i,0.76-0.67i").unwrap();
+        assert!((p.q1.im - 0.67).abs() < 1e-12);
+        let p = parse_poles("0.76+-0.67i").unwrap();
+        assert!((p.q2.im + 0.67).abs() < 1e-12);
+        assert!(parse_poles("0.7+0.6i,0.7+0.6i").is_err());
+        assert!(parse_poles("1e-1,2E+0").is_ok());
+        assert!(parse_poles("abc").is_err());
+    }
+}

@@ -1,0 +1,298 @@
+//! CLI tests on the real binary, in temporary folders.
+
+use serde_json::Value;
+use std::path::Path;
+use std::process::{Command, Output, Stdio};
+
+const W: &str = "3.1304951685"; // sqrt(9.8)
+
+fn comzmp(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_comzmp"))
+        .args(args)
+        .output()
+        .expect("run comzmp")
+}
+
+fn fig2(poles: &str) -> Vec<String> {
+    [
+        "--omega",
+        W,
+        "--zmp-min",
+        "-0.1",
+        "--zmp-max",
+        "0.1",
+        "--poles",
+        poles,
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect()
+}
+
+fn region_json(extra: &[&str]) -> Value {
+    let mut args = vec!["region"];
+    args.extend_from_slice(extra);
+    args.push("--json");
+    let out = comzmp(&args);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("JSON")
+}
+
+#[test]
+fn region_json_reports_fig2_shares_in_the_science_box() {
+    for (poles, share, kind) in [
+        ("0.2,0.6", 0.76, "bounded"),
+        ("0.5,1.0", 1.0, "full-strip"),
+        ("0.2,2.0", 0.92, "bounded"),
+    ] {
+        let mut a: Vec<String> = fig2(poles);
+        a.extend(["--x-range", "-0.3,0.3", "--xd-range", "-1.2,1.2"].map(String::from));
+        let args: Vec<&str> = a.iter().map(String::as_str).collect();
+        let v = region_json(&args);
+        assert_eq!(v["kind"], kind);
+        let s = v["strip_share"].as_f64().expect("share");
+        assert!((s - share).abs() < 0.006, "{poles}: {s}");
+        for key in ["k1", "k2"] {
+            assert!(v[key].is_f64());
+        }
+        assert!(v["q1"]["re"].is_f64() && v["q1"]["im"].is_f64());
+        if kind == "bounded" {
+            let b = v["boundary"].as_array().expect("boundary");
+            assert_eq!(b.len(), 2);
+            assert!(
+                !b[0]["polylines"][0]
+                    .as_array()
+                    .expect("polyline")
+                    .is_empty()
+            );
+        }
+    }
+}
+
+#[test]
+fn region_json_complex_poles_from_table_ii_gains() {
+    let v = region_json(&[
+        "--omega",
+        "2.27",
+        "--zmp-min",
+        "-0.22",
+        "--zmp-max",
+        "0.21",
+        "--gains",
+        "2.03,0.67",
+    ]);
+    let re = v["q1"]["re"].as_f64().expect("re");
+    let im = v["q1"]["im"].as_f64().expect("im");
+    assert!(
+        (re - 0.760).abs() < 1e-3 && (im.abs() - 0.672).abs() < 1e-3,
+        "{re} {im}"
+    );
+    assert!((v["damping_ratio"].as_f64().expect("zeta") - 0.749).abs() < 1e-3);
+}
+
+#[test]
+fn classify_writes_rows_in_input_order() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let states = dir.path().join("states.csv");
+    // The reference converges; a state beyond the capture strip falls; one in the strip but past the
+    // manifold (Fig 2A) falls too.
+    std::fs::write(&states, "x,xd\n0.0,0.0\n0.05,0.5\n-0.25,0.45\n0.02,-0.01\n").expect("write");
+    let mut a = fig2("0.2,0.6");
+    a.insert(0, "region".into());
+    a.extend(["--classify".into(), states.display().to_string()]);
+    let args: Vec<&str> = a.iter().map(String::as_str).collect();
+    let out = comzmp(&args);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout).expect("utf8");
+    assert_eq!(
+        text,
+        "x,xd,stable\n0.0,0.0,1\n0.05,0.5,0\n-0.25,0.45,0\n0.02,-0.01,1\n"
+    );
+}
+
+#[test]
+fn classify_reads_standard_input() {
+    let mut a = fig2("0.2,0.6");
+    a.insert(0, "region".into());
+    a.extend(["--classify".into(), "-".into()]);
+    let mut child = Command::new(env!("CARGO_BIN_EXE_comzmp"))
+        .args(&a)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .spawn()
+        .expect("spawn");
+    use std::io::Write;
+    child
+        .stdin
+        .take()
+        .expect("stdin")
+        .write_all(b"x,xd\n0.01,0\n")
+        .expect("write");
+    let out = child.wait_with_output().expect("wait");
+    assert_eq!(
+        String::from_utf8_lossy(&out.stdout),
+        "x,xd,stable\n0.01,0,1\n"
+    );
+}
+
+fn assert_bad_input(args: &[&str], needle: &str) {
+    let out = comzmp(args);
+    assert_eq!(out.status.code(), Some(2), "{args:?}");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains(needle), "{args:?}: {err}");
+}
+
+#[test]
+fn bad_input_is_a_clear_error_with_exit_code_2() {
+    assert_bad_input(
+        &[
+            "region",
+            "--omega",
+            "3",
+            "--zmp-min",
+            "0.1",
+            "--zmp-max",
+            "-0.1",
+            "--poles",
+            "0.2,0.6",
+        ],
+        "--zmp-min 0.1 must be smaller than --zmp-max -0.1",
+    );
+    assert_bad_input(
+        &[
+            "region",
+            "--omega",
+            "-3",
+            "--zmp-min",
+            "-0.1",
+            "--zmp-max",
+            "0.1",
+            "--poles",
+            "0.2,0.6",
+        ],
+        "--omega -3 must be a positive number",
+    );
+    assert_bad_input(
+        &[
+            "region",
+            "--omega",
+            "3",
+            "--zmp-min",
+            "-0.1",
+            "--zmp-max",
+            "0.1",
+        ],
+        "--poles",
+    );
+    assert_bad_input(
+        &[
+            "region",
+            "--omega",
+            "3",
+            "--zmp-min",
+            "-0.1",
+            "--zmp-max",
+            "0.1",
+            "--poles",
+            "0.7+0.6i,0.2",
+        ],
+        "conjugate",
+    );
+    let dir = tempfile::tempdir().expect("tempdir");
+    let bad = dir.path().join("bad.csv");
+    std::fs::write(&bad, "x,xd\n0.1,0.2\n0.3,oops\n").expect("write");
+    let b = bad.display().to_string();
+    assert_bad_input(
+        &[
+            "region",
+            "--omega",
+            "3",
+            "--zmp-min",
+            "-0.1",
+            "--zmp-max",
+            "0.1",
+            "--poles",
+            "0.2,0.6",
+            "--classify",
+            &b,
+        ],
+        "line 3",
+    );
+    assert_bad_input(
+        &[
+            "region",
+            "--omega",
+            "3",
+            "--zmp-min",
+            "-0.1",
+            "--zmp-max",
+            "0.1",
+            "--poles",
+            "0.2,0.6",
+            "--classify",
+            "/nonexistent/s.csv",
+        ],
+        "/nonexistent/s.csv",
+    );
+}
+
+fn portrait(extra: &[&str], out: &Path) -> Output {
+    let mut a = fig2("0.2,0.6");
+    a.insert(0, "portrait".into());
+    a.extend(extra.iter().map(|s| s.to_string()));
+    a.extend(["-o".into(), out.display().to_string()]);
+    let args: Vec<&str> = a.iter().map(String::as_str).collect();
+    comzmp(&args)
+}
+
+#[test]
+fn portrait_writes_svg_and_png_with_loci() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let loci = dir.path().join("loci.csv");
+    std::fs::write(
+        &loci,
+        "x,xd,label,trial\n0.05,0,a,1\n0.04,-0.05,a,1\n0.0,0.3,d,2\n0.02,0.2,d,2\n",
+    )
+    .expect("write");
+    let l = loci.display().to_string();
+    let svg = dir.path().join("p.svg");
+    let o = portrait(&["--loci", &l, "--title", "Fig 2A"], &svg);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(&svg).expect("svg");
+    assert!(text.starts_with("<svg") && text.contains("loci: d") && text.contains("Fig 2A"));
+    let png = dir.path().join("p.png");
+    let o = portrait(&[], &png);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let bytes = std::fs::read(&png).expect("png");
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+    // Never over an input; a bad extension is refused.
+    let odd = dir.path().join("loci-named.png");
+    std::fs::copy(&loci, &odd).expect("copy");
+    let o = portrait(&["--loci", &odd.display().to_string()], &odd);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("refusing to overwrite"));
+    assert!(
+        std::fs::read_to_string(&odd)
+            .expect("loci")
+            .starts_with("x,xd")
+    );
+    let o = portrait(&[], &dir.path().join("p.jpg"));
+    assert_eq!(o.status.code(), Some(2));
+}
+
+#[test]
+fn help_has_examples() {
+    for cmd in ["region", "portrait"] {
+        let out = comzmp(&[cmd, "--help"]);
+        assert!(out.status.success());
+        assert!(String::from_utf8_lossy(&out.stdout).contains("Examples:"));
+    }
+}
