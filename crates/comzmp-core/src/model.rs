@@ -38,6 +38,19 @@ use num_complex::Complex64;
 /// Gravitational acceleration used throughout, as in the paper (m/s²).
 pub const GRAVITY_M_S2: f64 = 9.8;
 
+/// $\omega^2 = (\ddot z + g)/z$ (1/s²) from the COM height `z_m` (m, above the ground) and its
+/// vertical acceleration `zdd_m_s2` (m/s²), paper eq. (2). For a COM height that varies in time, step
+/// the loop with [`ClosedLoop::with_omega`] per interval (the flow is exact for piecewise-constant
+/// $\omega$).
+///
+/// ```
+/// use comzmp_core::model::omega2_from_height;
+/// assert!((omega2_from_height(1.0, 0.0) - 9.8).abs() < 1e-12);
+/// ```
+pub fn omega2_from_height(z_m: f64, zdd_m_s2: f64) -> f64 {
+    (zdd_m_s2 + GRAVITY_M_S2) / z_m
+}
+
 /// Errors of model construction: every message says what is wrong and what to do.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ModelError {
@@ -173,6 +186,12 @@ impl PoleFactors {
         self.q1.im != 0.0
     }
     /// Gains from poles, paper eq. (8): `k1 = q1 q2 + 1`, `k2 = (q1 + q2) / omega`.
+    ///
+    /// ```
+    /// use comzmp_core::model::PoleFactors;
+    /// let g = PoleFactors::real(0.2, 0.6).to_gains(2.0);
+    /// assert!((g.k1 - 1.12).abs() < 1e-12 && (g.k2 - 0.4).abs() < 1e-12);
+    /// ```
     pub fn to_gains(&self, omega: f64) -> Gains {
         let prod = self.q1 * self.q2;
         let sum = self.q1 + self.q2;
@@ -184,7 +203,15 @@ impl PoleFactors {
 }
 
 impl Gains {
-    /// Pole factors from gains: roots of `q^2 - omega k2 q + (k1 - 1) = 0`.
+    /// Pole factors from gains: roots of `q^2 - omega k2 q + (k1 - 1) = 0`, complex when
+    /// `(omega k2)^2 < 4 (k1 - 1)`.
+    ///
+    /// ```
+    /// use comzmp_core::model::Gains;
+    /// // The paper's Table II controller has complex poles.
+    /// let q = Gains { k1: 2.03, k2: 0.67 }.to_poles(2.27);
+    /// assert!(q.is_complex() && (q.q1.re - 0.7605).abs() < 1e-3 && (q.q1.im - 0.672).abs() < 1e-3);
+    /// ```
     pub fn to_poles(&self, omega: f64) -> PoleFactors {
         let sum = omega * self.k2;
         let prod = self.k1 - 1.0;
@@ -338,6 +365,14 @@ impl ClosedLoop {
             });
         }
         self.accel_offset = accel_offset_m_s2;
+        Ok(self)
+    }
+    /// The same loop with another $\omega$ (1/s): the hook for a time-varying COM height.
+    pub fn with_omega(mut self, omega: f64) -> Result<Self, ModelError> {
+        if !(omega.is_finite() && omega > 0.0) {
+            return Err(ModelError::BadOmega { omega });
+        }
+        self.omega = omega;
         Ok(self)
     }
     /// $\omega$ (1/s).

@@ -101,6 +101,15 @@ impl Edge {
     }
 }
 
+/// How a traced manifold was closed into a polygon.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Closure {
+    /// Its ends lie in different arms of the strip: closed by a loop outside the strip.
+    FarLoop,
+    /// Both ends lie in the same arm (a U-shape, lightly damped S2): closed by the chord.
+    Chord,
+}
+
 /// The stable manifold of one saddle, as traced.
 #[derive(Debug, Clone)]
 pub struct Manifold {
@@ -114,6 +123,8 @@ pub struct Manifold {
     pub curve: Vec<Point>,
     /// True when the backward trace reached the far radius (false: stopped by the time limit).
     pub reached_far: bool,
+    /// How the curve was closed into a polygon.
+    pub closure: Closure,
     polygon: IndexedPolygon,
     reference_inside: bool,
 }
@@ -273,12 +284,16 @@ impl StableRegion {
         // Which arm of the strip a far point lies in: the sign of eta = x - xd/omega (from dx).
         let arm = |p: Point| (p[0] - dx) - p[1] / w > 0.0;
         let mut polygon = curve.clone();
-        if arm(last) != arm(edge_far) {
+        let closure = if arm(last) != arm(edge_far) {
             // Close with a loop outside the strip, on its +xi side.
             let off = 3.0 * far;
             polygon.push([last[0] + off, last[1] + w * off]);
             polygon.push([edge_far[0] + off, edge_far[1] + w * off]);
-        }
+            Closure::FarLoop
+        } else {
+            // The polygon's last edge, back to the first vertex, is the chord.
+            Closure::Chord
+        };
         let polygon = IndexedPolygon::new(polygon);
         let reference_inside = polygon.contains([dx, 0.0]);
         Some(Manifold {
@@ -287,6 +302,7 @@ impl StableRegion {
             tangency,
             curve,
             reached_far,
+            closure,
             polygon,
             reference_inside,
         })
@@ -317,7 +333,18 @@ impl StableRegion {
         sup.zmp_min() < xi && xi < sup.zmp_max()
     }
 
-    /// Membership: true when the state converges to the reference.
+    /// Membership: true when the state `[x, xd]` converges to the reference.
+    ///
+    /// ```
+    /// use comzmp_core::model::{ClosedLoop, PoleFactors};
+    /// use comzmp_core::region::StableRegion;
+    /// let w = 9.8f64.sqrt();
+    /// let cl = ClosedLoop::from_parts(w, -0.1, 0.1, PoleFactors::real(0.2, 0.6).to_gains(w), 0.0)?;
+    /// let region = StableRegion::with_default_box(&cl)?;
+    /// assert!(region.contains([0.05, 0.0]));
+    /// assert!(!region.contains([0.05, 0.5])); // capture point beyond the support: a fall
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
     #[inline]
     pub fn contains(&self, p: Point) -> bool {
         if let RegionKind::Degenerate { .. } = self.kind {
@@ -498,6 +525,32 @@ mod tests {
                 epsilon = 1e-12
             );
         }
+    }
+
+    #[test]
+    fn both_closures_occur() {
+        // Fig. 2A: the manifolds cross the strip from arm to arm.
+        let r = StableRegion::with_default_box(&fig2(0.2, 0.6)).unwrap();
+        assert!(
+            r.manifolds()
+                .iter()
+                .all(|m| m.closure == Closure::FarLoop && m.reached_far)
+        );
+        // Lightly damped S2 (damping ratio about 0.06): a U-shaped manifold closed by the chord.
+        let cl = ClosedLoop::from_parts(
+            3.0,
+            -0.1,
+            0.12,
+            PoleFactors::complex(0.05, 0.82).to_gains(3.0),
+            0.0,
+        )
+        .unwrap();
+        let r = StableRegion::with_default_box(&cl).unwrap();
+        assert!(
+            r.manifolds().iter().any(|m| m.closure == Closure::Chord),
+            "{:?}",
+            r.manifolds().iter().map(|m| m.closure).collect::<Vec<_>>()
+        );
     }
 
     #[test]

@@ -22,8 +22,16 @@ struct Tally {
     fell_in_strip: usize,
 }
 
-fn compare(cl: &ClosedLoop) -> Tally {
-    let bx = default_box(cl);
+/// Compare on the default box scaled about its centre by `zoom` (>= 1 reaches farther tangency
+/// points and more of the boundary).
+fn compare(cl: &ClosedLoop, zoom: f64) -> Tally {
+    let d = default_box(cl);
+    let (cx, hx) = (0.5 * (d.x.0 + d.x.1), 0.5 * zoom * (d.x.1 - d.x.0));
+    let hy = 0.5 * zoom * (d.xd.1 - d.xd.0);
+    let bx = PhaseBox {
+        x: (cx - hx, cx + hx),
+        xd: (-hy, hy),
+    };
     let region = StableRegion::new(cl, bx).expect("region");
     let stepper = Stepper::new(cl);
     let cert = ConvergenceCertificate::new(cl);
@@ -99,8 +107,8 @@ fn poles() -> impl Strategy<Value = PoleFactors> {
         (0.05f64..3.0, 0.05f64..3.0).prop_map(|(a, b)| PoleFactors::real(a, b)),
         // repeated
         (0.1f64..2.5).prop_map(|a| PoleFactors::real(a, a)),
-        // complex, damping down to about 0.1 (U-shapes)
-        (0.1f64..1.5, 0.05f64..2.0).prop_map(|(re, im)| PoleFactors::complex(re, im)),
+        // complex, damping down to about 0.03 (U-shapes below about 0.2)
+        (0.04f64..1.5, 0.05f64..2.0).prop_map(|(re, im)| PoleFactors::complex(re, im)),
         // c near 0: one factor near 1
         (0.05f64..3.0, -0.02f64..0.02).prop_map(|(a, e)| PoleFactors::real(a, 1.0 + e)),
         // unstable gains: k1 < 1 (a negative factor) or k2 < 0 (negative real parts)
@@ -109,10 +117,10 @@ fn poles() -> impl Strategy<Value = PoleFactors> {
     ]
 }
 
-fn check(cases: &[ClosedLoop]) {
+fn check(cases: &[ClosedLoop], zoom: f64) {
     let mut total = Tally::default();
     for cl in cases {
-        let t = compare(cl);
+        let t = compare(cl, zoom);
         total.states += t.states;
         total.disagreements += t.disagreements;
         total.far_from_boundary += t.far_from_boundary;
@@ -141,7 +149,7 @@ fn figure_2_and_tables_agree_with_simulation() {
         cases
             .push(ClosedLoop::from_parts(omega, zmin, zmax, Gains { k1, k2 }, 0.0).expect("valid"));
     }
-    check(&cases);
+    check(&cases, 1.0);
 }
 
 proptest! {
@@ -153,20 +161,42 @@ proptest! {
         zmax in 0.03f64..0.25,
         q in poles(),
         ref_frac in 0.15f64..0.85,
+        zoom in 1.0f64..4.0,
     ) {
         let cl = closed_loop(omega, zmin, zmax, q, ref_frac);
-        check(&[cl]);
+        check(&[cl], zoom);
     }
 }
 
 #[test]
 fn lightly_damped_u_shapes_agree() {
-    // Damping ratio about 0.1: the manifolds wind through both switching lines.
-    let cases: Vec<ClosedLoop> = [(0.1, 1.0), (0.15, 1.5), (0.12, 0.6)]
-        .into_iter()
-        .map(|(re, im)| closed_loop(3.0, -0.1, 0.12, PoleFactors::complex(re, im), 0.45))
-        .collect();
-    check(&cases);
+    // Damping ratio 0.06 to 0.2: the manifolds wind through both switching lines; the first two
+    // have a U-shaped manifold (both ends in one arm of the strip, closed by the chord).
+    let cases: Vec<ClosedLoop> = [
+        (0.05, 0.82, 0.1 / 0.22),
+        (0.05, 0.42, 0.15 / 0.22),
+        (0.1, 1.0, 0.45),
+        (0.15, 1.5, 0.45),
+        (0.12, 0.6, 0.45),
+    ]
+    .into_iter()
+    .map(|(re, im, r)| closed_loop(3.0, -0.1, 0.12, PoleFactors::complex(re, im), r))
+    .collect();
+    let chords = cases
+        .iter()
+        .filter(|cl| {
+            StableRegion::with_default_box(cl)
+                .expect("region")
+                .manifolds()
+                .iter()
+                .any(|m| m.closure == comzmp_core::region::Closure::Chord)
+        })
+        .count();
+    assert!(
+        chords >= 2,
+        "expected U-shaped manifolds in the first two cases"
+    );
+    check(&cases, 1.0);
 }
 
 #[test]
