@@ -2,6 +2,10 @@
 //!
 //! Reading and writing the files comzmp works with, converting to SI on read:
 //!
+//! - [`c3d`]: C3D files, every processor and storage format, read into SI units; written as Intel
+//!   float files.
+//! - [`forceplate`]: force plates (types 1 to 4) to force, moment, COP and free moment in the lab frame,
+//!   and the net COP of several plates.
 //! - [`phase_csv`]: phase-plane CSV files (`x,xd` states in m and m/s; loci with optional `label` and
 //!   `trial` columns), with errors that name the file, the line and the fix.
 //! - [`atomic`]: outputs written atomically (temporary file in the target folder, then rename), never
@@ -11,4 +15,6 @@
 //! Kaneta, Murai, Sugihara, section III (the loci of COM in the phase plane).
 
 pub mod atomic;
+pub mod c3d;
+pub mod forceplate;
 pub mod phase_csv;

@@ -1,0 +1,229 @@
+//! The C3D parameter section: groups and typed, dimensioned parameters.
+
+use super::Processor;
+
+/// The data of one parameter, as stored.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ParamData {
+    /// Characters (type -1).
+    Char(Vec<u8>),
+    /// Bytes (type 1).
+    Byte(Vec<u8>),
+    /// 16-bit integers (type 2).
+    Int(Vec<i16>),
+    /// 32-bit floats (type 4).
+    Float(Vec<f32>),
+}
+
+/// One parameter.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Parameter {
+    /// Group name (upper case).
+    pub group: String,
+    /// Parameter name (upper case).
+    pub name: String,
+    /// Dimensions, first varying fastest.
+    pub dims: Vec<usize>,
+    /// The values.
+    pub data: ParamData,
+    /// Description.
+    pub description: String,
+}
+
+impl Parameter {
+    /// The values as integers (floats rounded toward zero), or `None` for characters.
+    pub fn ints(&self) -> Option<Vec<i64>> {
+        match &self.data {
+            ParamData::Int(v) => Some(v.iter().map(|&x| x as i64).collect()),
+            ParamData::Byte(v) => Some(v.iter().map(|&x| x as i64).collect()),
+            ParamData::Float(v) => Some(v.iter().map(|&x| x as i64).collect()),
+            ParamData::Char(_) => None,
+        }
+    }
+    /// The values as floats, or `None` for characters.
+    pub fn floats(&self) -> Option<Vec<f64>> {
+        match &self.data {
+            ParamData::Int(v) => Some(v.iter().map(|&x| x as f64).collect()),
+            ParamData::Byte(v) => Some(v.iter().map(|&x| x as f64).collect()),
+            ParamData::Float(v) => Some(v.iter().map(|&x| x as f64).collect()),
+            ParamData::Char(_) => None,
+        }
+    }
+    /// The values as strings: a character array of dimensions `[len, n...]` gives `n...` strings,
+    /// trailing blanks trimmed.
+    pub fn strings(&self) -> Option<Vec<String>> {
+        let ParamData::Char(bytes) = &self.data else {
+            return None;
+        };
+        let decode = |b: &[u8]| {
+            String::from_utf8_lossy(b)
+                .trim_end_matches(['\0', ' '])
+                .to_string()
+        };
+        if self.dims.len() <= 1 {
+            return Some(vec![decode(bytes)]);
+        }
+        let len = self.dims[0].max(1);
+        Some(bytes.chunks(len).map(decode).collect())
+    }
+}
+
+/// All parameters of a file, in file order.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Parameters {
+    /// Groups: (id, name, description).
+    pub groups: Vec<(i8, String, String)>,
+    /// Parameters.
+    pub list: Vec<Parameter>,
+}
+
+impl Parameters {
+    /// A parameter by group and name (case-insensitive).
+    pub fn get(&self, group: &str, name: &str) -> Option<&Parameter> {
+        self.list
+            .iter()
+            .find(|p| p.group.eq_ignore_ascii_case(group) && p.name.eq_ignore_ascii_case(name))
+    }
+    /// Integers of a parameter.
+    pub fn ints(&self, group: &str, name: &str) -> Option<Vec<i64>> {
+        self.get(group, name).and_then(Parameter::ints)
+    }
+    /// Floats of a parameter.
+    pub fn floats(&self, group: &str, name: &str) -> Option<Vec<f64>> {
+        self.get(group, name).and_then(Parameter::floats)
+    }
+    /// Strings of a parameter.
+    pub fn strings(&self, group: &str, name: &str) -> Option<Vec<String>> {
+        self.get(group, name).and_then(Parameter::strings)
+    }
+    /// Strings of `NAME`, `NAME2`, `NAME3`, ... concatenated (for label lists over 255 entries).
+    pub fn strings_continued(&self, group: &str, name: &str) -> Vec<String> {
+        let mut out = self.strings(group, name).unwrap_or_default();
+        for k in 2..100 {
+            match self.strings(group, &format!("{name}{k}")) {
+                Some(more) => out.extend(more),
+                None => break,
+            }
+        }
+        out
+    }
+    /// The first integer of a parameter.
+    pub fn int(&self, group: &str, name: &str) -> Option<i64> {
+        self.ints(group, name).and_then(|v| v.first().copied())
+    }
+    /// The first float of a parameter.
+    pub fn float(&self, group: &str, name: &str) -> Option<f64> {
+        self.floats(group, name).and_then(|v| v.first().copied())
+    }
+    /// The first string of a parameter.
+    pub fn string(&self, group: &str, name: &str) -> Option<String> {
+        self.strings(group, name).and_then(|v| v.into_iter().next())
+    }
+}
+
+/// Parse the parameter records from `bytes` (the section after its 4-byte header). Returns the
+/// parameters and any warnings; errors only on records that cannot be delimited.
+pub(crate) fn parse(bytes: &[u8], proc: Processor) -> Result<(Parameters, Vec<String>), String> {
+    let mut groups: Vec<(i8, String, String)> = Vec::new();
+    let mut raw: Vec<(i8, Parameter)> = Vec::new();
+    let mut warnings = Vec::new();
+    let mut p = 0usize;
+    let get = |at: usize, n: usize| -> Result<&[u8], String> {
+        bytes
+            .get(at..at.checked_add(n).ok_or("offset overflow")?)
+            .ok_or_else(|| format!("parameter record at byte {at} runs past the end of the file"))
+    };
+    for _ in 0..100_000 {
+        if p + 2 > bytes.len() {
+            break;
+        }
+        let nchar = bytes[p] as i8;
+        if nchar == 0 {
+            break;
+        }
+        let id = bytes[p + 1] as i8;
+        let len = nchar.unsigned_abs() as usize;
+        let name = String::from_utf8_lossy(get(p + 2, len)?)
+            .trim()
+            .to_ascii_uppercase();
+        let off_at = p + 2 + len;
+        let o = get(off_at, 2)?;
+        let next = proc.u16([o[0], o[1]]) as usize;
+        let mut q = off_at + 2;
+        if id < 0 {
+            let dl = get(q, 1)?[0] as usize;
+            let desc = String::from_utf8_lossy(get(q + 1, dl).unwrap_or(&[]))
+                .trim()
+                .to_string();
+            groups.push((-id, name, desc));
+        } else if id > 0 {
+            let head = get(q, 2)?;
+            let ty = head[0] as i8;
+            let ndims = head[1] as usize;
+            q += 2;
+            let dims: Vec<usize> = get(q, ndims)?.iter().map(|&d| d as usize).collect();
+            q += ndims;
+            let count = dims.iter().try_fold(1usize, |a, &d| a.checked_mul(d));
+            let size = ty.unsigned_abs() as usize;
+            let nbytes = count
+                .and_then(|c| c.checked_mul(size))
+                .ok_or_else(|| format!("parameter {name}: dimensions overflow"))?;
+            let data_bytes = get(q, nbytes).map_err(|_| {
+                format!("parameter {name}: its {nbytes} bytes of data run past the end")
+            })?;
+            let data = match ty {
+                -1 => ParamData::Char(data_bytes.to_vec()),
+                1 => ParamData::Byte(data_bytes.to_vec()),
+                2 => ParamData::Int(
+                    data_bytes
+                        .chunks_exact(2)
+                        .map(|c| proc.i16([c[0], c[1]]))
+                        .collect(),
+                ),
+                4 => ParamData::Float(
+                    data_bytes
+                        .chunks_exact(4)
+                        .map(|c| proc.f32([c[0], c[1], c[2], c[3]]))
+                        .collect(),
+                ),
+                other => {
+                    warnings.push(format!(
+                        "parameter {name} has unknown type {other}; skipped"
+                    ));
+                    ParamData::Byte(Vec::new())
+                }
+            };
+            q += nbytes;
+            let dl = get(q, 1).map(|b| b[0] as usize).unwrap_or(0);
+            let desc = String::from_utf8_lossy(get(q + 1, dl).unwrap_or(&[]))
+                .trim()
+                .to_string();
+            raw.push((
+                id,
+                Parameter {
+                    group: String::new(),
+                    name,
+                    dims,
+                    data,
+                    description: desc,
+                },
+            ));
+        }
+        if next == 0 {
+            break;
+        }
+        p = off_at + next;
+    }
+    let list = raw
+        .into_iter()
+        .map(|(id, mut par)| {
+            par.group = groups
+                .iter()
+                .find(|g| g.0 == id)
+                .map(|g| g.1.clone())
+                .unwrap_or_else(|| format!("GROUP{id}"));
+            par
+        })
+        .collect();
+    Ok((Parameters { groups, list }, warnings))
+}

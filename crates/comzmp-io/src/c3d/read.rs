@@ -1,0 +1,341 @@
+//! Decoding a C3D file from bytes.
+
+use super::params::{self, Parameters};
+use super::{
+    Analog, AnalogChannel, C3d, C3dError, Event, PointInfo, Points, Processor, analog_unit,
+    length_unit,
+};
+
+fn malformed(path: &str, problem: impl Into<String>) -> C3dError {
+    C3dError::Malformed {
+        path: path.to_string(),
+        problem: problem.into(),
+    }
+}
+
+/// A count stored in a signed 16-bit parameter that may hold up to 65535.
+fn unsigned_count(v: i64) -> usize {
+    if v < 0 {
+        (v + 65536) as usize
+    } else {
+        v as usize
+    }
+}
+
+/// Read a C3D file from its bytes; `path` names it in errors.
+pub fn read_c3d(bytes: &[u8], path: &str) -> Result<C3d, C3dError> {
+    if bytes.len() < 512 {
+        return Err(malformed(
+            path,
+            format!(
+                "only {} bytes; a C3D file has a 512-byte header at least",
+                bytes.len()
+            ),
+        ));
+    }
+    if bytes[1] != 0x50 {
+        return Err(malformed(
+            path,
+            format!(
+                "byte 2 of the header is 0x{:02x}, not the C3D key 0x50; is this a C3D file?",
+                bytes[1]
+            ),
+        ));
+    }
+    let param_block = bytes[0] as usize;
+    if param_block == 0 {
+        return Err(malformed(path, "the header points to parameter block 0"));
+    }
+    let param_off = (param_block - 1) * 512;
+    let Some(phead) = bytes.get(param_off..param_off + 4) else {
+        return Err(malformed(
+            path,
+            format!("the parameter section (block {param_block}) lies beyond the end of the file"),
+        ));
+    };
+    let processor = match phead[3] {
+        84 => Processor::Intel,
+        85 => Processor::Dec,
+        86 => Processor::Mips,
+        other => {
+            return Err(malformed(
+                path,
+                format!(
+                    "unknown processor code {other} in the parameter header (84 Intel, 85 DEC, 86 MIPS)"
+                ),
+            ));
+        }
+    };
+    let w = |i: usize| processor.u16([bytes[2 * i], bytes[2 * i + 1]]);
+    let header_points = w(1) as usize;
+    let header_analog_total = w(2) as usize;
+    let first_frame = w(3) as u32;
+    let last_frame = w(4) as u32;
+    let header_scale = processor.f32([bytes[12], bytes[13], bytes[14], bytes[15]]) as f64;
+    let header_data_start = w(8) as usize;
+    let header_spf = w(9) as usize;
+    let header_rate = processor.f32([bytes[20], bytes[21], bytes[22], bytes[23]]) as f64;
+
+    let (parameters, mut warnings) =
+        params::parse(&bytes[param_off + 4..], processor).map_err(|p| malformed(path, p))?;
+    let prm = &parameters;
+
+    // Points.
+    let n_points = prm
+        .int("POINT", "USED")
+        .map(unsigned_count)
+        .unwrap_or(header_points);
+    if n_points != header_points {
+        warnings.push(format!(
+            "POINT:USED = {n_points} but the header says {header_points} points; using POINT:USED"
+        ));
+    }
+    let scale = prm.float("POINT", "SCALE").unwrap_or(header_scale);
+    let float_storage = scale < 0.0;
+    let scale_abs = if scale == 0.0 { 1.0 } else { scale.abs() };
+    let point_rate = prm
+        .float("POINT", "RATE")
+        .filter(|r| *r > 0.0)
+        .unwrap_or(header_rate);
+    let mut n_frames = if last_frame >= first_frame && first_frame > 0 {
+        (last_frame - first_frame + 1) as usize
+    } else {
+        0
+    };
+    if let Some(f) = prm.get("POINT", "FRAMES") {
+        let v = match &f.data {
+            params::ParamData::Int(v) => v.first().map(|&x| unsigned_count(x as i64)),
+            _ => f
+                .floats()
+                .and_then(|v| v.first().map(|x| x.max(0.0) as usize)),
+        };
+        if let Some(v) = v {
+            if v > n_frames {
+                n_frames = v;
+            }
+        }
+    }
+    let unit_text = prm.string("POINT", "UNITS").unwrap_or_default();
+    let to_m = match length_unit(&unit_text) {
+        Some(f) => f,
+        None => {
+            if n_points > 0 {
+                warnings.push(format!(
+                    "POINT:UNITS is {unit_text:?}, not a known length unit; assuming mm"
+                ));
+            }
+            1e-3
+        }
+    };
+
+    // Analogs.
+    let used = prm.int("ANALOG", "USED").map(unsigned_count);
+    let (n_channels, spf) = match used {
+        Some(u) if u > 0 && header_analog_total % u == 0 => (u, header_analog_total / u),
+        _ if header_spf > 0 => (header_analog_total / header_spf, header_spf),
+        _ => (0, 0),
+    };
+    if let Some(u) = used {
+        if u != n_channels && header_analog_total > 0 {
+            warnings.push(format!(
+                "ANALOG:USED = {u} does not divide the header's {header_analog_total} analog values per frame; using {n_channels} channels"
+            ));
+        }
+    }
+    let analog_rate = prm
+        .float("ANALOG", "RATE")
+        .filter(|r| *r > 0.0)
+        .unwrap_or(point_rate * spf as f64);
+
+    let data_block = if header_data_start > 0 {
+        header_data_start
+    } else {
+        prm.int("POINT", "DATA_START")
+            .map(unsigned_count)
+            .unwrap_or(0)
+    };
+    if data_block == 0 && (n_points > 0 || n_channels > 0) && n_frames > 0 {
+        return Err(malformed(path, "the header gives no data start block"));
+    }
+    let data_off = data_block.saturating_sub(1) * 512;
+    let value_bytes = if float_storage { 4 } else { 2 };
+    let per_frame = (n_points * 4 + n_channels * spf)
+        .checked_mul(value_bytes)
+        .ok_or_else(|| malformed(path, "frame size overflows"))?;
+    let needed = n_frames
+        .checked_mul(per_frame)
+        .and_then(|b| b.checked_add(data_off))
+        .ok_or_else(|| malformed(path, "data size overflows"))?;
+    if per_frame > 0 && needed > bytes.len() {
+        let fit = bytes.len().saturating_sub(data_off) / per_frame;
+        return Err(malformed(
+            path,
+            format!(
+                "truncated: the header promises {n_frames} frames of {per_frame} bytes from byte {data_off}, but only {fit} fit in the file's {} bytes",
+                bytes.len()
+            ),
+        ));
+    }
+    let data = &bytes[data_off.min(bytes.len())..needed.min(bytes.len())];
+
+    // Analog scaling.
+    let gen_scale = prm.float("ANALOG", "GEN_SCALE").unwrap_or(1.0);
+    let scales = prm.floats("ANALOG", "SCALE").unwrap_or_default();
+    let offsets = prm.ints("ANALOG", "OFFSET").unwrap_or_default();
+    let unsigned = prm
+        .string("ANALOG", "FORMAT")
+        .is_some_and(|f| f.trim().eq_ignore_ascii_case("UNSIGNED"));
+    let labels = prm.strings_continued("ANALOG", "LABELS");
+    let descs = prm.strings_continued("ANALOG", "DESCRIPTIONS");
+    let units = prm.strings_continued("ANALOG", "UNITS");
+    let mut channels = Vec::with_capacity(n_channels);
+    let mut factor = Vec::with_capacity(n_channels);
+    let mut offset = Vec::with_capacity(n_channels);
+    for c in 0..n_channels {
+        let source_unit = units.get(c).cloned().unwrap_or_default();
+        let (si_factor, si_unit, known) = match analog_unit(&source_unit) {
+            Some((f, u)) => (f, u.to_string(), true),
+            None => (1.0, source_unit.clone(), false),
+        };
+        let s = scales.get(c).copied().unwrap_or(1.0);
+        factor.push(s * gen_scale * si_factor);
+        let mut o = offsets.get(c).copied().unwrap_or(0) as f64;
+        if unsigned && o < 0.0 {
+            o += 65536.0;
+        }
+        offset.push(o);
+        channels.push(AnalogChannel {
+            label: labels
+                .get(c)
+                .cloned()
+                .unwrap_or_else(|| format!("Channel{}", c + 1)),
+            description: descs.get(c).cloned().unwrap_or_default(),
+            source_unit,
+            si_unit,
+            si_factor,
+            unit_known: known,
+        });
+    }
+
+    // Decode the frames.
+    let mut positions = Vec::with_capacity(n_frames * n_points);
+    let mut residuals = Vec::with_capacity(n_frames * n_points);
+    let mut values = Vec::with_capacity(n_frames * spf * n_channels);
+    if per_frame > 0 {
+        let pscale = if float_storage {
+            to_m
+        } else {
+            scale_abs * to_m
+        };
+        let rscale = scale_abs * to_m;
+        for frame in data.chunks_exact(per_frame) {
+            let (pts, ana) = frame.split_at(n_points * 4 * value_bytes);
+            if float_storage {
+                for q in pts.chunks_exact(16) {
+                    let f = |k: usize| processor.f32([q[k], q[k + 1], q[k + 2], q[k + 3]]);
+                    let r = f(12);
+                    if r < 0.0 {
+                        positions.push([f64::NAN; 3]);
+                        residuals.push(-1.0);
+                    } else {
+                        positions.push([
+                            f(0) as f64 * pscale,
+                            f(4) as f64 * pscale,
+                            f(8) as f64 * pscale,
+                        ]);
+                        residuals.push(((r as i32) & 0xff) as f64 * rscale);
+                    }
+                }
+                if n_channels > 0 {
+                    for sample in ana.chunks_exact(4 * n_channels) {
+                        for (c, v) in sample.chunks_exact(4).enumerate() {
+                            let raw = processor.f32([v[0], v[1], v[2], v[3]]) as f64;
+                            values.push((raw - offset[c]) * factor[c]);
+                        }
+                    }
+                }
+            } else {
+                for q in pts.chunks_exact(8) {
+                    let i = |k: usize| processor.i16([q[k], q[k + 1]]);
+                    let r = i(6);
+                    if r < 0 {
+                        positions.push([f64::NAN; 3]);
+                        residuals.push(-1.0);
+                    } else {
+                        positions.push([
+                            i(0) as f64 * pscale,
+                            i(2) as f64 * pscale,
+                            i(4) as f64 * pscale,
+                        ]);
+                        residuals.push((r & 0xff) as f64 * rscale);
+                    }
+                }
+                if n_channels > 0 {
+                    for sample in ana.chunks_exact(2 * n_channels) {
+                        for (c, v) in sample.chunks_exact(2).enumerate() {
+                            let raw = if unsigned {
+                                processor.u16([v[0], v[1]]) as f64
+                            } else {
+                                processor.i16([v[0], v[1]]) as f64
+                            };
+                            values.push((raw - offset[c]) * factor[c]);
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    let plabels = prm.strings_continued("POINT", "LABELS");
+    let pdescs = prm.strings_continued("POINT", "DESCRIPTIONS");
+    let info = (0..n_points)
+        .map(|p| PointInfo {
+            label: plabels
+                .get(p)
+                .cloned()
+                .unwrap_or_else(|| format!("Point{}", p + 1)),
+            description: pdescs.get(p).cloned().unwrap_or_default(),
+        })
+        .collect();
+
+    let events = read_events(prm);
+    Ok(C3d {
+        processor,
+        float_storage,
+        first_frame,
+        parameters,
+        points: Points {
+            rate_hz: point_rate,
+            info,
+            positions_m: positions,
+            residuals_m: residuals,
+            source_unit: unit_text,
+            to_m,
+        },
+        analog: Analog {
+            rate_hz: analog_rate,
+            channels,
+            values,
+            samples_per_frame: spf,
+        },
+        events,
+        warnings,
+    })
+}
+
+fn read_events(prm: &Parameters) -> Vec<Event> {
+    let n = prm.int("EVENT", "USED").map(unsigned_count).unwrap_or(0);
+    let labels = prm.strings("EVENT", "LABELS").unwrap_or_default();
+    let contexts = prm.strings("EVENT", "CONTEXTS").unwrap_or_default();
+    let times = prm.floats("EVENT", "TIMES").unwrap_or_default();
+    (0..n)
+        .filter_map(|i| {
+            let (m, s) = (times.get(2 * i)?, times.get(2 * i + 1)?);
+            Some(Event {
+                label: labels.get(i).cloned().unwrap_or_default(),
+                context: contexts.get(i).cloned().unwrap_or_default(),
+                time_s: m * 60.0 + s,
+            })
+        })
+        .collect()
+}

@@ -1,0 +1,540 @@
+//! Force plates: from the analog channels of a C3D file to per-plate force, moment, centre of pressure
+//! (COP) and free moment in the lab frame, and the net COP of a set of plates.
+//!
+//! # Equations
+//! Plate frame (C3D/AMTI): axes from the corners, $X \parallel c_1 - c_2$, $Y \parallel c_1 - c_4$,
+//! $Z = X \times Y$ (into the plate), `lab_from_plate` $R = [X\ Y\ Z]$, surface centre = corner mean.
+//! - TYPE 2 (Fx Fy Fz Mx My Mz at the transducer origin O) and TYPE 4 (the same after `CAL_MATRIX`):
+//!   with $r$ = `ORIGIN` (from O to the surface centre S, plate frame, $r_z \le 0$),
+//!   $M_S = M_O + F \times r$, $\text{COP} = (-M_{S,y}/F_z,\ M_{S,x}/F_z, 0)$,
+//!   free moment $T = M_S + F \times \text{COP}$ (its z component).
+//!   Some vendors store $r$ with a positive z; as the reference readers do, the whole vector is then
+//!   negated (this reproduces ezc3d on such files exactly).
+//! - TYPE 3 (Kistler, 8 channels fx12 fx34 fy14 fy23 fz1..fz4, sensors at $(\pm a, \pm b)$, depth
+//!   $a_{z0} < 0$): $F = (f_{x12} + f_{x34},\ f_{y14} + f_{y23},\ \sum f_z)$,
+//!   $M_x = b (f_{z1} + f_{z2} - f_{z3} - f_{z4})$, $M_y = a (-f_{z1} + f_{z2} + f_{z3} - f_{z4})$,
+//!   $M_z = b (f_{x34} - f_{x12}) + a (f_{y14} - f_{y23})$, then $M' = M + F \times (0, 0, a_{z0})$ and
+//!   the COP as above. $a = |r_x|$, $b = |r_y|$, $a_{z0} = -|r_z|$: only the depth has a sign question,
+//!   so a Kistler plate is never mirrored (a reader that flips the whole `ORIGIN` mirrors its COP).
+//!   `FPCOPPOLY` corrections are applied where present.
+//! - TYPE 1 (Fx Fy Fz COPx COPy Tz in the plate frame).
+//!
+//! The reported force is the ground reaction on the subject, lab frame, positive up when loaded
+//! (plates cannot pull, so the sign of each plate's largest vertical load fixes its convention). The COP
+//! is independent of that sign. Samples with $|F_z|$ below a threshold have NaN COP: an unloaded plate's
+//! COP is noise divided by noise.
+//!
+//! Net COP of coplanar plates: $\sum_i F_{z,i}\, \text{COP}_i / \sum_i F_{z,i}$ over the loaded plates,
+//! identical to the COP of the summed wrench; NaN where no plate is loaded.
+//!
+//! ## Reference
+//! C3D user guide, force platform section; Kistler 9281/9287 manual (force plate formulae);
+//! Kaneta, Murai, Sugihara, section III (ZMP = net COP of the feet plates).
+
+use crate::c3d::C3d;
+
+/// Errors describing a force platform.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PlateError {
+    /// The file has no FORCE_PLATFORM group or no plates.
+    #[error("{path}: the file describes no force platforms (FORCE_PLATFORM:USED is 0 or missing)")]
+    NoPlates {
+        /// File.
+        path: String,
+    },
+    /// A plate number outside 1..=USED.
+    #[error(
+        "{path}: there is no force platform {number}; the file has {used} (numbers 1 to {used})"
+    )]
+    NoSuchPlate {
+        /// File.
+        path: String,
+        /// Number asked for.
+        number: usize,
+        /// Plates in the file.
+        used: usize,
+    },
+    /// A plate's parameters are incomplete or of an unsupported type.
+    #[error("{path}: force platform {number}: {problem}")]
+    Bad {
+        /// File.
+        path: String,
+        /// Plate number (1-based).
+        number: usize,
+        /// What is wrong.
+        problem: String,
+    },
+}
+
+/// The description of one force plate, in SI units.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlateInfo {
+    /// Plate number (1-based).
+    pub number: usize,
+    /// `FORCE_PLATFORM:TYPE`.
+    pub kind: i64,
+    /// Corners (m, lab frame).
+    pub corners_m: [[f64; 3]; 4],
+    /// `ORIGIN` as stored (m, plate frame).
+    pub origin_stored_m: [f64; 3],
+    /// The origin used in the equations (m, plate frame).
+    pub origin_used_m: [f64; 3],
+    /// Analog channels (0-based indices).
+    pub channels: Vec<usize>,
+    /// `CAL_MATRIX` (row-major) for TYPE 4.
+    pub cal_matrix: Option<[[f64; 6]; 6]>,
+    /// `FPCOPPOLY` coefficients (TYPE 3), if present.
+    pub cop_poly: Option<[f64; 12]>,
+    /// `lab_from_plate` rotation, columns = plate axes in the lab.
+    pub lab_from_plate: [[f64; 3]; 3],
+    /// Surface centre (m, lab): the mean of the corners.
+    pub centre_m: [f64; 3],
+    /// Notes on how the plate was interpreted (e.g. a flipped ORIGIN).
+    pub notes: Vec<String>,
+}
+
+/// Per-sample outputs of one plate (analog rate), lab frame.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct PlateSignals {
+    /// Ground reaction force on the subject (N, lab frame).
+    pub force_n: Vec<[f64; 3]>,
+    /// Moment of the reaction about the surface centre (N m, lab frame).
+    pub moment_n_m: Vec<[f64; 3]>,
+    /// COP (m, lab frame); NaN where the plate is unloaded.
+    pub cop_m: Vec<[f64; 3]>,
+    /// Free moment about the vertical at the COP (N m); NaN where unloaded.
+    pub free_moment_n_m: Vec<f64>,
+    /// +1 when the file stores the reaction, -1 when it stores the action on the plate.
+    pub sign: f64,
+}
+
+fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+fn unit(a: [f64; 3]) -> [f64; 3] {
+    let n = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
+    if n > 0.0 {
+        [a[0] / n, a[1] / n, a[2] / n]
+    } else {
+        a
+    }
+}
+fn rotate(r: &[[f64; 3]; 3], v: [f64; 3]) -> [f64; 3] {
+    // r[i][j]: row i, column j; columns are the plate axes.
+    [
+        r[0][0] * v[0] + r[0][1] * v[1] + r[0][2] * v[2],
+        r[1][0] * v[0] + r[1][1] * v[1] + r[1][2] * v[2],
+        r[2][0] * v[0] + r[2][1] * v[1] + r[2][2] * v[2],
+    ]
+}
+
+/// Number of plates in a file (`FORCE_PLATFORM:USED`).
+pub fn plate_count(c3d: &C3d) -> usize {
+    c3d.parameters
+        .int("FORCE_PLATFORM", "USED")
+        .map(|v| v.max(0) as usize)
+        .unwrap_or(0)
+}
+
+/// Describe plate `number` (1-based).
+pub fn plate_info(c3d: &C3d, number: usize, path: &str) -> Result<PlateInfo, PlateError> {
+    let used = plate_count(c3d);
+    if used == 0 {
+        return Err(PlateError::NoPlates { path: path.into() });
+    }
+    if number == 0 || number > used {
+        return Err(PlateError::NoSuchPlate {
+            path: path.into(),
+            number,
+            used,
+        });
+    }
+    let bad = |problem: String| PlateError::Bad {
+        path: path.into(),
+        number,
+        problem,
+    };
+    let idx = number - 1;
+    let prm = &c3d.parameters;
+    let kind = prm
+        .ints("FORCE_PLATFORM", "TYPE")
+        .and_then(|v| v.get(idx).copied())
+        .ok_or_else(|| bad("FORCE_PLATFORM:TYPE has no entry for it".into()))?;
+    let nch = match kind {
+        1 | 2 | 4 => 6,
+        3 => 8,
+        other => {
+            return Err(bad(format!(
+                "TYPE {other} is not supported (types 1, 2, 3 and 4 are)"
+            )));
+        }
+    };
+    let to_m = c3d.points.to_m;
+    let corners = prm
+        .floats("FORCE_PLATFORM", "CORNERS")
+        .filter(|v| v.len() >= 12 * (idx + 1))
+        .ok_or_else(|| bad("FORCE_PLATFORM:CORNERS is missing or too short".into()))?;
+    let mut corners_m = [[0.0; 3]; 4];
+    for (k, c) in corners_m.iter_mut().enumerate() {
+        for (j, v) in c.iter_mut().enumerate() {
+            *v = corners[idx * 12 + k * 3 + j] * to_m;
+        }
+    }
+    let origin = prm
+        .floats("FORCE_PLATFORM", "ORIGIN")
+        .filter(|v| v.len() >= 3 * (idx + 1))
+        .ok_or_else(|| bad("FORCE_PLATFORM:ORIGIN is missing or too short".into()))?;
+    let origin_stored_m = [
+        origin[3 * idx] * to_m,
+        origin[3 * idx + 1] * to_m,
+        origin[3 * idx + 2] * to_m,
+    ];
+    let chan_param = prm
+        .get("FORCE_PLATFORM", "CHANNEL")
+        .ok_or_else(|| bad("FORCE_PLATFORM:CHANNEL is missing".into()))?;
+    let stride = chan_param.dims.first().copied().unwrap_or(nch).max(1);
+    let all = chan_param.ints().unwrap_or_default();
+    let mut channels = Vec::with_capacity(nch);
+    for k in 0..nch {
+        let c = all
+            .get(idx * stride + k)
+            .copied()
+            .filter(|_| k < stride)
+            .ok_or_else(|| {
+                bad(format!(
+                    "FORCE_PLATFORM:CHANNEL lacks channel {} of {nch}",
+                    k + 1
+                ))
+            })?;
+        if c < 1 || c as usize > c3d.analog.channels.len() {
+            return Err(bad(format!(
+                "channel {} refers to analog channel {c}, but the file has {}",
+                k + 1,
+                c3d.analog.channels.len()
+            )));
+        }
+        channels.push(c as usize - 1);
+    }
+    let mut notes = Vec::new();
+    let origin_used_m = match kind {
+        1 => [0.0, 0.0, origin_stored_m[2]],
+        3 => {
+            if origin_stored_m[2] > 0.0 {
+                notes.push("ORIGIN z stored positive: the Kistler depth az0 is taken as -|z| (a and b kept)".into());
+            }
+            [
+                origin_stored_m[0].abs(),
+                origin_stored_m[1].abs(),
+                -origin_stored_m[2].abs(),
+            ]
+        }
+        _ => {
+            if origin_stored_m[2] > 0.0 {
+                notes.push(
+                    "ORIGIN z stored positive (a common vendor habit): the vector is negated"
+                        .into(),
+                );
+                [
+                    -origin_stored_m[0],
+                    -origin_stored_m[1],
+                    -origin_stored_m[2],
+                ]
+            } else {
+                origin_stored_m
+            }
+        }
+    };
+    let cal_matrix = if kind == 4 {
+        let p = prm.get("FORCE_PLATFORM", "CAL_MATRIX").ok_or_else(|| {
+            bad("TYPE 4 needs FORCE_PLATFORM:CAL_MATRIX, which is missing".into())
+        })?;
+        let v = p.floats().unwrap_or_default();
+        let skip = p.dims.iter().take(2).product::<usize>();
+        if skip != 36 || v.len() < 36 * (idx + 1) {
+            return Err(bad(format!(
+                "CAL_MATRIX has dimensions {:?}; TYPE 4 needs 6 x 6 per plate",
+                p.dims
+            )));
+        }
+        let mut m = [[0.0; 6]; 6];
+        for (i, row) in m.iter_mut().enumerate() {
+            for (j, x) in row.iter_mut().enumerate() {
+                // Stored with the first index fastest: element (i, j) at j * 6 + i.
+                *x = v[36 * idx + j * 6 + i];
+            }
+        }
+        Some(m)
+    } else {
+        None
+    };
+    let cop_poly = if kind == 3 {
+        prm.floats("FORCE_PLATFORM", "FPCOPPOLY")
+            .filter(|v| v.len() >= 12 * (idx + 1))
+            .map(|v| {
+                let mut a = [0.0; 12];
+                a.copy_from_slice(&v[12 * idx..12 * idx + 12]);
+                a
+            })
+    } else {
+        None
+    };
+    let x = sub(corners_m[0], corners_m[1]);
+    let y0 = sub(corners_m[0], corners_m[3]);
+    let z = cross(x, y0);
+    let y = cross(z, x);
+    let (x, y, z) = (unit(x), unit(y), unit(z));
+    let lab_from_plate = [[x[0], y[0], z[0]], [x[1], y[1], z[1]], [x[2], y[2], z[2]]];
+    let mut centre_m = [0.0; 3];
+    for c in &corners_m {
+        for j in 0..3 {
+            centre_m[j] += 0.25 * c[j];
+        }
+    }
+    Ok(PlateInfo {
+        number,
+        kind,
+        corners_m,
+        origin_stored_m,
+        origin_used_m,
+        channels,
+        cal_matrix,
+        cop_poly,
+        lab_from_plate,
+        centre_m,
+        notes,
+    })
+}
+
+/// SI factor for a plate moment channel: its own unit when known, else N times the point unit.
+fn moment_factor(c3d: &C3d, ch: usize) -> f64 {
+    let c = &c3d.analog.channels[ch];
+    if c.unit_known && c.si_unit == "N m" {
+        1.0
+    } else {
+        // Not a known moment unit: assume N x (point unit), as the reference readers do.
+        c3d.points.to_m / c.si_factor
+    }
+}
+
+/// Whether to subtract the `FORCE_PLATFORM:ZERO` baseline.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ZeroPolicy {
+    /// As the C3D specification says: subtract the mean over frames `ZERO[0]..=ZERO[1]` when that is
+    /// a valid range (`1 <= first <= last`); `0` or `last < first` means no baseline.
+    #[default]
+    AsSpecified,
+    /// Never subtract a baseline.
+    Never,
+}
+
+/// Options of the plate computations.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlateOptions {
+    /// Vertical load (N) below which a plate's COP is undefined (NaN).
+    pub min_fz_n: f64,
+    /// Baseline handling.
+    pub zero: ZeroPolicy,
+}
+
+impl Default for PlateOptions {
+    fn default() -> Self {
+        Self {
+            min_fz_n: 20.0,
+            zero: ZeroPolicy::AsSpecified,
+        }
+    }
+}
+
+/// The analog sample range (half-open) of the `ZERO` baseline window, if one applies.
+pub fn zero_window(c3d: &C3d, policy: ZeroPolicy) -> Option<(usize, usize)> {
+    if policy == ZeroPolicy::Never {
+        return None;
+    }
+    let z = c3d.parameters.ints("FORCE_PLATFORM", "ZERO")?;
+    let (first, last) = (*z.first()?, *z.get(1)?);
+    if first < 1 || last < first {
+        return None;
+    }
+    let spf = c3d.analog.samples_per_frame.max(1);
+    let n = c3d.analog.n_samples();
+    let a = ((first as usize - 1) * spf).min(n);
+    let b = (last as usize * spf).min(n);
+    (b > a).then_some((a, b))
+}
+
+/// Compute the signals of one plate; COP is NaN where `|Fz| < min_fz_n`.
+pub fn plate_signals(c3d: &C3d, info: &PlateInfo, opts: &PlateOptions) -> PlateSignals {
+    let min_fz_n = opts.min_fz_n;
+    let a = &c3d.analog;
+    let nch = a.channels.len();
+    let n = a.n_samples();
+    // Baseline of each plate channel (SI values), subtracted before any formula (all are linear).
+    let baseline: Vec<f64> = match zero_window(c3d, opts.zero) {
+        Some((lo, hi)) => info
+            .channels
+            .iter()
+            .map(|&c| (lo..hi).map(|i| a.values[i * nch + c]).sum::<f64>() / (hi - lo) as f64)
+            .collect(),
+        None => vec![0.0; info.channels.len()],
+    };
+    let ch = &info.channels;
+    let r = &info.lab_from_plate;
+    let o = info.origin_used_m;
+    // File-unit values of the plate channels, converted to N and N m.
+    let fac: Vec<f64> = match info.kind {
+        2 => (0..6)
+            .map(|k| {
+                if k < 3 {
+                    1.0
+                } else {
+                    moment_factor(c3d, ch[k])
+                }
+            })
+            .collect(),
+        4 => {
+            // CAL_MATRIX acts on the file's values; its moment rows come out in N x point unit.
+            ch.iter().map(|&c| 1.0 / a.channels[c].si_factor).collect()
+        }
+        1 => (0..6)
+            .map(|k| match k {
+                3 | 4 => {
+                    let c = &a.channels[ch[k]];
+                    if c.unit_known && c.si_unit == "m" {
+                        1.0
+                    } else {
+                        c3d.points.to_m / c.si_factor
+                    }
+                }
+                5 => moment_factor(c3d, ch[k]),
+                _ => 1.0,
+            })
+            .collect(),
+        _ => vec![1.0; ch.len()],
+    };
+    let mut out = PlateSignals {
+        force_n: Vec::with_capacity(n),
+        moment_n_m: Vec::with_capacity(n),
+        cop_m: Vec::with_capacity(n),
+        free_moment_n_m: Vec::with_capacity(n),
+        sign: 1.0,
+    };
+    let mut raw_f = Vec::with_capacity(n);
+    let mut raw_m = Vec::with_capacity(n);
+    for i in 0..n {
+        let s = &a.values[i * nch..(i + 1) * nch];
+        let v = |k: usize| (s[ch[k]] - baseline[k]) * fac[k];
+        let (f, m) = match info.kind {
+            3 => {
+                let (a_, b_) = (o[0], o[1]);
+                let f = [v(0) + v(1), v(2) + v(3), v(4) + v(5) + v(6) + v(7)];
+                let m = [
+                    b_ * (v(4) + v(5) - v(6) - v(7)),
+                    a_ * (-v(4) + v(5) + v(6) - v(7)),
+                    b_ * (v(1) - v(0)) + a_ * (v(2) - v(3)),
+                ];
+                let d = cross(f, [0.0, 0.0, o[2]]);
+                (f, [m[0] + d[0], m[1] + d[1], m[2] + d[2]])
+            }
+            1 => {
+                let f = [v(0), v(1), v(2)];
+                let cop = [v(3), v(4), 0.0];
+                let tz = [0.0, 0.0, v(5)];
+                // Moment about the surface centre of a force at the COP plus the free moment.
+                let m = cross(cop, f);
+                (f, [m[0] + tz[0], m[1] + tz[1], m[2] + tz[2]])
+            }
+            _ => {
+                let mut x = [v(0), v(1), v(2), v(3), v(4), v(5)];
+                if let Some(cal) = &info.cal_matrix {
+                    let mut y = [0.0; 6];
+                    for (yi, row) in y.iter_mut().zip(cal) {
+                        *yi = row.iter().zip(&x).map(|(a, b)| a * b).sum();
+                    }
+                    // Moments come out in N x point unit.
+                    for yk in &mut y[3..] {
+                        *yk *= c3d.points.to_m;
+                    }
+                    x = y;
+                }
+                let f = [x[0], x[1], x[2]];
+                let d = cross(f, o);
+                (f, [x[3] + d[0], x[4] + d[1], x[5] + d[2]])
+            }
+        };
+        raw_f.push(f);
+        raw_m.push(m);
+    }
+    // Convention: the largest vertical load must be an upward reaction in the lab.
+    let mut peak = 0.0f64;
+    for f in &raw_f {
+        let fz_lab = rotate(r, *f)[2];
+        if fz_lab.abs() > peak.abs() {
+            peak = fz_lab;
+        }
+    }
+    out.sign = if peak < 0.0 { -1.0 } else { 1.0 };
+    for i in 0..n {
+        let (f, m) = (raw_f[i], raw_m[i]);
+        let fl = rotate(r, f);
+        let ml = rotate(r, m);
+        out.force_n
+            .push([out.sign * fl[0], out.sign * fl[1], out.sign * fl[2]]);
+        out.moment_n_m
+            .push([out.sign * ml[0], out.sign * ml[1], out.sign * ml[2]]);
+        if fl[2].abs() < min_fz_n || f[2] == 0.0 {
+            out.cop_m.push([f64::NAN; 3]);
+            out.free_moment_n_m.push(f64::NAN);
+            continue;
+        }
+        let mut cop = [-m[1] / f[2], m[0] / f[2], 0.0];
+        if let Some(p) = &info.cop_poly {
+            let (x, y) = (cop[0], cop[1]);
+            let dx = (p[0] * y.powi(4) + p[1] * y * y + p[2]) * x.powi(3)
+                + (p[3] * y.powi(4) + p[4] * y * y + p[5]) * x;
+            let dy = (p[6] * x.powi(4) + p[7] * x * x + p[8]) * y.powi(3)
+                + (p[9] * x.powi(4) + p[10] * x * x + p[11]) * y;
+            cop[0] -= dx;
+            cop[1] -= dy;
+        }
+        let t = sub(m, cross(cop, f));
+        let cl = rotate(r, cop);
+        out.cop_m.push([
+            cl[0] + info.centre_m[0],
+            cl[1] + info.centre_m[1],
+            cl[2] + info.centre_m[2],
+        ]);
+        out.free_moment_n_m.push(out.sign * rotate(r, t)[2]);
+    }
+    out
+}
+
+/// Net COP (m, lab frame) of several plates: Fz-weighted over the plates whose COP is defined.
+pub fn net_cop(plates: &[&PlateSignals]) -> Vec<[f64; 2]> {
+    let n = plates.iter().map(|p| p.cop_m.len()).min().unwrap_or(0);
+    (0..n)
+        .map(|i| {
+            let (mut sx, mut sy, mut sw) = (0.0, 0.0, 0.0);
+            for p in plates {
+                let c = p.cop_m[i];
+                if c[0].is_finite() && c[1].is_finite() {
+                    let w = p.force_n[i][2];
+                    sx += w * c[0];
+                    sy += w * c[1];
+                    sw += w;
+                }
+            }
+            if sw != 0.0 {
+                [sx / sw, sy / sw]
+            } else {
+                [f64::NAN, f64::NAN]
+            }
+        })
+        .collect()
+}
