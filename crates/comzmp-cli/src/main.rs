@@ -1,6 +1,7 @@
 //! `comzmp`: the command-line program. Raw arguments -> validated configuration -> library calls ->
 //! output and exit code (0 success, 2 bad input or failure, broken pipe treated as success).
 
+mod c3d_cmds;
 mod params;
 mod portrait_cmd;
 mod region_cmd;
@@ -26,6 +27,16 @@ enum Command {
     /// Draw a phase portrait (paper Fig. 2 style) as SVG or PNG, optionally with measured loci.
     #[command(after_help = portrait_cmd::EXAMPLES)]
     Portrait(portrait_cmd::PortraitArgs),
+    /// What a recording holds: format, rates, points, analog channels with units, events, force
+    /// plates with corners, origin and load, and warnings.
+    #[command(after_help = c3d_cmds::INSPECT_EXAMPLES)]
+    Inspect(c3d_cmds::InspectArgs),
+    /// Per-plate force and COP and the net COP (lab frame, SI) of a C3D file, as CSV.
+    #[command(after_help = c3d_cmds::COP_EXAMPLES)]
+    Cop(c3d_cmds::CopArgs),
+    /// Convert a C3D file to CSV, OpenSim .trc/.mot, or an Intel float C3D.
+    #[command(after_help = c3d_cmds::CONVERT_EXAMPLES)]
+    Convert(c3d_cmds::ConvertArgs),
 }
 
 fn is_broken_pipe(e: &anyhow::Error) -> bool {
@@ -40,6 +51,9 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Region(a) => region_cmd::run(&a),
         Command::Portrait(a) => portrait_cmd::run(&a),
+        Command::Inspect(a) => c3d_cmds::inspect(&a),
+        Command::Cop(a) => c3d_cmds::cop(&a),
+        Command::Convert(a) => c3d_cmds::convert(&a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -317,3 +317,68 @@ fn every_sample_file_reads() {
         }
     }
 }
+
+#[test]
+fn every_sample_file_round_trips_through_the_writer() {
+    use comzmp_io::c3d::{C3dWriter, read_c3d};
+    let mut files = Vec::new();
+    for dir in [
+        "c3d/btk",
+        "c3d/c3d.org/sample01",
+        "c3d/c3d.org/sample10",
+        "c3d/ezc3d_testsuite",
+    ] {
+        let Some(d) = data(dir) else { return };
+        for e in std::fs::read_dir(d).expect("dir") {
+            let p = e.expect("entry").path();
+            if p.extension().is_some_and(|x| x.eq_ignore_ascii_case("c3d")) {
+                files.push(p);
+            }
+        }
+    }
+    assert!(files.len() >= 14, "{files:?}");
+    for p in files {
+        let name = p.display().to_string();
+        let a = C3d::from_path(&p).expect("read");
+        let bytes = C3dWriter::from_c3d(&a, &name)
+            .expect("writer")
+            .to_bytes()
+            .expect("bytes");
+        let b = read_c3d(&bytes, "converted.c3d").expect("read back");
+        assert_eq!(a.points.info, b.points.info, "{name}");
+        assert_eq!(a.points.n_frames(), b.points.n_frames(), "{name}");
+        let mut worst = 0.0f64;
+        for (x, y) in a.points.positions_m.iter().zip(&b.points.positions_m) {
+            for k in 0..3 {
+                assert_eq!(x[k].is_nan(), y[k].is_nan(), "{name}");
+                if x[k].is_finite() {
+                    // f32 storage in mm.
+                    worst = worst.max((x[k] - y[k]).abs() / (1e-3 + x[k].abs()));
+                }
+            }
+        }
+        assert!(worst < 1e-6, "{name}: points differ by {worst} (relative)");
+        assert_eq!(a.analog.values.len(), b.analog.values.len(), "{name}");
+        let mut worst_a = 0.0f64;
+        for (x, y) in a.analog.values.iter().zip(&b.analog.values) {
+            worst_a = worst_a.max((x - y).abs() / (1.0 + x.abs()));
+        }
+        assert!(worst_a < 1e-6, "{name}: analog differs by {worst_a}");
+        let (sa, sb) = (
+            signals(&a, &PlateOptions::default()),
+            signals(&b, &PlateOptions::default()),
+        );
+        let mut worst_c = 0.0f64;
+        for (pa, pb) in sa.iter().zip(&sb) {
+            for (ca, cb) in pa.cop_m.iter().zip(&pb.cop_m) {
+                if ca[0].is_finite() && cb[0].is_finite() {
+                    worst_c = worst_c.max((ca[0] - cb[0]).abs().max((ca[1] - cb[1]).abs()));
+                }
+            }
+        }
+        assert!(worst_c < 1e-5, "{name}: COP differs by {worst_c} m");
+        eprintln!(
+            "{name}: round trip within {worst:.1e} (points), {worst_a:.1e} (analog), {worst_c:.1e} m (COP)"
+        );
+    }
+}

@@ -352,6 +352,7 @@ mod tests {
                 origin_m: [0.0, 0.0, -0.04],
                 channels: vec![1, 2, 3, 4, 5, 6],
                 cal_matrix: None,
+                cop_poly: None,
             }],
             events: vec![Event {
                 label: "Release".into(),
@@ -359,6 +360,7 @@ mod tests {
                 time_s: 0.02,
             }],
             software: String::new(),
+            zero_frames: [0, 0],
         }
     }
 
@@ -381,7 +383,7 @@ mod tests {
                 }
             }
         }
-        assert_eq!(c.analog.rate_hz, 500.0);
+        assert!((c.analog.rate_hz - 500.0).abs() < 1e-9);
         assert_eq!(c.analog.n_samples(), 20);
         // Moments were written in N mm and read back in N m.
         assert_eq!(c.analog.channels[3].si_unit, "N m");

@@ -2,7 +2,8 @@
 //! (`SCALE = 1`, `OFFSET = 0`, `GEN_SCALE = 1`) in the units the caller names, force platforms and
 //! events. Read back by this crate's reader and by ezc3d (a cross-check script in `scripts/`).
 
-use super::{C3dError, Event};
+use super::{C3d, C3dError, Event};
+use crate::forceplate::{PlateError, plate_count, plate_info};
 
 /// One analog channel to write.
 #[derive(Debug, Clone, PartialEq)]
@@ -30,6 +31,8 @@ pub struct WritePlate {
     pub channels: Vec<usize>,
     /// `CAL_MATRIX` (6x6, row-major) for type 4.
     pub cal_matrix: Option<[[f64; 6]; 6]>,
+    /// `FPCOPPOLY` (Kistler COP correction, 12 coefficients) for type 3.
+    pub cop_poly: Option<[f64; 12]>,
 }
 
 /// A C3D file to write.
@@ -53,6 +56,8 @@ pub struct C3dWriter {
     pub events: Vec<Event>,
     /// Free text for the `MANUFACTURER:SOFTWARE` parameter.
     pub software: String,
+    /// `FORCE_PLATFORM:ZERO` (first and last baseline frames; `[0, 0]` or last < first: none).
+    pub zero_frames: [i64; 2],
 }
 
 enum Val {
@@ -175,6 +180,67 @@ impl Params {
 }
 
 impl C3dWriter {
+    /// Everything a read file holds, to write again: points, analog channels in their source units,
+    /// force platforms (corners, stored ORIGIN, channels, CAL_MATRIX, ZERO) and events.
+    pub fn from_c3d(c: &C3d, name: &str) -> Result<Self, PlateError> {
+        let mut plates = Vec::new();
+        for k in 1..=plate_count(c) {
+            let info = plate_info(c, k, name)?;
+            plates.push(WritePlate {
+                kind: info.kind as u8,
+                corners_m: info.corners_m,
+                origin_m: info.origin_stored_m,
+                channels: info.channels.iter().map(|c| c + 1).collect(),
+                cal_matrix: info.cal_matrix,
+                cop_poly: info.cop_poly,
+            });
+        }
+        let analog = c
+            .analog
+            .channels
+            .iter()
+            .enumerate()
+            .map(|(k, ch)| WriteAnalog {
+                label: ch.label.clone(),
+                description: ch.description.clone(),
+                unit: ch.source_unit.clone(),
+                values: c
+                    .analog
+                    .channel(k)
+                    .iter()
+                    .map(|v| v / ch.si_factor)
+                    .collect(),
+            })
+            .collect();
+        let z = c
+            .parameters
+            .ints("FORCE_PLATFORM", "ZERO")
+            .unwrap_or_default();
+        Ok(C3dWriter {
+            point_rate_hz: c.points.rate_hz,
+            points: c
+                .points
+                .info
+                .iter()
+                .map(|p| (p.label.clone(), p.description.clone()))
+                .collect(),
+            positions_m: c.points.positions_m.clone(),
+            n_frames: c
+                .points
+                .n_frames()
+                .max(c.analog.n_samples() / c.analog.samples_per_frame.max(1)),
+            analog_per_frame: c.analog.samples_per_frame,
+            analog,
+            plates,
+            events: c.events.clone(),
+            software: String::new(),
+            zero_frames: [
+                z.first().copied().unwrap_or(0),
+                z.get(1).copied().unwrap_or(0),
+            ],
+        })
+    }
+
     /// Frames to write.
     fn frames(&self) -> usize {
         if self.points.is_empty() {
@@ -258,7 +324,7 @@ impl C3dWriter {
             self.plates.iter().map(|x| x.kind as i64).collect(),
             vec![np],
         );
-        p.ints("FORCE_PLATFORM", "ZERO", vec![1, 0], vec![2]);
+        p.ints("FORCE_PLATFORM", "ZERO", self.zero_frames.to_vec(), vec![2]);
         let mut corners = Vec::new();
         let mut origin = Vec::new();
         let max_ch = self
@@ -298,6 +364,14 @@ impl C3dWriter {
                 }
             }
             p.floats("FORCE_PLATFORM", "CAL_MATRIX", cal, vec![6, 6, np]);
+        }
+        if self.plates.iter().any(|x| x.cop_poly.is_some()) {
+            let poly: Vec<f64> = self
+                .plates
+                .iter()
+                .flat_map(|pl| pl.cop_poly.unwrap_or([0.0; 12]))
+                .collect();
+            p.floats("FORCE_PLATFORM", "FPCOPPOLY", poly, vec![12, np]);
         }
         p.ints("TRIAL", "ACTUAL_START_FIELD", vec![1, 0], vec![2]);
         let end = frames as i64;

@@ -1,0 +1,457 @@
+//! `comzmp inspect`, `comzmp cop` and `comzmp convert`: recordings in, what a user needs out.
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, ValueEnum};
+use comzmp_io::atomic::write_atomic;
+use comzmp_io::c3d::{C3d, C3dWriter};
+use comzmp_io::forceplate::{
+    PlateOptions, PlateSignals, ZeroPolicy, net_cop, plate_count, plate_info, plate_signals,
+    zero_window,
+};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+pub const INSPECT_EXAMPLES: &str = "\
+Examples:
+  comzmp inspect trial.c3d";
+
+pub const COP_EXAMPLES: &str = "\
+Examples:
+  # Net COP of the two foot plates (the ZMP), plates below 20 N masked
+  comzmp cop trial.c3d --plates 1,2 -o cop.csv";
+
+pub const CONVERT_EXAMPLES: &str = "\
+Examples:
+  comzmp convert trial.c3d --to csv -o points.csv     # points (m) at the point rate
+  comzmp convert trial.c3d --to trc -o markers.trc    # OpenSim markers (mm)
+  comzmp convert trial.c3d --to mot -o grf.mot        # OpenSim ground reactions (N, m, N m)
+  comzmp convert trial.c3d --to c3d -o copy.c3d       # Intel float C3D";
+
+/// How to treat the `FORCE_PLATFORM:ZERO` baseline.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ZeroArg {
+    /// Subtract the mean over the ZERO frames when the file gives a valid range.
+    AsSpecified,
+    /// Never subtract a baseline (as ezc3d does).
+    Never,
+}
+
+impl From<ZeroArg> for ZeroPolicy {
+    fn from(z: ZeroArg) -> Self {
+        match z {
+            ZeroArg::AsSpecified => ZeroPolicy::AsSpecified,
+            ZeroArg::Never => ZeroPolicy::Never,
+        }
+    }
+}
+
+/// Arguments of `comzmp inspect`.
+#[derive(Debug, Args)]
+pub struct InspectArgs {
+    /// The C3D file.
+    pub file: PathBuf,
+    /// Vertical load (N) from which a plate counts as loaded.
+    #[arg(long, default_value_t = 20.0)]
+    pub min_fz_n: f64,
+}
+
+/// Arguments of `comzmp cop`.
+#[derive(Debug, Args)]
+pub struct CopArgs {
+    /// The C3D file.
+    pub file: PathBuf,
+    /// Plates (1-based) for the net COP [default: all].
+    #[arg(long, value_delimiter = ',')]
+    pub plates: Vec<usize>,
+    /// Vertical load (N) below which a plate's COP is undefined (NaN) and left out of the net COP.
+    #[arg(long, default_value_t = 20.0)]
+    pub min_fz_n: f64,
+    /// Baseline (FORCE_PLATFORM:ZERO) handling.
+    #[arg(long, value_enum, default_value_t = ZeroArg::AsSpecified)]
+    pub zero: ZeroArg,
+    /// Output CSV (time_s, per plate fx_n,fy_n,fz_n,cop_x_m,cop_y_m, then net_cop_x_m,net_cop_y_m).
+    #[arg(short, long)]
+    pub output: PathBuf,
+}
+
+/// Output formats of `comzmp convert`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ConvertTo {
+    /// Points (m) at the point rate.
+    Csv,
+    /// OpenSim marker file (mm).
+    Trc,
+    /// OpenSim ground reactions of every plate (N, m, N m) at the analog rate.
+    Mot,
+    /// C3D, Intel float.
+    C3d,
+}
+
+/// Arguments of `comzmp convert`.
+#[derive(Debug, Args)]
+pub struct ConvertArgs {
+    /// The C3D file.
+    pub file: PathBuf,
+    /// Output format.
+    #[arg(long, value_enum)]
+    pub to: ConvertTo,
+    /// Output file (written atomically; never over the input).
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Vertical load (N) below which a plate's COP is undefined (for --to mot).
+    #[arg(long, default_value_t = 20.0)]
+    pub min_fz_n: f64,
+}
+
+fn load(path: &Path) -> Result<C3d> {
+    Ok(C3d::from_path(path)?)
+}
+
+fn num(v: f64) -> String {
+    if v.is_finite() {
+        format!("{v}")
+    } else {
+        "NaN".into()
+    }
+}
+
+pub fn inspect(a: &InspectArgs) -> Result<()> {
+    let c = load(&a.file)?;
+    let name = a.file.display().to_string();
+    let mut o = String::new();
+    writeln!(o, "file          {name}")?;
+    writeln!(
+        o,
+        "format        {}, {} storage",
+        c.processor.label(),
+        if c.float_storage { "float" } else { "integer" }
+    )?;
+    writeln!(
+        o,
+        "points        {} at {} Hz, {} frames ({:.3} s), first frame {}, units {:?} (read as m)",
+        c.points.info.len(),
+        c.points.rate_hz,
+        c.points.n_frames(),
+        c.duration_s(),
+        c.first_frame,
+        c.points.source_unit
+    )?;
+    if !c.points.info.is_empty() {
+        let labels: Vec<&str> = c.points.info.iter().map(|p| p.label.as_str()).collect();
+        writeln!(o, "  labels      {}", labels.join(", "))?;
+    }
+    writeln!(
+        o,
+        "analog        {} channels at {} Hz ({} per frame), {} samples",
+        c.analog.channels.len(),
+        c.analog.rate_hz,
+        c.analog.samples_per_frame,
+        c.analog.n_samples()
+    )?;
+    let mut warnings = c.warnings.clone();
+    for (k, ch) in c.analog.channels.iter().enumerate() {
+        let vals = c.analog.channel(k);
+        let (lo, hi) = vals
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| {
+                (l.min(v), h.max(v))
+            });
+        writeln!(
+            o,
+            "  {:>3} {:<16} {:<8} -> {:<6} range {} .. {}",
+            k + 1,
+            ch.label,
+            format!("{:?}", ch.source_unit),
+            ch.si_unit,
+            num(lo),
+            num(hi)
+        )?;
+        if !ch.unit_known && !ch.source_unit.is_empty() {
+            warnings.push(format!(
+                "analog channel {} ({}) has unit {:?}, not converted",
+                k + 1,
+                ch.label,
+                ch.source_unit
+            ));
+        }
+    }
+    writeln!(o, "events        {}", c.events.len())?;
+    for e in &c.events {
+        writeln!(o, "  {:<8} {:<20} {:.4} s", e.context, e.label, e.time_s)?;
+    }
+    let np = plate_count(&c);
+    writeln!(o, "force plates  {np}")?;
+    if let Some((lo, hi)) = zero_window(&c, ZeroPolicy::AsSpecified) {
+        writeln!(
+            o,
+            "  baseline    FORCE_PLATFORM:ZERO: analog samples {lo}..{hi} are subtracted (cop --zero never to keep them)"
+        )?;
+    }
+    let opts = PlateOptions {
+        min_fz_n: a.min_fz_n,
+        zero: ZeroPolicy::AsSpecified,
+    };
+    for k in 1..=np {
+        let info = match plate_info(&c, k, &name) {
+            Ok(i) => i,
+            Err(e) => {
+                writeln!(o, "  plate {k}     cannot be used: {e}")?;
+                warnings.push(e.to_string());
+                continue;
+            }
+        };
+        let s = plate_signals(&c, &info, &opts);
+        let fz: Vec<f64> = s.force_n.iter().map(|f| f[2]).collect();
+        let max = fz.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let mean = fz.iter().sum::<f64>() / fz.len().max(1) as f64;
+        let loaded = s.cop_m.iter().filter(|c| c[0].is_finite()).count();
+        let share = 100.0 * loaded as f64 / s.cop_m.len().max(1) as f64;
+        let chans: Vec<String> = info.channels.iter().map(|c| (c + 1).to_string()).collect();
+        writeln!(
+            o,
+            "  plate {k}     TYPE {}, analog channels {}",
+            info.kind,
+            chans.join(",")
+        )?;
+        let corners: Vec<String> = info
+            .corners_m
+            .iter()
+            .map(|c| format!("({:.4}, {:.4}, {:.4})", c[0], c[1], c[2]))
+            .collect();
+        writeln!(o, "    corners   {} m (lab)", corners.join(" "))?;
+        writeln!(
+            o,
+            "    centre    ({:.4}, {:.4}, {:.4}) m; ORIGIN stored ({:.4}, {:.4}, {:.4}) m, used ({:.4}, {:.4}, {:.4}) m",
+            info.centre_m[0],
+            info.centre_m[1],
+            info.centre_m[2],
+            info.origin_stored_m[0],
+            info.origin_stored_m[1],
+            info.origin_stored_m[2],
+            info.origin_used_m[0],
+            info.origin_used_m[1],
+            info.origin_used_m[2]
+        )?;
+        writeln!(
+            o,
+            "    load      vertical reaction max {max:.1} N, mean {mean:.1} N; loaded (>= {} N) {loaded} of {} samples ({share:.1} %){}",
+            a.min_fz_n,
+            s.cop_m.len(),
+            if s.sign < 0.0 {
+                "; the file stores the action on the plate (sign reversed)"
+            } else {
+                ""
+            }
+        )?;
+        for n in &info.notes {
+            writeln!(o, "    note      {n}")?;
+            warnings.push(format!("plate {k}: {n}"));
+        }
+        if loaded == 0 {
+            warnings.push(format!(
+                "plate {k} is never loaded above {} N: its COP is undefined throughout (leave it out of --plates)",
+                a.min_fz_n
+            ));
+        }
+    }
+    if warnings.is_empty() {
+        writeln!(o, "warnings      none")?;
+    } else {
+        writeln!(o, "warnings      {}", warnings.len())?;
+        for w in &warnings {
+            writeln!(o, "  - {w}")?;
+        }
+    }
+    use std::io::Write;
+    std::io::stdout().lock().write_all(o.as_bytes())?;
+    Ok(())
+}
+
+fn signals_of(
+    c: &C3d,
+    name: &str,
+    plates: &[usize],
+    opts: &PlateOptions,
+) -> Result<Vec<(usize, PlateSignals)>> {
+    let list: Vec<usize> = if plates.is_empty() {
+        (1..=plate_count(c)).collect()
+    } else {
+        plates.to_vec()
+    };
+    if list.is_empty() {
+        bail!("{name}: the file describes no force platforms");
+    }
+    list.iter()
+        .map(|&k| {
+            let info = plate_info(c, k, name)?;
+            Ok((k, plate_signals(c, &info, opts)))
+        })
+        .collect()
+}
+
+pub fn cop(a: &CopArgs) -> Result<()> {
+    let c = load(&a.file)?;
+    let name = a.file.display().to_string();
+    let opts = PlateOptions {
+        min_fz_n: a.min_fz_n,
+        zero: a.zero.into(),
+    };
+    let sig = signals_of(&c, &name, &a.plates, &opts)?;
+    let refs: Vec<&PlateSignals> = sig.iter().map(|(_, s)| s).collect();
+    let net = net_cop(&refs);
+    let rate = c.analog.rate_hz;
+    let mut out = String::with_capacity(net.len() * 64 * (sig.len() + 1));
+    out.push_str("time_s");
+    for (k, _) in &sig {
+        write!(
+            out,
+            ",p{k}_fx_n,p{k}_fy_n,p{k}_fz_n,p{k}_cop_x_m,p{k}_cop_y_m"
+        )?;
+    }
+    out.push_str(",net_cop_x_m,net_cop_y_m\n");
+    for (i, n) in net.iter().enumerate() {
+        out.push_str(&num(i as f64 / rate));
+        for (_, s) in &sig {
+            let f = s.force_n[i];
+            let p = s.cop_m[i];
+            write!(
+                out,
+                ",{},{},{},{},{}",
+                num(f[0]),
+                num(f[1]),
+                num(f[2]),
+                num(p[0]),
+                num(p[1])
+            )?;
+        }
+        writeln!(out, ",{},{}", num(n[0]), num(n[1]))?;
+    }
+    write_atomic(&a.output, out.as_bytes(), &[a.file.as_path()])?;
+    Ok(())
+}
+
+pub fn convert(a: &ConvertArgs) -> Result<()> {
+    let c = load(&a.file)?;
+    let name = a.file.display().to_string();
+    let bytes = match a.to {
+        ConvertTo::Csv => points_csv(&c)?.into_bytes(),
+        ConvertTo::Trc => trc(&c, &a.file)?.into_bytes(),
+        ConvertTo::Mot => mot(&c, &name, a.min_fz_n)?.into_bytes(),
+        ConvertTo::C3d => to_c3d(&c, &name)?,
+    };
+    write_atomic(&a.output, &bytes, &[a.file.as_path()])
+        .with_context(|| format!("converting {name}"))?;
+    Ok(())
+}
+
+fn points_csv(c: &C3d) -> Result<String> {
+    let mut o = String::from("time_s");
+    for p in &c.points.info {
+        write!(o, ",{0}_x_m,{0}_y_m,{0}_z_m", p.label.replace(',', "_"))?;
+    }
+    o.push('\n');
+    let np = c.points.info.len();
+    for f in 0..c.points.n_frames() {
+        o.push_str(&num(f as f64 / c.points.rate_hz));
+        for q in &c.points.positions_m[f * np..(f + 1) * np] {
+            write!(o, ",{},{},{}", num(q[0]), num(q[1]), num(q[2]))?;
+        }
+        o.push('\n');
+    }
+    Ok(o)
+}
+
+fn trc(c: &C3d, path: &Path) -> Result<String> {
+    let np = c.points.info.len();
+    let nf = c.points.n_frames();
+    let file = path
+        .file_name()
+        .map(|f| f.to_string_lossy().to_string())
+        .unwrap_or_default();
+    let mut o = String::new();
+    writeln!(o, "PathFileType\t4\t(X/Y/Z)\t{file}")?;
+    writeln!(
+        o,
+        "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrigNumFrames"
+    )?;
+    writeln!(
+        o,
+        "{r}\t{r}\t{nf}\t{np}\tmm\t{r}\t{}\t{nf}",
+        c.first_frame,
+        r = c.points.rate_hz
+    )?;
+    o.push_str("Frame#\tTime");
+    for p in &c.points.info {
+        write!(o, "\t{}\t\t", p.label)?;
+    }
+    o.push_str("\n\t");
+    for k in 1..=np {
+        write!(o, "\tX{k}\tY{k}\tZ{k}")?;
+    }
+    o.push_str("\n\n");
+    for f in 0..nf {
+        write!(o, "{}\t{}", f + 1, f as f64 / c.points.rate_hz)?;
+        for q in &c.points.positions_m[f * np..(f + 1) * np] {
+            if q[0].is_finite() {
+                write!(o, "\t{}\t{}\t{}", q[0] * 1e3, q[1] * 1e3, q[2] * 1e3)?;
+            } else {
+                o.push_str("\t\t\t");
+            }
+        }
+        o.push('\n');
+    }
+    Ok(o)
+}
+
+fn mot(c: &C3d, name: &str, min_fz_n: f64) -> Result<String> {
+    let opts = PlateOptions {
+        min_fz_n,
+        zero: ZeroPolicy::AsSpecified,
+    };
+    let sig = signals_of(c, name, &[], &opts)?;
+    let n = sig.first().map(|s| s.1.force_n.len()).unwrap_or(0);
+    let mut o = String::new();
+    writeln!(
+        o,
+        "{name}\nversion=1\nnRows={n}\nnColumns={}\ninDegrees=yes\nendheader",
+        1 + 9 * sig.len()
+    )?;
+    o.push_str("time");
+    for (k, _) in &sig {
+        write!(
+            o,
+            "\tground_force_{k}_vx\tground_force_{k}_vy\tground_force_{k}_vz\tground_force_{k}_px\tground_force_{k}_py\tground_force_{k}_pz\tground_torque_{k}_x\tground_torque_{k}_y\tground_torque_{k}_z"
+        )?;
+    }
+    o.push('\n');
+    for i in 0..n {
+        o.push_str(&num(i as f64 / c.analog.rate_hz));
+        for (_, s) in &sig {
+            let f = s.force_n[i];
+            let p = s.cop_m[i];
+            // OpenSim wants a point of application; where the plate is unloaded, zero force at 0.
+            let (p, t) = if p[0].is_finite() {
+                (p, s.free_moment_n_m[i])
+            } else {
+                ([0.0; 3], 0.0)
+            };
+            write!(
+                o,
+                "\t{}\t{}\t{}\t{}\t{}\t{}\t0\t0\t{}",
+                num(f[0]),
+                num(f[1]),
+                num(f[2]),
+                num(p[0]),
+                num(p[1]),
+                num(p[2]),
+                num(t)
+            )?;
+        }
+        o.push('\n');
+    }
+    Ok(o)
+}
+
+fn to_c3d(c: &C3d, name: &str) -> Result<Vec<u8>> {
+    Ok(C3dWriter::from_c3d(c, name)?.to_bytes()?)
+}

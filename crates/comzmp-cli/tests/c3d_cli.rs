@@ -1,0 +1,174 @@
+//! CLI tests of inspect, cop and convert on a C3D file written in a temporary folder.
+
+use comzmp_io::c3d::{C3dWriter, WriteAnalog, WritePlate};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn comzmp(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_comzmp"))
+        .args(args)
+        .output()
+        .expect("run comzmp")
+}
+
+/// A standing subject on one TYPE 2 plate (z down, corners in the lab): 700 N with the COP at
+/// (0.30, 0.20) m in the lab, which needs Mx, My at the transducer for ORIGIN (0, 0, -0.04) m.
+fn write_trial(dir: &Path) -> PathBuf {
+    let frames = 10;
+    let spf = 10;
+    let n = frames * spf;
+    // Plate frame: x along lab x, y along -lab y, z down (corners +x+y, -x+y, -x-y, +x-y of the plate).
+    let corners = [
+        [0.5, 0.0, 0.0],
+        [0.0, 0.0, 0.0],
+        [0.0, 0.6, 0.0],
+        [0.5, 0.6, 0.0],
+    ];
+    // Centre (0.25, 0.3). COP (0.30, 0.20) in the lab is (0.05, 0.10) in the plate frame.
+    // Plate stores the reaction in the plate frame: Fz = -700 (up is -z).
+    let (fz, cx, cy, oz) = (-700.0, 0.05, 0.10, -0.04);
+    // COP = (-My_s/Fz, Mx_s/Fz) with M_s = M_o + F x r, r = (0, 0, oz), F = (0, 0, fz): F x r = 0.
+    let (mx, my) = (cy * fz, -cx * fz);
+    let ch = |label: &str, unit: &str, v: f64| WriteAnalog {
+        label: label.into(),
+        description: String::new(),
+        unit: unit.into(),
+        values: vec![v; n],
+    };
+    let w = C3dWriter {
+        point_rate_hz: 100.0,
+        points: vec![("CentreOfMass".into(), String::new())],
+        positions_m: (0..frames)
+            .map(|f| [0.3, 0.2 + 0.001 * f as f64, 1.0])
+            .collect(),
+        n_frames: frames,
+        analog_per_frame: spf,
+        analog: vec![
+            ch("Fx", "N", 0.0),
+            ch("Fy", "N", 0.0),
+            ch("Fz", "N", fz),
+            ch("Mx", "Nmm", mx * 1e3),
+            ch("My", "Nmm", my * 1e3),
+            ch("Mz", "Nmm", 0.0),
+        ],
+        plates: vec![WritePlate {
+            kind: 2,
+            corners_m: corners,
+            origin_m: [0.0, 0.0, oz],
+            channels: vec![1, 2, 3, 4, 5, 6],
+            cal_matrix: None,
+            cop_poly: None,
+        }],
+        events: vec![],
+        software: String::new(),
+        zero_frames: [0, 0],
+    };
+    let p = dir.join("trial.c3d");
+    std::fs::write(&p, w.to_bytes().expect("bytes")).expect("write");
+    p
+}
+
+#[test]
+fn inspect_cop_and_convert() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let trial = write_trial(dir.path());
+    let t = trial.display().to_string();
+    let out = comzmp(&["inspect", &t]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("force plates  1") && text.contains("TYPE 2"),
+        "{text}"
+    );
+    assert!(text.contains("max 700.0 N"), "{text}");
+
+    let cop = dir.path().join("cop.csv");
+    let out = comzmp(&["cop", &t, "--plates", "1", "-o", &cop.display().to_string()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let csv = std::fs::read_to_string(&cop).expect("cop");
+    let mut lines = csv.lines();
+    assert_eq!(
+        lines.next(),
+        Some("time_s,p1_fx_n,p1_fy_n,p1_fz_n,p1_cop_x_m,p1_cop_y_m,net_cop_x_m,net_cop_y_m")
+    );
+    let row: Vec<f64> = lines
+        .next()
+        .expect("row")
+        .split(',')
+        .map(|v| v.parse().expect("num"))
+        .collect();
+    assert!((row[3] - 700.0).abs() < 1e-3, "{row:?}");
+    assert!(
+        (row[4] - 0.30).abs() < 1e-6 && (row[5] - 0.20).abs() < 1e-6,
+        "{row:?}"
+    );
+    assert!(
+        (row[6] - 0.30).abs() < 1e-6 && (row[7] - 0.20).abs() < 1e-6,
+        "{row:?}"
+    );
+    assert_eq!(csv.lines().count(), 101);
+
+    for (to, check) in [
+        ("csv", "CentreOfMass_x_m"),
+        ("trc", "PathFileType"),
+        ("mot", "ground_force_1_vz"),
+        ("c3d", ""),
+    ] {
+        let o = dir.path().join(format!("out.{to}"));
+        let out = comzmp(&["convert", &t, "--to", to, "-o", &o.display().to_string()]);
+        assert!(
+            out.status.success(),
+            "{to}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let bytes = std::fs::read(&o).expect("output");
+        assert!(String::from_utf8_lossy(&bytes).contains(check), "{to}");
+    }
+    // The converted C3D gives the same COP.
+    let cop2 = dir.path().join("cop2.csv");
+    let conv = dir.path().join("out.c3d").display().to_string();
+    assert!(
+        comzmp(&["cop", &conv, "-o", &cop2.display().to_string()])
+            .status
+            .success()
+    );
+    assert_eq!(std::fs::read_to_string(&cop2).expect("cop2"), csv);
+    // Never over the input.
+    let out = comzmp(&["convert", &t, "--to", "c3d", "-o", &t]);
+    assert_eq!(out.status.code(), Some(2));
+}
+
+#[test]
+fn malformed_c3d_is_a_clear_error() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let trial = write_trial(dir.path());
+    let bytes = std::fs::read(&trial).expect("read");
+    let cut = dir.path().join("cut.c3d");
+    std::fs::write(&cut, &bytes[..bytes.len() - 1024]).expect("write");
+    let c = cut.display().to_string();
+    let out = comzmp(&["inspect", &c]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("cut.c3d") && err.contains("truncated"),
+        "{err}"
+    );
+    let out = comzmp(&[
+        "cop",
+        &trial.display().to_string(),
+        "--plates",
+        "3",
+        "-o",
+        "x.csv",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no force platform 3"));
+}
