@@ -217,69 +217,49 @@ pub fn read_c3d(bytes: &[u8], path: &str) -> Result<C3d, C3dError> {
         });
     }
 
-    // Decode the frames.
+    // Decode the frames: first every stored number to f32 in one tight loop per processor (no branch
+    // per value), then scale.
+    let raw: Vec<f32> = decode_all(processor, data, float_storage);
+    // UNSIGNED integer analog samples were decoded as signed: add 2^16 to negative ones.
+    let wrap = if unsigned && !float_storage {
+        65536.0
+    } else {
+        0.0
+    };
+    let per_frame_values = per_frame / value_bytes.max(1);
     let mut positions = Vec::with_capacity(n_frames * n_points);
     let mut residuals = Vec::with_capacity(n_frames * n_points);
     let mut values = Vec::with_capacity(n_frames * spf * n_channels);
-    if per_frame > 0 {
+    if per_frame_values > 0 {
         let pscale = if float_storage {
             to_m
         } else {
             scale_abs * to_m
         };
         let rscale = scale_abs * to_m;
-        for frame in data.chunks_exact(per_frame) {
-            let (pts, ana) = frame.split_at(n_points * 4 * value_bytes);
-            if float_storage {
-                for q in pts.chunks_exact(16) {
-                    let f = |k: usize| processor.f32([q[k], q[k + 1], q[k + 2], q[k + 3]]);
-                    let r = f(12);
-                    if r < 0.0 {
-                        positions.push([f64::NAN; 3]);
-                        residuals.push(-1.0);
-                    } else {
-                        positions.push([
-                            f(0) as f64 * pscale,
-                            f(4) as f64 * pscale,
-                            f(8) as f64 * pscale,
-                        ]);
-                        residuals.push(((r as i32) & 0xff) as f64 * rscale);
-                    }
+        for frame in raw.chunks_exact(per_frame_values) {
+            let (pts, ana) = frame.split_at(n_points * 4);
+            for q in pts.chunks_exact(4) {
+                // The residual word: negative marks an invalid point; its low byte is the residual.
+                let r = q[3];
+                if r < 0.0 {
+                    positions.push([f64::NAN; 3]);
+                    residuals.push(-1.0);
+                } else {
+                    positions.push([
+                        q[0] as f64 * pscale,
+                        q[1] as f64 * pscale,
+                        q[2] as f64 * pscale,
+                    ]);
+                    residuals.push(((r as i32) & 0xff) as f64 * rscale);
                 }
-                if n_channels > 0 {
-                    for sample in ana.chunks_exact(4 * n_channels) {
-                        for (c, v) in sample.chunks_exact(4).enumerate() {
-                            let raw = processor.f32([v[0], v[1], v[2], v[3]]) as f64;
-                            values.push((raw - offset[c]) * factor[c]);
-                        }
-                    }
-                }
-            } else {
-                for q in pts.chunks_exact(8) {
-                    let i = |k: usize| processor.i16([q[k], q[k + 1]]);
-                    let r = i(6);
-                    if r < 0 {
-                        positions.push([f64::NAN; 3]);
-                        residuals.push(-1.0);
-                    } else {
-                        positions.push([
-                            i(0) as f64 * pscale,
-                            i(2) as f64 * pscale,
-                            i(4) as f64 * pscale,
-                        ]);
-                        residuals.push((r & 0xff) as f64 * rscale);
-                    }
-                }
-                if n_channels > 0 {
-                    for sample in ana.chunks_exact(2 * n_channels) {
-                        for (c, v) in sample.chunks_exact(2).enumerate() {
-                            let raw = if unsigned {
-                                processor.u16([v[0], v[1]]) as f64
-                            } else {
-                                processor.i16([v[0], v[1]]) as f64
-                            };
-                            values.push((raw - offset[c]) * factor[c]);
-                        }
+            }
+            if n_channels > 0 {
+                for sample in ana.chunks_exact(n_channels) {
+                    for ((v, o), f) in sample.iter().zip(&offset).zip(&factor) {
+                        let x = *v as f64;
+                        let x = if x < 0.0 { x + wrap } else { x };
+                        values.push((x - o) * f);
                     }
                 }
             }
@@ -338,4 +318,33 @@ fn read_events(prm: &Parameters) -> Vec<Event> {
             })
         })
         .collect()
+}
+
+/// Every stored number of the data section as f32: floats decoded, 16-bit integers converted
+/// exactly as signed (the caller re-wraps UNSIGNED analog samples).
+fn decode_all(p: Processor, data: &[u8], float_storage: bool) -> Vec<f32> {
+    if float_storage {
+        let it = data.chunks_exact(4);
+        match p {
+            Processor::Intel => it
+                .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+                .collect(),
+            Processor::Mips => it
+                .map(|c| f32::from_be_bytes([c[0], c[1], c[2], c[3]]))
+                .collect(),
+            Processor::Dec => it
+                .map(|c| f32::from_le_bytes([c[2], c[3], c[0], c[1]]) / 4.0)
+                .collect(),
+        }
+    } else {
+        let it = data.chunks_exact(2);
+        match p {
+            Processor::Mips => it
+                .map(|c| i16::from_be_bytes([c[0], c[1]]) as f32)
+                .collect(),
+            _ => it
+                .map(|c| i16::from_le_bytes([c[0], c[1]]) as f32)
+                .collect(),
+        }
+    }
 }

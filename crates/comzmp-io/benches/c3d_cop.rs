@@ -1,0 +1,98 @@
+//! Reading a C3D file and computing the net COP of its plates, in MB of file per second (one core).
+//! Uses the real recordings in ../shared/data when present (PiG_Calibration-FlatFoot-Hole: Intel
+//! float, 1.45 MB; FunctionalStatic: DEC float, 2.1 MB) and a synthetic 10 MB file always.
+#![allow(missing_docs)]
+
+use comzmp_io::c3d::{C3dWriter, WriteAnalog, WritePlate, read_c3d};
+use comzmp_io::forceplate::{PlateOptions, net_cop, plate_count, plate_info, plate_signals};
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use std::path::PathBuf;
+
+fn read_and_cop(bytes: &[u8]) -> usize {
+    let c = read_c3d(bytes, "bench.c3d").expect("read");
+    let sig: Vec<_> = (1..=plate_count(&c))
+        .filter_map(|k| plate_info(&c, k, "bench.c3d").ok())
+        .map(|i| plate_signals(&c, &i, &PlateOptions::default()))
+        .collect();
+    let refs: Vec<_> = sig.iter().collect();
+    net_cop(&refs).len()
+}
+
+fn synthetic() -> Vec<u8> {
+    // 60 s of standing: 40 markers at 100 Hz, 2 plates + 6 spare channels at 1000 Hz.
+    let frames = 6000;
+    let spf = 10;
+    let n = frames * spf;
+    let ch = |i: usize| WriteAnalog {
+        label: format!("A{i}"),
+        description: String::new(),
+        unit: if i % 6 >= 3 { "Nmm".into() } else { "N".into() },
+        values: (0..n)
+            .map(|s| {
+                if i % 6 == 2 {
+                    -350.0 + (s % 7) as f64
+                } else {
+                    (s % 13) as f64
+                }
+            })
+            .collect(),
+    };
+    C3dWriter {
+        point_rate_hz: 100.0,
+        points: (0..40).map(|k| (format!("M{k}"), String::new())).collect(),
+        positions_m: (0..40 * frames)
+            .map(|k| [0.001 * (k % 97) as f64, 0.2, 0.9])
+            .collect(),
+        n_frames: frames,
+        analog_per_frame: spf,
+        analog: (0..18).map(ch).collect(),
+        plates: (0..2)
+            .map(|p| WritePlate {
+                kind: 2,
+                corners_m: [
+                    [0.5 + 0.5 * p as f64, 0.6, 0.0],
+                    [0.5 * p as f64, 0.6, 0.0],
+                    [0.5 * p as f64, 0.0, 0.0],
+                    [0.5 + 0.5 * p as f64, 0.0, 0.0],
+                ],
+                origin_m: [0.0, 0.0, -0.04],
+                channels: (1 + 6 * p..=6 + 6 * p).collect(),
+                cal_matrix: None,
+                cop_poly: None,
+            })
+            .collect(),
+        events: vec![],
+        software: String::new(),
+        zero_frames: [0, 0],
+    }
+    .to_bytes()
+    .expect("bytes")
+}
+
+fn bench(c: &mut Criterion) {
+    let mut files: Vec<(String, Vec<u8>)> = vec![("synthetic_60s_10MB".into(), synthetic())];
+    let data = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/c3d/btk");
+    for name in ["PiG_Calibration-FlatFoot-Hole.c3d", "FunctionalStatic.c3d"] {
+        if let Ok(b) = std::fs::read(data.join(name)) {
+            files.push((name.into(), b));
+        }
+    }
+    let mut g = c.benchmark_group("c3d_read_net_cop");
+    for (name, bytes) in &files {
+        g.throughput(Throughput::Bytes(bytes.len() as u64));
+        g.bench_function(name.as_str(), |b| b.iter(|| read_and_cop(bytes)));
+        g.bench_function(format!("{name}/read_only"), |b| {
+            b.iter(|| {
+                read_c3d(bytes, "bench.c3d")
+                    .expect("read")
+                    .analog
+                    .values
+                    .len()
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
