@@ -104,18 +104,31 @@ pub fn parse_range(s: &str, flag: &str) -> Result<(f64, f64)> {
     Ok((a, b))
 }
 
-/// The box from optional `--x-range`/`--xd-range`, falling back to `default`.
-pub fn phase_box(x: Option<&str>, xd: Option<&str>, default: PhaseBox) -> Result<PhaseBox> {
-    Ok(PhaseBox {
-        x: match x {
-            Some(s) => parse_range(s, "--x-range")?,
-            None => default.x,
-        },
-        xd: match xd {
-            Some(s) => parse_range(s, "--xd-range")?,
-            None => default.xd,
-        },
-    })
+/// The phase-plane box of `region` and `portrait`.
+#[derive(Debug, Args, Clone)]
+pub struct BoxArgs {
+    /// x range (m) [default: support centre ± 3 half-widths].
+    #[arg(long, value_name = "A,B", allow_hyphen_values = true)]
+    pub x_range: Option<String>,
+    /// ẋ range (m/s) [default: ± 4 ω (half-width)].
+    #[arg(long, value_name = "A,B", allow_hyphen_values = true)]
+    pub xd_range: Option<String>,
+}
+
+impl BoxArgs {
+    /// The box from `--x-range`/`--xd-range`, each falling back to `default`.
+    pub fn phase_box(&self, default: PhaseBox) -> Result<PhaseBox> {
+        Ok(PhaseBox {
+            x: match &self.x_range {
+                Some(s) => parse_range(s, "--x-range")?,
+                None => default.x,
+            },
+            xd: match &self.xd_range {
+                Some(s) => parse_range(s, "--xd-range")?,
+                None => default.xd,
+            },
+        })
+    }
 }
 
 /// Parse one real or complex number: "0.5", "-0.2", "0.76+0.67i", "0.76-0.67i", "0.67i".

@@ -1,6 +1,6 @@
 //! `comzmp portrait`: a phase portrait as SVG or PNG.
 
-use crate::params::{LoopArgs, phase_box};
+use crate::params::{BoxArgs, LoopArgs};
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use comzmp_core::region::{StableRegion, default_box};
@@ -29,12 +29,9 @@ pub struct PortraitArgs {
     /// Measured loci to overlay: CSV with header x,xd and optional label and trial columns.
     #[arg(long, value_name = "FILE.csv")]
     pub loci: Option<PathBuf>,
-    /// Plotted x range (m) [default: support centre ± 3 half-widths].
-    #[arg(long, value_name = "A,B", allow_hyphen_values = true)]
-    pub x_range: Option<String>,
-    /// Plotted ẋ range (m/s) [default: ± 4 ω (half-width)].
-    #[arg(long, value_name = "A,B", allow_hyphen_values = true)]
-    pub xd_range: Option<String>,
+    /// The plotted box.
+    #[command(flatten)]
+    pub bounds: BoxArgs,
     /// Title line above the parameters.
     #[arg(long)]
     pub title: Option<String>,
@@ -70,11 +67,7 @@ fn format_of(path: &Path) -> Result<Format> {
 pub fn run(a: &PortraitArgs) -> Result<()> {
     let format = format_of(&a.output)?;
     let cl = a.params.closed_loop()?;
-    let bx = phase_box(
-        a.x_range.as_deref(),
-        a.xd_range.as_deref(),
-        default_box(&cl),
-    )?;
+    let bx = a.bounds.phase_box(default_box(&cl))?;
     let region = StableRegion::new(&cl, bx)?;
     let loci = match &a.loci {
         Some(p) => {

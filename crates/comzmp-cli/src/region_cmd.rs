@@ -1,6 +1,6 @@
 //! `comzmp region`: the exact stable region of a controller, or the classification of states.
 
-use crate::params::{LoopArgs, phase_box};
+use crate::params::{BoxArgs, LoopArgs};
 use anyhow::{Context, Result};
 use clap::Args;
 use comzmp_core::geometry::Point;
@@ -32,12 +32,8 @@ pub struct RegionArgs {
     /// x,xd,stable rows in input order.
     #[arg(long, value_name = "STATES.csv", conflicts_with = "json")]
     pub classify: Option<PathBuf>,
-    /// x range (m) of the box for the share and the polylines [default: support centre ± 3 half-widths].
-    #[arg(long, value_name = "A,B", allow_hyphen_values = true)]
-    pub x_range: Option<String>,
-    /// ẋ range (m/s) of the box [default: ± 4 ω (half-width)].
-    #[arg(long, value_name = "A,B", allow_hyphen_values = true)]
-    pub xd_range: Option<String>,
+    #[command(flatten)]
+    pub bounds: BoxArgs,
     /// Scan lines for the area integration.
     #[arg(long, default_value_t = 2000, value_parser = clap::value_parser!(u32).range(10..=1_000_000))]
     pub rows: u32,
@@ -48,11 +44,7 @@ pub fn run(a: &RegionArgs) -> Result<()> {
     if let Some(path) = &a.classify {
         return classify(&cl, path);
     }
-    let bx = phase_box(
-        a.x_range.as_deref(),
-        a.xd_range.as_deref(),
-        default_box(&cl),
-    )?;
+    let bx = a.bounds.phase_box(default_box(&cl))?;
     let region = StableRegion::new(&cl, bx)?;
     let share = region.area_share(&bx, a.rows as usize);
     let g = cl.gains();
