@@ -71,8 +71,8 @@ impl Parameter {
 /// All parameters of a file, in file order.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Parameters {
-    /// Groups: (id, name, description).
-    pub groups: Vec<(i8, String, String)>,
+    /// Groups: (id, name, description); ids are 1 to 128.
+    pub groups: Vec<(u8, String, String)>,
     /// Parameters.
     pub list: Vec<Parameter>,
 }
@@ -124,8 +124,8 @@ impl Parameters {
 /// Parse the parameter records from `bytes` (the section after its 4-byte header). Returns the
 /// parameters and any warnings; errors only on records that cannot be delimited.
 pub(crate) fn parse(bytes: &[u8], proc: Processor) -> Result<(Parameters, Vec<String>), String> {
-    let mut groups: Vec<(i8, String, String)> = Vec::new();
-    let mut raw: Vec<(i8, Parameter)> = Vec::new();
+    let mut groups: Vec<(u8, String, String)> = Vec::new();
+    let mut raw: Vec<(u8, Parameter)> = Vec::new();
     let mut warnings = Vec::new();
     let mut p = 0usize;
     let get = |at: usize, n: usize| -> Result<&[u8], String> {
@@ -155,7 +155,8 @@ pub(crate) fn parse(bytes: &[u8], proc: Processor) -> Result<(Parameters, Vec<St
             let desc = String::from_utf8_lossy(get(q + 1, dl).unwrap_or(&[]))
                 .trim()
                 .to_string();
-            groups.push((-id, name, desc));
+            // A group's id is stored negated; -128 has no i8 negation, so take the magnitude.
+            groups.push((id.unsigned_abs(), name, desc));
         } else if id > 0 {
             let head = get(q, 2)?;
             let ty = head[0] as i8;
@@ -199,7 +200,7 @@ pub(crate) fn parse(bytes: &[u8], proc: Processor) -> Result<(Parameters, Vec<St
                 .trim()
                 .to_string();
             raw.push((
-                id,
+                id.unsigned_abs(),
                 Parameter {
                     group: String::new(),
                     name,
