@@ -8,6 +8,9 @@ use comzmp_io::forceplate::{
     PlateOptions, PlateSignals, ZeroPolicy, net_cop, plate_count, plate_info, plate_signals,
     zero_window,
 };
+use comzmp_io::table::{
+    Table, TextSpec, ground_reactions, net_cop_of, read_storage, read_text, read_trc,
+};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -72,6 +75,20 @@ pub struct CopArgs {
     /// Output CSV (time_s, per plate fx_n,fy_n,fz_n,cop_x_m,cop_y_m, then net_cop_x_m,net_cop_y_m).
     #[arg(short, long)]
     pub output: PathBuf,
+    /// Vertical axis of an OpenSim .mot file's ground reactions (OpenSim's is y).
+    #[arg(long, value_enum, default_value_t = Axis::Y)]
+    pub vertical: Axis,
+}
+
+/// A lab axis.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Axis {
+    /// x
+    X,
+    /// y
+    Y,
+    /// z
+    Z,
 }
 
 /// Output formats of `comzmp convert`.
@@ -107,6 +124,187 @@ fn load(path: &Path) -> Result<C3d> {
     Ok(C3d::from_path(path)?)
 }
 
+/// The kinds of input file, by extension.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Kind {
+    C3d,
+    Trc,
+    Storage,
+    Text,
+}
+
+fn kind_of(path: &Path) -> Kind {
+    match path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+        .as_deref()
+    {
+        Some("c3d") => Kind::C3d,
+        Some("trc") => Kind::Trc,
+        Some("mot") | Some("sto") => Kind::Storage,
+        _ => Kind::Text,
+    }
+}
+
+/// Read a table file (.trc, .mot, .sto or delimited text).
+fn load_table(path: &Path, kind: Kind) -> Result<Table> {
+    let name = path.display().to_string();
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("{name}: cannot read; check the path"))?;
+    Ok(match kind {
+        Kind::Trc => read_trc(&text, &name)?,
+        Kind::Storage => read_storage(&text, &name)?,
+        _ => read_text(&text, &name, &TextSpec::default())?,
+    })
+}
+
+fn inspect_table(path: &Path, kind: Kind) -> Result<()> {
+    let t = load_table(path, kind)?;
+    let mut o = String::new();
+    writeln!(o, "file          {}", path.display())?;
+    let format = match kind {
+        Kind::Trc => "OpenSim markers (.trc)",
+        Kind::Storage => "OpenSim storage (.sto/.mot)",
+        _ => "delimited text",
+    };
+    writeln!(o, "format        {format}")?;
+    let (t0, t1) = (
+        t.time_s.first().copied().unwrap_or(f64::NAN),
+        t.time_s.last().copied().unwrap_or(f64::NAN),
+    );
+    writeln!(
+        o,
+        "rows          {} from {} s to {} s, rate {}",
+        t.time_s.len(),
+        num(t0),
+        num(t1),
+        t.rate_hz()
+            .map(|r| format!("{r:.3} Hz"))
+            .unwrap_or_else(|| "unknown".into())
+    )?;
+    for (k, v) in &t.header {
+        writeln!(o, "  header      {k} = {v}")?;
+    }
+    writeln!(o, "columns       {}", t.columns.len())?;
+    let mut warnings = Vec::new();
+    for c in &t.columns {
+        let (lo, hi) = c
+            .values
+            .iter()
+            .filter(|v| v.is_finite())
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| {
+                (l.min(v), h.max(v))
+            });
+        let missing = c.values.iter().filter(|v| !v.is_finite()).count();
+        writeln!(
+            o,
+            "  {:<28} {:>8} -> {:<8} range {} .. {}{}",
+            c.name,
+            format!("{:?}", c.source_unit),
+            c.unit,
+            num(lo),
+            num(hi),
+            if missing > 0 {
+                format!(", {missing} missing")
+            } else {
+                String::new()
+            }
+        )?;
+        if c.source_unit.is_empty() && kind == Kind::Text {
+            warnings.push(format!("column {} has no unit in the header: read as is (give units in the session manifest)", c.name));
+        }
+    }
+    if kind == Kind::Storage {
+        for g in ground_reactions(&t) {
+            writeln!(
+                o,
+                "ground force  {}v*, point {}p* (net COP with `comzmp cop FILE --vertical y`)",
+                g.prefix, g.prefix
+            )?;
+        }
+    }
+    if warnings.is_empty() {
+        writeln!(o, "warnings      none")?;
+    } else {
+        writeln!(o, "warnings      {}", warnings.len())?;
+        for w in &warnings {
+            writeln!(o, "  - {w}")?;
+        }
+    }
+    use std::io::Write;
+    std::io::stdout().lock().write_all(o.as_bytes())?;
+    Ok(())
+}
+
+/// A column name with its unit as a suffix: `COPx` in m gives `COPx_m`.
+fn with_unit(name: &str, unit: &str) -> String {
+    let u: String = unit
+        .chars()
+        .map(|c| match c {
+            ' ' => '_',
+            '/' => '_',
+            '^' => '\0',
+            c => c.to_ascii_lowercase(),
+        })
+        .filter(|&c| c != '\0')
+        .collect();
+    let n = name.replace([',', ' '], "_");
+    if u.is_empty() { n } else { format!("{n}_{u}") }
+}
+
+fn table_csv(t: &Table) -> Result<String> {
+    let mut o = String::from("time_s");
+    for c in &t.columns {
+        write!(o, ",{}", with_unit(&c.name, &c.unit))?;
+    }
+    o.push('\n');
+    for (i, time) in t.time_s.iter().enumerate() {
+        o.push_str(&num(*time));
+        for c in &t.columns {
+            write!(o, ",{}", num(c.values[i]))?;
+        }
+        o.push('\n');
+    }
+    Ok(o)
+}
+
+/// The points of a .trc table as a C3D file.
+fn trc_to_c3d(t: &Table, name: &str) -> Result<Vec<u8>> {
+    let rate = t
+        .header_value("DataRate")
+        .and_then(|v| v.parse::<f64>().ok())
+        .or_else(|| t.rate_hz())
+        .with_context(|| {
+            format!("{name}: no DataRate and fewer than two rows: the rate is unknown")
+        })?;
+    let markers: Vec<String> = t
+        .columns
+        .iter()
+        .step_by(3)
+        .map(|c| c.name.trim_end_matches("_x").to_string())
+        .collect();
+    let n = t.time_s.len();
+    let mut positions = Vec::with_capacity(n * markers.len());
+    for i in 0..n {
+        for m in 0..markers.len() {
+            positions.push([
+                t.columns[3 * m].values[i],
+                t.columns[3 * m + 1].values[i],
+                t.columns[3 * m + 2].values[i],
+            ]);
+        }
+    }
+    let w = C3dWriter {
+        point_rate_hz: rate,
+        points: markers.into_iter().map(|m| (m, String::new())).collect(),
+        positions_m: positions,
+        n_frames: n,
+        ..C3dWriter::default()
+    };
+    Ok(w.to_bytes()?)
+}
+
 fn num(v: f64) -> String {
     if v.is_finite() {
         format!("{v}")
@@ -116,6 +314,10 @@ fn num(v: f64) -> String {
 }
 
 pub fn inspect(a: &InspectArgs) -> Result<()> {
+    let kind = kind_of(&a.file);
+    if kind != Kind::C3d {
+        return inspect_table(&a.file, kind);
+    }
     let c = load(&a.file)?;
     let name = a.file.display().to_string();
     let mut o = String::new();
@@ -289,7 +491,88 @@ fn signals_of(
         .collect()
 }
 
+/// Net COP of the ground reactions of an OpenSim .mot file.
+fn cop_from_mot(a: &CopArgs) -> Result<()> {
+    let name = a.file.display().to_string();
+    let t = load_table(&a.file, Kind::Storage)?;
+    let all = ground_reactions(&t);
+    if all.is_empty() {
+        bail!(
+            "{name}: no ground reaction columns (names ending in force_vx, force_vy, force_vz, force_px, ...)"
+        );
+    }
+    let grf: Vec<_> = if a.plates.is_empty() {
+        all
+    } else {
+        a.plates
+            .iter()
+            .map(|&k| {
+                all.get(k.wrapping_sub(1)).cloned().with_context(|| {
+                    format!(
+                        "{name}: there is no ground reaction {k}; the file has {}",
+                        all.len()
+                    )
+                })
+            })
+            .collect::<Result<_>>()?
+    };
+    let v = match a.vertical {
+        Axis::X => 0,
+        Axis::Y => 1,
+        Axis::Z => 2,
+    };
+    let letters = ["x", "y", "z"];
+    let (ha, hb) = match v {
+        0 => (1, 2),
+        1 => (0, 2),
+        _ => (0, 1),
+    };
+    let net = net_cop_of(&t, &grf, v, a.min_fz_n);
+    let mut out = String::from("time_s");
+    for k in 1..=grf.len() {
+        write!(
+            out,
+            ",g{k}_fx_n,g{k}_fy_n,g{k}_fz_n,g{k}_cop_{}_m,g{k}_cop_{}_m",
+            letters[ha], letters[hb]
+        )?;
+    }
+    writeln!(out, ",net_cop_{}_m,net_cop_{}_m", letters[ha], letters[hb])?;
+    for (i, time) in t.time_s.iter().enumerate() {
+        out.push_str(&num(*time));
+        for g in &grf {
+            let f = |j: usize| t.columns[g.force[j]].values[i];
+            let p = |j: usize| t.columns[g.point[j]].values[i];
+            let loaded = f(v).abs() >= a.min_fz_n;
+            let (pa, pb) = if loaded {
+                (p(ha), p(hb))
+            } else {
+                (f64::NAN, f64::NAN)
+            };
+            write!(
+                out,
+                ",{},{},{},{},{}",
+                num(f(0)),
+                num(f(1)),
+                num(f(2)),
+                num(pa),
+                num(pb)
+            )?;
+        }
+        writeln!(out, ",{},{}", num(net[i][0]), num(net[i][1]))?;
+    }
+    write_atomic(&a.output, out.as_bytes(), &[a.file.as_path()])?;
+    Ok(())
+}
+
 pub fn cop(a: &CopArgs) -> Result<()> {
+    match kind_of(&a.file) {
+        Kind::C3d => {}
+        Kind::Storage => return cop_from_mot(a),
+        _ => bail!(
+            "{}: `cop` reads C3D files (force plates) and OpenSim .mot files (ground reactions)",
+            a.file.display()
+        ),
+    }
     let c = load(&a.file)?;
     let name = a.file.display().to_string();
     let opts = PlateOptions {
@@ -331,8 +614,22 @@ pub fn cop(a: &CopArgs) -> Result<()> {
 }
 
 pub fn convert(a: &ConvertArgs) -> Result<()> {
-    let c = load(&a.file)?;
     let name = a.file.display().to_string();
+    let kind = kind_of(&a.file);
+    if kind != Kind::C3d {
+        let t = load_table(&a.file, kind)?;
+        let bytes = match (kind, a.to) {
+            (_, ConvertTo::Csv) => table_csv(&t)?.into_bytes(),
+            (Kind::Trc, ConvertTo::C3d) => trc_to_c3d(&t, &name)?,
+            (_, to) => bail!(
+                "{name}: converting this kind of file to {to:?} is not supported; from .trc, .mot, .sto and text files comzmp writes csv (and c3d from .trc)"
+            ),
+        };
+        write_atomic(&a.output, &bytes, &[a.file.as_path()])
+            .with_context(|| format!("converting {name}"))?;
+        return Ok(());
+    }
+    let c = load(&a.file)?;
     let bytes = match a.to {
         ConvertTo::Csv => points_csv(&c)?.into_bytes(),
         ConvertTo::Trc => trc(&c, &a.file)?.into_bytes(),

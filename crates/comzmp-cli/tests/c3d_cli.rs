@@ -172,3 +172,105 @@ fn malformed_c3d_is_a_clear_error() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("no force platform 3"));
 }
+
+#[test]
+fn opensim_and_text_inputs() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let mot = dir.path().join("grf.mot");
+    std::fs::write(
+        &mot,
+        "grf\nversion=1\nnRows=2\nnColumns=7\ninDegrees=yes\nendheader\n\
+         time\tground_force_vx\tground_force_vy\tground_force_vz\tground_force_px\tground_force_py\tground_force_pz\n\
+         0\t1\t700\t2\t0.3\t0\t0.1\n0.01\t1\t5\t2\t0.4\t0\t0.2\n",
+    )
+    .expect("write");
+    let m = mot.display().to_string();
+    let out = comzmp(&["inspect", &m]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stdout).contains("ground force  ground_force_v*"));
+    let cop = dir.path().join("cop.csv");
+    let out = comzmp(&[
+        "cop",
+        &m,
+        "--vertical",
+        "y",
+        "-o",
+        &cop.display().to_string(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let csv = std::fs::read_to_string(&cop).expect("cop");
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(
+        lines[0],
+        "time_s,g1_fx_n,g1_fy_n,g1_fz_n,g1_cop_x_m,g1_cop_z_m,net_cop_x_m,net_cop_z_m"
+    );
+    assert_eq!(lines[1], "0,1,700,2,0.3,0.1,0.3,0.1");
+    // 5 N is below the 20 N threshold: no COP.
+    assert_eq!(lines[2], "0.01,1,5,2,NaN,NaN,NaN,NaN");
+
+    let trc = dir.path().join("m.trc");
+    std::fs::write(
+        &trc,
+        "PathFileType\t4\t(X/Y/Z)\tm.trc\nDataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrigNumFrames\n\
+         100\t100\t2\t1\tmm\t100\t1\t2\nFrame#\tTime\tCOM\t\t\n\t\tX1\tY1\tZ1\n\n1\t0\t10\t20\t1000\n2\t0.01\t11\t21\t1001\n",
+    )
+    .expect("write");
+    let c3d = dir.path().join("m.c3d");
+    let out = comzmp(&[
+        "convert",
+        &trc.display().to_string(),
+        "--to",
+        "c3d",
+        "-o",
+        &c3d.display().to_string(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let c = comzmp_io::c3d::C3d::from_path(&c3d).expect("read");
+    assert_eq!(c.points.info[0].label, "COM");
+    assert!((c.points.positions_m[1][0] - 0.011).abs() < 1e-9);
+
+    let txt = dir.path().join("q.txt");
+    std::fs::write(&txt, "Time[s]\tCOPx[cm]\n0.01\t-7.5\n0.02\t-7.4\n").expect("write");
+    let out_csv = dir.path().join("q.csv");
+    let out = comzmp(&[
+        "convert",
+        &txt.display().to_string(),
+        "--to",
+        "csv",
+        "-o",
+        &out_csv.display().to_string(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let got = std::fs::read_to_string(&out_csv).expect("csv");
+    let rows: Vec<&str> = got.lines().collect();
+    assert_eq!(rows[0], "time_s,COPx_m");
+    let last: Vec<f64> = rows[2]
+        .split(',')
+        .map(|v| v.parse().expect("num"))
+        .collect();
+    assert!(
+        (last[0] - 0.02).abs() < 1e-15 && (last[1] + 0.074).abs() < 1e-15,
+        "{got}"
+    );
+    let bad = dir.path().join("bad.txt");
+    std::fs::write(&bad, "Time,x\n0,1\n0.1,zz\n").expect("write");
+    let out = comzmp(&["inspect", &bad.display().to_string()]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("line 3"));
+}

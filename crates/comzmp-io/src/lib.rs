@@ -8,6 +8,8 @@
 //!   and the net COP of several plates.
 //! - [`phase_csv`]: phase-plane CSV files (`x,xd` states in m and m/s; loci with optional `label` and
 //!   `trial` columns), with errors that name the file, the line and the fix.
+//! - [`table`]: OpenSim `.sto`/`.mot` and `.trc` files and delimited text (CSV, TSV, white space) with
+//!   units in the header or given per column, converted to SI.
 //! - [`atomic`]: outputs written atomically (temporary file in the target folder, then rename), never
 //!   over an input.
 //!
@@ -18,3 +20,4 @@ pub mod atomic;
 pub mod c3d;
 pub mod forceplate;
 pub mod phase_csv;
+pub mod table;

@@ -382,3 +382,195 @@ fn every_sample_file_round_trips_through_the_writer() {
         );
     }
 }
+
+fn text(rel: &str) -> Option<String> {
+    data(rel).map(|p| std::fs::read_to_string(p).expect("read"))
+}
+
+fn close(a: f64, b: f64, tol: f64, what: &str) {
+    assert!((a - b).abs() <= tol, "{what}: {a} vs {b}");
+}
+
+#[test]
+fn opensim_mot_cop_columns_load_with_units_and_times() {
+    use comzmp_io::table::{ground_reactions, net_cop_of, read_storage};
+    let Some(s) = text("opensim/Gait2354_Simbody/subject01_walk1_grf.mot") else {
+        return;
+    };
+    let t = read_storage(&s, "grf.mot").expect("mot");
+    // Values read by hand from the file.
+    assert_eq!(t.time_s.len(), 1501);
+    close(t.time_s[0], 0.0, 0.0, "first time");
+    close(t.time_s[1], 0.0017, 1e-12, "second time");
+    close(t.time_s[1500], 2.5, 1e-12, "last time");
+    let c = |n: &str| t.column(n).unwrap_or_else(|| panic!("column {n}"));
+    assert_eq!(c("ground_force_px").unit, "m");
+    assert_eq!(c("ground_force_vy").unit, "N");
+    assert_eq!(c("ground_torque_y").unit, "N m");
+    close(c("ground_force_px").values[0], 0.37898285, 1e-12, "px");
+    close(c("ground_force_py").values[0], -0.0075, 1e-12, "py");
+    close(c("ground_force_pz").values[0], 0.12774652, 1e-12, "pz");
+    close(c("1_ground_force_px").values[0], 0.81009656, 1e-12, "1 px");
+    close(c("ground_force_vy").values[0], 745.4661142, 1e-9, "vy");
+    close(
+        c("ground_force_vx").values[1500],
+        121.2435375,
+        1e-9,
+        "last vx",
+    );
+    let rate = t.rate_hz().expect("rate");
+    assert!((rate - 600.0).abs() < 30.0, "{rate}");
+    let grf = ground_reactions(&t);
+    assert_eq!(grf.len(), 2);
+    // Net COP with Y vertical: at t = 0 both feet load; the result lies between the two COPs.
+    let net = net_cop_of(&t, &grf, 1, 20.0);
+    let (x0, x1) = (0.37898285, 0.81009656);
+    let w0 = 745.4661142;
+    let w1 = c("1_ground_force_vy").values[0];
+    close(
+        net[0][0],
+        (w0 * x0 + w1 * x1) / (w0 + w1),
+        1e-12,
+        "net COP x",
+    );
+}
+
+#[test]
+fn opensim_sto_com_columns_load_with_units_and_times() {
+    use comzmp_io::table::read_storage;
+    let Some(s) = text("opensim/Gait2354_Simbody/subject01_walk1_BodyKinematics_pos_global.sto")
+    else {
+        return;
+    };
+    let t = read_storage(&s, "pos.sto").expect("sto");
+    assert_eq!(t.time_s.len(), 29);
+    close(t.time_s[0], 0.83, 1e-12, "first time");
+    close(t.time_s[28], 1.08, 1e-12, "last time");
+    let x = t.column("center_of_mass_X").expect("COM X");
+    assert_eq!(x.unit, "m");
+    close(x.values[0], 0.5703144710094615, 1e-15, "COM X");
+    close(
+        t.column("center_of_mass_Y").expect("Y").values[0],
+        1.0406316723456204,
+        1e-15,
+        "COM Y",
+    );
+    close(
+        t.column("center_of_mass_Z").expect("Z").values[0],
+        0.038939318092692354,
+        1e-15,
+        "COM Z",
+    );
+    close(x.values[28], 0.5590708063896076, 1e-15, "last COM X");
+    let Some(v) = text("opensim/Gait2354_Simbody/subject01_walk1_BodyKinematics_vel_global.sto")
+    else {
+        return;
+    };
+    let tv = read_storage(&v, "vel.sto").expect("vel");
+    assert_eq!(tv.column("center_of_mass_X").expect("vel X").unit, "m/s");
+    // The reference run of OpenSim 4.6 on the same motion loads the same way.
+    let Some(r) =
+        text("reference/opensim_bodykinematics/subject01_walk1_ik_BodyKinematics_pos_global.sto")
+    else {
+        return;
+    };
+    let tr = read_storage(&r, "ref.sto").expect("reference");
+    assert_eq!(tr.time_s.len(), 73);
+    close(tr.time_s[0], 0.4, 1e-12, "reference first time");
+    assert!(tr.column("center_of_mass_X").is_some());
+}
+
+#[test]
+fn opensim_trc_markers_load_in_metres() {
+    use comzmp_io::table::read_trc;
+    let Some(s) = text("opensim/Gait2354_Simbody/subject01_walk1.trc") else {
+        return;
+    };
+    let t = read_trc(&s, "walk.trc").expect("trc");
+    assert_eq!(t.time_s.len(), 151);
+    close(t.time_s[1], 0.017, 1e-12, "second time");
+    close(
+        t.column("R.ASIS_x").expect("x").values[0],
+        0.61724762,
+        1e-12,
+        "R.ASIS x",
+    );
+    close(
+        t.column("R.ASIS_y").expect("y").values[0],
+        1.05527502,
+        1e-12,
+        "R.ASIS y",
+    );
+    close(
+        t.column("L.ASIS_z").expect("z").values[0],
+        -0.08890979,
+        1e-12,
+        "L.ASIS z",
+    );
+    assert_eq!(t.columns.len(), 41 * 3);
+}
+
+#[test]
+fn quiet_standing_text_files_load_in_si() {
+    use comzmp_io::table::{TextSpec, read_text};
+    if let Some(s) = text("balance/BDS/BDS00001.txt") {
+        let t = read_text(&s, "BDS00001.txt", &TextSpec::default()).expect("BDS");
+        assert_eq!(t.time_s.len(), 6000);
+        close(t.time_s[0], 0.01, 1e-12, "BDS time");
+        close(t.time_s[5999], 60.0, 1e-12, "BDS last time");
+        let c = t.column("COPx").expect("COPx");
+        assert_eq!((c.source_unit.as_str(), c.unit.as_str()), ("cm", "m"));
+        close(c.values[0], -0.07988789, 1e-12, "BDS COPx");
+        close(
+            t.column("Fz").expect("Fz").values[0],
+            539.066061,
+            1e-9,
+            "BDS Fz",
+        );
+        close(
+            t.column("Mx").expect("Mx").values[0],
+            5.383505,
+            1e-12,
+            "BDS Mx (N m)",
+        );
+        close(t.rate_hz().expect("rate"), 100.0, 1e-6, "BDS rate");
+    }
+    if let Some(s) = text("balance/PDS/PDS13OR1grf.txt") {
+        // No units in the header: the README states m and N.
+        let spec = TextSpec::default();
+        let t = read_text(&s, "PDS13OR1grf.txt", &spec).expect("PDS");
+        assert_eq!(t.time_s.len(), 6000);
+        close(
+            t.column("COPNET_Z").expect("COPNET_Z").values[0],
+            -0.012640,
+            1e-12,
+            "PDS COPNET_Z",
+        );
+        close(
+            t.column("GRFNET_Y").expect("GRFNET_Y").values[0],
+            637.104569,
+            1e-9,
+            "PDS GRFNET_Y",
+        );
+    }
+    if let Some(s) = text("balance/BMC/postureData.txt") {
+        let t = read_text(&s, "postureData.txt", &TextSpec::default()).expect("BMC");
+        assert_eq!(t.time_s.len(), 6000);
+        close(
+            t.column("COG_X").expect("COG_X").values[0],
+            0.2238,
+            1e-12,
+            "BMC COG_X",
+        );
+    }
+    if let Some(s) = text("balance/BMC/kistler_fp_data.txt") {
+        let t = read_text(&s, "kistler_fp_data.txt", &TextSpec::default()).expect("Kistler");
+        assert_eq!(t.columns.len(), 8);
+        close(
+            t.column("Channel 0").expect("ch0").values[0],
+            -0.045707,
+            1e-12,
+            "Kistler ch 0",
+        );
+    }
+}
