@@ -80,6 +80,18 @@ def main():
             good &= close(ca, oa, 1e-6, name, "analog, ezc3d(copy) vs ezc3d(original)")
             for k, (x, y) in enumerate(zip(cf, of)):
                 good &= close(x, y, 1e-5, name, f"plate {k + 1} force, ezc3d(copy) vs ezc3d(original)")
+            # comzmp's per-plate COP (no ZERO baseline, as ezc3d) against ezc3d's on the original.
+            cop_csv = os.path.join(tmp, "cop.csv")
+            run("cop", f, "--zero", "never", "--min-fz-n", "20", "-o", cop_csv)
+            ours_cop = np.atleast_2d(np.genfromtxt(cop_csv, delimiter=",", skip_header=1))
+            for k in range(len(oc)):
+                mx, my = ours_cop[:, 1 + 5 * k + 3], ours_cop[:, 1 + 5 * k + 4]
+                loaded = np.isfinite(mx) & (np.abs(of[k][2]) >= 20.0)
+                if loaded.any():
+                    err = max(np.max(np.abs(mx[loaded] - oc[k][0][loaded])), np.max(np.abs(my[loaded] - oc[k][1][loaded])))
+                    ok = err <= 1e-6
+                    good &= ok
+                    print(f"{'ok  ' if ok else 'FAIL'} {name}: plate {k + 1} COP, comzmp vs ezc3d(original): max difference {err:.2e} m over {loaded.sum()} loaded samples")
             for k, (x, y) in enumerate(zip(cc, oc)):
                 # The COP of an unloaded plate is noise over noise: compare where |Fz| >= 20 N.
                 loaded = np.abs(of[k][2]) >= 20.0

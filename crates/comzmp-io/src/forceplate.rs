@@ -16,7 +16,7 @@
 //!   $M_z = b (f_{x34} - f_{x12}) + a (f_{y14} - f_{y23})$, then $M' = M + F \times (0, 0, a_{z0})$ and
 //!   the COP as above. $a = |r_x|$, $b = |r_y|$, $a_{z0} = -|r_z|$: only the depth has a sign question,
 //!   so a Kistler plate is never mirrored (a reader that flips the whole `ORIGIN` mirrors its COP).
-//!   `FPCOPPOLY` corrections are applied where present.
+//!   `FPCOPPOLY` corrections are applied where present, to the COP in the file's length unit.
 //! - TYPE 1 (Fx Fy Fz COPx COPy Tz in the plate frame).
 //!
 //! The reported force is the ground reaction on the subject, lab frame, positive up when loaded
@@ -495,13 +495,15 @@ pub fn plate_signals(c3d: &C3d, info: &PlateInfo, opts: &PlateOptions) -> PlateS
         }
         let mut cop = [-m[1] / f[2], m[0] / f[2], 0.0];
         if let Some(p) = &info.cop_poly {
-            let (x, y) = (cop[0], cop[1]);
+            // The coefficients apply to the COP in the file's length unit (mm in practice).
+            let u = c3d.points.to_m;
+            let (x, y) = (cop[0] / u, cop[1] / u);
             let dx = (p[0] * y.powi(4) + p[1] * y * y + p[2]) * x.powi(3)
                 + (p[3] * y.powi(4) + p[4] * y * y + p[5]) * x;
             let dy = (p[6] * x.powi(4) + p[7] * x * x + p[8]) * y.powi(3)
                 + (p[9] * x.powi(4) + p[10] * x * x + p[11]) * y;
-            cop[0] -= dx;
-            cop[1] -= dy;
+            cop[0] -= dx * u;
+            cop[1] -= dy * u;
         }
         let t = sub(m, cross(cop, f));
         let cl = rotate(r, cop);
