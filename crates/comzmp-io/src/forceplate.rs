@@ -135,12 +135,21 @@ fn rotate(r: &[[f64; 3]; 3], v: [f64; 3]) -> [f64; 3] {
     ]
 }
 
-/// Number of plates in a file (`FORCE_PLATFORM:USED`).
+/// Number of plates in a file: `FORCE_PLATFORM:USED`, but never more than `FORCE_PLATFORM:TYPE`
+/// describes.
 pub fn plate_count(c3d: &C3d) -> usize {
-    c3d.parameters
+    let used = c3d
+        .parameters
         .int("FORCE_PLATFORM", "USED")
-        .map(|v| v.max(0) as usize)
-        .unwrap_or(0)
+        .map(|v| v.clamp(0, 1 << 16) as usize)
+        .unwrap_or(0);
+    let typed = c3d
+        .parameters
+        .get("FORCE_PLATFORM", "TYPE")
+        .and_then(|p| p.ints())
+        .map(|v| v.len())
+        .unwrap_or(0);
+    used.min(typed)
 }
 
 /// Describe plate `number` (1-based).

@@ -94,6 +94,27 @@ fn seed() -> Vec<u8> {
     .expect("seed")
 }
 
+/// Replace the one-value int parameter `name` of group `gid` by a float one holding `value`. The record
+/// grows by 2 bytes: its relative `next` offset grows by 2 and 2 bytes of the parameter section's zero
+/// padding (just before the data) are dropped.
+fn int_param_to_float(s: &[u8], name: &[u8], gid: u8, value: f32) -> Option<Vec<u8>> {
+    let mut key = vec![name.len() as u8, gid];
+    key.extend_from_slice(name);
+    let pos = s.windows(key.len()).position(|w| w == key.as_slice())? + 2;
+    let mut b = s.to_vec();
+    let next_at = pos + name.len();
+    let next = u16::from_le_bytes([b[next_at], b[next_at + 1]]) + 2;
+    b[next_at..next_at + 2].copy_from_slice(&next.to_le_bytes());
+    let data = next_at + 2;
+    let mut rec = vec![4u8, 0];
+    rec.extend(value.to_le_bytes());
+    rec.push(0);
+    b.splice(data..data + 5, rec);
+    let data_start = (u16::from_le_bytes([b[16], b[17]]) as usize - 1) * 512;
+    b.drain(data_start..data_start + 2);
+    Some(b)
+}
+
 /// The corrupted variants committed to the corpus, by name.
 fn variants() -> Vec<(String, Vec<u8>)> {
     let s = seed();
@@ -136,22 +157,25 @@ fn variants() -> Vec<(String, Vec<u8>)> {
         &65535u16.to_le_bytes(),
     );
     set("param-name-length-127.c3d", 512 + 4, &[127]);
-    // A POINT:FRAMES parameter claiming 2^31 frames: must be refused, not allocated. The int record
-    // becomes a float one, 2 bytes longer: its relative `next` offset grows by 2 and 2 bytes of the
-    // parameter section's zero padding (just before the data) are dropped.
-    let mut b = s.clone();
-    if let Some(pos) = b.windows(6).position(|w| w == b"FRAMES") {
-        let next_at = pos + 6;
-        let next = u16::from_le_bytes([b[next_at], b[next_at + 1]]) + 2;
-        b[next_at..next_at + 2].copy_from_slice(&next.to_le_bytes());
-        let data = next_at + 2;
-        let mut rec = vec![4u8, 0];
-        rec.extend(2f32.powi(31).to_le_bytes());
-        rec.push(0);
-        b.splice(data..data + 5, rec);
-        let data_start = (u16::from_le_bytes([b[16], b[17]]) as usize - 1) * 512;
-        b.drain(data_start..data_start + 2);
-        v.push(("point-frames-2pow31.c3d".into(), b));
+    // Count parameters turned into floats with absurd values: must be refused or capped, never
+    // allocated or looped over (a float EVENT:USED of 1e30 once made the reader spin).
+    for (name, group, value) in [
+        (
+            "point-frames-2pow31.c3d",
+            (b"FRAMES".as_slice(), 1u8),
+            2f32.powi(31),
+        ),
+        ("event-used-1e30.c3d", (b"USED".as_slice(), 5u8), 1e30),
+        ("plates-used-1e30.c3d", (b"USED".as_slice(), 3u8), 1e30),
+        (
+            "analog-used-minus-1e30.c3d",
+            (b"USED".as_slice(), 2u8),
+            -1e30,
+        ),
+    ] {
+        if let Some(b) = int_param_to_float(&s, group.0, group.1, value) {
+            v.push((name.into(), b));
+        }
     }
     v
 }
@@ -190,6 +214,12 @@ fn huge_claims_are_refused_without_allocating() {
         if name.starts_with("point-frames-2pow31") || name.starts_with("header-frames") {
             let e = read_c3d(&bytes, "corpus.c3d").expect_err(&name).to_string();
             assert!(e.contains("truncated"), "{name}: {e}");
+        }
+        if name.starts_with("event-used") || name.starts_with("plates-used") {
+            // Readable: the claims are capped by what the file holds.
+            let c = read_c3d(&bytes, "corpus.c3d").expect(&name);
+            assert!(c.events.len() <= 1, "{name}");
+            assert!(plate_count(&c) <= 2, "{name}");
         }
     }
     assert!(exercise(&seed()));

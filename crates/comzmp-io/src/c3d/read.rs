@@ -13,12 +13,13 @@ fn malformed(path: &str, problem: impl Into<String>) -> C3dError {
     }
 }
 
-/// A count stored in a signed 16-bit parameter that may hold up to 65535.
+/// A count stored in a signed 16-bit parameter that may hold up to 65535 (negative values are the
+/// upper half); counts stored as floats are capped at 2^31 so that no arithmetic on them overflows.
 fn unsigned_count(v: i64) -> usize {
-    if v < 0 {
+    if (-32768..0).contains(&v) {
         (v + 65536) as usize
     } else {
-        v as usize
+        v.clamp(0, 1 << 31) as usize
     }
 }
 
@@ -107,7 +108,7 @@ pub fn read_c3d(bytes: &[u8], path: &str) -> Result<C3d, C3dError> {
             params::ParamData::Int(v) => v.first().map(|&x| unsigned_count(x as i64)),
             _ => f
                 .floats()
-                .and_then(|v| v.first().map(|x| x.max(0.0) as usize)),
+                .and_then(|v| v.first().map(|x| x.clamp(0.0, 2f64.powi(31)) as usize)),
         };
         if let Some(v) = v {
             if v > n_frames {
@@ -304,10 +305,15 @@ pub fn read_c3d(bytes: &[u8], path: &str) -> Result<C3d, C3dError> {
 }
 
 fn read_events(prm: &Parameters) -> Vec<Event> {
-    let n = prm.int("EVENT", "USED").map(unsigned_count).unwrap_or(0);
+    let times = prm.floats("EVENT", "TIMES").unwrap_or_default();
+    // EVENT:USED may claim more events than EVENT:TIMES holds: never more than it holds.
+    let n = prm
+        .int("EVENT", "USED")
+        .map(unsigned_count)
+        .unwrap_or(0)
+        .min(times.len() / 2);
     let labels = prm.strings("EVENT", "LABELS").unwrap_or_default();
     let contexts = prm.strings("EVENT", "CONTEXTS").unwrap_or_default();
-    let times = prm.floats("EVENT", "TIMES").unwrap_or_default();
     (0..n)
         .filter_map(|i| {
             let (m, s) = (times.get(2 * i)?, times.get(2 * i + 1)?);
