@@ -9,14 +9,16 @@ use comzmp_io::forceplate::{
     zero_window,
 };
 use comzmp_io::table::{
-    Table, TextSpec, ground_reactions, net_cop_of, read_storage, read_text, read_trc,
+    Delimiter, Table, TextSpec, ground_reactions, net_cop_of, read_storage, read_text, read_trc,
 };
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 pub const INSPECT_EXAMPLES: &str = "\
 Examples:
-  comzmp inspect trial.c3d";
+  comzmp inspect trial.c3d
+  comzmp inspect subject01_walk1_grf.mot
+  comzmp inspect quiet.txt --time-column t --unit COPx=cm --unit COPy=cm";
 
 pub const COP_EXAMPLES: &str = "\
 Examples:
@@ -28,7 +30,9 @@ Examples:
   comzmp convert trial.c3d --to csv -o points.csv     # points (m) at the point rate
   comzmp convert trial.c3d --to trc -o markers.trc    # OpenSim markers (mm)
   comzmp convert trial.c3d --to mot -o grf.mot        # OpenSim ground reactions (N, m, N m)
-  comzmp convert trial.c3d --to c3d -o copy.c3d       # Intel float C3D";
+  comzmp convert trial.c3d --to c3d -o copy.c3d       # Intel float C3D
+  comzmp convert markers.trc --to c3d -o markers.c3d  # OpenSim markers to C3D
+  comzmp convert BDS00001.txt --to csv -o bds.csv     # text with units in the header, to SI";
 
 /// How to treat the `FORCE_PLATFORM:ZERO` baseline.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -48,11 +52,68 @@ impl From<ZeroArg> for ZeroPolicy {
     }
 }
 
+/// How to read delimited text (CSV, TSV, white space) files.
+#[derive(Debug, Args, Clone, Default)]
+pub struct TextArgs {
+    /// Delimiter of a text file [default: detected from the header line].
+    #[arg(long, value_enum)]
+    pub delimiter: Option<DelimiterArg>,
+    /// Name of the time column of a text file [default: the first whose name starts with "time"].
+    #[arg(long, value_name = "NAME")]
+    pub time_column: Option<String>,
+    /// Unit of a text column, overriding its header (repeatable), e.g. --unit COPx=cm --unit Fz=N.
+    #[arg(long = "unit", value_name = "COLUMN=UNIT")]
+    pub units: Vec<String>,
+    /// Lines to skip before the header line of a text file.
+    #[arg(long, default_value_t = 0)]
+    pub skip_lines: usize,
+}
+
+/// Delimiters of text files.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum DelimiterArg {
+    /// ,
+    Comma,
+    /// tab
+    Tab,
+    /// ;
+    Semicolon,
+    /// runs of spaces or tabs
+    Whitespace,
+}
+
+impl TextArgs {
+    fn spec(&self) -> Result<TextSpec> {
+        let units = self
+            .units
+            .iter()
+            .map(|u| {
+                u.split_once('=')
+                    .map(|(c, v)| (c.trim().to_string(), v.trim().to_string()))
+                    .with_context(|| format!("--unit {u:?}: write COLUMN=UNIT, e.g. COPx=cm"))
+            })
+            .collect::<Result<Vec<_>>>()?;
+        Ok(TextSpec {
+            delimiter: self.delimiter.map(|d| match d {
+                DelimiterArg::Comma => Delimiter::Comma,
+                DelimiterArg::Tab => Delimiter::Tab,
+                DelimiterArg::Semicolon => Delimiter::Semicolon,
+                DelimiterArg::Whitespace => Delimiter::Whitespace,
+            }),
+            time_column: self.time_column.clone(),
+            units,
+            skip_lines: self.skip_lines,
+        })
+    }
+}
+
 /// Arguments of `comzmp inspect`.
 #[derive(Debug, Args)]
 pub struct InspectArgs {
-    /// The C3D file.
+    /// The recording: .c3d, .trc, .mot, .sto, or delimited text.
     pub file: PathBuf,
+    #[command(flatten)]
+    pub text: TextArgs,
     /// Vertical load (N) from which a plate counts as loaded.
     #[arg(long, default_value_t = 20.0)]
     pub min_fz_n: f64,
@@ -107,8 +168,10 @@ pub enum ConvertTo {
 /// Arguments of `comzmp convert`.
 #[derive(Debug, Args)]
 pub struct ConvertArgs {
-    /// The C3D file.
+    /// The recording: .c3d (to any format), .trc (to csv or c3d), .mot, .sto or text (to csv).
     pub file: PathBuf,
+    #[command(flatten)]
+    pub text: TextArgs,
     /// Output format.
     #[arg(long, value_enum)]
     pub to: ConvertTo,
@@ -148,19 +211,19 @@ fn kind_of(path: &Path) -> Kind {
 }
 
 /// Read a table file (.trc, .mot, .sto or delimited text).
-fn load_table(path: &Path, kind: Kind) -> Result<Table> {
+fn load_table(path: &Path, kind: Kind, spec: &TextSpec) -> Result<Table> {
     let name = path.display().to_string();
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("{name}: cannot read; check the path"))?;
     Ok(match kind {
         Kind::Trc => read_trc(&text, &name)?,
         Kind::Storage => read_storage(&text, &name)?,
-        _ => read_text(&text, &name, &TextSpec::default())?,
+        _ => read_text(&text, &name, spec)?,
     })
 }
 
-fn inspect_table(path: &Path, kind: Kind) -> Result<()> {
-    let t = load_table(path, kind)?;
+fn inspect_table(path: &Path, kind: Kind, spec: &TextSpec) -> Result<()> {
+    let t = load_table(path, kind, spec)?;
     let mut o = String::new();
     writeln!(o, "file          {}", path.display())?;
     let format = match kind {
@@ -212,7 +275,10 @@ fn inspect_table(path: &Path, kind: Kind) -> Result<()> {
             }
         )?;
         if c.source_unit.is_empty() && kind == Kind::Text {
-            warnings.push(format!("column {} has no unit in the header: read as is (give units in the session manifest)", c.name));
+            warnings.push(format!(
+                "column {} has no unit in the header: read as is (give one with --unit {}=UNIT)",
+                c.name, c.name
+            ));
         }
     }
     if kind == Kind::Storage {
@@ -316,7 +382,7 @@ fn num(v: f64) -> String {
 pub fn inspect(a: &InspectArgs) -> Result<()> {
     let kind = kind_of(&a.file);
     if kind != Kind::C3d {
-        return inspect_table(&a.file, kind);
+        return inspect_table(&a.file, kind, &a.text.spec()?);
     }
     let c = load(&a.file)?;
     let name = a.file.display().to_string();
@@ -494,7 +560,7 @@ fn signals_of(
 /// Net COP of the ground reactions of an OpenSim .mot file.
 fn cop_from_mot(a: &CopArgs) -> Result<()> {
     let name = a.file.display().to_string();
-    let t = load_table(&a.file, Kind::Storage)?;
+    let t = load_table(&a.file, Kind::Storage, &TextSpec::default())?;
     let all = ground_reactions(&t);
     if all.is_empty() {
         bail!(
@@ -617,7 +683,7 @@ pub fn convert(a: &ConvertArgs) -> Result<()> {
     let name = a.file.display().to_string();
     let kind = kind_of(&a.file);
     if kind != Kind::C3d {
-        let t = load_table(&a.file, kind)?;
+        let t = load_table(&a.file, kind, &a.text.spec()?)?;
         let bytes = match (kind, a.to) {
             (_, ConvertTo::Csv) => table_csv(&t)?.into_bytes(),
             (Kind::Trc, ConvertTo::C3d) => trc_to_c3d(&t, &name)?,

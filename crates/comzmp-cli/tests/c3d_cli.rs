@@ -268,6 +268,34 @@ fn opensim_and_text_inputs() {
         (last[0] - 0.02).abs() < 1e-15 && (last[1] + 0.074).abs() < 1e-15,
         "{got}"
     );
+    // Units and the time column can be given on the command line.
+    let plain = dir.path().join("plain.csv");
+    std::fs::write(&plain, "t;cop\n0;12\n0.5;13\n").expect("write");
+    let p = plain.display().to_string();
+    let out_csv2 = dir.path().join("plain-si.csv");
+    let out = comzmp(&[
+        "convert",
+        &p,
+        "--time-column",
+        "t",
+        "--delimiter",
+        "semicolon",
+        "--unit",
+        "cop=mm",
+        "--to",
+        "csv",
+        "-o",
+        &out_csv2.display().to_string(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(
+        std::fs::read_to_string(&out_csv2).expect("csv"),
+        "time_s,cop_m\n0,0.012\n0.5,0.013\n"
+    );
     let bad = dir.path().join("bad.txt");
     std::fs::write(&bad, "Time,x\n0,1\n0.1,zz\n").expect("write");
     let out = comzmp(&["inspect", &bad.display().to_string()]);

@@ -106,6 +106,17 @@ fn split(line: &str, delim: Option<char>) -> Vec<&str> {
     }
 }
 
+/// Multiply by a unit factor, dividing by its integer inverse where it has one (1e-3, 1e-2, ...), so
+/// that decimal inputs convert to the nearest double: 13 mm gives 0.013 m, not 0.013000000000000001.
+fn scale(v: f64, factor: f64) -> f64 {
+    let inv = 1.0 / factor;
+    if factor < 1.0 && (inv - inv.round()).abs() < 1e-9 * inv {
+        v / inv.round()
+    } else {
+        v * factor
+    }
+}
+
 fn parse_field(file: &str, line: usize, s: &str, col: &str) -> Result<f64, TableError> {
     if s.is_empty() {
         return Ok(f64::NAN);
@@ -296,10 +307,10 @@ fn build(
             f.get(time_idx).copied().unwrap_or(""),
             &heads[time_idx].0,
         )?;
-        time_s.push(t * time_factor);
+        time_s.push(scale(t, time_factor));
         for (col, &(i, fac)) in columns.iter_mut().zip(&factors) {
             let v = parse_field(file, line, f.get(i).copied().unwrap_or(""), &col.name)?;
-            col.values.push(v * fac);
+            col.values.push(scale(v, fac));
         }
     }
     Ok(Table {
@@ -480,7 +491,7 @@ pub fn read_trc(text: &str, file: &str) -> Result<Table, TableError> {
         time_s.push(parse_field(file, i + 1, f[1], "Time")?);
         for (k, c) in columns.iter_mut().enumerate() {
             let v = parse_field(file, i + 1, f.get(k + 2).copied().unwrap_or(""), &c.name)?;
-            c.values.push(v * to_m);
+            c.values.push(scale(v, to_m));
         }
     }
     Ok(Table {
