@@ -1,9 +1,12 @@
 //! `comzmp`: the command-line program. Raw arguments -> validated configuration -> library calls ->
 //! output and exit code (0 success, 2 bad input or failure, broken pipe treated as success).
 
-mod c3d_cmds;
+mod convert_cmd;
+mod cop_cmd;
+mod inspect_cmd;
 mod params;
 mod portrait_cmd;
+mod recordings;
 mod region_cmd;
 
 use clap::{Parser, Subcommand};
@@ -29,14 +32,14 @@ enum Command {
     Portrait(portrait_cmd::PortraitArgs),
     /// What a recording holds: format, rates, points, analog channels with units, events, force
     /// plates with corners, origin and load, and warnings.
-    #[command(after_help = c3d_cmds::INSPECT_EXAMPLES)]
-    Inspect(c3d_cmds::InspectArgs),
+    #[command(after_help = inspect_cmd::INSPECT_EXAMPLES)]
+    Inspect(inspect_cmd::InspectArgs),
     /// Per-plate force and COP and the net COP (lab frame, SI) of a C3D file, as CSV.
-    #[command(after_help = c3d_cmds::COP_EXAMPLES)]
-    Cop(c3d_cmds::CopArgs),
+    #[command(after_help = cop_cmd::COP_EXAMPLES)]
+    Cop(cop_cmd::CopArgs),
     /// Convert a C3D file to CSV, OpenSim .trc/.mot, or an Intel float C3D.
-    #[command(after_help = c3d_cmds::CONVERT_EXAMPLES)]
-    Convert(c3d_cmds::ConvertArgs),
+    #[command(after_help = convert_cmd::CONVERT_EXAMPLES)]
+    Convert(convert_cmd::ConvertArgs),
 }
 
 fn is_broken_pipe(e: &anyhow::Error) -> bool {
@@ -51,9 +54,9 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Region(a) => region_cmd::run(&a),
         Command::Portrait(a) => portrait_cmd::run(&a),
-        Command::Inspect(a) => c3d_cmds::inspect(&a),
-        Command::Cop(a) => c3d_cmds::cop(&a),
-        Command::Convert(a) => c3d_cmds::convert(&a),
+        Command::Inspect(a) => inspect_cmd::inspect(&a),
+        Command::Cop(a) => cop_cmd::cop(&a),
+        Command::Convert(a) => convert_cmd::convert(&a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,0 +1,160 @@
+//! `comzmp cop`: per-plate force and COP and the net COP of a C3D file, or of the ground reactions
+//! of an OpenSim .mot file.
+
+use crate::recordings::*;
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use comzmp_io::atomic::write_atomic;
+use comzmp_io::forceplate::{PlateOptions, PlateSignals, net_cop};
+use comzmp_io::table::{TextSpec, ground_reactions, net_cop_of};
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+pub const COP_EXAMPLES: &str = "\
+Examples:
+  # Net COP of the two foot plates (the ZMP), plates below 20 N masked
+  comzmp cop trial.c3d --plates 1,2 -o cop.csv";
+
+/// Arguments of `comzmp cop`.
+#[derive(Debug, Args)]
+pub struct CopArgs {
+    /// The C3D file.
+    pub file: PathBuf,
+    /// Plates (1-based) for the net COP [default: all].
+    #[arg(long, value_delimiter = ',')]
+    pub plates: Vec<usize>,
+    /// Vertical load (N) below which a plate's COP is undefined (NaN) and left out of the net COP.
+    #[arg(long, default_value_t = 20.0)]
+    pub min_fz_n: f64,
+    /// Baseline (FORCE_PLATFORM:ZERO) handling.
+    #[arg(long, value_enum, default_value_t = ZeroArg::AsSpecified)]
+    pub zero: ZeroArg,
+    /// Output CSV (time_s, per plate fx_n,fy_n,fz_n,cop_x_m,cop_y_m, then net_cop_x_m,net_cop_y_m).
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Vertical axis of an OpenSim .mot file's ground reactions (OpenSim's is y).
+    #[arg(long, value_enum, default_value_t = Axis::Y)]
+    pub vertical: Axis,
+}
+
+pub fn cop(a: &CopArgs) -> Result<()> {
+    match kind_of(&a.file) {
+        Kind::C3d => {}
+        Kind::Storage => return cop_from_mot(a),
+        _ => bail!(
+            "{}: `cop` reads C3D files (force plates) and OpenSim .mot files (ground reactions)",
+            a.file.display()
+        ),
+    }
+    let c = load(&a.file)?;
+    let name = a.file.display().to_string();
+    let opts = PlateOptions {
+        min_fz_n: a.min_fz_n,
+        zero: a.zero.into(),
+    };
+    let sig = signals_of(&c, &name, &a.plates, &opts)?;
+    let refs: Vec<&PlateSignals> = sig.iter().map(|(_, s)| s).collect();
+    let net = net_cop(&refs);
+    let rate = c.analog.rate_hz;
+    let mut out = String::with_capacity(net.len() * 64 * (sig.len() + 1));
+    out.push_str("time_s");
+    for (k, _) in &sig {
+        write!(
+            out,
+            ",p{k}_fx_n,p{k}_fy_n,p{k}_fz_n,p{k}_cop_x_m,p{k}_cop_y_m"
+        )?;
+    }
+    out.push_str(",net_cop_x_m,net_cop_y_m\n");
+    for (i, n) in net.iter().enumerate() {
+        out.push_str(&num(i as f64 / rate));
+        for (_, s) in &sig {
+            let f = s.force_n[i];
+            let p = s.cop_m[i];
+            write!(
+                out,
+                ",{},{},{},{},{}",
+                num(f[0]),
+                num(f[1]),
+                num(f[2]),
+                num(p[0]),
+                num(p[1])
+            )?;
+        }
+        writeln!(out, ",{},{}", num(n[0]), num(n[1]))?;
+    }
+    write_atomic(&a.output, out.as_bytes(), &[a.file.as_path()])?;
+    Ok(())
+}
+
+/// Net COP of the ground reactions of an OpenSim .mot file.
+fn cop_from_mot(a: &CopArgs) -> Result<()> {
+    let name = a.file.display().to_string();
+    let t = load_table(&a.file, Kind::Storage, &TextSpec::default())?;
+    let all = ground_reactions(&t);
+    if all.is_empty() {
+        bail!(
+            "{name}: no ground reaction columns (names ending in force_vx, force_vy, force_vz, force_px, ...)"
+        );
+    }
+    let grf: Vec<_> = if a.plates.is_empty() {
+        all
+    } else {
+        a.plates
+            .iter()
+            .map(|&k| {
+                all.get(k.wrapping_sub(1)).cloned().with_context(|| {
+                    format!(
+                        "{name}: there is no ground reaction {k}; the file has {}",
+                        all.len()
+                    )
+                })
+            })
+            .collect::<Result<_>>()?
+    };
+    let v = match a.vertical {
+        Axis::X => 0,
+        Axis::Y => 1,
+        Axis::Z => 2,
+    };
+    let letters = ["x", "y", "z"];
+    let (ha, hb) = match v {
+        0 => (1, 2),
+        1 => (0, 2),
+        _ => (0, 1),
+    };
+    let net = net_cop_of(&t, &grf, v, a.min_fz_n);
+    let mut out = String::from("time_s");
+    for k in 1..=grf.len() {
+        write!(
+            out,
+            ",g{k}_fx_n,g{k}_fy_n,g{k}_fz_n,g{k}_cop_{}_m,g{k}_cop_{}_m",
+            letters[ha], letters[hb]
+        )?;
+    }
+    writeln!(out, ",net_cop_{}_m,net_cop_{}_m", letters[ha], letters[hb])?;
+    for (i, time) in t.time_s.iter().enumerate() {
+        out.push_str(&num(*time));
+        for g in &grf {
+            let f = |j: usize| t.columns[g.force[j]].values[i];
+            let p = |j: usize| t.columns[g.point[j]].values[i];
+            let loaded = f(v).abs() >= a.min_fz_n;
+            let (pa, pb) = if loaded {
+                (p(ha), p(hb))
+            } else {
+                (f64::NAN, f64::NAN)
+            };
+            write!(
+                out,
+                ",{},{},{},{},{}",
+                num(f(0)),
+                num(f(1)),
+                num(f(2)),
+                num(pa),
+                num(pb)
+            )?;
+        }
+        writeln!(out, ",{},{}", num(net[i][0]), num(net[i][1]))?;
+    }
+    write_atomic(&a.output, out.as_bytes(), &[a.file.as_path()])?;
+    Ok(())
+}
