@@ -20,6 +20,7 @@
 pub mod flow;
 pub mod geometry;
 pub mod model;
+pub mod protocol;
 pub mod region;
 pub mod sim;
 
