@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Cross-check comzmp's C3D writer with ezc3d (the reference reader).
 
-For every C3D file under ../shared/data/c3d: `comzmp convert FILE --to c3d` writes a copy; ezc3d must
+For every C3D file under ../shared/data/c3d (or under the folders given as arguments, such as the
+output of `comzmp simulate`): `comzmp convert FILE --to c3d` writes a copy; ezc3d must
 read the copy, and its points, analog channels and force-plate COPs must equal what ezc3d reads from
 the original (where ezc3d can read the original: it cannot read SGI/MIPS files) and what comzmp reads
 (`comzmp convert --to csv`). Exits 1 on any difference. Run from the repository root after
@@ -58,14 +59,15 @@ def close(a, b, rel, name, what):
 
 
 def main():
-    files = sorted(glob.glob(os.path.join(DATA, "**", "*.[cC]3[dD]"), recursive=True))
+    roots = sys.argv[1:] or [DATA]
+    files = sorted(f for r in roots for f in glob.glob(os.path.join(r, "**", "*.[cC]3[dD]"), recursive=True))
     if not files:
-        print(f"no C3D files under {DATA}")
+        print(f"no C3D files under {', '.join(roots)}")
         return 1
     good = True
     with tempfile.TemporaryDirectory() as tmp:
         for f in files:
-            name = os.path.relpath(f, DATA)
+            name = os.path.relpath(f, DATA) if f.startswith(DATA) else f
             copy = os.path.join(tmp, "copy.c3d")
             run("convert", f, "--to", "c3d", "-o", copy)
             cp, ca, cc, cf = ezc3d_read(copy)

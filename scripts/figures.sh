@@ -27,4 +27,27 @@ for ext in png svg; do
 done
 "$bin" region "${t2[@]}" | sed -n 's/^strip share */Table II strip share: /p'
 "$bin" region "${t3[@]}" | sed -n 's/^strip share */Table III strip share: /p'
-echo "figures written to $out/"
+
+
+# Loci of a simulated paper session over the true controller (paper Fig. 9 style).
+sim=$(mktemp -d)
+"$bin" simulate --out "$sim" --seed 1 >/dev/null 2>&1
+python3 - "$sim" <<'PY'
+import sys, csv, os
+d = sys.argv[1]
+rows = list(csv.DictReader(open(os.path.join(d, "truth_loci.csv"))))
+for cond in ("uncontrolled-height", "controlled-height"):
+    with open(os.path.join(d, cond + ".csv"), "w") as f:
+        f.write("x,xd,label,trial\n")
+        for r in rows:
+            if r["condition"] == cond:
+                f.write(f"{r['x']},{r['xd']},{r['label']},{r['trial']}\n")
+PY
+for ext in png svg; do
+  "$bin" portrait "${t2[@]}" --loci "$sim/uncontrolled-height.csv" --no-streamlines \
+    --title "Simulated session, uncontrolled height (Table II truth): loci by motion type" -o "$out/fig9a.$ext"
+  "$bin" portrait "${t3[@]}" --loci "$sim/controlled-height.csv" --no-streamlines \
+    --title "Simulated session, controlled height (Table III truth): loci by motion type" -o "$out/fig9b.$ext"
+done
+rm -rf "$sim"
+echo "simulated-session loci written to $out/fig9a.* and fig9b.*"

@@ -8,6 +8,7 @@ mod params;
 mod portrait_cmd;
 mod recordings;
 mod region_cmd;
+mod simulate_cmd;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -40,6 +41,9 @@ enum Command {
     /// Convert a C3D file to CSV, OpenSim .trc/.mot, or an Intel float C3D.
     #[command(after_help = convert_cmd::CONVERT_EXAMPLES)]
     Convert(convert_cmd::ConvertArgs),
+    /// Simulate a lab session with known truth: C3D trials, session.toml and truth.json.
+    #[command(after_help = simulate_cmd::EXAMPLES)]
+    Simulate(simulate_cmd::SimulateArgs),
 }
 
 fn is_broken_pipe(e: &anyhow::Error) -> bool {
@@ -57,6 +61,7 @@ fn main() -> ExitCode {
         Command::Inspect(a) => inspect_cmd::inspect(&a),
         Command::Cop(a) => cop_cmd::cop(&a),
         Command::Convert(a) => convert_cmd::convert(&a),
+        Command::Simulate(a) => simulate_cmd::run(&a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -22,6 +22,7 @@ pub mod geometry;
 pub mod model;
 pub mod protocol;
 pub mod region;
+pub mod sensors;
 pub mod sim;
 
 pub use geometry::{PhaseBox, Point};

@@ -820,9 +820,28 @@ pub fn simulate_paper_session(
     settings: &SimSettings,
     seed: u64,
 ) -> Result<Vec<SessionTrial>, ProtocolError> {
+    simulate_session(
+        subject,
+        effects,
+        &[Motion::A, Motion::C, Motion::D, Motion::E],
+        per_type,
+        settings,
+        seed,
+    )
+}
+
+/// Simulate `per_type` trials of each motion, alternating sides, reproducible from `seed`.
+pub fn simulate_session(
+    subject: &Subject,
+    effects: &Effects,
+    motions: &[Motion],
+    per_type: usize,
+    settings: &SimSettings,
+    seed: u64,
+) -> Result<Vec<SessionTrial>, ProtocolError> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut out = Vec::new();
-    for motion in [Motion::A, Motion::C, Motion::D, Motion::E] {
+    for &motion in motions {
         for i in 0..per_type {
             let side = if i % 2 == 0 { 1.0 } else { -1.0 };
             let plan = draw_plan(subject, effects, motion, side, &mut rng);

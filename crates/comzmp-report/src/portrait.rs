@@ -86,17 +86,18 @@ const MANIFOLD: RGBColor = RGBColor(20, 70, 200);
 const SWITCH: RGBColor = RGBColor(215, 35, 35);
 const STREAM: RGBColor = RGBColor(150, 150, 150);
 const EDGE: RGBColor = RGBColor(40, 40, 40);
-/// Colours of loci labels (the Tableau 10 palette, without the blue of the region).
+/// Colours of loci labels (the Tableau 10 palette, without the blue of the region; its red, too
+/// close to the switching lines, last).
 const PALETTE: [RGBColor; 9] = [
     RGBColor(255, 127, 14),
     RGBColor(44, 160, 44),
     RGBColor(148, 103, 189),
-    RGBColor(214, 39, 40),
     RGBColor(140, 86, 75),
     RGBColor(227, 119, 194),
     RGBColor(127, 127, 127),
     RGBColor(188, 189, 34),
     RGBColor(23, 190, 207),
+    RGBColor(214, 39, 40),
 ];
 
 /// Render a portrait as an SVG document.
