@@ -7,14 +7,13 @@ use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
 use comzmp_core::model::Gains;
 use comzmp_core::protocol::{
-    Effects, Motion, SessionTrial, SimSettings, Subject, TrialTruth, simulate_session,
+    Effects, Motion, SessionTrial, SimSettings, Subject, simulate_session,
 };
-use comzmp_core::sensors::{LateralAxis, PlateLayout, sample_channels};
+use comzmp_core::sensors::{LateralAxis, PlateLayout};
 use comzmp_io::atomic::write_atomic;
-use comzmp_io::c3d::{C3dWriter, WriteAnalog, WritePlate};
+use comzmp_io::simulated::{LabSensors, trial_writer};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution, Normal};
 use serde::Deserialize;
 use serde_json::{Value, json};
 use std::fmt::Write as _;
@@ -122,6 +121,16 @@ struct SensorsToml {
     lateral_axis: Option<String>,
 }
 
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PlatesToml {
+    foot_centres_m: Option<[f64; 2]>,
+    plate_centres_m: Option<[f64; 3]>,
+    plate_half_m: Option<[f64; 2]>,
+    origin_depth_m: Option<f64>,
+    ladder_weight_n: Option<f64>,
+}
+
 #[derive(Debug, Clone, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct ParamsToml {
@@ -129,16 +138,20 @@ struct ParamsToml {
     controlled: Option<SubjectToml>,
     effects: Option<EffectsToml>,
     sensors: Option<SensorsToml>,
+    plates: Option<PlatesToml>,
 }
 
-/// Sensor settings.
-#[derive(Debug, Clone, Copy)]
-struct Sensors {
-    point_rate_hz: f64,
-    analog_rate_hz: f64,
-    com_noise_m: f64,
-    force_noise_n: f64,
-    axis: LateralAxis,
+/// The plate layout: defaults, overridden by `[plates]`.
+fn layout_from(t: Option<&PlatesToml>) -> PlateLayout {
+    let d = PlateLayout::default();
+    let Some(t) = t else { return d };
+    PlateLayout {
+        foot_centres_m: t.foot_centres_m.unwrap_or(d.foot_centres_m),
+        plate_centres_m: t.plate_centres_m.unwrap_or(d.plate_centres_m),
+        plate_half_m: t.plate_half_m.unwrap_or(d.plate_half_m),
+        origin_depth_m: t.origin_depth_m.unwrap_or(d.origin_depth_m),
+        ladder_weight_n: t.ladder_weight_n.unwrap_or(d.ladder_weight_n),
+    }
 }
 
 fn subject_from(base: Subject, t: Option<&SubjectToml>) -> Subject {
@@ -181,109 +194,6 @@ fn side_name(side: f64) -> &'static str {
     if side > 0.0 { "left" } else { "right" }
 }
 
-/// Write one trial as a C3D file; returns the bytes.
-fn trial_c3d(
-    truth: &TrialTruth,
-    subject: &Subject,
-    sensors: &Sensors,
-    rng: &mut ChaCha8Rng,
-) -> Result<Vec<u8>> {
-    let plan = truth.plan.context("trial without a plan")?;
-    let layout = PlateLayout::default().with_assist_on(plan.side);
-    let spf = (sensors.analog_rate_hz / sensors.point_rate_hz).round() as usize;
-    if spf == 0 || ((spf as f64) * sensors.point_rate_hz - sensors.analog_rate_hz).abs() > 1e-6 {
-        bail!(
-            "the analog rate {} Hz must be a whole multiple of the point rate {} Hz",
-            sensors.analog_rate_hz,
-            sensors.point_rate_hz
-        );
-    }
-    let frames = (truth.len() - 1) / spf + 1;
-    let n = (frames - 1) * spf + 1;
-    let noise = |sd: f64| Normal::new(0.0, sd.max(0.0)).context("noise level");
-    let com_noise = noise(sensors.com_noise_m)?;
-    let force_noise = noise(sensors.force_noise_n)?;
-    // Moments get the noise of the force acting 5 cm off the transducer.
-    let moment_noise = noise(sensors.force_noise_n * 0.05)?;
-    let mut channels: Vec<Vec<f64>> = (0..18).map(|_| Vec::with_capacity(frames * spf)).collect();
-    for i in 0..frames * spf {
-        // The last frame's extra analog samples repeat the final state.
-        let k = i.min(n - 1);
-        let ch = sample_channels(
-            &layout,
-            subject.mass_kg,
-            truth.xdd_m_s2[k],
-            truth.zdd_m_s2[k],
-            truth.zmp_m[k],
-            truth.assist_n[k],
-            truth.push_n[k],
-        );
-        for (p, c) in ch.iter().enumerate() {
-            for j in 0..6 {
-                let noisy = if j < 3 {
-                    c[j] + force_noise.sample(rng)
-                } else {
-                    c[j] + moment_noise.sample(rng)
-                };
-                // Moments are written in N mm, as lab systems do.
-                channels[6 * p + j].push(if j < 3 { noisy } else { noisy * 1e3 });
-            }
-        }
-    }
-    let positions: Vec<[f64; 3]> = (0..frames)
-        .map(|f| {
-            let k = f * spf;
-            let p = sensors.axis.lab(truth.x_m[k], 0.0, truth.z_m[k]);
-            [
-                p[0] + com_noise.sample(rng),
-                p[1] + com_noise.sample(rng),
-                p[2] + com_noise.sample(rng),
-            ]
-        })
-        .collect();
-    let names = ["Fx", "Fy", "Fz", "Mx", "My", "Mz"];
-    let analog = channels
-        .into_iter()
-        .enumerate()
-        .map(|(c, values)| WriteAnalog {
-            label: format!("{}{}", names[c % 6], c / 6 + 1),
-            description: match c / 6 {
-                0 => "right foot plate".into(),
-                1 => "left foot plate".into(),
-                _ => "assist (ladder) plate".into(),
-            },
-            unit: if c % 6 < 3 { "N".into() } else { "Nmm".into() },
-            values,
-        })
-        .collect();
-    let plates = (0..3)
-        .map(|k| {
-            let g = layout.geometry(k, sensors.axis);
-            WritePlate {
-                kind: 2,
-                corners_m: g.corners_m,
-                origin_m: g.origin_m,
-                channels: (6 * k + 1..=6 * k + 6).collect(),
-                cal_matrix: None,
-                cop_poly: None,
-            }
-        })
-        .collect();
-    let w = C3dWriter {
-        point_rate_hz: sensors.point_rate_hz,
-        points: vec![("CentreOfMass".into(), "whole-body centre of mass".into())],
-        positions_m: positions,
-        n_frames: frames,
-        analog_per_frame: spf,
-        analog,
-        plates,
-        events: vec![],
-        software: format!("comzmp {} simulate", env!("CARGO_PKG_VERSION")),
-        zero_frames: [0, 0],
-    };
-    Ok(w.to_bytes()?)
-}
-
 pub fn run(a: &SimulateArgs) -> Result<()> {
     let params: ParamsToml = match &a.params {
         Some(p) => {
@@ -299,13 +209,18 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
         "y" | "Y" => LateralAxis::Y,
         other => bail!("[sensors] lateral_axis = {other:?}: use \"x\" or \"y\""),
     };
-    let sensors = Sensors {
+    let sensors = LabSensors {
         point_rate_hz: s.and_then(|s| s.point_rate_hz).unwrap_or(200.0),
         analog_rate_hz: s.and_then(|s| s.analog_rate_hz).unwrap_or(1000.0),
         com_noise_m: s.and_then(|s| s.com_noise_m).unwrap_or(0.001),
         force_noise_n: s.and_then(|s| s.force_noise_n).unwrap_or(2.0),
         axis,
     };
+    let layout = layout_from(params.plates.as_ref());
+    let [lower, upper] = layout.foot_centres_m;
+    if lower.is_nan() || upper.is_nan() || lower >= upper {
+        bail!("[plates] foot_centres_m must list the lower foot first: [lower, upper]");
+    }
     let mut conditions: Vec<(&str, Subject, Effects)> = Vec::new();
     if matches!(a.condition, ConditionArg::Uncontrolled | ConditionArg::Both) {
         conditions.push((
@@ -404,7 +319,7 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
                 side_name(plan.side),
                 tr.index
             );
-            let bytes = trial_c3d(t, subject, &sensors, &mut noise_rng)?;
+            let bytes = trial_writer(t, subject, &sensors, &layout, &mut noise_rng)?.to_bytes()?;
             write_atomic(&a.out.join(&rel), &bytes, &[])?;
             writeln!(
                 session,

@@ -164,3 +164,41 @@ fn bad_parameter_files_are_refused() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("p.toml") && err.contains("com_noise"), "{err}");
 }
+
+#[test]
+fn lateral_axis_and_plate_layout_are_configurable() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let params = dir.path().join("p.toml");
+    std::fs::write(
+        &params,
+        "[sensors]\nlateral_axis = \"y\"\ncom_noise_m = 0.0\nforce_noise_n = 0.0\n\
+         [plates]\nplate_centres_m = [-0.3, 0.3, 1.2]\n",
+    )
+    .expect("write");
+    let out = dir.path().join("s");
+    simulate(
+        &out,
+        &[
+            "--trials-per-type",
+            "1",
+            "--condition",
+            "controlled",
+            "--params",
+            &params.display().to_string(),
+        ],
+    );
+    let c = C3d::from_path(&out.join("trials/controlled_a_left_01.c3d")).expect("read");
+    // Lateral is lab Y: the COM starts offset along Y, not X.
+    let com = c.points.trajectory(0);
+    assert!(com[0][0].abs() < 1e-9 && com[0][1] > 0.01, "{:?}", com[0]);
+    let p2 = plate_info(&c, 2, "sim").expect("plate 2");
+    assert!(
+        (p2.centre_m[1] - 0.3).abs() < 1e-6 && p2.centre_m[0].abs() < 1e-6,
+        "{:?}",
+        p2.centre_m
+    );
+    let p3 = plate_info(&c, 3, "sim").expect("plate 3");
+    assert!((p3.centre_m[1] - 1.2).abs() < 1e-6, "{:?}", p3.centre_m);
+    let session = std::fs::read_to_string(out.join("session.toml")).expect("session");
+    assert!(session.contains("lateral_axis = \"y\""));
+}
