@@ -23,6 +23,7 @@ pub mod model;
 pub mod protocol;
 pub mod region;
 pub mod sensors;
+pub mod signal;
 pub mod sim;
 
 pub use geometry::{PhaseBox, Point};

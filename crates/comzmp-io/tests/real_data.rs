@@ -574,3 +574,37 @@ fn quiet_standing_text_files_load_in_si() {
         );
     }
 }
+
+/// The zero-phase Butterworth filter in scipy mode against scipy's `butter(2, 2 Hz)` + `filtfilt`
+/// (default odd padding of 9 samples) on the reference CSVs' raw net COP.
+#[test]
+fn filter_matches_scipy_on_the_reference_csvs() {
+    use comzmp_core::signal::{Padding, butter_filtfilt};
+    for (rel, rate) in [
+        (
+            "reference/PiG_Calibration-FlatFoot-Hole_netcop_ezc3d.csv",
+            1000.0,
+        ),
+        ("reference/FunctionalStatic_netcop_ezc3d.csv", 1080.0),
+    ] {
+        let Some(s) = text(rel) else { return };
+        let rows: Vec<Vec<f64>> = s
+            .lines()
+            .skip(1)
+            .map(|l| l.split(',').map(|v| v.parse().expect("number")).collect())
+            .collect();
+        for (raw_col, ref_col) in [(2, 4), (3, 5)] {
+            let raw: Vec<f64> = rows.iter().map(|r| r[raw_col]).collect();
+            let want: Vec<f64> = rows.iter().map(|r| r[ref_col]).collect();
+            let got = butter_filtfilt(&raw, 2, 2.0, rate, Padding::Scipy).expect("filter");
+            let scale = want.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            let worst = got
+                .iter()
+                .zip(&want)
+                .map(|(a, b)| (a - b).abs() / scale)
+                .fold(0.0f64, f64::max);
+            eprintln!("{rel} column {raw_col}: worst relative difference from scipy {worst:.2e}");
+            assert!(worst < 1e-9, "{rel}: {worst}");
+        }
+    }
+}
