@@ -38,8 +38,8 @@ pub enum FilterError {
         /// Half the sample rate.
         nyquist_hz: f64,
     },
-    /// Order 1 to 8.
-    #[error("filter order {order} is not supported: use 1 to 8 (the paper uses 2)")]
+    /// Order 1 to 4 (in transfer-function form, higher orders at low cutoffs lose precision).
+    #[error("filter order {order} is not supported: use 1 to 4 (the paper uses 2)")]
     BadOrder {
         /// Order asked for.
         order: usize,
@@ -81,7 +81,7 @@ pub fn butter_lowpass(
     cutoff_hz: f64,
     sample_rate_hz: f64,
 ) -> Result<Filter, FilterError> {
-    if !(1..=8).contains(&order) {
+    if !(1..=4).contains(&order) {
         return Err(FilterError::BadOrder { order });
     }
     let nyq = 0.5 * sample_rate_hz;
@@ -143,7 +143,7 @@ impl Filter {
             }
         }
         let mut rhs: Vec<f64> = (1..n).map(|i| b(i) - a(i) * b(0)).collect();
-        // Gaussian elimination with partial pivoting (m <= 8).
+        // Gaussian elimination with partial pivoting (m <= 4).
         for col in 0..m {
             let piv = (col..m)
                 .max_by(|&i, &j| mat[i][col].abs().total_cmp(&mat[j][col].abs()))
@@ -308,6 +308,18 @@ mod tests {
         yr.reverse();
         for (a, b) in y.iter().zip(&yr) {
             assert!((a - b).abs() < 1e-9, "{a} {b}");
+        }
+    }
+
+    #[test]
+    fn steady_state_initial_conditions_for_every_order() {
+        for order in 1..=4 {
+            let f = butter_lowpass(order, 3.0, 250.0).unwrap();
+            let zi = f.lfilter_zi();
+            let y = f.lfilter(&[1.0; 50], &zi);
+            for v in y {
+                assert!((v - 1.0).abs() < 1e-9, "order {order}: {v}");
+            }
         }
     }
 
