@@ -202,3 +202,18 @@ fn lateral_axis_and_plate_layout_are_configurable() {
     let session = std::fs::read_to_string(out.join("session.toml")).expect("session");
     assert!(session.contains("lateral_axis = \"y\""));
 }
+
+#[test]
+fn the_written_manifest_reads_as_a_session() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("s");
+    simulate(&out, &["--trials-per-type", "1"]);
+    let s = comzmp_io::session::Session::from_path(&out.join("session.toml")).expect("manifest");
+    assert_eq!(s.trials.len(), 8);
+    assert_eq!(s.feet, vec![1, 2]);
+    assert_eq!(s.assist, Some(3));
+    assert!(
+        s.trials.iter().all(|t| t.file.exists()),
+        "trial files resolve against the manifest"
+    );
+}

@@ -1,0 +1,542 @@
+//! The session manifest: a TOML file naming a subject, the lab's axes, the COM source, the plates,
+//! the filter and the trials (files relative to the manifest).
+//!
+//! ```toml
+//! [subject]
+//! mass_kg = 70.0
+//! height_m = 1.81
+//! [lab]
+//! lateral_axis = "x"        # "x", "-x", "y" or "-y": the lab axis along which the subject sways
+//! vertical_axis = "z"
+//! [com]
+//! source = "point"          # "point" | "force-integration" | "segments"
+//! point = "CentreOfMass"
+//! [plates]
+//! feet = [1, 2]             # 1-based force-platform numbers
+//! assist = 3                # optional: the plate the subject leans on before a valid start
+//! [filter]
+//! order = 2
+//! cutoff_hz = 2.0
+//! [[trial]]
+//! file = "trials/d_left_03.c3d"   # relative to the manifest
+//! motion = "d"                    # a | c | d | e | push | quiet
+//! condition = "uncontrolled-height"
+//! ```
+//!
+//! Unknown keys and bad values are errors that give the line and the fix.
+//!
+//! ## Reference
+//! Kaneta, Murai, Sugihara, section III (the protocol and its measurements).
+
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+
+/// Errors reading a manifest.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SessionError {
+    /// The file cannot be read.
+    #[error("{path}: cannot read the session manifest: {message}")]
+    Read {
+        /// File.
+        path: String,
+        /// The cause.
+        message: String,
+    },
+    /// TOML syntax, an unknown key or a value of the wrong type.
+    #[error("{path}: line {line}: {message}")]
+    Syntax {
+        /// File.
+        path: String,
+        /// Line (1-based).
+        line: usize,
+        /// What the TOML reader says, with the fix where one is known.
+        message: String,
+    },
+    /// A value that reads but is not allowed.
+    #[error("{path}: line {line}: {message}")]
+    Value {
+        /// File.
+        path: String,
+        /// Line (1-based) of the key.
+        line: usize,
+        /// What is wrong and what to do.
+        message: String,
+    },
+}
+
+/// The lab axis along which the subject sways, with its sign.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Axis {
+    /// 0 = x, 1 = y, 2 = z.
+    pub index: usize,
+    /// +1 or -1.
+    pub sign: f64,
+}
+
+/// Where the COM comes from.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum ComSource {
+    /// A named point (C3D) or column prefix (OpenSim .sto).
+    Point(String),
+    /// Double integration of the plates' horizontal force (quiet standing only).
+    ForceIntegration,
+    /// Segmental model from markers (de Leva 1996).
+    Segments,
+}
+
+/// A motion type of the protocol.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum MotionType {
+    /// (a)
+    A,
+    /// (c)
+    C,
+    /// (d)
+    D,
+    /// (e)
+    E,
+    /// Push-back.
+    Push,
+    /// Quiet standing.
+    Quiet,
+}
+
+/// One trial of the manifest.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Trial {
+    /// The file, resolved against the manifest's folder.
+    pub file: PathBuf,
+    /// The file as written.
+    pub file_text: String,
+    /// Motion type.
+    pub motion: MotionType,
+    /// Condition label (e.g. `uncontrolled-height`).
+    pub condition: String,
+    /// Line of the `[[trial]]` entry.
+    pub line: usize,
+}
+
+/// A validated session manifest.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Session {
+    /// The manifest's path.
+    pub path: PathBuf,
+    /// Body mass (kg).
+    pub mass_kg: f64,
+    /// Body height (m), if given.
+    pub height_m: Option<f64>,
+    /// Lateral axis.
+    pub lateral: Axis,
+    /// Vertical axis.
+    pub vertical: Axis,
+    /// COM source.
+    pub com: ComSource,
+    /// Foot plates (1-based).
+    pub feet: Vec<usize>,
+    /// Assist plate (1-based), if any.
+    pub assist: Option<usize>,
+    /// Filter order.
+    pub filter_order: usize,
+    /// Filter design cutoff (Hz) of each pass.
+    pub cutoff_hz: f64,
+    /// Trials.
+    pub trials: Vec<Trial>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Raw {
+    subject: RawSubject,
+    lab: Option<RawLab>,
+    com: Option<RawCom>,
+    plates: RawPlates,
+    filter: Option<RawFilter>,
+    #[serde(default)]
+    trial: Vec<RawTrial>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawSubject {
+    mass_kg: f64,
+    height_m: Option<f64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawLab {
+    lateral_axis: Option<String>,
+    vertical_axis: Option<String>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawCom {
+    source: Option<String>,
+    point: Option<String>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawPlates {
+    feet: Vec<i64>,
+    assist: Option<i64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawFilter {
+    order: Option<i64>,
+    cutoff_hz: Option<f64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawTrial {
+    file: String,
+    motion: String,
+    condition: Option<String>,
+}
+
+/// The 1-based line of byte offset `at`.
+fn line_of(text: &str, at: usize) -> usize {
+    text[..at.min(text.len())].matches('\n').count() + 1
+}
+
+/// The line of the first `key =` after the line `after` (or anywhere), for value errors.
+fn key_line(text: &str, section: &str, key: &str, nth: usize) -> usize {
+    let mut in_section = false;
+    let mut seen = 0usize;
+    for (i, l) in text.lines().enumerate() {
+        let t = l.trim();
+        if t.starts_with('[') {
+            let name = t.trim_matches(|c| c == '[' || c == ']').trim();
+            in_section = name == section;
+            if in_section && t.starts_with("[[") {
+                seen += 1;
+            }
+            continue;
+        }
+        let is_key = t.split('=').next().is_some_and(|k| k.trim() == key);
+        if in_section && is_key && (!t.is_empty()) && (section != "trial" || seen == nth + 1) {
+            return i + 1;
+        }
+    }
+    1
+}
+
+fn parse_axis(s: &str) -> Option<Axis> {
+    let (sign, rest) = match s.trim().strip_prefix('-') {
+        Some(r) => (-1.0, r),
+        None => (1.0, s.trim().trim_start_matches('+')),
+    };
+    let index = match rest.to_ascii_lowercase().as_str() {
+        "x" => 0,
+        "y" => 1,
+        "z" => 2,
+        _ => return None,
+    };
+    Some(Axis { index, sign })
+}
+
+impl Session {
+    /// Read and validate a manifest.
+    pub fn from_path(path: &Path) -> Result<Self, SessionError> {
+        let text = std::fs::read_to_string(path).map_err(|e| SessionError::Read {
+            path: path.display().to_string(),
+            message: e.to_string(),
+        })?;
+        Self::parse(&text, path)
+    }
+
+    /// Parse a manifest's text; `path` names it and anchors the trial files.
+    pub fn parse(text: &str, path: &Path) -> Result<Self, SessionError> {
+        let p = path.display().to_string();
+        let raw: Raw = toml::from_str(text).map_err(|e| SessionError::Syntax {
+            path: p.clone(),
+            line: e.span().map(|s| line_of(text, s.start)).unwrap_or(1),
+            message: format!(
+                "{}; see the manifest schema in docs/session.md",
+                e.message().trim_end_matches('\n')
+            ),
+        })?;
+        let value = |section: &str, key: &str, nth: usize, message: String| SessionError::Value {
+            path: p.clone(),
+            line: key_line(text, section, key, nth),
+            message,
+        };
+        let s = &raw.subject;
+        if !(s.mass_kg.is_finite() && s.mass_kg > 0.0 && s.mass_kg < 500.0) {
+            return Err(value(
+                "subject",
+                "mass_kg",
+                0,
+                format!(
+                    "mass_kg = {} is not a body mass: give kilograms, e.g. 70.0",
+                    s.mass_kg
+                ),
+            ));
+        }
+        if let Some(h) = s.height_m {
+            if !(h.is_finite() && h > 0.3 && h < 3.0) {
+                return Err(value(
+                    "subject",
+                    "height_m",
+                    0,
+                    format!("height_m = {h} is not a body height: give metres, e.g. 1.81"),
+                ));
+            }
+        }
+        let lab = raw.lab.as_ref();
+        let lat_text = lab
+            .and_then(|l| l.lateral_axis.clone())
+            .unwrap_or_else(|| "x".into());
+        let lateral = parse_axis(&lat_text)
+            .filter(|a| a.index < 2)
+            .ok_or_else(|| {
+                value(
+                    "lab",
+                    "lateral_axis",
+                    0,
+                    format!("lateral_axis = {lat_text:?}: use \"x\", \"-x\", \"y\" or \"-y\" (a horizontal lab axis)"),
+                )
+            })?;
+        let ver_text = lab
+            .and_then(|l| l.vertical_axis.clone())
+            .unwrap_or_else(|| "z".into());
+        let vertical = parse_axis(&ver_text)
+            .filter(|a| a.index != lateral.index)
+            .ok_or_else(|| {
+                value(
+                    "lab",
+                    "vertical_axis",
+                    0,
+                    format!("vertical_axis = {ver_text:?}: use \"z\" (or \"y\" for Y-up labs), not the lateral axis"),
+                )
+            })?;
+        let com_raw = raw.com.as_ref();
+        let source = com_raw
+            .and_then(|c| c.source.clone())
+            .unwrap_or_else(|| "point".into());
+        let com = match source.as_str() {
+            "point" => ComSource::Point(
+                com_raw
+                    .and_then(|c| c.point.clone())
+                    .unwrap_or_else(|| "CentreOfMass".into()),
+            ),
+            "force-integration" => ComSource::ForceIntegration,
+            "segments" => ComSource::Segments,
+            other => {
+                return Err(value(
+                    "com",
+                    "source",
+                    0,
+                    format!(
+                        "source = {other:?}: use \"point\", \"force-integration\" or \"segments\""
+                    ),
+                ));
+            }
+        };
+        let plate = |v: i64, key: &str| -> Result<usize, SessionError> {
+            if (1..=64).contains(&v) {
+                Ok(v as usize)
+            } else {
+                Err(value(
+                    "plates",
+                    key,
+                    0,
+                    format!("{key}: plate {v} is not a force-platform number; they count from 1"),
+                ))
+            }
+        };
+        if raw.plates.feet.is_empty() {
+            return Err(value(
+                "plates",
+                "feet",
+                0,
+                "feet = []: name the foot plates, e.g. feet = [1, 2]".into(),
+            ));
+        }
+        let feet = raw
+            .plates
+            .feet
+            .iter()
+            .map(|&v| plate(v, "feet"))
+            .collect::<Result<Vec<_>, _>>()?;
+        let assist = raw.plates.assist.map(|v| plate(v, "assist")).transpose()?;
+        if let Some(a) = assist {
+            if feet.contains(&a) {
+                return Err(value(
+                    "plates",
+                    "assist",
+                    0,
+                    format!(
+                        "assist = {a} is also a foot plate: the assist plate is never part of the ZMP"
+                    ),
+                ));
+            }
+        }
+        let filter = raw.filter.as_ref();
+        let order = filter.and_then(|f| f.order).unwrap_or(2);
+        if !(1..=4).contains(&order) {
+            return Err(value(
+                "filter",
+                "order",
+                0,
+                format!("order = {order}: use 1 to 4 (the paper uses 2)"),
+            ));
+        }
+        let cutoff_hz = filter.and_then(|f| f.cutoff_hz).unwrap_or(2.0);
+        if !(cutoff_hz.is_finite() && cutoff_hz > 0.0) {
+            return Err(value(
+                "filter",
+                "cutoff_hz",
+                0,
+                format!(
+                    "cutoff_hz = {cutoff_hz}: give a positive frequency in Hz (the paper uses 2.0)"
+                ),
+            ));
+        }
+        let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+        let mut trials = Vec::with_capacity(raw.trial.len());
+        for (i, t) in raw.trial.iter().enumerate() {
+            let motion = match t.motion.as_str() {
+                "a" => MotionType::A,
+                "c" => MotionType::C,
+                "d" => MotionType::D,
+                "e" => MotionType::E,
+                "push" => MotionType::Push,
+                "quiet" => MotionType::Quiet,
+                other => {
+                    return Err(value(
+                        "trial",
+                        "motion",
+                        i,
+                        format!(
+                            "motion = {other:?}: use \"a\", \"c\", \"d\", \"e\", \"push\" or \"quiet\""
+                        ),
+                    ));
+                }
+            };
+            trials.push(Trial {
+                file: dir.join(&t.file),
+                file_text: t.file.clone(),
+                motion,
+                condition: t.condition.clone().unwrap_or_else(|| "default".into()),
+                line: key_line(text, "trial", "file", i),
+            });
+        }
+        if trials.is_empty() {
+            return Err(SessionError::Value {
+                path: p,
+                line: line_of(text, text.len()),
+                message: "no [[trial]] entries: add one per recording, with file and motion".into(),
+            });
+        }
+        Ok(Session {
+            path: path.to_path_buf(),
+            mass_kg: s.mass_kg,
+            height_m: s.height_m,
+            lateral,
+            vertical,
+            com,
+            feet,
+            assist,
+            filter_order: order as usize,
+            cutoff_hz,
+            trials,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const GOOD: &str = r#"
+[subject]
+mass_kg = 70.0
+height_m = 1.81
+[lab]
+lateral_axis = "-y"
+vertical_axis = "z"
+[com]
+source = "point"
+point = "CentreOfMass"
+[plates]
+feet = [1, 2]
+assist = 3
+[filter]
+order = 2
+cutoff_hz = 2.0
+[[trial]]
+file = "trials/d_left_03.c3d"
+motion = "d"
+condition = "uncontrolled-height"
+[[trial]]
+file = "trials/a_right_01.c3d"
+motion = "a"
+condition = "controlled-height"
+"#;
+
+    #[test]
+    fn the_documented_example_reads() {
+        let s = Session::parse(GOOD, Path::new("/lab/session.toml")).unwrap();
+        assert_eq!(
+            s.lateral,
+            Axis {
+                index: 1,
+                sign: -1.0
+            }
+        );
+        assert_eq!(s.feet, vec![1, 2]);
+        assert_eq!(s.assist, Some(3));
+        assert_eq!(s.trials.len(), 2);
+        assert_eq!(s.trials[0].file, Path::new("/lab/trials/d_left_03.c3d"));
+        assert_eq!(s.trials[1].motion, MotionType::A);
+        assert_eq!(s.trials[1].line, 22);
+        assert_eq!(s.com, ComSource::Point("CentreOfMass".into()));
+    }
+
+    #[test]
+    fn errors_give_the_line_and_the_fix() {
+        let e = Session::parse(
+            &GOOD.replace("cutoff_hz = 2.0", "cutof_hz = 2.0"),
+            Path::new("s.toml"),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("s.toml: line 16") && e.contains("cutof_hz"),
+            "{e}"
+        );
+        let e = Session::parse(
+            &GOOD.replace("motion = \"a\"", "motion = \"b\""),
+            Path::new("s.toml"),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("line 23") && e.contains("\"a\", \"c\""), "{e}");
+        let e = Session::parse(
+            &GOOD.replace("lateral_axis = \"-y\"", "lateral_axis = \"z\""),
+            Path::new("s.toml"),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("line 6") && e.contains("horizontal"), "{e}");
+        let e = Session::parse(
+            &GOOD.replace("assist = 3", "assist = 2"),
+            Path::new("s.toml"),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("never part of the ZMP"), "{e}");
+        let e = Session::parse(
+            &GOOD.replace("mass_kg = 70.0", "mass_kg = \"70\""),
+            Path::new("s.toml"),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("line 3"), "{e}");
+    }
+}
