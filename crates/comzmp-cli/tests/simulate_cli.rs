@@ -217,3 +217,33 @@ fn the_written_manifest_reads_as_a_session() {
         "trial files resolve against the manifest"
     );
 }
+
+#[test]
+fn simulated_files_round_trip_through_our_reader_and_writer() {
+    use comzmp_io::c3d::{C3dWriter, read_c3d};
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("s");
+    simulate(
+        &out,
+        &["--trials-per-type", "1", "--condition", "uncontrolled"],
+    );
+    for e in std::fs::read_dir(out.join("trials")).expect("trials") {
+        let p = e.expect("entry").path();
+        let a = C3d::from_path(&p).expect("read");
+        let bytes = C3dWriter::from_c3d(&a, "sim")
+            .expect("writer")
+            .to_bytes()
+            .expect("bytes");
+        let b = read_c3d(&bytes, "copy").expect("read back");
+        assert_eq!(
+            a.points.positions_m,
+            b.points.positions_m,
+            "{}",
+            p.display()
+        );
+        assert_eq!(a.analog.channels, b.analog.channels);
+        for (x, y) in a.analog.values.iter().zip(&b.analog.values) {
+            assert!((x - y).abs() <= 1e-12 * (1.0 + x.abs()), "{}", p.display());
+        }
+    }
+}
