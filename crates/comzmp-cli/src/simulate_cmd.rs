@@ -73,7 +73,7 @@ pub struct SimulateArgs {
     /// Random seed (the same seed gives the same files).
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// TOML file with [uncontrolled], [controlled], [effects] and [sensors] settings.
+    /// TOML file with `[uncontrolled]`, `[controlled]`, `[effects]`, `[sensors]` and `[plates]` settings.
     #[arg(long, value_name = "FILE.toml")]
     pub params: Option<PathBuf>,
     /// Trials per motion type and condition, sides alternating (the paper: 8 per side, 16 per type,
