@@ -6,6 +6,7 @@ mod cop_cmd;
 mod inspect_cmd;
 mod params;
 mod portrait_cmd;
+mod process_cmd;
 mod recordings;
 mod region_cmd;
 mod simulate_cmd;
@@ -44,6 +45,9 @@ enum Command {
     /// Simulate a lab session with known truth: C3D trials, session.toml and truth.json.
     #[command(after_help = simulate_cmd::EXAMPLES)]
     Simulate(simulate_cmd::SimulateArgs),
+    /// Process a session of recordings into COM/ZMP state trajectories (one CSV per trial).
+    #[command(after_help = process_cmd::EXAMPLES)]
+    Process(process_cmd::ProcessArgs),
 }
 
 fn is_broken_pipe(e: &anyhow::Error) -> bool {
@@ -62,6 +66,7 @@ fn main() -> ExitCode {
         Command::Cop(a) => cop_cmd::cop(&a),
         Command::Convert(a) => convert_cmd::convert(&a),
         Command::Simulate(a) => simulate_cmd::run(&a),
+        Command::Process(a) => process_cmd::run(&a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -10,6 +10,8 @@
 //!   `trial` columns), with errors that name the file, the line and the fix.
 //! - [`table`]: OpenSim `.sto`/`.mot` and `.trc` files and delimited text (CSV, TSV, white space) with
 //!   units in the header or given per column, converted to SI.
+//! - [`process`]: a trial's recording to the COM/ZMP state trajectory (filtered, differentiated,
+//!   valid start).
 //! - [`session`]: the session manifest (subject, lab axes, COM source, plates, filter, trials).
 //! - [`simulated`]: simulated trials (from `comzmp_core::protocol`) as C3D files with sensor noise.
 //! - [`atomic`]: outputs written atomically (temporary file in the target folder, then rename), never
@@ -22,6 +24,7 @@ pub mod atomic;
 pub mod c3d;
 pub mod forceplate;
 pub mod phase_csv;
+pub mod process;
 pub mod session;
 pub mod simulated;
 pub mod table;
