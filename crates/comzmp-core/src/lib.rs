@@ -17,6 +17,7 @@
 //! D. Kaneta, N. Murai, T. Sugihara, "Reassessment of COM-ZMP Model for the Identification of Lateral
 //! Standing Controller of a Human".
 
+pub mod com;
 pub mod flow;
 pub mod geometry;
 pub mod model;

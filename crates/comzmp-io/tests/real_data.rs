@@ -608,3 +608,61 @@ fn filter_matches_scipy_on_the_reference_csvs() {
         }
     }
 }
+
+/// Force integration on a quiet-standing trial (BDS00001): the COM sways less than the COP along both
+/// horizontal axes, as it must (the COP oscillates about the COM to control it).
+#[test]
+fn force_integration_com_sways_less_than_the_cop_on_bds00001() {
+    use comzmp_core::com::com_from_force;
+    use comzmp_core::signal::{Padding, butter_filtfilt};
+    use comzmp_io::table::{TextSpec, read_text};
+    let Some(s) = text("balance/BDS/BDS00001.txt") else {
+        return;
+    };
+    let t = read_text(&s, "BDS00001.txt", &TextSpec::default()).expect("BDS");
+    let rate = t.rate_hz().expect("rate");
+    // Body mass from the vertical force (the BDS plate carries the whole subject).
+    let fz = &t.column("Fz").expect("Fz").values;
+    let mass = fz.iter().sum::<f64>() / fz.len() as f64 / 9.8;
+    let range = |v: &[f64]| {
+        v.iter().cloned().fold(f64::NEG_INFINITY, f64::max)
+            - v.iter().cloned().fold(f64::INFINITY, f64::min)
+    };
+    for (force, cop) in [("Fx", "COPx"), ("Fy", "COPy")] {
+        let f = &t.column(force).expect("force").values;
+        // The plate reports the force on it; the subject receives the opposite. Low-pass at 10 Hz so
+        // that the zeros are the force's, not the noise's.
+        let on_subject: Vec<f64> = f.iter().map(|v| -v).collect();
+        let f_lp =
+            butter_filtfilt(&on_subject, 2, 10.0, rate, Padding::Seconds(1.0)).expect("filter");
+        let mean = f_lp.iter().sum::<f64>() / f_lp.len() as f64;
+        // A constant offset of the horizontal channel is not a force on the COM.
+        let f_lp: Vec<f64> = f_lp.iter().map(|v| v - mean).collect();
+        let c = &t.column(cop).expect("cop").values;
+        let com = com_from_force(&f_lp, c, mass, 1.0 / rate, 3.0).expect("quiet standing");
+        let (rc, rp) = (range(&com), range(c));
+        // Inverted pendulum: COP - COM = -xdd/w^2, opposite to the force on the subject.
+        let d: Vec<f64> = c.iter().zip(&com).map(|(p, x)| p - x).collect();
+        let corr = {
+            let (md, mf) = (d.iter().sum::<f64>() / d.len() as f64, 0.0);
+            let num: f64 = d.iter().zip(&f_lp).map(|(a, b)| (a - md) * (b - mf)).sum();
+            let den = (d.iter().map(|a| (a - md).powi(2)).sum::<f64>()
+                * f_lp.iter().map(|b| b * b).sum::<f64>())
+            .sqrt();
+            num / den
+        };
+        eprintln!(
+            "BDS00001 {cop}: COM range {:.1} mm, COP range {:.1} mm, corr(COP - COM, F) {corr:.2} (mass {mass:.1} kg)",
+            rc * 1e3,
+            rp * 1e3
+        );
+        assert!(
+            rc < rp,
+            "{cop}: COM range {rc} m is not below the COP range {rp} m"
+        );
+        assert!(
+            corr < -0.5,
+            "{cop}: COP - COM should oppose the force on the subject, corr {corr}"
+        );
+    }
+}
