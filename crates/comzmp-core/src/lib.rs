@@ -10,6 +10,11 @@
 //! - [`region`]: the exact stable region (capture strip minus the saddles' stable manifolds), its
 //!   membership test, boundary polylines and area share.
 //! - [`geometry`]: polygons with fast membership, scan lines, clipping.
+//! - [`protocol`]: synthetic subjects (effects P1 to P4) and the paper's measurement protocol, with
+//!   known truth.
+//! - [`sensors`]: the COM point and the foot and assist plates of a simulated lab.
+//! - [`signal`]: zero-phase Butterworth filtering (scipy-compatible) and derivatives.
+//! - [`com`]: COM from the horizontal ground reaction (zero-point-to-zero-point integration).
 //!
 //! Units are SI throughout (m, s, m/s, m/s²); every position is along one lateral axis of one frame.
 //!
