@@ -3,7 +3,7 @@
 use anyhow::{Context, Result};
 use clap::Args;
 use comzmp_io::atomic::write_atomic;
-use comzmp_io::process::{process_trial, trial_csv};
+use comzmp_io::process::{process_session, trial_csv};
 use comzmp_io::session::{MotionType, Session};
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -33,33 +33,57 @@ fn motion_label(m: MotionType) -> &'static str {
     }
 }
 
+/// A progress bar on stderr when it is a terminal (hidden when piped).
+pub fn progress_bar(len: usize, what: &str) -> indicatif::ProgressBar {
+    let bar = indicatif::ProgressBar::new(len as u64);
+    if let Ok(style) =
+        indicatif::ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} {elapsed}")
+    {
+        bar.set_style(style.progress_chars("=> "));
+    }
+    bar.set_prefix(what.to_string());
+    bar
+}
+
 pub fn run(a: &ProcessArgs) -> Result<()> {
     let session = Session::from_path(&a.session)?;
     std::fs::create_dir_all(&a.out)
         .with_context(|| format!("{}: cannot create the output folder", a.out.display()))?;
-    let mut summary =
-        String::from("file,motion,condition,valid_start_s,duration_s,samples,output,warnings\n");
+    let mut summary = String::from(
+        "file,motion,condition,valid_start_s,valid_end_s,duration_s,samples,output,warnings\n",
+    );
     let inputs: Vec<&std::path::Path> = session.trials.iter().map(|t| t.file.as_path()).collect();
-    for trial in &session.trials {
-        let t = process_trial(&session, trial)
-            .with_context(|| format!("{} (line {})", a.session.display(), trial.line))?;
+    let bar = progress_bar(session.trials.len(), "processing");
+    let results = process_session(&session, &|| bar.inc(1));
+    bar.finish_and_clear();
+    let mut trials = Vec::with_capacity(results.len());
+    for (trial, r) in session.trials.iter().zip(results) {
+        trials.push(r.with_context(|| format!("{} (line {})", a.session.display(), trial.line))?);
+    }
+    // Formatting the CSVs is most of the remaining work: on all cores too.
+    let texts: Vec<String> = {
+        use rayon::prelude::*;
+        trials.par_iter().map(trial_csv).collect()
+    };
+    for ((trial, t), text) in session.trials.iter().zip(&trials).zip(texts) {
         let stem = trial
             .file
             .file_stem()
             .map(|s| s.to_string_lossy().to_string())
             .unwrap_or_else(|| "trial".into());
         let name = format!("{stem}.csv");
-        write_atomic(&a.out.join(&name), trial_csv(&t).as_bytes(), &inputs)?;
-        let duration = (t.time_s.len().saturating_sub(1 + t.valid_start)) as f64 / t.rate_hz;
+        write_atomic(&a.out.join(&name), text.as_bytes(), &inputs)?;
+        let samples = t.valid_end.saturating_sub(t.valid_start);
         writeln!(
             summary,
-            "{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{}",
             trial.file_text,
             motion_label(trial.motion),
             trial.condition,
             t.valid_start_s(),
-            duration,
-            t.time_s.len() - t.valid_start,
+            t.valid_end as f64 / t.rate_hz,
+            samples.saturating_sub(1) as f64 / t.rate_hz,
+            samples,
             name,
             t.warnings.join("; ").replace(',', ";")
         )?;

@@ -1,7 +1,7 @@
 //! `comzmp simulate`: synthetic lab sessions with known truth, written as a lab would write them: one
 //! C3D per trial (a COM point and three TYPE 2 plates as raw channels), a `session.toml` for the
 //! processing and identification commands, a `truth.json` and `truth_loci.csv` (the true loci after
-//! each valid start, relative to the trial's reference, for `comzmp portrait --loci`).
+//! each valid start, relative to the trial's reference, with the true acceleration, for `comzmp portrait --loci`).
 
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
@@ -270,7 +270,7 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
     writeln!(session, "[filter]\norder = 2\ncutoff_hz = 2.0")?;
     let mut truth_trials = Vec::new();
     // The true loci after each valid start (100 Hz), relative to the trial's reference, for plots.
-    let mut loci = String::from("x,xd,label,trial,condition\n");
+    let mut loci = String::from("x,xd,xdd,label,trial,condition\n");
     let mut truth_conditions = serde_json::Map::new();
     let mut count = 0;
     for (ci, (label, subject, effects)) in conditions.iter().enumerate() {
@@ -331,9 +331,10 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
             for i in (r..t.len()).step_by(step) {
                 writeln!(
                     loci,
-                    "{},{},{},{rel},{label}",
+                    "{},{},{},{},{rel},{label}",
                     t.x_m[i] - plan.reference_m,
                     t.xd_m_s[i],
+                    t.xdd_m_s2[i],
                     plan.motion.label()
                 )?;
             }

@@ -85,21 +85,22 @@ fn valid_starts_and_states_match_the_truth() {
     assert!(within as f64 >= 0.95 * errs.len() as f64);
     // States after the valid start against the true loci (relative to the trial's reference).
     let loci = csv(&sim.join("truth_loci.csv"));
-    let mut per_trial: HashMap<String, Vec<(f64, f64)>> = HashMap::new();
+    let mut per_trial: HashMap<String, Vec<(f64, f64, f64)>> = HashMap::new();
     for l in &loci {
-        per_trial
-            .entry(l["trial"].clone())
-            .or_default()
-            .push((l["x"].parse().expect("x"), l["xd"].parse().expect("xd")));
+        per_trial.entry(l["trial"].clone()).or_default().push((
+            l["x"].parse().expect("x"),
+            l["xd"].parse().expect("xd"),
+            l["xdd"].parse().expect("xdd"),
+        ));
     }
-    let (mut sx, mut sxd, mut n) = (0.0, 0.0, 0usize);
+    let (mut sx, mut sxd, mut sxdd, mut n) = (0.0, 0.0, 0.0, 0usize);
     for r in &summary {
         let t = by_file[&r["file"]];
         let release = t["release_s"].as_f64().expect("release");
         let reference = t["reference_m"].as_f64().expect("reference");
         let rows = csv(&out.join(&r["output"]));
         let rate = 1.0 / rows[1]["time_s"].parse::<f64>().expect("dt");
-        for (k, (x, xd)) in per_trial[&r["file"]].iter().enumerate() {
+        for (k, (x, xd, xdd)) in per_trial[&r["file"]].iter().enumerate() {
             let time = release + 0.01 * k as f64;
             // After a 0.1 s guard, and not within 0.5 s of the recording's end (the filter's edge).
             let i = (time * rate).round() as usize;
@@ -108,17 +109,186 @@ fn valid_starts_and_states_match_the_truth() {
             }
             let px: f64 = rows[i]["x_m"].parse().expect("x");
             let pxd: f64 = rows[i]["xd_m_s"].parse().expect("xd");
+            let pxdd: f64 = rows[i]["xdd_m_s2"].parse().expect("xdd");
             sx += (px - reference - x).powi(2);
             sxd += (pxd - xd).powi(2);
+            sxdd += (pxdd - xdd).powi(2);
             n += 1;
         }
     }
-    let (rx, rxd) = ((sx / n as f64).sqrt(), (sxd / n as f64).sqrt());
+    let rms = |s: f64| (s / n as f64).sqrt();
+    let (rx, rxd, rxdd) = (rms(sx), rms(sxd), rms(sxdd));
     eprintln!(
-        "RMS after the valid start over {n} samples: x {:.2} mm, xd {:.2} mm/s",
+        "RMS after the valid start over {n} samples: x {:.2} mm, xd {:.2} mm/s, xdd {:.4} m/s^2",
         rx * 1e3,
-        rxd * 1e3
+        rxd * 1e3,
+        rxdd
     );
-    // Targets of the processing issue: x < 1 mm, xd < 5 mm/s.
-    assert!(rx < 0.001 && rxd < 0.005, "x {rx} m, xd {rxd} m/s");
+    // Targets of the processing issue: x < 1 mm, xd < 5 mm/s, xdd < 0.05 m/s^2.
+    assert!(
+        rx < 0.001 && rxd < 0.005 && rxdd < 0.05,
+        "x {rx} m, xd {rxd} m/s, xdd {rxdd} m/s^2"
+    );
+}
+
+/// A subject caught by a spotter: from 3 s on the feet carry half the body weight. The trial is
+/// trimmed there (0.1 s before), with a warning; the untouched trial is not.
+#[test]
+fn a_caught_subject_is_trimmed_where_the_feet_unload() {
+    use comzmp_io::c3d::{C3d, C3dWriter};
+    let dir = tempfile::tempdir().expect("tempdir");
+    let sim = dir.path().join("sim");
+    run(&[
+        "simulate",
+        "--out",
+        &sim.display().to_string(),
+        "--trials-per-type",
+        "1",
+        "--condition",
+        "uncontrolled",
+    ]);
+    let trial = sim.join("trials/uncontrolled_d_left_01.c3d");
+    let c = C3d::from_path(&trial).expect("read");
+    let mut w = C3dWriter::from_c3d(&c, "trial").expect("writer");
+    let from = (3.0 * c.analog.rate_hz) as usize;
+    // Plates 1 and 2 (the feet) are channels 1 to 12: force and moment halve together (same COP).
+    for ch in &mut w.analog[..12] {
+        for v in &mut ch.values[from..] {
+            *v *= 0.5;
+        }
+    }
+    let caught = sim.join("trials/caught.c3d");
+    std::fs::write(&caught, w.to_bytes().expect("bytes")).expect("write");
+    let manifest = std::fs::read_to_string(sim.join("session.toml")).expect("manifest");
+    let extra = "\n[[trial]]\nfile = \"trials/caught.c3d\"\nmotion = \"d\"\ncondition = \"uncontrolled-height\"\n";
+    std::fs::write(sim.join("session.toml"), manifest + extra).expect("manifest");
+    let out = dir.path().join("out");
+    run(&[
+        "process",
+        &sim.join("session.toml").display().to_string(),
+        "--out",
+        &out.display().to_string(),
+    ]);
+    let summary = csv(&out.join("summary.csv"));
+    assert_eq!(summary.len(), 5, "{summary:?}");
+    let original = summary
+        .iter()
+        .find(|r| r["file"] == "trials/uncontrolled_d_left_01.c3d")
+        .expect("original");
+    let trimmed = &summary[4];
+    assert!(original["warnings"].is_empty(), "{original:?}");
+    assert!(trimmed["warnings"].contains("trimmed at"), "{trimmed:?}");
+    let end: f64 = trimmed["valid_end_s"].parse().expect("end");
+    assert!((2.85..=2.95).contains(&end), "trimmed at {end} s");
+    let rows = csv(&out.join("caught.csv"));
+    let last_valid = rows
+        .iter()
+        .rposition(|r| r["valid"] == "1")
+        .expect("valid rows");
+    let t: f64 = rows[last_valid]["time_s"].parse().expect("time");
+    assert!(
+        (t - end).abs() <= 0.006,
+        "last valid row at {t} s, end {end} s"
+    );
+}
+
+fn column(rows: &[HashMap<String, String>], name: &str) -> Vec<f64> {
+    rows.iter()
+        .map(|r| r[name].parse().expect("number"))
+        .collect()
+}
+
+/// Force integration on simulated quiet standing agrees with the recorded COM point; on a fall it is
+/// refused with a message naming the file and the fix. (With P1 the simulated sway is driven by a
+/// torque about the COM, which shifts the COP off the COM where the force is zero: the zero-point
+/// premise fails there, so this uses the plain subject.)
+#[test]
+fn force_integration_follows_the_com_point_on_quiet_standing_and_refuses_falls() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let sim = dir.path().join("quiet");
+    run(&[
+        "simulate",
+        "--protocol",
+        "quiet",
+        "--out",
+        &sim.display().to_string(),
+        "--trials-per-type",
+        "2",
+        "--condition",
+        "controlled",
+    ]);
+    let manifest = std::fs::read_to_string(sim.join("session.toml")).expect("manifest");
+    let point_out = dir.path().join("point");
+    run(&[
+        "process",
+        &sim.join("session.toml").display().to_string(),
+        "--out",
+        &point_out.display().to_string(),
+    ]);
+    let force_manifest = manifest.replace("source = \"point\"", "source = \"force-integration\"");
+    assert!(
+        force_manifest.contains("force-integration"),
+        "{force_manifest}"
+    );
+    std::fs::write(sim.join("force.toml"), &force_manifest).expect("manifest");
+    let force_out = dir.path().join("force");
+    run(&[
+        "process",
+        &sim.join("force.toml").display().to_string(),
+        "--out",
+        &force_out.display().to_string(),
+    ]);
+    let summary = csv(&point_out.join("summary.csv"));
+    let (mut s, mut n, mut range) = (0.0, 0usize, 0.0f64);
+    for r in &summary {
+        let p = csv(&point_out.join(&r["output"]));
+        let f = csv(&force_out.join(&r["output"]));
+        let (xp, xf) = (column(&p, "x_m"), column(&f, "x_m"));
+        let lo = xp.iter().cloned().fold(f64::INFINITY, f64::min);
+        let hi = xp.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+        range = range.max(hi - lo);
+        // Away from the ends, where the integration's boundary segments are extrapolated.
+        let m = xp.len() / 10;
+        for i in m..xp.len() - m {
+            s += (xp[i] - xf[i]).powi(2);
+            n += 1;
+        }
+    }
+    let rms = (s / n as f64).sqrt();
+    eprintln!(
+        "force integration vs COM point on quiet standing: RMS {:.2} mm over {n} samples (sway range up to {:.1} mm)",
+        rms * 1e3,
+        range * 1e3
+    );
+    assert!(rms < 0.001, "RMS {rms} m");
+    // A fall: the horizontal force keeps its sign, and the method is refused.
+    let falls = dir.path().join("falls");
+    run(&[
+        "simulate",
+        "--out",
+        &falls.display().to_string(),
+        "--trials-per-type",
+        "1",
+        "--condition",
+        "controlled",
+    ]);
+    let m = std::fs::read_to_string(falls.join("session.toml"))
+        .expect("manifest")
+        .replace("source = \"point\"", "source = \"force-integration\"");
+    std::fs::write(falls.join("force.toml"), m).expect("manifest");
+    let out = Command::new(env!("CARGO_BIN_EXE_comzmp"))
+        .args([
+            "process",
+            &falls.join("force.toml").display().to_string(),
+            "--out",
+            &dir.path().join("f").display().to_string(),
+        ])
+        .output()
+        .expect("run");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("quiet standing") && err.contains(".c3d"),
+        "{err}"
+    );
 }

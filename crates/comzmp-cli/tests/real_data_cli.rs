@@ -81,3 +81,42 @@ fn opensim_and_text_recordings_pass_inspect() {
         );
     }
 }
+
+/// `comzmp process` with the segmental COM on the Plug-in Gait standing trial: the processed lateral
+/// COM (lab X) stays within 2 cm of the processed ZMP on average, at an adult COM height.
+#[test]
+fn process_with_segments_on_pig_standing() {
+    let Some(d) = data_dir() else { return };
+    let dir = tempfile::tempdir().expect("tempdir");
+    let file = d.join("c3d/btk/PiG_Calibration-FlatFoot-Hole.c3d");
+    let manifest = format!(
+        "[subject]\nmass_kg = 64.0\nsex = \"male\"\n[lab]\nlateral_axis = \"x\"\n[com]\nsource = \"segments\"\n[plates]\nfeet = [1, 2]\n\n[[trial]]\nfile = {:?}\nmotion = \"quiet\"\n",
+        file.display().to_string()
+    );
+    let session = dir.path().join("session.toml");
+    std::fs::write(&session, manifest).expect("manifest");
+    let out = dir.path().join("out");
+    let run = Command::new(env!("CARGO_BIN_EXE_comzmp"))
+        .args(["process", &session.display().to_string(), "--out"])
+        .arg(&out)
+        .output()
+        .expect("run");
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let text = std::fs::read_to_string(out.join("PiG_Calibration-FlatFoot-Hole.csv")).expect("csv");
+    let mut lines = text.lines();
+    let head: Vec<&str> = lines.next().expect("header").split(',').collect();
+    let col = |name: &str| head.iter().position(|h| *h == name).expect("column");
+    let (ix, iz, izmp) = (col("x_m"), col("z_m"), col("zmp_m"));
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|v| v.parse().expect("number")).collect())
+        .collect();
+    let mean = |k: usize| rows.iter().map(|r| r[k]).sum::<f64>() / rows.len() as f64;
+    let (x, z, zmp) = (mean(ix), mean(iz), mean(izmp));
+    eprintln!("PiG via process: lateral COM {x:.4} m, ZMP {zmp:.4} m, height {z:.3} m");
+    assert!((x - zmp).abs() < 0.02, "COM {x} m vs ZMP {zmp} m");
+    assert!((0.8..1.1).contains(&z), "height {z} m");
+}

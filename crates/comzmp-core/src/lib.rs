@@ -15,6 +15,7 @@
 //! - [`sensors`]: the COM point and the foot and assist plates of a simulated lab.
 //! - [`signal`]: zero-phase Butterworth filtering (scipy-compatible) and derivatives.
 //! - [`com`]: COM from the horizontal ground reaction (zero-point-to-zero-point integration).
+//! - [`segments`]: COM from Plug-in Gait markers with de Leva's (1996) segment parameters.
 //!
 //! Units are SI throughout (m, s, m/s, m/s²); every position is along one lateral axis of one frame.
 //!
@@ -28,6 +29,7 @@ pub mod geometry;
 pub mod model;
 pub mod protocol;
 pub mod region;
+pub mod segments;
 pub mod sensors;
 pub mod signal;
 pub mod sim;

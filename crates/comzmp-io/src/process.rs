@@ -12,18 +12,34 @@
 //! after the release) for good (0.2 s). A threshold of 2 % of body weight fires up to 0.1 s early on
 //! pushes that taper off.
 //!
-//! Filtering runs over the whole recording with about 1 s of odd padding, and trials are cut at the
+//! Where the assist plate shows no release (trials without a lean, or no assist plate), the valid
+//! start is a C3D event labelled `Valid start` (any case, any context) if the file has one, else the
+//! first frame (with a warning).
+//!
+//! Filtering runs over the whole recording with about 1 s of odd padding (or scipy's, `[filter]
+//! padding = "scipy"`), and trials are cut at the
 //! valid start afterwards, so no guard interval is lost to the filter's start transient.
 //!
-//! Not yet here: COM by force integration or from segments, trimming of falls, parallel processing.
+//! COM sources: a named point; the Plug-in Gait markers with de Leva's tables
+//! ([`comzmp_core::segments`]); or zero-point-to-zero-point integration of the horizontal force of
+//! the feet and assist plates ([`comzmp_core::com`], refused where the force keeps its sign for more
+//! than 1 s, as in falls and leans), with a constant height of 0.55 of the body height.
+//!
+//! Trimming: after the valid start, the trial ends 0.1 s before the feet carry under 80 % of body
+//! weight for 50 ms (the subject is caught, or steps off the plates); the `valid` column and
+//! [`ProcessedTrial::valid_end`] mark it.
+//!
+//! [`process_session`] runs the trials on all cores (rayon).
 //!
 //! ## Reference
 //! Kaneta, Murai, Sugihara, section III; `../shared/notes/science.md` section 4.
 
 use crate::c3d::C3d;
 use crate::forceplate::{PlateOptions, net_cop, plate_info, plate_signals};
-use crate::session::{ComSource, Session, Trial};
+use crate::session::{ComSource, Session, Sex, Trial};
+use comzmp_core::com::com_from_force;
 use comzmp_core::model::GRAVITY_M_S2;
+use comzmp_core::segments::{DeLeva, PIG_MARKERS, pig_com};
 use comzmp_core::signal::{Padding, butter_filtfilt, derivative};
 
 /// Errors processing a trial; each names the file.
@@ -80,6 +96,8 @@ pub struct ProcessedTrial {
     pub assist_n: Vec<f64>,
     /// Index of the valid start.
     pub valid_start: usize,
+    /// One past the last valid sample (the trial's end, or where it was trimmed).
+    pub valid_end: usize,
     /// Point rate (Hz).
     pub rate_hz: f64,
     /// Things to know.
@@ -122,6 +140,79 @@ fn fill_gaps(v: &mut [f64]) -> usize {
     filled
 }
 
+/// Labels of a frame's markers, `Subject:` prefixes allowed; the missing ones named in the error.
+fn pig_markers(c: &C3d) -> Result<Vec<usize>, String> {
+    let mut found = Vec::with_capacity(PIG_MARKERS.len());
+    let mut missing = Vec::new();
+    for name in PIG_MARKERS {
+        match c.points.find(name) {
+            Some(p) => found.push(p),
+            None => missing.push(name),
+        }
+    }
+    if missing.is_empty() {
+        Ok(found)
+    } else {
+        Err(format!(
+            "[com] source = \"segments\" needs the Plug-in Gait full-body markers; missing {}",
+            missing.join(", ")
+        ))
+    }
+}
+
+/// Whole-body COM (m, lab frame) per frame from the Plug-in Gait markers (de Leva 1996); NaN where a
+/// marker is missing.
+pub fn segmental_com(c: &C3d, sex: Sex) -> Result<Vec<[f64; 3]>, String> {
+    let idx = pig_markers(c)?;
+    let table = DeLeva::for_sex(sex);
+    let np = c.points.info.len();
+    Ok((0..c.points.n_frames())
+        .map(|f| {
+            let mut m = [[0.0; 3]; PIG_MARKERS.len()];
+            for (slot, &p) in m.iter_mut().zip(&idx) {
+                *slot = c.points.positions_m[f * np + p];
+            }
+            pig_com(&m, &table)
+        })
+        .collect())
+}
+
+/// The session's zero-phase filter of one signal at `fs` Hz.
+fn session_filter(
+    session: &Session,
+    file: &str,
+    v: &[f64],
+    fs: f64,
+) -> Result<Vec<f64>, ProcessError> {
+    butter_filtfilt(
+        v,
+        session.filter_order,
+        session.cutoff_hz,
+        fs,
+        session.padding,
+    )
+    .map_err(|source| ProcessError::Filter {
+        file: file.to_string(),
+        source,
+    })
+}
+
+/// The label of a C3D event that marks the valid start where the assist plate shows no release.
+pub const VALID_START_EVENT: &str = "Valid start";
+
+/// Force integration is refused where the horizontal force keeps its sign this long (s): in quiet
+/// standing it crosses zero every second or two; in a long lean or fall it does not.
+pub const FORCE_INTEGRATION_MAX_GAP_S: f64 = 3.0;
+
+/// Force integration is refused where the horizontal force exceeds this fraction of body weight: then
+/// the COM is $F/(m \omega^2)$, centimetres, away from the COP (quiet standing stays near 1 %), as in
+/// falls, pushes and leans, and the zero-point method's quasi-static premise fails.
+pub const FORCE_INTEGRATION_MAX_FORCE_PER_WEIGHT: f64 = 0.05;
+
+/// Fraction of the body height at which a standing adult's COM sits (used when only force plates
+/// give the COM).
+pub const COM_HEIGHT_PER_BODY_HEIGHT: f64 = 0.55;
+
 /// Process one trial of a session.
 pub fn process_trial(session: &Session, trial: &Trial) -> Result<ProcessedTrial, ProcessError> {
     let file = trial.file.display().to_string();
@@ -130,42 +221,14 @@ pub fn process_trial(session: &Session, trial: &Trial) -> Result<ProcessedTrial,
         problem,
     };
     let c = C3d::from_path(&trial.file)?;
-    let ComSource::Point(name) = &session.com else {
-        return Err(data(
-            "only [com] source = \"point\" is processed so far; force integration and segments are not implemented yet".into(),
-        ));
-    };
     if session.vertical.index != 2 {
         return Err(data(
             "force plates need a Z-up lab: set [lab] vertical_axis = \"z\"".into(),
         ));
     }
-    let p = c.points.find(name).ok_or_else(|| {
-        let names: Vec<&str> = c
-            .points
-            .info
-            .iter()
-            .take(20)
-            .map(|p| p.label.as_str())
-            .collect();
-        data(format!(
-            "no point named {name:?} for the COM; the file has {} (set [com] point)",
-            names.join(", ")
-        ))
-    })?;
-    let rate = c.points.rate_hz;
     let spf = c.analog.samples_per_frame.max(1);
-    let traj = c.points.trajectory(p);
     let lat = session.lateral;
-    let mut x: Vec<f64> = traj.iter().map(|q| lat.sign * q[lat.index]).collect();
-    let mut z: Vec<f64> = traj.iter().map(|q| session.vertical.sign * q[2]).collect();
     let mut warnings = Vec::new();
-    let gaps = fill_gaps(&mut x) + fill_gaps(&mut z);
-    if gaps > 0 {
-        warnings.push(format!(
-            "{gaps} missing COM samples filled by interpolation"
-        ));
-    }
     let opts = PlateOptions::default();
     let feet: Vec<_> = session
         .feet
@@ -183,7 +246,8 @@ pub fn process_trial(session: &Session, trial: &Trial) -> Result<ProcessedTrial,
             "{unloaded} analog samples with no loaded foot plate: ZMP interpolated there"
         ));
     }
-    let fz_a: Vec<f64> = (0..zmp_a.len())
+    let n_analog = zmp_a.len();
+    let fz_a: Vec<f64> = (0..n_analog)
         .map(|i| feet.iter().map(|s| s.force_n[i][2]).sum())
         .collect();
     let assist_a: Vec<f64> = match session.assist {
@@ -191,27 +255,104 @@ pub fn process_trial(session: &Session, trial: &Trial) -> Result<ProcessedTrial,
             let s = plate_signals(&c, &plate_info(&c, k, &file)?, &opts);
             s.force_n.iter().map(|f| lat.sign * f[lat.index]).collect()
         }
-        None => vec![0.0; zmp_a.len()],
+        None => vec![0.0; n_analog],
     };
     let analog_rate = c.analog.rate_hz;
-    let filt = |v: &[f64], fs: f64| {
-        butter_filtfilt(
-            v,
-            session.filter_order,
-            session.cutoff_hz,
-            fs,
-            Padding::Seconds(1.0),
-        )
-        .map_err(|source| ProcessError::Filter {
-            file: file.clone(),
-            source,
-        })
+    let rate = c.points.rate_hz;
+    // The COM (lateral x, height z) at the point rate.
+    let (mut x, mut z): (Vec<f64>, Vec<f64>) = match &session.com {
+        ComSource::Point(name) => {
+            let p = c.points.find(name).ok_or_else(|| {
+                let names: Vec<&str> = c
+                    .points
+                    .info
+                    .iter()
+                    .take(20)
+                    .map(|p| p.label.as_str())
+                    .collect();
+                data(format!(
+                    "no point named {name:?} for the COM; the file has {} (set [com] point)",
+                    names.join(", ")
+                ))
+            })?;
+            c.points
+                .trajectory(p)
+                .iter()
+                .map(|q| (lat.sign * q[lat.index], session.vertical.sign * q[2]))
+                .unzip()
+        }
+        ComSource::Segments => {
+            let sex = session.sex.ok_or_else(|| {
+                data("segments need [subject] sex = \"male\" or \"female\"".into())
+            })?;
+            segmental_com(&c, sex)
+                .map_err(data)?
+                .iter()
+                .map(|q| (lat.sign * q[lat.index], session.vertical.sign * q[2]))
+                .unzip()
+        }
+        ComSource::ForceIntegration => {
+            let height = session.height_m.ok_or_else(|| {
+                data("force integration gives no COM height: add [subject] height_m (the COM is taken at 0.55 of it)".into())
+            })?;
+            // Horizontal force on the subject (feet and assist), low-passed at 10 Hz so that its
+            // zeros are the force's, not the noise's.
+            let f: Vec<f64> = (0..n_analog)
+                .map(|i| {
+                    feet.iter()
+                        .map(|s| lat.sign * s.force_n[i][lat.index])
+                        .sum::<f64>()
+                        + assist_a[i]
+                })
+                .collect();
+            let f_lp = butter_filtfilt(
+                &f,
+                2,
+                10.0_f64.min(0.4 * analog_rate),
+                analog_rate,
+                Padding::Seconds(1.0),
+            )
+            .map_err(|source| ProcessError::Filter {
+                file: file.clone(),
+                source,
+            })?;
+            let peak = f_lp.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            let weight = session.mass_kg * GRAVITY_M_S2;
+            if peak > FORCE_INTEGRATION_MAX_FORCE_PER_WEIGHT * weight {
+                return Err(data(format!(
+                    "the horizontal force reaches {:.1} % of body weight ({peak:.0} N): force integration assumes quiet standing (under {:.0} %); use a COM point or segments for this trial",
+                    100.0 * peak / weight,
+                    100.0 * FORCE_INTEGRATION_MAX_FORCE_PER_WEIGHT
+                )));
+            }
+            let com = com_from_force(
+                &f_lp,
+                &zmp_a,
+                session.mass_kg,
+                1.0 / analog_rate,
+                FORCE_INTEGRATION_MAX_GAP_S,
+            )
+            .map_err(|e| data(format!("{e}")))?;
+            warnings.push(format!(
+                "COM by force integration; its height is constant ({:.3} m = 0.55 x height_m)",
+                COM_HEIGHT_PER_BODY_HEIGHT * height
+            ));
+            (0..n_analog / spf)
+                .map(|fr| (com[fr * spf], COM_HEIGHT_PER_BODY_HEIGHT * height))
+                .unzip()
+        }
     };
+    let gaps = fill_gaps(&mut x) + fill_gaps(&mut z);
+    if gaps > 0 {
+        warnings.push(format!(
+            "{gaps} missing COM samples filled by interpolation"
+        ));
+    }
+    let filt = |v: &[f64], fs: f64| session_filter(session, &file, v, fs);
     let n = x.len();
-    if n < 10 || zmp_a.len() < (n - 1) * spf + 1 {
+    if n < 10 || n_analog < (n - 1) * spf + 1 {
         return Err(data(format!(
-            "{n} COM frames and {} analog samples: too short, or the plates do not cover the frames",
-            zmp_a.len()
+            "{n} COM frames and {n_analog} analog samples: too short, or the plates do not cover the frames"
         )));
     }
     let at_frames = |v: Vec<f64>| -> Vec<f64> { (0..n).map(|f| v[f * spf]).collect() };
@@ -230,60 +371,69 @@ pub fn process_trial(session: &Session, trial: &Trial) -> Result<ProcessedTrial,
         .zip(&zf)
         .map(|(f, h)| f / (session.mass_kg * h))
         .collect();
-    // Valid start: after the last sample where the assist force (20 Hz low-pass) exceeds the threshold.
-    let valid_start = if session.assist.is_some() && analog_rate > 40.0 {
-        let lp = butter_filtfilt(&assist_a, 2, 20.0, analog_rate, Padding::Seconds(0.2)).map_err(
-            |source| ProcessError::Filter {
-                file: file.clone(),
-                source,
-            },
-        )?;
-        // Noise SD of the low-passed signal's last fifth (after the release), by the median absolute
-        // deviation.
-        let tail = &lp[lp.len() * 4 / 5..];
-        let mut med: Vec<f64> = tail.to_vec();
-        med.sort_by(f64::total_cmp);
-        let m = med[med.len() / 2];
-        let mut dev: Vec<f64> = tail.iter().map(|v| (v - m).abs()).collect();
-        dev.sort_by(f64::total_cmp);
-        let sd = 1.4826 * dev[dev.len() / 2];
-        let threshold = (0.005 * session.mass_kg * GRAVITY_M_S2).max(5.0 * sd);
-        // From the largest assist force on, the first sample after which the force stays below the
-        // threshold for 0.2 s (a noise spike at the end of the recording does not move it).
-        let dev: Vec<f64> = lp.iter().map(|v| (v - m).abs()).collect();
-        let peak = dev
-            .iter()
-            .enumerate()
-            .max_by(|a, b| a.1.total_cmp(b.1))
-            .map(|(i, _)| i)
-            .unwrap_or(0);
-        if dev[peak] <= threshold {
-            0
-        } else {
-            let hold = ((0.2 * analog_rate) as usize).max(1);
-            let mut quiet_since = None;
-            let mut found = dev.len();
-            for (i, d) in dev.iter().enumerate().skip(peak) {
-                if *d > threshold {
-                    quiet_since = None;
-                } else if quiet_since.is_none() {
-                    quiet_since = Some(i);
-                }
-                if let Some(q) = quiet_since {
-                    if i + 1 - q >= hold {
-                        found = q;
-                        break;
-                    }
-                }
-            }
-            if found == dev.len() {
-                found = quiet_since.unwrap_or(dev.len() - 1);
-            }
-            (found / spf + usize::from(found % spf != 0)).min(n - 1)
-        }
-    } else {
-        0
+    let lp20 = |v: &[f64]| {
+        butter_filtfilt(
+            v,
+            2,
+            20.0_f64.min(0.4 * analog_rate),
+            analog_rate,
+            Padding::Seconds(0.2),
+        )
+        .map_err(|source| ProcessError::Filter {
+            file: file.clone(),
+            source,
+        })
     };
+    let from_plate = if session.assist.is_some() && analog_rate > 40.0 {
+        assist_release(&lp20(&assist_a)?, session.mass_kg, analog_rate)
+            .map(|found| (found / spf + usize::from(found % spf != 0)).min(n - 1))
+    } else {
+        None
+    };
+    let from_event = c
+        .events
+        .iter()
+        .find(|e| e.label.trim().eq_ignore_ascii_case(VALID_START_EVENT))
+        .map(|e| {
+            let frame = (e.time_s * rate).round() - (f64::from(c.first_frame) - 1.0);
+            frame.clamp(0.0, (n - 1) as f64) as usize
+        });
+    let valid_start = from_plate.or(from_event).unwrap_or(0);
+    if from_plate.is_none() && from_event.is_none() {
+        warnings.push(format!(
+            "no valid start found (no assist-plate release, no {VALID_START_EVENT:?} event): the whole recording is used"
+        ));
+    }
+    // Trimming: the trial ends where the feet stop carrying the body (caught by a spotter or a
+    // harness, or a step off the plates), less a guard for the filter's smear. One unloaded foot is
+    // not a step: with the ZMP at an edge of the support the other foot carries everything.
+    let weight = session.mass_kg * GRAVITY_M_S2;
+    let mut valid_end = n;
+    if analog_rate > 40.0 {
+        let fz_lp = lp20(&fz_a)?;
+        let hold = ((0.05 * analog_rate) as usize).max(1);
+        let mut run = 0usize;
+        for (i, f) in fz_lp.iter().enumerate().skip(valid_start * spf) {
+            if *f < 0.8 * weight {
+                run += 1;
+                if run >= hold {
+                    let event = i + 1 - hold;
+                    let guard = (0.1 * rate) as usize;
+                    valid_end = (event / spf)
+                        .saturating_sub(guard)
+                        .max(valid_start + 1)
+                        .min(n);
+                    warnings.push(format!(
+                        "trimmed at {:.3} s: the feet carry under 80 % of body weight (caught, or a step off the plates)",
+                        event as f64 / analog_rate
+                    ));
+                    break;
+                }
+            } else {
+                run = 0;
+            }
+        }
+    }
     Ok(ProcessedTrial {
         time_s: (0..n).map(|i| i as f64 * dt).collect(),
         x_m: xf,
@@ -297,13 +447,74 @@ pub fn process_trial(session: &Session, trial: &Trial) -> Result<ProcessedTrial,
         omega2_phys: omega2,
         assist_n: assist,
         valid_start,
+        valid_end,
         rate_hz: rate,
         warnings,
     })
 }
 
+/// The analog sample where the assist force (already 20 Hz low-passed) has fallen for good: from its
+/// largest deviation on, the first sample after which it stays below max(0.5 % of body weight, 5 SD of
+/// its noise after the release) for 0.2 s; `None` when the force never reaches a lean's (2 % of body
+/// weight and twice that threshold).
+fn assist_release(lp: &[f64], mass_kg: f64, analog_rate: f64) -> Option<usize> {
+    // Noise SD of the last fifth (after the release), by the median absolute deviation.
+    let tail = &lp[lp.len() * 4 / 5..];
+    let mut med: Vec<f64> = tail.to_vec();
+    med.sort_by(f64::total_cmp);
+    let m = med[med.len() / 2];
+    let mut dev: Vec<f64> = tail.iter().map(|v| (v - m).abs()).collect();
+    dev.sort_by(f64::total_cmp);
+    let sd = 1.4826 * dev[dev.len() / 2];
+    let threshold = (0.005 * mass_kg * GRAVITY_M_S2).max(5.0 * sd);
+    let dev: Vec<f64> = lp.iter().map(|v| (v - m).abs()).collect();
+    let peak = dev
+        .iter()
+        .enumerate()
+        .max_by(|a, b| a.1.total_cmp(b.1))
+        .map(|(i, _)| i)
+        .unwrap_or(0);
+    // A lean on the ladder holds at least about 2 % of body weight; smaller peaks are noise.
+    if dev[peak] <= (0.02 * mass_kg * GRAVITY_M_S2).max(2.0 * threshold) {
+        return None;
+    }
+    let hold = ((0.2 * analog_rate) as usize).max(1);
+    let mut quiet_since = None;
+    for (i, d) in dev.iter().enumerate().skip(peak) {
+        if *d > threshold {
+            quiet_since = None;
+        } else if quiet_since.is_none() {
+            quiet_since = Some(i);
+        }
+        if let Some(q) = quiet_since {
+            if i + 1 - q >= hold {
+                return Some(q);
+            }
+        }
+    }
+    Some(quiet_since.unwrap_or(dev.len() - 1))
+}
+
+/// Process every trial of a session on all cores; `progress` is called once per finished trial.
+/// Results keep the manifest's order.
+pub fn process_session(
+    session: &Session,
+    progress: &(dyn Fn() + Sync),
+) -> Vec<Result<ProcessedTrial, ProcessError>> {
+    use rayon::prelude::*;
+    session
+        .trials
+        .par_iter()
+        .map(|t| {
+            let r = process_trial(session, t);
+            progress();
+            r
+        })
+        .collect()
+}
+
 /// The per-trial CSV: `time_s,x_m,xd_m_s,xdd_m_s2,z_m,zd_m_s,zdd_m_s2,zmp_m,fz_n,omega2_phys,
-/// assist_n,valid` (valid = 1 from the valid start on).
+/// assist_n,valid` (valid = 1 from the valid start to the trim).
 pub fn trial_csv(t: &ProcessedTrial) -> String {
     use std::fmt::Write as _;
     let mut o = String::from(
@@ -324,7 +535,7 @@ pub fn trial_csv(t: &ProcessedTrial) -> String {
             t.fz_n[i],
             t.omega2_phys[i],
             t.assist_n[i],
-            u8::from(i >= t.valid_start)
+            u8::from(i >= t.valid_start && i < t.valid_end)
         );
     }
     o

@@ -28,6 +28,8 @@
 //! ## Reference
 //! Kaneta, Murai, Sugihara, section III (the protocol and its measurements).
 
+pub use comzmp_core::segments::Sex;
+use comzmp_core::signal::Padding;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
@@ -125,6 +127,8 @@ pub struct Session {
     pub mass_kg: f64,
     /// Body height (m), if given.
     pub height_m: Option<f64>,
+    /// Sex, if given (needed by the segmental COM).
+    pub sex: Option<Sex>,
     /// Lateral axis.
     pub lateral: Axis,
     /// Vertical axis.
@@ -139,6 +143,8 @@ pub struct Session {
     pub filter_order: usize,
     /// Filter design cutoff (Hz) of each pass.
     pub cutoff_hz: f64,
+    /// Padding of the zero-phase filter.
+    pub padding: Padding,
     /// Trials.
     pub trials: Vec<Trial>,
 }
@@ -160,6 +166,7 @@ struct Raw {
 struct RawSubject {
     mass_kg: f64,
     height_m: Option<f64>,
+    sex: Option<String>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -188,6 +195,7 @@ struct RawPlates {
 struct RawFilter {
     order: Option<i64>,
     cutoff_hz: Option<f64>,
+    padding: Option<String>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -196,6 +204,13 @@ struct RawTrial {
     file: String,
     motion: String,
     condition: Option<String>,
+}
+
+fn com_needs_sex(raw: &Raw) -> bool {
+    raw.com
+        .as_ref()
+        .and_then(|c| c.source.as_deref())
+        .is_some_and(|s| s == "segments")
 }
 
 /// The 1-based line of byte offset `at`.
@@ -286,6 +301,27 @@ impl Session {
                     format!("height_m = {h} is not a body height: give metres, e.g. 1.81"),
                 ));
             }
+        }
+        let sex = match s.sex.as_deref() {
+            None => None,
+            Some("male") => Some(Sex::Male),
+            Some("female") => Some(Sex::Female),
+            Some(other) => {
+                return Err(value(
+                    "subject",
+                    "sex",
+                    0,
+                    format!("sex = {other:?}: use \"male\" or \"female\" (de Leva's tables)"),
+                ));
+            }
+        };
+        if com_needs_sex(&raw) && sex.is_none() {
+            return Err(value(
+                "com",
+                "source",
+                0,
+                "source = \"segments\" needs the subject's sex for de Leva's tables: add sex = \"male\" or \"female\" under [subject]".into(),
+            ));
         }
         let lab = raw.lab.as_ref();
         let lat_text = lab
@@ -397,6 +433,20 @@ impl Session {
                 ),
             ));
         }
+        let padding = match filter.and_then(|f| f.padding.as_deref()) {
+            None | Some("odd-1s") => Padding::Seconds(1.0),
+            Some("scipy") => Padding::Scipy,
+            Some(other) => {
+                return Err(value(
+                    "filter",
+                    "padding",
+                    0,
+                    format!(
+                        "padding = {other:?}: use \"odd-1s\" (default: 1 s of odd padding) or \"scipy\" (scipy filtfilt's 3 (order + 1) samples, for comparison)"
+                    ),
+                ));
+            }
+        };
         let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
         let mut trials = Vec::with_capacity(raw.trial.len());
         for (i, t) in raw.trial.iter().enumerate() {
@@ -437,6 +487,7 @@ impl Session {
             path: path.to_path_buf(),
             mass_kg: s.mass_kg,
             height_m: s.height_m,
+            sex,
             lateral,
             vertical,
             com,
@@ -444,6 +495,7 @@ impl Session {
             assist,
             filter_order: order as usize,
             cutoff_hz,
+            padding,
             trials,
         })
     }
@@ -496,6 +548,42 @@ condition = "controlled-height"
         assert_eq!(s.trials[1].motion, MotionType::A);
         assert_eq!(s.trials[1].line, 22);
         assert_eq!(s.com, ComSource::Point("CentreOfMass".into()));
+    }
+
+    #[test]
+    fn sex_and_padding_read_and_segments_need_the_sex() {
+        let s = Session::parse(
+            &GOOD
+                .replace("height_m = 1.81", "height_m = 1.81\nsex = \"female\"")
+                .replace("cutoff_hz = 2.0", "cutoff_hz = 2.0\npadding = \"scipy\""),
+            Path::new("s.toml"),
+        )
+        .unwrap();
+        assert_eq!(s.sex, Some(Sex::Female));
+        assert_eq!(s.padding, Padding::Scipy);
+        let d = Session::parse(GOOD, Path::new("s.toml")).unwrap();
+        assert_eq!((d.sex, d.padding), (None, Padding::Seconds(1.0)));
+        let e = Session::parse(
+            &GOOD.replace("source = \"point\"", "source = \"segments\""),
+            Path::new("s.toml"),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("line 9") && e.contains("sex = \"male\""), "{e}");
+        let e = Session::parse(
+            &GOOD.replace("height_m = 1.81", "height_m = 1.81\nsex = \"m\""),
+            Path::new("s.toml"),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("line 5") && e.contains("\"female\""), "{e}");
+        let e = Session::parse(
+            &GOOD.replace("cutoff_hz = 2.0", "cutoff_hz = 2.0\npadding = \"even\""),
+            Path::new("s.toml"),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("line 17") && e.contains("odd-1s"), "{e}");
     }
 
     #[test]

@@ -5,7 +5,8 @@
 //! ## Reference
 //! Kaneta, Murai, Sugihara, section III (the measurement set-up).
 
-use crate::c3d::{C3dWriter, WriteAnalog, WritePlate};
+use crate::c3d::{C3dWriter, Event, WriteAnalog, WritePlate};
+use crate::process::VALID_START_EVENT;
 use comzmp_core::protocol::{Subject, TrialTruth};
 use comzmp_core::sensors::{LateralAxis, PlateLayout, sample_channels};
 use rand_chacha::ChaCha8Rng;
@@ -159,7 +160,13 @@ pub fn trial_writer(
         analog_per_frame: spf,
         analog,
         plates,
-        events: vec![],
+        // The valid start as an experimenter would mark it: (a)/(c) trials have no assist-plate
+        // signal to find it from.
+        events: vec![Event {
+            label: VALID_START_EVENT.into(),
+            context: "General".into(),
+            time_s: truth.release_s,
+        }],
         software: format!("comzmp {} simulate", env!("CARGO_PKG_VERSION")),
         zero_frames: [0, 0],
     })

@@ -666,3 +666,51 @@ fn force_integration_com_sways_less_than_the_cop_on_bds00001() {
         );
     }
 }
+
+/// Segmental COM (de Leva, Plug-in Gait markers) of the standing subject of
+/// PiG_Calibration-FlatFoot-Hole: horizontally within 2 cm of the mean net COP (a standing subject's
+/// COM projects near it), at an adult's COM height.
+#[test]
+fn segmental_com_of_pig_standing_sits_over_the_cop() {
+    use comzmp_io::process::segmental_com;
+    use comzmp_io::session::Sex;
+    let Some(c) = read("c3d/btk/PiG_Calibration-FlatFoot-Hole.c3d") else {
+        return;
+    };
+    let s = signals(&c, &PlateOptions::default());
+    let refs: Vec<_> = s.iter().collect();
+    let cop = net_cop(&refs);
+    let loaded: Vec<&[f64; 2]> = cop.iter().filter(|p| p[0].is_finite()).collect();
+    let mean_cop = [0, 1].map(|k| loaded.iter().map(|p| p[k]).sum::<f64>() / loaded.len() as f64);
+    for sex in [Sex::Male, Sex::Female] {
+        let com = segmental_com(&c, sex).expect("markers");
+        let valid: Vec<&[f64; 3]> = com.iter().filter(|p| p[0].is_finite()).collect();
+        assert!(
+            valid.len() > com.len() * 9 / 10,
+            "{} of {} frames",
+            valid.len(),
+            com.len()
+        );
+        let mean = [0, 1, 2].map(|k| valid.iter().map(|p| p[k]).sum::<f64>() / valid.len() as f64);
+        let (dx, dy) = (mean[0] - mean_cop[0], mean[1] - mean_cop[1]);
+        eprintln!(
+            "PiG {sex:?}: COM ({:.4}, {:.4}, {:.4}) m, mean net COP ({:.4}, {:.4}) m: off by {:.1} mm lateral (x), {:.1} mm antero-posterior (y)",
+            mean[0],
+            mean[1],
+            mean[2],
+            mean_cop[0],
+            mean_cop[1],
+            dx * 1e3,
+            dy * 1e3
+        );
+        assert!(
+            dx.hypot(dy) < 0.02,
+            "{sex:?}: {dx} m, {dy} m from the mean COP"
+        );
+        assert!(
+            (0.8..1.1).contains(&mean[2]),
+            "{sex:?}: COM height {} m",
+            mean[2]
+        );
+    }
+}
