@@ -15,6 +15,8 @@
 //! - [`sensors`]: the COM point and the foot and assist plates of a simulated lab.
 //! - [`signal`]: zero-phase Butterworth filtering (scipy-compatible) and derivatives.
 //! - [`com`]: COM from the horizontal ground reaction (zero-point-to-zero-point integration).
+//! - [`identify`]: identification of the controller (paper, structured, robust, k-means, EM), bootstrap
+//!   intervals, residual diagnostics and a recursive estimator.
 //! - [`segments`]: COM from Plug-in Gait markers with de Leva's (1996) segment parameters.
 //!
 //! Units are SI throughout (m, s, m/s, m/s²); every position is along one lateral axis of one frame.
@@ -26,6 +28,7 @@
 pub mod com;
 pub mod flow;
 pub mod geometry;
+pub mod identify;
 pub mod model;
 pub mod protocol;
 pub mod region;

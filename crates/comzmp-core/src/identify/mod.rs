@@ -1,0 +1,929 @@
+//! Identification of the standing controller from processed trials (paper sections III and V;
+//! `../shared/notes/science.md` section 3).
+//!
+//! # Model
+//! Plant $\ddot x = \omega^2 (x - x_Z)$ over every sample; controller
+//! $x_Z = \mathrm{sat}(c_j + k_1 x + k_2 \dot x)$ with $c_j = (1 - k_1)\,{}^d x_j$ (one reference for
+//! the session, or one per trial), saturated at $x_{Z\min}$ (S3) and $x_{Z\max}$ (S1), optionally on
+//! the state a delay $\tau$ earlier.
+//!
+//! The plant and the controller are fitted separately: the ZMP is measured (the net COP of the feet),
+//! so the controller is a regression of the ZMP on the state, free of the double differentiation, of
+//! process noise in $\ddot x$ (P1) and of $\omega$; $\omega$ comes from the plant alone, by one of
+//! [`OmegaMode`].
+//!
+//! # Methods
+//! - [`Method::Paper`]: the paper's design, by motion type: $\omega$ from (a)(c)(d)(e), the limits
+//!   from the falls (c)(e) with every sample taken as saturated, the gains from (a)(d) with every
+//!   sample taken as linear, all by regressions of $\ddot x$ (paper Tables II and III). Biased where a
+//!   stable locus starts saturated.
+//! - [`Method::Structured`] (default): the active-set fit. Limits start at the 2nd/98th percentiles of
+//!   the ZMP and the gains from the samples in the middle of its range; then each sample is labelled
+//!   by the partition ($s = c + k_1 x + k_2 \dot x$ against the limits) and each mode refitted (the
+//!   limits as the mean ZMP of their mode, the gains by least squares), until the labels stop
+//!   changing. Samples within a guard interval of a label change are not fitted (the 2 Hz filter
+//!   rounds the corners of the saturation).
+//! - [`Method::Robust`]: the structured fit with one reference per trial (P3) and a feedback delay
+//!   chosen on a grid by the simulated-trajectory error (P4: a delayed linear feedback fits the ZMP
+//!   equation as well as an undelayed one with other gains, so the equation error cannot choose it).
+//! - [`Method::KMeans`]: the clustering alternative of the journal successor: each sample goes to the
+//!   mode whose model predicts its ZMP best, then the modes are refitted.
+//! - [`Method::Em`]: a mixture of three regressions with Gaussian residuals fitted by expectation
+//!   maximisation (soft labels).
+//!
+//! ## References
+//! Kaneta, Murai, Sugihara (the paper); T. Sugihara, D. Kaneta, N. Murai, "Identification of a human
+//! standing controller...", Frontiers in Robotics and AI 8:729575 (2022) (K-means and EM).
+
+mod bootstrap;
+mod diagnostics;
+pub mod lsq;
+mod recursive;
+
+pub use bootstrap::{Interval, bootstrap, interval};
+pub use diagnostics::{Diagnostics, LociCrossings, diagnose, leave_one_trial_out};
+pub use recursive::{RecursiveEstimate, RecursiveEstimator};
+
+use crate::model::{GRAVITY_M_S2, Mode};
+use crate::protocol::Motion;
+use lsq::Normal;
+use std::borrow::Borrow;
+
+/// One processed sample (lab frame along the lateral axis, SI).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct IdSample {
+    /// Lateral COM position (m).
+    pub x_m: f64,
+    /// Lateral COM velocity (m/s).
+    pub xd_m_s: f64,
+    /// Lateral COM acceleration (m/s²).
+    pub xdd_m_s2: f64,
+    /// ZMP (m).
+    pub zmp_m: f64,
+    /// Physical $\omega^2 = F_z/(m z)$ (1/s²).
+    pub omega2_phys: f64,
+    /// Kinematic $\omega^2 = (\ddot z + g)/z$ (1/s²).
+    pub omega2_kin: f64,
+}
+
+impl IdSample {
+    /// A sample from the processed columns; $\omega^2$ kinematic from the height and its acceleration.
+    pub fn new(
+        x_m: f64,
+        xd_m_s: f64,
+        xdd_m_s2: f64,
+        zmp_m: f64,
+        z_m: f64,
+        zdd_m_s2: f64,
+        omega2_phys: f64,
+    ) -> Self {
+        Self {
+            x_m,
+            xd_m_s,
+            xdd_m_s2,
+            zmp_m,
+            omega2_phys,
+            omega2_kin: (zdd_m_s2 + GRAVITY_M_S2) / z_m,
+        }
+    }
+}
+
+/// One trial's valid samples, equally spaced.
+#[derive(Debug, Clone, PartialEq)]
+pub struct IdTrial {
+    /// A name for messages (the file).
+    pub name: String,
+    /// Motion type.
+    pub motion: Motion,
+    /// Sample period (s).
+    pub dt_s: f64,
+    /// Samples from the valid start.
+    pub samples: Vec<IdSample>,
+}
+
+impl IdTrial {
+    /// The side: +1 when the trial starts above where it ends (along the lateral axis), else -1.
+    pub fn side(&self) -> i8 {
+        match (self.samples.first(), self.samples.last()) {
+            (Some(a), Some(b)) if a.x_m >= b.x_m => 1,
+            _ => -1,
+        }
+    }
+}
+
+/// Identification method.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Method {
+    /// The paper's labelling by motion type.
+    Paper,
+    /// Active-set fit (default).
+    Structured,
+    /// Structured with per-trial references and a feedback delay.
+    Robust,
+    /// Hard clustering by the best-predicting mode.
+    KMeans,
+    /// Mixture of regressions by expectation maximisation.
+    Em,
+}
+
+impl Method {
+    /// Name on the command line.
+    pub fn label(self) -> &'static str {
+        match self {
+            Method::Paper => "paper",
+            Method::Structured => "structured",
+            Method::Robust => "robust",
+            Method::KMeans => "kmeans",
+            Method::Em => "em",
+        }
+    }
+}
+
+/// Where $\omega$ comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum OmegaMode {
+    /// Least squares of $\ddot x$ on $x - x_Z$ over all samples.
+    Fit,
+    /// The measured $F_z/(m z)$ per sample (immune to the closed-loop bias of process noise).
+    Physical,
+    /// $(\ddot z + g)/z$ per sample (the paper's P2 analysis).
+    Varying,
+}
+
+impl OmegaMode {
+    /// Name on the command line.
+    pub fn label(self) -> &'static str {
+        match self {
+            OmegaMode::Fit => "fit",
+            OmegaMode::Physical => "physical",
+            OmegaMode::Varying => "varying",
+        }
+    }
+}
+
+/// Settings of a fit.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Options {
+    /// Method.
+    pub method: Method,
+    /// $\omega$ source.
+    pub omega: OmegaMode,
+    /// Samples within this time of a label change are not fitted (s).
+    pub guard_s: f64,
+    /// Iteration limit of the labelling loops.
+    pub max_iterations: usize,
+    /// Delays tried by [`Method::Robust`] (s).
+    pub delays_s: Vec<f64>,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Self {
+            method: Method::Structured,
+            omega: OmegaMode::Fit,
+            guard_s: 0.1,
+            max_iterations: 100,
+            delays_s: (0..=20).map(|k| k as f64 * 0.01).collect(),
+        }
+    }
+}
+
+/// Errors of identification.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum IdError {
+    /// Not enough data.
+    #[error("{0}")]
+    TooLittle(String),
+    /// A regression had no unique solution.
+    #[error("{0}")]
+    Singular(String),
+}
+
+/// An identified controller.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Fit {
+    /// Method used.
+    pub method: Method,
+    /// $\omega$ source used.
+    pub omega_mode: OmegaMode,
+    /// $\omega$ (1/s): fitted, or the root of the mean per-sample $\omega^2$.
+    pub omega: f64,
+    /// Lower support limit (m, lab frame).
+    pub zmp_min_m: f64,
+    /// Upper support limit (m, lab frame).
+    pub zmp_max_m: f64,
+    /// Position gain.
+    pub k1: f64,
+    /// Velocity gain (s).
+    pub k2: f64,
+    /// Reference position (m, lab frame): the session's, or the mean of the trials'.
+    pub reference_m: f64,
+    /// Controller intercept $c_j = (1 - k_1)\,{}^d x_j$ per trial (m).
+    pub intercepts_m: Vec<f64>,
+    /// Feedback delay (s).
+    pub delay_s: f64,
+    /// Mode of each sample of each trial (`None` where a delay leaves no earlier state).
+    pub labels: Vec<Vec<Option<Mode>>>,
+    /// Labelling iterations used.
+    pub iterations: usize,
+    /// True when the labels stopped changing.
+    pub converged: bool,
+    /// $\omega$ fitted separately where the COM moves away from / towards the ZMP:
+    /// (outward, inward), with [`OmegaMode::Fit`] only.
+    pub omega_by_direction: Option<(f64, f64)>,
+    /// Things the user should know.
+    pub warnings: Vec<String>,
+}
+
+impl Fit {
+    /// The reference of trial `j` (m, lab frame).
+    pub fn trial_reference_m(&self, j: usize) -> f64 {
+        if (1.0 - self.k1).abs() < 1e-9 {
+            self.reference_m
+        } else {
+            self.intercepts_m[j] / (1.0 - self.k1)
+        }
+    }
+    /// Lower limit relative to the reference (the paper's $x_{Z\min}$ with ${}^d x = 0$).
+    pub fn zmp_min_rel_m(&self) -> f64 {
+        self.zmp_min_m - self.reference_m
+    }
+    /// Upper limit relative to the reference.
+    pub fn zmp_max_rel_m(&self) -> f64 {
+        self.zmp_max_m - self.reference_m
+    }
+    /// Samples labelled S1, S2, S3.
+    pub fn samples_per_mode(&self) -> [usize; 3] {
+        let mut n = [0; 3];
+        for l in self.labels.iter().flatten().flatten() {
+            n[mode_index(*l)] += 1;
+        }
+        n
+    }
+    /// Delay in samples for a period `dt_s`.
+    pub fn delay_samples(&self, dt_s: f64) -> usize {
+        (self.delay_s / dt_s).round() as usize
+    }
+    /// The controller's command for sample `i` of trial `j` (from the state `delay` earlier).
+    pub fn command<T: Borrow<IdTrial>>(&self, trials: &[T], j: usize, i: usize) -> Option<f64> {
+        let t: &IdTrial = trials[j].borrow();
+        let d = self.delay_samples(t.dt_s);
+        let s = t.samples.get(i.checked_sub(d)?)?;
+        Some(self.intercepts_m[j] + self.k1 * s.x_m + self.k2 * s.xd_m_s)
+    }
+    /// The predicted ZMP of sample `i` of trial `j`.
+    pub fn predicted_zmp<T: Borrow<IdTrial>>(
+        &self,
+        trials: &[T],
+        j: usize,
+        i: usize,
+    ) -> Option<f64> {
+        self.command(trials, j, i)
+            .map(|c| c.clamp(self.zmp_min_m, self.zmp_max_m))
+    }
+}
+
+pub(crate) fn mode_index(m: Mode) -> usize {
+    match m {
+        Mode::S1 => 0,
+        Mode::S2 => 1,
+        Mode::S3 => 2,
+    }
+}
+
+/// The per-sample $\omega^2$ of a fit's plant.
+pub fn omega2_of(mode: OmegaMode, omega: f64, s: &IdSample) -> f64 {
+    match mode {
+        OmegaMode::Fit => omega * omega,
+        OmegaMode::Physical => s.omega2_phys,
+        OmegaMode::Varying => s.omega2_kin,
+    }
+}
+
+/// $\omega$ of the plant: least squares of $\ddot x$ on $x - x_Z$ ([`OmegaMode::Fit`]) or the root
+/// of the mean per-sample value.
+pub fn plant_omega<T: Borrow<IdTrial>>(trials: &[T], mode: OmegaMode) -> Result<f64, IdError> {
+    let trials: Vec<&IdTrial> = trials.iter().map(Borrow::borrow).collect();
+    let all = trials.iter().flat_map(|t| &t.samples);
+    let w2 = match mode {
+        OmegaMode::Fit => {
+            let mut n = Normal::<1>::default();
+            for s in all {
+                n.add([s.x_m - s.zmp_m], s.xdd_m_s2, 1.0);
+            }
+            n.solve().ok_or_else(|| {
+                IdError::Singular("the COM never leaves the ZMP: omega cannot be fitted".into())
+            })?[0]
+        }
+        OmegaMode::Physical | OmegaMode::Varying => {
+            let (mut sum, mut n) = (0.0, 0usize);
+            for s in all {
+                let v = if mode == OmegaMode::Physical {
+                    s.omega2_phys
+                } else {
+                    s.omega2_kin
+                };
+                if v.is_finite() {
+                    sum += v;
+                    n += 1;
+                }
+            }
+            if n == 0 {
+                return Err(IdError::TooLittle(format!(
+                    "no finite {} omega^2 samples",
+                    mode.label()
+                )));
+            }
+            sum / n as f64
+        }
+    };
+    if w2 > 0.0 && w2.is_finite() {
+        Ok(w2.sqrt())
+    } else {
+        Err(IdError::Singular(format!(
+            "omega^2 = {w2}: the plant does not diverge from the ZMP (check the lateral axis and the ZMP)"
+        )))
+    }
+}
+
+/// $\omega$ fitted separately where the COM moves away from the ZMP ($\dot x (x - x_Z) > 0$) and
+/// towards it: the paper's closing hypothesis of direction-dependent asymptotes.
+pub fn omega_by_direction<T: Borrow<IdTrial>>(trials: &[T]) -> Option<(f64, f64)> {
+    let trials: Vec<&IdTrial> = trials.iter().map(Borrow::borrow).collect();
+    let (mut out, mut inward) = (Normal::<1>::default(), Normal::<1>::default());
+    for s in trials.iter().flat_map(|t| &t.samples) {
+        let d = s.x_m - s.zmp_m;
+        if s.xd_m_s * d > 0.0 {
+            out.add([d], s.xdd_m_s2, 1.0);
+        } else {
+            inward.add([d], s.xdd_m_s2, 1.0);
+        }
+    }
+    let a = out.solve()?[0];
+    let b = inward.solve()?[0];
+    (a > 0.0 && b > 0.0).then(|| (a.sqrt(), b.sqrt()))
+}
+
+/// The controller part of a fit.
+#[derive(Debug, Clone, PartialEq)]
+struct ControllerFit {
+    zmin: f64,
+    zmax: f64,
+    k1: f64,
+    k2: f64,
+    intercepts: Vec<f64>,
+    labels: Vec<Vec<Option<Mode>>>,
+    iterations: usize,
+    converged: bool,
+    warnings: Vec<String>,
+}
+
+fn percentile(v: &mut [f64], p: f64) -> f64 {
+    v.sort_by(f64::total_cmp);
+    let k = ((v.len() - 1) as f64 * p).round() as usize;
+    v[k]
+}
+
+/// How the labelling loop assigns samples to modes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Labeler {
+    Partition,
+    Residual,
+    Em,
+}
+
+/// Weighted M-step: limits as weighted mean ZMPs, gains by weighted least squares with shared or
+/// per-trial intercepts (within-trial transformation). `w[j][i]` are the weights of (S1, S2, S3).
+#[allow(clippy::type_complexity)]
+fn m_step(
+    trials: &[&IdTrial],
+    delay: &[usize],
+    w: &[Vec<[f64; 3]>],
+    per_trial: bool,
+    prev: Option<(f64, f64)>,
+) -> Result<(f64, f64, f64, f64, Vec<f64>, Vec<String>), IdError> {
+    let mut warnings = Vec::new();
+    let (mut s1, mut w1, mut s3, mut w3) = (0.0, 0.0, 0.0, 0.0);
+    let (mut zlo, mut zhi) = (f64::INFINITY, f64::NEG_INFINITY);
+    // Per-trial weighted means of (x, xd, zmp) over S2, and the pooled ones.
+    let mut means = vec![[0.0; 4]; trials.len()];
+    for (j, t) in trials.iter().enumerate() {
+        for (i, s) in t.samples.iter().enumerate().skip(delay[j]) {
+            let ww = w[j][i];
+            let p = &t.samples[i - delay[j]];
+            s1 += ww[0] * s.zmp_m;
+            w1 += ww[0];
+            s3 += ww[2] * s.zmp_m;
+            w3 += ww[2];
+            zlo = zlo.min(s.zmp_m);
+            zhi = zhi.max(s.zmp_m);
+            let m = &mut means[j];
+            m[0] += ww[1] * p.x_m;
+            m[1] += ww[1] * p.xd_m_s;
+            m[2] += ww[1] * s.zmp_m;
+            m[3] += ww[1];
+        }
+    }
+    let pooled = means.iter().fold([0.0; 4], |a, m| {
+        [a[0] + m[0], a[1] + m[1], a[2] + m[2], a[3] + m[3]]
+    });
+    if pooled[3] < 10.0 {
+        return Err(IdError::TooLittle(format!(
+            "only {:.0} samples in the linear mode S2: the gains cannot be fitted",
+            pooled[3]
+        )));
+    }
+    let centre = |m: &[f64; 4]| [m[0] / m[3], m[1] / m[3], m[2] / m[3]];
+    let pc = centre(&pooled);
+    let mut n = Normal::<2>::default();
+    for (j, t) in trials.iter().enumerate() {
+        let c = if per_trial && means[j][3] > 1e-9 {
+            centre(&means[j])
+        } else {
+            pc
+        };
+        for (i, s) in t.samples.iter().enumerate().skip(delay[j]) {
+            let ww = w[j][i][1];
+            if ww > 0.0 {
+                let p = &t.samples[i - delay[j]];
+                n.add([p.x_m - c[0], p.xd_m_s - c[1]], s.zmp_m - c[2], ww);
+            }
+        }
+    }
+    let [k1, k2] = n.solve().ok_or_else(|| {
+        IdError::Singular(
+            "the linear-mode samples do not excite position and velocity independently: k1, k2 cannot be separated".into(),
+        )
+    })?;
+    let pooled_c = pc[2] - k1 * pc[0] - k2 * pc[1];
+    let intercepts: Vec<f64> = means
+        .iter()
+        .map(|m| {
+            if per_trial && m[3] > 1e-9 {
+                let c = centre(m);
+                c[2] - k1 * c[0] - k2 * c[1]
+            } else {
+                pooled_c
+            }
+        })
+        .collect();
+    let zmax = if w1 > 1e-9 {
+        s1 / w1
+    } else {
+        warnings.push(
+            "no samples saturated at the upper limit: zmp_max is the largest ZMP seen".into(),
+        );
+        prev.map_or(zhi, |p| p.1.max(zhi))
+    };
+    let zmin = if w3 > 1e-9 {
+        s3 / w3
+    } else {
+        warnings.push(
+            "no samples saturated at the lower limit: zmp_min is the smallest ZMP seen".into(),
+        );
+        prev.map_or(zlo, |p| p.0.min(zlo))
+    };
+    Ok((zmin, zmax, k1, k2, intercepts, warnings))
+}
+
+/// Hard weights from labels, zero within `guard` samples of a label change.
+fn guarded_weights(labels: &[Option<Mode>], guard: usize) -> Vec<[f64; 3]> {
+    let n = labels.len();
+    let mut w = vec![[0.0; 3]; n];
+    // Distance to the nearest change, by two sweeps.
+    let mut since = vec![usize::MAX; n];
+    let mut last: Option<usize> = None;
+    for i in 0..n {
+        if i > 0 && labels[i] != labels[i - 1] {
+            last = Some(i);
+        }
+        if let Some(l) = last {
+            since[i] = i - l;
+        }
+    }
+    let mut next: Option<usize> = None;
+    for i in (0..n).rev() {
+        if i + 1 < n && labels[i] != labels[i + 1] {
+            next = Some(i + 1);
+        }
+        let until = next.map_or(usize::MAX, |k| k - 1 - i);
+        let d = since[i].min(until);
+        if let Some(m) = labels[i] {
+            if d >= guard {
+                w[i][mode_index(m)] = 1.0;
+            }
+        }
+    }
+    w
+}
+
+fn label_partition(c: f64, zmin: f64, zmax: f64) -> Mode {
+    if c >= zmax {
+        Mode::S1
+    } else if c <= zmin {
+        Mode::S3
+    } else {
+        Mode::S2
+    }
+}
+
+/// The labelling loop shared by the structured, robust, k-means and EM fits.
+fn fit_controller(
+    trials: &[&IdTrial],
+    delay_s: f64,
+    per_trial: bool,
+    labeler: Labeler,
+    opts: &Options,
+) -> Result<ControllerFit, IdError> {
+    let delay: Vec<usize> = trials
+        .iter()
+        .map(|t| (delay_s / t.dt_s).round() as usize)
+        .collect();
+    let guard: Vec<usize> = trials
+        .iter()
+        .map(|t| (opts.guard_s / t.dt_s).round() as usize)
+        .collect();
+    let mut zmps: Vec<f64> = trials
+        .iter()
+        .flat_map(|t| t.samples.iter().map(|s| s.zmp_m))
+        .collect();
+    if zmps.len() < 20 {
+        return Err(IdError::TooLittle(format!(
+            "{} samples in {} trials: too few to identify",
+            zmps.len(),
+            trials.len()
+        )));
+    }
+    let lo = percentile(&mut zmps, 0.02);
+    let hi = percentile(&mut zmps, 0.98);
+    let r = hi - lo;
+    // Start: the gains from the middle of the ZMP range, all samples there linear.
+    let mut w: Vec<Vec<[f64; 3]>> = trials
+        .iter()
+        .enumerate()
+        .map(|(j, t)| {
+            t.samples
+                .iter()
+                .enumerate()
+                .map(|(i, s)| {
+                    let mid = s.zmp_m > lo + 0.25 * r && s.zmp_m < hi - 0.25 * r;
+                    [0.0, if i >= delay[j] && mid { 1.0 } else { 0.0 }, 0.0]
+                })
+                .collect()
+        })
+        .collect();
+    let (_, _, mut k1, mut k2, mut intercepts, _) = m_step(trials, &delay, &w, per_trial, None)?;
+    let (mut zmin, mut zmax) = (lo, hi);
+    let mut labels: Vec<Vec<Option<Mode>>> = Vec::new();
+    let mut warnings = Vec::new();
+    let mut converged = false;
+    let mut iterations = 0;
+    // EM state: mixing weights and residual variances of (S1, S2, S3).
+    let mut pi: [f64; 3] = [0.25, 0.5, 0.25];
+    let mut var = [(0.01 * r).powi(2).max(1e-10); 3];
+    let mut last_ll = f64::NEG_INFINITY;
+    while iterations < opts.max_iterations {
+        iterations += 1;
+        let mut new_labels = Vec::with_capacity(trials.len());
+        let mut new_w = Vec::with_capacity(trials.len());
+        let mut ll = 0.0;
+        for (j, t) in trials.iter().enumerate() {
+            let mut lab = Vec::with_capacity(t.samples.len());
+            let mut ws = Vec::with_capacity(t.samples.len());
+            for (i, s) in t.samples.iter().enumerate() {
+                if i < delay[j] {
+                    lab.push(None);
+                    ws.push([0.0; 3]);
+                    continue;
+                }
+                let p = &t.samples[i - delay[j]];
+                let cmd = intercepts[j] + k1 * p.x_m + k2 * p.xd_m_s;
+                let res = [s.zmp_m - zmax, s.zmp_m - cmd, s.zmp_m - zmin];
+                let m = match labeler {
+                    Labeler::Partition => label_partition(cmd, zmin, zmax),
+                    Labeler::Residual | Labeler::Em => {
+                        let k = (0..3)
+                            .min_by(|&a, &b| {
+                                let (ra, rb) = if labeler == Labeler::Em {
+                                    (
+                                        res[a].powi(2) / var[a] + var[a].ln() - 2.0 * pi[a].ln(),
+                                        res[b].powi(2) / var[b] + var[b].ln() - 2.0 * pi[b].ln(),
+                                    )
+                                } else {
+                                    (res[a].abs(), res[b].abs())
+                                };
+                                ra.total_cmp(&rb)
+                            })
+                            .unwrap_or(1);
+                        [Mode::S1, Mode::S2, Mode::S3][k]
+                    }
+                };
+                lab.push(Some(m));
+                if labeler == Labeler::Em {
+                    let dens: Vec<f64> = (0..3)
+                        .map(|k| {
+                            pi[k] * (-0.5 * res[k].powi(2) / var[k]).exp()
+                                / (2.0 * std::f64::consts::PI * var[k]).sqrt()
+                        })
+                        .collect();
+                    let tot: f64 = dens.iter().sum::<f64>().max(1e-300);
+                    ll += tot.ln();
+                    ws.push([dens[0] / tot, dens[1] / tot, dens[2] / tot]);
+                }
+            }
+            if labeler != Labeler::Em {
+                ws = guarded_weights(&lab, guard[j]);
+            }
+            new_labels.push(lab);
+            new_w.push(ws);
+        }
+        let same = new_labels == labels;
+        labels = new_labels;
+        w = new_w;
+        if labeler == Labeler::Em {
+            // Residual variances and mixing weights from the responsibilities.
+            let mut sw = [0.0; 3];
+            let mut sr = [0.0; 3];
+            for (j, t) in trials.iter().enumerate() {
+                for (i, s) in t.samples.iter().enumerate().skip(delay[j]) {
+                    let p = &t.samples[i - delay[j]];
+                    let cmd = intercepts[j] + k1 * p.x_m + k2 * p.xd_m_s;
+                    let res = [s.zmp_m - zmax, s.zmp_m - cmd, s.zmp_m - zmin];
+                    for k in 0..3 {
+                        sw[k] += w[j][i][k];
+                        sr[k] += w[j][i][k] * res[k] * res[k];
+                    }
+                }
+            }
+            let total: f64 = sw.iter().sum();
+            for k in 0..3 {
+                pi[k] = (sw[k] / total).max(1e-6);
+                var[k] = (sr[k] / sw[k].max(1e-12)).max(1e-12);
+            }
+            let done = (ll - last_ll).abs() <= 1e-9 * ll.abs().max(1.0);
+            last_ll = ll;
+            if done {
+                converged = true;
+                break;
+            }
+        } else if same {
+            converged = true;
+            break;
+        }
+        let (a, b, c, d, e, warn) = m_step(trials, &delay, &w, per_trial, Some((zmin, zmax)))?;
+        zmin = a;
+        zmax = b;
+        k1 = c;
+        k2 = d;
+        intercepts = e;
+        warnings = warn;
+    }
+    if !converged {
+        warnings.push(format!(
+            "the labels did not settle in {} iterations",
+            opts.max_iterations
+        ));
+    }
+    Ok(ControllerFit {
+        zmin,
+        zmax,
+        k1,
+        k2,
+        intercepts,
+        labels,
+        iterations,
+        converged,
+        warnings,
+    })
+}
+
+/// The paper's design (Tables II and III): regressions of $\ddot x$ with samples labelled by motion
+/// type.
+fn fit_paper(trials: &[&IdTrial], omega: f64) -> Result<ControllerFit, IdError> {
+    let w2 = omega * omega;
+    let (mut up, mut nu, mut down, mut nd) = (0.0, 0usize, 0.0, 0usize);
+    let mut gains = Normal::<3>::default();
+    // Centre the regressors of the gains for conditioning.
+    let lin: Vec<&IdSample> = trials
+        .iter()
+        .filter(|t| matches!(t.motion, Motion::A | Motion::D))
+        .flat_map(|t| &t.samples)
+        .collect();
+    if lin.len() < 10 {
+        return Err(IdError::TooLittle(
+            "the paper's method needs (a) or (d) trials for the gains".into(),
+        ));
+    }
+    let mx = lin.iter().map(|s| s.x_m).sum::<f64>() / lin.len() as f64;
+    for s in &lin {
+        gains.add([1.0, s.x_m - mx, s.xd_m_s], s.xdd_m_s2, 1.0);
+    }
+    let mut labels = Vec::with_capacity(trials.len());
+    for t in trials {
+        let fall = matches!(t.motion, Motion::C | Motion::E);
+        // A fall's direction: where it ends relative to where it starts.
+        let towards_max = t.side() < 0;
+        labels.push(
+            t.samples
+                .iter()
+                .map(|s| {
+                    if fall {
+                        // xdd = w^2 (x - limit): the limit is x - xdd / w^2, averaged.
+                        let l = s.x_m - s.xdd_m_s2 / w2;
+                        if towards_max {
+                            up += l;
+                            nu += 1;
+                            Some(Mode::S1)
+                        } else {
+                            down += l;
+                            nd += 1;
+                            Some(Mode::S3)
+                        }
+                    } else {
+                        Some(Mode::S2)
+                    }
+                })
+                .collect(),
+        );
+    }
+    if nu == 0 || nd == 0 {
+        return Err(IdError::TooLittle(
+            "the paper's method needs (c) or (e) falls to both sides for the limits".into(),
+        ));
+    }
+    let [a, b, c] = gains
+        .solve()
+        .ok_or_else(|| IdError::Singular("(a)(d) samples do not separate k1 and k2".into()))?;
+    // xdd = -w^2 (k1 - 1) (x - dx) - w^2 k2 xd = a + b (x - mx) + c xd.
+    let k1 = 1.0 - b / w2;
+    let k2 = -c / w2;
+    let dx = if (k1 - 1.0).abs() > 1e-9 {
+        mx + a / (w2 * (k1 - 1.0))
+    } else {
+        mx
+    };
+    Ok(ControllerFit {
+        zmin: down / nd as f64,
+        zmax: up / nu as f64,
+        k1,
+        k2,
+        intercepts: vec![(1.0 - k1) * dx; trials.len()],
+        labels,
+        iterations: 1,
+        converged: true,
+        warnings: Vec::new(),
+    })
+}
+
+/// RMS error of the COM position simulated in 1 s windows (restarted from the measured state every
+/// 0.5 s) with the fitted controller and delay: the output error that chooses the delay. Classical
+/// RK4 per sample; the delayed state between samples is interpolated linearly (measured before the
+/// window, simulated inside it).
+pub fn trajectory_error<T: Borrow<IdTrial>>(trials: &[T], fit: &Fit) -> f64 {
+    let trials: Vec<&IdTrial> = trials.iter().map(Borrow::borrow).collect();
+    let (mut sum, mut n) = (0.0, 0usize);
+    for (j, t) in trials.iter().enumerate() {
+        let dt = t.dt_s;
+        let len = (1.0 / dt).round() as usize;
+        let step = (len / 2).max(1);
+        let d = fit.delay_s / dt;
+        let first = d.ceil() as usize;
+        let m = t.samples.len();
+        let mut start = first;
+        while start + 1 < m {
+            let end = (start + len).min(m);
+            let mut hist: Vec<(f64, f64)> = Vec::with_capacity(end - start);
+            let (mut x, mut v) = (t.samples[start].x_m, t.samples[start].xd_m_s);
+            // State at fractional sample index `u` (u <= the current one): simulated from the window
+            // start on, measured before it.
+            let state_at = |u: f64, hist: &[(f64, f64)], now: (f64, f64)| -> (f64, f64) {
+                let get = |k: usize| -> (f64, f64) {
+                    if k >= start {
+                        hist.get(k - start).copied().unwrap_or(now)
+                    } else {
+                        (t.samples[k].x_m, t.samples[k].xd_m_s)
+                    }
+                };
+                let u = u.max(0.0);
+                let k = u.floor() as usize;
+                let f = u - k as f64;
+                let a = get(k);
+                if f < 1e-12 {
+                    return a;
+                }
+                let b = get(k + 1);
+                (a.0 + f * (b.0 - a.0), a.1 + f * (b.1 - a.1))
+            };
+            for i in start..end {
+                hist.push((x, v));
+                let e = x - t.samples[i].x_m;
+                sum += e * e;
+                n += 1;
+                if i + 1 == end {
+                    break;
+                }
+                let w2 = omega2_of(fit.omega_mode, fit.omega, &t.samples[i]);
+                let accel = |sx: f64, sv: f64, frac: f64, hist: &[(f64, f64)]| -> f64 {
+                    let (px, pv) = if fit.delay_s > 0.0 {
+                        state_at(i as f64 + frac - d, hist, (sx, sv))
+                    } else {
+                        (sx, sv)
+                    };
+                    let zmp = (fit.intercepts_m[j] + fit.k1 * px + fit.k2 * pv)
+                        .clamp(fit.zmp_min_m, fit.zmp_max_m);
+                    w2 * (sx - zmp)
+                };
+                let k1a = accel(x, v, 0.0, &hist);
+                let (x2, v2) = (x + 0.5 * dt * v, v + 0.5 * dt * k1a);
+                let k2a = accel(x2, v2, 0.5, &hist);
+                let (x3, v3) = (x + 0.5 * dt * v2, v + 0.5 * dt * k2a);
+                let k3a = accel(x3, v3, 0.5, &hist);
+                let (x4, v4) = (x + dt * v3, v + dt * k3a);
+                let k4a = accel(x4, v4, 1.0, &hist);
+                x += dt / 6.0 * (v + 2.0 * v2 + 2.0 * v3 + v4);
+                v += dt / 6.0 * (k1a + 2.0 * k2a + 2.0 * k3a + k4a);
+            }
+            start += step;
+        }
+    }
+    if n == 0 {
+        f64::NAN
+    } else {
+        (sum / n as f64).sqrt()
+    }
+}
+
+/// Identify the controller of a set of trials (one condition).
+pub fn identify<T: Borrow<IdTrial>>(trials: &[T], opts: &Options) -> Result<Fit, IdError> {
+    let trials: Vec<&IdTrial> = trials.iter().map(Borrow::borrow).collect();
+    if trials.is_empty() {
+        return Err(IdError::TooLittle("no trials to identify".into()));
+    }
+    let omega = plant_omega(&trials, opts.omega)?;
+    let mut best: Option<(f64, Fit)> = None;
+    let delays: Vec<f64> = if opts.method == Method::Robust {
+        opts.delays_s.clone()
+    } else {
+        vec![0.0]
+    };
+    for &delay in &delays {
+        let c = match opts.method {
+            Method::Paper => fit_paper(&trials, omega)?,
+            Method::Structured => fit_controller(&trials, 0.0, false, Labeler::Partition, opts)?,
+            Method::Robust => fit_controller(&trials, delay, true, Labeler::Partition, opts)?,
+            Method::KMeans => fit_controller(&trials, 0.0, false, Labeler::Residual, opts)?,
+            Method::Em => fit_controller(&trials, 0.0, false, Labeler::Em, opts)?,
+        };
+        let n_trials = trials.len() as f64;
+        let mean_c = c.intercepts.iter().sum::<f64>() / n_trials;
+        let reference_m = if (1.0 - c.k1).abs() > 1e-9 {
+            mean_c / (1.0 - c.k1)
+        } else {
+            f64::NAN
+        };
+        let mut warnings = c.warnings;
+        if !reference_m.is_finite() {
+            warnings.push("k1 = 1: the reference position is not identifiable".into());
+        }
+        let fit = Fit {
+            method: opts.method,
+            omega_mode: opts.omega,
+            omega,
+            zmp_min_m: c.zmin,
+            zmp_max_m: c.zmax,
+            k1: c.k1,
+            k2: c.k2,
+            reference_m,
+            intercepts_m: c.intercepts,
+            delay_s: delay,
+            labels: c.labels,
+            iterations: c.iterations,
+            converged: c.converged,
+            omega_by_direction: (opts.omega == OmegaMode::Fit)
+                .then(|| omega_by_direction(&trials))
+                .flatten(),
+            warnings,
+        };
+        let err = if delays.len() > 1 {
+            trajectory_error(&trials, &fit)
+        } else {
+            0.0
+        };
+        if best.as_ref().is_none_or(|(e, _)| err < *e) {
+            best = Some((err, fit));
+        }
+    }
+    let (_, mut fit) = best.ok_or_else(|| IdError::TooLittle("no delay to try".into()))?;
+    let [n1, _, n3] = fit.samples_per_mode();
+    for (n, edge) in [(n1, "upper (S1)"), (n3, "lower (S3)")] {
+        if n < 50 {
+            fit.warnings.push(format!(
+                "only {n} samples saturated at the {edge} limit: that limit is poorly determined"
+            ));
+        }
+    }
+    Ok(fit)
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,287 @@
+//! Identification on noise-free simulated truth (the io and CLI tests run it on processed files).
+
+use super::*;
+use crate::protocol::{Effects, SimSettings, Subject, TrialTruth, simulate_paper_session};
+
+/// A trial's samples after its valid start (the release sample still has the old reference).
+pub(crate) fn id_trial(t: &TrialTruth, name: &str) -> IdTrial {
+    let r = t.release_index();
+    IdTrial {
+        name: name.to_string(),
+        motion: t.plan.map_or(Motion::A, |p| p.motion),
+        dt_s: t.dt_s,
+        samples: (r + 1..t.len())
+            .map(|i| {
+                let w2 = (t.zdd_m_s2[i] + GRAVITY_M_S2) / t.z_m[i];
+                IdSample::new(
+                    t.x_m[i],
+                    t.xd_m_s[i],
+                    t.xdd_m_s2[i],
+                    t.zmp_m[i],
+                    t.z_m[i],
+                    t.zdd_m_s2[i],
+                    w2,
+                )
+            })
+            .collect(),
+    }
+}
+
+fn session(subject: &Subject, effects: &Effects, seed: u64) -> Vec<IdTrial> {
+    let settings = SimSettings { rate_hz: 200.0 };
+    simulate_paper_session(subject, effects, 8, &settings, seed)
+        .unwrap()
+        .iter()
+        .enumerate()
+        .map(|(k, s)| id_trial(&s.truth, &format!("t{k}")))
+        .collect()
+}
+
+fn rel(a: f64, b: f64) -> f64 {
+    (a - b).abs() / b.abs()
+}
+
+#[test]
+fn structured_recovers_both_paper_controllers_on_clean_truth() {
+    for (subject, seed) in [(Subject::table_ii(), 1), (Subject::table_iii(), 2)] {
+        let trials = session(&subject, &Effects::default(), seed);
+        let f = identify(&trials, &Options::default()).unwrap();
+        eprintln!(
+            "structured: omega {:.4} zmin {:.4} zmax {:.4} k1 {:.4} k2 {:.4} ref {:.5} iters {}",
+            f.omega,
+            f.zmp_min_rel_m(),
+            f.zmp_max_rel_m(),
+            f.k1,
+            f.k2,
+            f.reference_m,
+            f.iterations
+        );
+        assert!(f.converged);
+        assert!(rel(f.omega, subject.omega) < 0.003, "omega {}", f.omega);
+        assert!((f.zmp_min_rel_m() - subject.zmp_min_m).abs() < 3e-4);
+        assert!((f.zmp_max_rel_m() - subject.zmp_max_m).abs() < 3e-4);
+        assert!(rel(f.k1, subject.gains.k1) < 0.005, "k1 {}", f.k1);
+        assert!(rel(f.k2, subject.gains.k2) < 0.005, "k2 {}", f.k2);
+        assert!(f.reference_m.abs() < 1e-3);
+    }
+}
+
+#[test]
+fn every_method_runs_and_the_clustering_ones_land_near_the_truth() {
+    let s = Subject::table_ii();
+    let trials = session(&s, &Effects::default(), 3);
+    for method in [Method::Robust, Method::KMeans, Method::Em] {
+        let o = Options {
+            method,
+            ..Options::default()
+        };
+        let f = identify(&trials, &o).unwrap();
+        eprintln!(
+            "{}: omega {:.4} zmin {:.4} zmax {:.4} k1 {:.4} k2 {:.4} delay {}",
+            method.label(),
+            f.omega,
+            f.zmp_min_rel_m(),
+            f.zmp_max_rel_m(),
+            f.k1,
+            f.k2,
+            f.delay_s
+        );
+        assert!(rel(f.k1, s.gains.k1) < 0.03, "{method:?} k1 {}", f.k1);
+        assert!(rel(f.k2, s.gains.k2) < 0.03, "{method:?} k2 {}", f.k2);
+        assert!((f.zmp_max_rel_m() - s.zmp_max_m).abs() < 0.005);
+    }
+}
+
+#[test]
+fn the_paper_method_is_biased_where_the_structured_one_is_not() {
+    let s = Subject::table_ii();
+    let trials = session(&s, &Effects::default(), 4);
+    let paper = identify(
+        &trials,
+        &Options {
+            method: Method::Paper,
+            ..Options::default()
+        },
+    )
+    .unwrap();
+    let st = identify(&trials, &Options::default()).unwrap();
+    eprintln!(
+        "paper: k1 {:.3} k2 {:.3} zmin {:.3} zmax {:.3}; structured: k1 {:.3} k2 {:.3}",
+        paper.k1,
+        paper.k2,
+        paper.zmp_min_rel_m(),
+        paper.zmp_max_rel_m(),
+        st.k1,
+        st.k2
+    );
+    let err = |f: &Fit| rel(f.k1, s.gains.k1) + rel(f.k2, s.gains.k2);
+    assert!(err(&paper) > 5.0 * err(&st) && err(&paper) > 0.02);
+}
+
+/// Mirroring the lateral axis and shifting the lab origin change nothing but the frame.
+#[test]
+fn identification_is_invariant_to_mirroring_and_shifting_the_lab() {
+    let s = Subject::table_iii();
+    let trials = session(&s, &Effects::default(), 5);
+    let base = identify(&trials, &Options::default()).unwrap();
+    let map = |sign: f64, shift: f64| -> Vec<IdTrial> {
+        trials
+            .iter()
+            .map(|t| IdTrial {
+                samples: t
+                    .samples
+                    .iter()
+                    .map(|p| IdSample {
+                        x_m: sign * p.x_m + shift,
+                        xd_m_s: sign * p.xd_m_s,
+                        xdd_m_s2: sign * p.xdd_m_s2,
+                        zmp_m: sign * p.zmp_m + shift,
+                        ..*p
+                    })
+                    .collect(),
+                ..t.clone()
+            })
+            .collect()
+    };
+    for (sign, shift) in [(-1.0, 0.0), (1.0, 0.37), (-1.0, -1.2)] {
+        let f = identify(&map(sign, shift), &Options::default()).unwrap();
+        assert!(rel(f.omega, base.omega) < 1e-9);
+        assert!(rel(f.k1, base.k1) < 1e-6 && rel(f.k2, base.k2) < 1e-6);
+        assert!((f.reference_m - (sign * base.reference_m + shift)).abs() < 1e-6);
+        let (lo, hi) = if sign > 0.0 {
+            (base.zmp_min_rel_m(), base.zmp_max_rel_m())
+        } else {
+            (-base.zmp_max_rel_m(), -base.zmp_min_rel_m())
+        };
+        assert!((f.zmp_min_rel_m() - lo).abs() < 1e-6 && (f.zmp_max_rel_m() - hi).abs() < 1e-6);
+    }
+}
+
+#[test]
+fn robust_removes_the_reference_spread_bias() {
+    let s = Subject::table_ii();
+    let effects = Effects {
+        reference_sd_m: 0.01,
+        ..Effects::default()
+    };
+    let trials = session(&s, &effects, 6);
+    let st = identify(&trials, &Options::default()).unwrap();
+    let rb = identify(
+        &trials,
+        &Options {
+            method: Method::Robust,
+            ..Options::default()
+        },
+    )
+    .unwrap();
+    eprintln!(
+        "P3 1 cm: structured k1 {:.4} k2 {:.4}; robust k1 {:.4} k2 {:.4} delay {}",
+        st.k1, st.k2, rb.k1, rb.k2, rb.delay_s
+    );
+    assert!(rel(rb.k1, s.gains.k1) < 0.02 && rel(rb.k2, s.gains.k2) < 0.02);
+}
+
+#[test]
+fn diagnostics_of_a_clean_fit_are_small_and_the_region_is_found() {
+    let s = Subject::table_ii();
+    let trials = session(&s, &Effects::default(), 7);
+    let f = identify(&trials, &Options::default()).unwrap();
+    let d = diagnose(&trials, &f);
+    eprintln!("{d:?}");
+    assert!(d.rms_zmp_m < 1e-3, "ZMP residual {}", d.rms_zmp_m);
+    assert!(d.one_minus_r2 < 1e-3);
+    // Exact truth: the plant residual is rounding (its correlations mean nothing here).
+    assert!(d.rms_accel_m_s2 < 1e-9);
+    assert_eq!(d.region_kind.as_deref(), Some("bounded"));
+    assert!(d.strip_share.is_some_and(|v| v > 0.5 && v <= 1.0));
+    // Switches: (a) trials go S1/S3 -> S2 or stay in S2; falls end saturated.
+    assert_eq!(d.switches.len(), trials.len());
+    let loto = leave_one_trial_out(&trials, &Options::default(), &f).unwrap();
+    assert!(loto < 2e-3, "leave-one-trial-out ZMP error {loto}");
+}
+
+#[test]
+fn bootstrap_intervals_cover_the_truth_and_are_reproducible() {
+    let s = Subject::table_iii();
+    let trials = session(&s, &Effects::default(), 8);
+    let (a, fa) = bootstrap(&trials, &Options::default(), 40, 9, &|| {}).unwrap();
+    let (b, _) = bootstrap(&trials, &Options::default(), 40, 9, &|| {}).unwrap();
+    assert_eq!(fa, 0);
+    assert_eq!(a, b);
+    let k1 = interval(&a, |f| f.k1).unwrap();
+    assert!(k1.lo < k1.hi && k1.hi - k1.lo < 0.05, "{k1:?}");
+}
+
+#[test]
+fn the_recursive_estimator_learns_from_first_halves() {
+    let s = Subject::table_ii();
+    let trials = session(&s, &Effects::default(), 10);
+    let mut est = RecursiveEstimator::default();
+    let mut e = est.estimate();
+    for t in &trials {
+        for p in &t.samples[..t.samples.len() / 2] {
+            e = est.update(p);
+        }
+    }
+    eprintln!("recursive: {e:?}");
+    assert!(rel(e.omega, s.omega) < 0.01);
+    assert!(rel(e.k1, s.gains.k1) < 0.05 && rel(e.k2, s.gains.k2) < 0.05);
+    assert!((e.zmp_max_m - s.zmp_max_m).abs() < 0.005 && (e.zmp_min_m - s.zmp_min_m).abs() < 0.005);
+}
+
+#[test]
+fn physical_omega_removes_the_process_noise_bias_of_the_fit() {
+    let s = Subject::table_ii();
+    let effects = Effects {
+        ou_sd_m_s2: 0.1,
+        ou_tau_s: 0.5,
+        ..Effects::default()
+    };
+    let trials = session(&s, &effects, 11);
+    let fit = identify(&trials, &Options::default()).unwrap();
+    let phys = identify(
+        &trials,
+        &Options {
+            omega: OmegaMode::Physical,
+            ..Options::default()
+        },
+    )
+    .unwrap();
+    eprintln!(
+        "P1 0.1 m/s^2: omega fit {:.4}, physical {:.4} (truth {})",
+        fit.omega, phys.omega, s.omega
+    );
+    assert!(rel(phys.omega, s.omega) < 0.002);
+    assert!(rel(fit.omega, s.omega) > 5.0 * rel(phys.omega, s.omega));
+    let d = diagnose(&trials, &phys);
+    assert!(
+        d.rms_accel_m_s2 > 0.03,
+        "the offset shows in the residual: {}",
+        d.rms_accel_m_s2
+    );
+}
+
+#[test]
+fn robust_finds_a_feedback_delay() {
+    let s = Subject::table_iii();
+    let effects = Effects {
+        delay_s: 0.08,
+        ..Effects::default()
+    };
+    let trials = session(&s, &effects, 12);
+    let rb = identify(
+        &trials,
+        &Options {
+            method: Method::Robust,
+            ..Options::default()
+        },
+    )
+    .unwrap();
+    let st = identify(&trials, &Options::default()).unwrap();
+    eprintln!(
+        "P4 80 ms: robust delay {} k1 {:.4} k2 {:.4}; structured k1 {:.4} k2 {:.4}",
+        rb.delay_s, rb.k1, rb.k2, st.k1, st.k2
+    );
+    assert!((rb.delay_s - 0.08).abs() <= 0.011, "delay {}", rb.delay_s);
+    assert!(rel(rb.k1, s.gains.k1) < 0.02 && rel(rb.k2, s.gains.k2) < 0.02);
+}
