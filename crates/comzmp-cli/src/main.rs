@@ -3,6 +3,7 @@
 
 mod convert_cmd;
 mod cop_cmd;
+mod identify_cmd;
 mod inspect_cmd;
 mod params;
 mod portrait_cmd;
@@ -48,6 +49,10 @@ enum Command {
     /// Process a session of recordings into COM/ZMP state trajectories (one CSV per trial).
     #[command(after_help = process_cmd::EXAMPLES)]
     Process(process_cmd::ProcessArgs),
+    /// Identify the controller of each condition of a session (paper Tables II and III), with
+    /// bootstrap intervals and residual diagnostics.
+    #[command(after_help = identify_cmd::EXAMPLES)]
+    Identify(identify_cmd::IdentifyArgs),
 }
 
 fn is_broken_pipe(e: &anyhow::Error) -> bool {
@@ -67,6 +72,7 @@ fn main() -> ExitCode {
         Command::Convert(a) => convert_cmd::convert(&a),
         Command::Simulate(a) => simulate_cmd::run(&a),
         Command::Process(a) => process_cmd::run(&a),
+        Command::Identify(a) => identify_cmd::run(&a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -104,6 +104,12 @@ pub struct PlateSignals {
     pub cop_m: Vec<[f64; 3]>,
     /// Free moment about the vertical at the COP (N m); NaN where unloaded.
     pub free_moment_n_m: Vec<f64>,
+    /// $F_z (p - c)$ along the lab's horizontal axes (N m): the vertical load times the COP's offset
+    /// from the surface centre, linear in the wrench and so defined (and continuous) at any load
+    /// (horizontal plates; no COP polynomial correction).
+    pub load_moment_n_m: Vec<[f64; 2]>,
+    /// Surface centre (m, lab frame).
+    pub centre_m: [f64; 3],
     /// +1 when the file stores the reaction, -1 when it stores the action on the plate.
     pub sign: f64,
 }
@@ -432,6 +438,8 @@ pub fn plate_signals(c3d: &C3d, info: &PlateInfo, opts: &PlateOptions) -> PlateS
         moment_n_m: Vec::with_capacity(n),
         cop_m: Vec::with_capacity(n),
         free_moment_n_m: Vec::with_capacity(n),
+        load_moment_n_m: Vec::with_capacity(n),
+        centre_m: info.centre_m,
         sign: 1.0,
     };
     let mut raw_f = Vec::with_capacity(n);
@@ -497,6 +505,11 @@ pub fn plate_signals(c3d: &C3d, info: &PlateInfo, opts: &PlateOptions) -> PlateS
             .push([out.sign * fl[0], out.sign * fl[1], out.sign * fl[2]]);
         out.moment_n_m
             .push([out.sign * ml[0], out.sign * ml[1], out.sign * ml[2]]);
+        // Fz_lab (p - c)_lab = sign fz_lab R (-m_y, m_x, 0) / f_z, with fz_lab / f_z = R[2][2] for a
+        // horizontal plate.
+        let lm = rotate(r, [-m[1], m[0], 0.0]);
+        let k = out.sign * r[2][2];
+        out.load_moment_n_m.push([k * lm[0], k * lm[1]]);
         if fl[2].abs() < min_fz_n || f[2] == 0.0 {
             out.cop_m.push([f64::NAN; 3]);
             out.free_moment_n_m.push(f64::NAN);
@@ -524,6 +537,32 @@ pub fn plate_signals(c3d: &C3d, info: &PlateInfo, opts: &PlateOptions) -> PlateS
         out.free_moment_n_m.push(out.sign * rotate(r, t)[2]);
     }
     out
+}
+
+/// Net COP (m, lab frame) of several coplanar plates from their summed wrench:
+/// $\sum F_{z,i} (c_i + (p_i - c_i)) / \sum F_{z,i}$ with $F_{z,i} (p_i - c_i)$ from the moments
+/// ([`PlateSignals::load_moment_n_m`]). It is the Fz-weighted mean of the plate COPs, but it stays continuous as a
+/// foot unloads (a plate carrying a few newtons still counts, with its small weight, where
+/// [`net_cop`] drops it and jumps); NaN where the plates together carry under `min_total_fz_n`.
+pub fn net_cop_wrench(plates: &[&PlateSignals], min_total_fz_n: f64) -> Vec<[f64; 2]> {
+    let n = plates.iter().map(|p| p.force_n.len()).min().unwrap_or(0);
+    (0..n)
+        .map(|i| {
+            let (mut sx, mut sy, mut sw) = (0.0, 0.0, 0.0);
+            for p in plates {
+                let fz = p.force_n[i][2];
+                let lm = p.load_moment_n_m[i];
+                sx += fz * p.centre_m[0] + lm[0];
+                sy += fz * p.centre_m[1] + lm[1];
+                sw += fz;
+            }
+            if sw >= min_total_fz_n && sw.is_finite() {
+                [sx / sw, sy / sw]
+            } else {
+                [f64::NAN, f64::NAN]
+            }
+        })
+        .collect()
 }
 
 /// Net COP (m, lab frame) of several plates: Fz-weighted over the plates whose COP is defined.

@@ -1,7 +1,8 @@
 //! From a trial's recording to the COM/ZMP state trajectory (paper section III).
 //!
 //! For each trial of a [`Session`]: the COM from a named point (lab frame, along the configured lateral
-//! and vertical axes, at the point rate); the ZMP as the net COP of the foot plates (the assist plate
+//! and vertical axes, at the point rate); the ZMP as the net COP of the foot plates from their summed
+//! wrench ([`crate::forceplate::net_cop_wrench`]: continuous as a foot unloads; the assist plate
 //! never counts) at the analog rate; both low-passed with the session's zero-phase Butterworth (same
 //! design cutoff, each at its own rate; the ZMP filter is also the anti-alias filter before it is
 //! sampled at the point frames), then derivatives by central differences. The vertical force of the
@@ -35,10 +36,12 @@
 //! Kaneta, Murai, Sugihara, section III; `../shared/notes/science.md` section 4.
 
 use crate::c3d::C3d;
-use crate::forceplate::{PlateOptions, net_cop, plate_info, plate_signals};
-use crate::session::{ComSource, Session, Sex, Trial};
+use crate::forceplate::{PlateOptions, net_cop_wrench, plate_info, plate_signals};
+use crate::session::{ComSource, MotionType, Session, Sex, Trial};
 use comzmp_core::com::com_from_force;
+use comzmp_core::identify::{IdSample, IdTrial};
 use comzmp_core::model::GRAVITY_M_S2;
+use comzmp_core::protocol::Motion;
 use comzmp_core::segments::{DeLeva, PIG_MARKERS, pig_com};
 use comzmp_core::signal::{Padding, butter_filtfilt, derivative};
 
@@ -88,12 +91,22 @@ pub struct ProcessedTrial {
     pub zdd_m_s2: Vec<f64>,
     /// ZMP: net COP of the feet along the lateral axis (m).
     pub zmp_m: Vec<f64>,
+    /// The ZMP low-passed at 20 Hz only (anti-alias), m: its saturation plateaus are free of the
+    /// session filter's ringing after a jump.
+    pub zmp_lp20_m: Vec<f64>,
     /// Vertical force of the feet (N).
     pub fz_n: Vec<f64>,
     /// Physical $\omega^2 = F_z/(m z)$ (1/s²).
     pub omega2_phys: Vec<f64>,
     /// Lateral force of the assist plate on the subject (N), 0 without an assist plate.
     pub assist_n: Vec<f64>,
+    /// Lateral force of the feet on the subject (N): $m \omega^2 (x - x_Z)$ in the model, measured
+    /// without differentiation.
+    pub fx_feet_n: Vec<f64>,
+    /// Variance of the white measurement noise of the raw lateral COM as it remains in the filtered
+    /// position and velocity (m², m²/s²): the raw noise SD from the median absolute second
+    /// difference, times the filter's (and the derivative's) white-noise gain.
+    pub state_noise_var: [f64; 2],
     /// Index of the valid start.
     pub valid_start: usize,
     /// One past the last valid sample (the trial's end, or where it was trimmed).
@@ -209,6 +222,9 @@ pub const FORCE_INTEGRATION_MAX_GAP_S: f64 = 3.0;
 /// falls, pushes and leans, and the zero-point method's quasi-static premise fails.
 pub const FORCE_INTEGRATION_MAX_FORCE_PER_WEIGHT: f64 = 0.05;
 
+/// A change of the ZMP across the valid start larger than this (m) is a jump (a reference change).
+pub const ZMP_JUMP_M: f64 = 0.02;
+
 /// Fraction of the body height at which a standing adult's COM sits (used when only force plates
 /// give the COM).
 pub const COM_HEIGHT_PER_BODY_HEIGHT: f64 = 0.55;
@@ -236,7 +252,7 @@ pub fn process_trial(session: &Session, trial: &Trial) -> Result<ProcessedTrial,
         .map(|&k| Ok(plate_signals(&c, &plate_info(&c, k, &file)?, &opts)))
         .collect::<Result<_, ProcessError>>()?;
     let refs: Vec<_> = feet.iter().collect();
-    let mut zmp_a: Vec<f64> = net_cop(&refs)
+    let mut zmp_a: Vec<f64> = net_cop_wrench(&refs, opts.min_fz_n)
         .iter()
         .map(|q| lat.sign * q[lat.index])
         .collect();
@@ -356,11 +372,24 @@ pub fn process_trial(session: &Session, trial: &Trial) -> Result<ProcessedTrial,
         )));
     }
     let at_frames = |v: Vec<f64>| -> Vec<f64> { (0..n).map(|f| v[f * spf]).collect() };
+    let state_noise_var = {
+        let sd = noise_sd_from_second_differences(&x);
+        let [g0, g1] = white_noise_gains(session, &file, rate)?;
+        [sd * sd * g0, sd * sd * g1]
+    };
     let xf = filt(&x, rate)?;
     let zf = filt(&z, rate)?;
     let zmp = at_frames(filt(&zmp_a, analog_rate)?);
     let fz = at_frames(filt(&fz_a, analog_rate)?);
     let assist = at_frames(filt(&assist_a, analog_rate)?);
+    let fx_feet_a: Vec<f64> = (0..n_analog)
+        .map(|i| {
+            feet.iter()
+                .map(|s| lat.sign * s.force_n[i][lat.index])
+                .sum::<f64>()
+        })
+        .collect();
+    let fx_feet = at_frames(filt(&fx_feet_a, analog_rate)?);
     let dt = 1.0 / rate;
     let xd = derivative(&xf, dt);
     let xdd = derivative(&xd, dt);
@@ -383,6 +412,11 @@ pub fn process_trial(session: &Session, trial: &Trial) -> Result<ProcessedTrial,
             file: file.clone(),
             source,
         })
+    };
+    let zmp_lp20 = if analog_rate > 40.0 {
+        at_frames(lp20(&zmp_a)?)
+    } else {
+        zmp.clone()
     };
     let from_plate = if session.assist.is_some() && analog_rate > 40.0 {
         assist_release(&lp20(&assist_a)?, session.mass_kg, analog_rate)
@@ -443,14 +477,47 @@ pub fn process_trial(session: &Session, trial: &Trial) -> Result<ProcessedTrial,
         zd_m_s: zd,
         zdd_m_s2: zdd,
         zmp_m: zmp,
+        zmp_lp20_m: zmp_lp20,
         fz_n: fz,
         omega2_phys: omega2,
         assist_n: assist,
+        fx_feet_n: fx_feet,
+        state_noise_var,
         valid_start,
         valid_end,
         rate_hz: rate,
         warnings,
     })
+}
+
+/// SD of white noise on a smooth signal from its second differences: $\Delta^2$ of white noise has
+/// variance $6\sigma^2$, the motion's own contributes $(\ddot x\,\Delta t^2)^2$, negligible at
+/// motion-capture rates; the median absolute deviation ignores outliers.
+pub fn noise_sd_from_second_differences(v: &[f64]) -> f64 {
+    let mut d: Vec<f64> = v
+        .windows(3)
+        .map(|w| (w[0] - 2.0 * w[1] + w[2]).abs())
+        .filter(|x| x.is_finite())
+        .collect();
+    if d.is_empty() {
+        return 0.0;
+    }
+    d.sort_by(f64::total_cmp);
+    1.4826 * d[d.len() / 2] / 6.0f64.sqrt()
+}
+
+/// White-noise power gains of the session filter at `rate` Hz, for the filtered signal and its
+/// central-difference derivative: sums of squares of their impulse responses.
+fn white_noise_gains(session: &Session, file: &str, rate: f64) -> Result<[f64; 2], ProcessError> {
+    let n = ((8.0 / session.cutoff_hz) * rate).round().max(64.0) as usize;
+    let mut imp = vec![0.0; 2 * n + 1];
+    imp[n] = 1.0;
+    let h = session_filter(session, file, &imp, rate)?;
+    let dh = derivative(&h, 1.0 / rate);
+    Ok([
+        h.iter().map(|v| v * v).sum(),
+        dh.iter().map(|v| v * v).sum(),
+    ])
 }
 
 /// The analog sample where the assist force (already 20 Hz low-passed) has fallen for good: from its
@@ -514,16 +581,16 @@ pub fn process_session(
 }
 
 /// The per-trial CSV: `time_s,x_m,xd_m_s,xdd_m_s2,z_m,zd_m_s,zdd_m_s2,zmp_m,fz_n,omega2_phys,
-/// assist_n,valid` (valid = 1 from the valid start to the trim).
+/// assist_n,fx_feet_n,zmp_lp20_m,valid` (valid = 1 from the valid start to the trim).
 pub fn trial_csv(t: &ProcessedTrial) -> String {
     use std::fmt::Write as _;
     let mut o = String::from(
-        "time_s,x_m,xd_m_s,xdd_m_s2,z_m,zd_m_s,zdd_m_s2,zmp_m,fz_n,omega2_phys,assist_n,valid\n",
+        "time_s,x_m,xd_m_s,xdd_m_s2,z_m,zd_m_s,zdd_m_s2,zmp_m,fz_n,omega2_phys,assist_n,fx_feet_n,zmp_lp20_m,valid\n",
     );
     for i in 0..t.time_s.len() {
         let _ = writeln!(
             o,
-            "{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             t.time_s[i],
             t.x_m[i],
             t.xd_m_s[i],
@@ -535,8 +602,76 @@ pub fn trial_csv(t: &ProcessedTrial) -> String {
             t.fz_n[i],
             t.omega2_phys[i],
             t.assist_n[i],
+            t.fx_feet_n[i],
+            t.zmp_lp20_m[i],
             u8::from(i >= t.valid_start && i < t.valid_end)
         );
     }
     o
+}
+
+/// The core's motion type of a manifest's.
+pub fn core_motion(m: MotionType) -> Motion {
+    match m {
+        MotionType::A => Motion::A,
+        MotionType::C => Motion::C,
+        MotionType::D => Motion::D,
+        MotionType::E => Motion::E,
+        MotionType::Push => Motion::Push,
+        MotionType::Quiet => Motion::Quiet,
+    }
+}
+
+impl ProcessedTrial {
+    /// The samples identification uses: from `start_guard_s` after the valid start (where the
+    /// zero-phase filter still mixes in the preparatory phase; `jump_guard_s` more where the ZMP jumps
+    /// there by over 2 cm, as at a reference change, whose ringing lasts longer) to `end_guard_s`
+    /// before the trim or
+    /// the end of the recording (where the filter's padding bends the derivatives of a fall: the
+    /// second derivative of a padded, filtered signal is not the filtered second derivative). The
+    /// acceleration is the plant's, $\ddot x - F_{assist}/m$: the assist force still leaks through
+    /// the filter just after the release.
+    pub fn to_id_trial(
+        &self,
+        name: &str,
+        motion: MotionType,
+        mass_kg: f64,
+        start_guard_s: f64,
+        jump_guard_s: f64,
+        end_guard_s: f64,
+    ) -> IdTrial {
+        let n = self.zmp_lp20_m.len();
+        let k = (0.05 * self.rate_hz).round() as usize;
+        let jumped = n > 0
+            && (self.zmp_lp20_m[(self.valid_start + k).min(n - 1)]
+                - self.zmp_lp20_m[self.valid_start.saturating_sub(k)])
+            .abs()
+                > ZMP_JUMP_M;
+        let guard = start_guard_s.max(0.0) + if jumped { jump_guard_s.max(0.0) } else { 0.0 };
+        let from = self.valid_start + (guard * self.rate_hz).round() as usize;
+        let to = self
+            .valid_end
+            .min(self.time_s.len())
+            .saturating_sub((end_guard_s.max(0.0) * self.rate_hz).round() as usize);
+        IdTrial {
+            name: name.to_string(),
+            motion: core_motion(motion),
+            dt_s: 1.0 / self.rate_hz,
+            state_noise_var: self.state_noise_var,
+            samples: (from..to.max(from))
+                .map(|i| IdSample {
+                    zmp_level_m: self.zmp_lp20_m[i],
+                    ..IdSample::new(
+                        self.x_m[i],
+                        self.xd_m_s[i],
+                        self.fx_feet_n[i] / mass_kg,
+                        self.zmp_m[i],
+                        self.z_m[i],
+                        self.zdd_m_s2[i],
+                        self.omega2_phys[i],
+                    )
+                })
+                .collect(),
+        }
+    }
 }

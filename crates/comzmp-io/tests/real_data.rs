@@ -714,3 +714,41 @@ fn segmental_com_of_pig_standing_sits_over_the_cop() {
         );
     }
 }
+
+/// The summed-wrench net COP equals the Fz-weighted mean of the plate COPs wherever every plate is
+/// loaded (AMTI plates of PiG and FunctionalStatic; each Kistler and AMTI plate of TYPE-3 alone).
+#[test]
+fn wrench_net_cop_equals_the_weighted_cop_where_all_plates_are_loaded() {
+    use comzmp_io::forceplate::net_cop_wrench;
+    for (rel, plates) in [
+        ("c3d/btk/PiG_Calibration-FlatFoot-Hole.c3d", vec![0usize, 1]),
+        ("c3d/btk/FunctionalStatic.c3d", vec![0, 1]),
+        ("c3d/c3d.org/sample10/TYPE-3.c3d", vec![0]),
+        ("c3d/c3d.org/sample10/TYPE-3.c3d", vec![1]),
+        ("c3d/c3d.org/sample10/TYPE-3.c3d", vec![2]),
+        ("c3d/c3d.org/sample10/TYPE-3.c3d", vec![3]),
+        ("c3d/c3d.org/sample10/TYPE-2a.c3d", vec![0, 1]),
+    ] {
+        let Some(c) = read(rel) else { return };
+        let s = signals(&c, &PlateOptions::default());
+        let refs: Vec<&PlateSignals> = plates.iter().map(|&k| &s[k]).collect();
+        let a = net_cop(&refs);
+        let b = net_cop_wrench(&refs, 20.0);
+        let mut worst = 0.0f64;
+        let mut n = 0;
+        for i in 0..a.len() {
+            let all = refs.iter().all(|p| p.cop_m[i][0].is_finite());
+            if all {
+                n += 1;
+                worst = worst
+                    .max((a[i][0] - b[i][0]).abs())
+                    .max((a[i][1] - b[i][1]).abs());
+            }
+        }
+        eprintln!(
+            "{rel} {plates:?}: {n} samples with every plate loaded, worst difference {worst:.2e} m"
+        );
+        assert!(n > 10, "{rel} {plates:?}: only {n} loaded samples");
+        assert!(worst < 1e-9, "{rel}: {worst}");
+    }
+}

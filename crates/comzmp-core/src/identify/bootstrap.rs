@@ -2,6 +2,11 @@
 //! side) stratum and the whole fit, labelling included, is rerun on each replicate (on all cores).
 //! Per-sample least-squares errors would be too small (the 2 Hz filter correlates neighbouring
 //! samples); bootstraps do not cover systematic bias.
+//!
+//! Resampling `n` trials with replacement within a stratum spreads a mean by only $(n-1)/n$ of its
+//! sampling variance; with the protocol's small strata (8 trials) that narrows a percentile interval
+//! by 7 %. [`interval`] widens the percentiles about the point estimate by $\sqrt{n/(n-1)}$, with $n$
+//! the mean stratum size ([`stratum_size`]).
 
 use super::{Fit, IdError, IdTrial, Options, identify};
 use rand::{RngExt, SeedableRng};
@@ -24,8 +29,41 @@ impl Interval {
     }
 }
 
-/// The 95 % percentile interval of `f` over bootstrap replicates (`None` without replicates).
-pub fn interval(replicates: &[Fit], f: impl Fn(&Fit) -> f64) -> Option<Interval> {
+/// Mean number of trials per (motion type, side) stratum.
+pub fn stratum_size(trials: &[IdTrial]) -> f64 {
+    let mut strata: BTreeMap<(&str, i8), usize> = BTreeMap::new();
+    for t in trials {
+        *strata.entry((t.motion.label(), t.side())).or_default() += 1;
+    }
+    trials.len() as f64 / strata.len().max(1) as f64
+}
+
+/// The 95 % interval of `f` over bootstrap replicates about the point estimate `estimate`: the
+/// percentiles, their distances from the estimate widened by $\sqrt{n/(n-1)}$ for strata of `n`
+/// trials (`n` <= 1: plain percentiles). `None` without replicates.
+pub fn interval(
+    replicates: &[Fit],
+    estimate: f64,
+    stratum_trials: f64,
+    f: impl Fn(&Fit) -> f64,
+) -> Option<Interval> {
+    let p = percentile_interval(replicates, f)?;
+    let k = if stratum_trials > 1.0 {
+        (stratum_trials / (stratum_trials - 1.0)).sqrt()
+    } else {
+        1.0
+    };
+    if !estimate.is_finite() {
+        return Some(p);
+    }
+    Some(Interval {
+        lo: estimate - k * (estimate - p.lo).max(0.0),
+        hi: estimate + k * (p.hi - estimate).max(0.0),
+    })
+}
+
+/// The plain 95 % percentile interval of `f` over bootstrap replicates.
+pub fn percentile_interval(replicates: &[Fit], f: impl Fn(&Fit) -> f64) -> Option<Interval> {
     let mut v: Vec<f64> = replicates.iter().map(f).filter(|x| x.is_finite()).collect();
     if v.is_empty() {
         return None;

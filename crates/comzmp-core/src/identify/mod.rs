@@ -20,9 +20,10 @@
 //! - [`Method::Structured`] (default): the active-set fit. Limits start at the 2nd/98th percentiles of
 //!   the ZMP and the gains from the samples in the middle of its range; then each sample is labelled
 //!   by the partition ($s = c + k_1 x + k_2 \dot x$ against the limits) and each mode refitted (the
-//!   limits as the mean ZMP of their mode, the gains by least squares), until the labels stop
-//!   changing. Samples within a guard interval of a label change are not fitted (the 2 Hz filter
-//!   rounds the corners of the saturation).
+//!   limits as the mean ZMP of their mode (of [`IdSample::zmp_level_m`]), the gains by least squares
+//!   corrected for the noise left in the filtered state, [`IdTrial::state_noise_var`]), until the
+//!   labels stop changing. Samples within a guard interval of a label change are not fitted (the
+//!   2 Hz filter rounds the corners of the saturation).
 //! - [`Method::Robust`]: the structured fit with one reference per trial (P3) and a feedback delay
 //!   chosen on a grid by the simulated-trajectory error (P4: a delayed linear feedback fits the ZMP
 //!   equation as well as an undelayed one with other gains, so the equation error cannot choose it).
@@ -40,7 +41,7 @@ mod diagnostics;
 pub mod lsq;
 mod recursive;
 
-pub use bootstrap::{Interval, bootstrap, interval};
+pub use bootstrap::{Interval, bootstrap, interval, percentile_interval, stratum_size};
 pub use diagnostics::{Diagnostics, LociCrossings, diagnose, leave_one_trial_out};
 pub use recursive::{RecursiveEstimate, RecursiveEstimator};
 
@@ -58,8 +59,12 @@ pub struct IdSample {
     pub xd_m_s: f64,
     /// Lateral COM acceleration (m/s²).
     pub xdd_m_s2: f64,
-    /// ZMP (m).
+    /// ZMP (m), filtered like the state (for the gains and the labels).
     pub zmp_m: f64,
+    /// ZMP (m) for the saturation levels: lightly low-passed, so that the heavy filter's ringing after
+    /// a jump of the ZMP (a reference change) does not shift the plateaus. Equal to `zmp_m` unless
+    /// set.
+    pub zmp_level_m: f64,
     /// Physical $\omega^2 = F_z/(m z)$ (1/s²).
     pub omega2_phys: f64,
     /// Kinematic $\omega^2 = (\ddot z + g)/z$ (1/s²).
@@ -82,6 +87,7 @@ impl IdSample {
             xd_m_s,
             xdd_m_s2,
             zmp_m,
+            zmp_level_m: zmp_m,
             omega2_phys,
             omega2_kin: (zdd_m_s2 + GRAVITY_M_S2) / z_m,
         }
@@ -99,6 +105,9 @@ pub struct IdTrial {
     pub dt_s: f64,
     /// Samples from the valid start.
     pub samples: Vec<IdSample>,
+    /// Variance of the measurement noise left in the filtered position and velocity, (m², m²/s²):
+    /// subtracted from the gains' normal equations (errors-in-variables), 0 when unknown.
+    pub state_noise_var: [f64; 2],
 }
 
 impl IdTrial {
@@ -411,9 +420,9 @@ fn m_step(
         for (i, s) in t.samples.iter().enumerate().skip(delay[j]) {
             let ww = w[j][i];
             let p = &t.samples[i - delay[j]];
-            s1 += ww[0] * s.zmp_m;
+            s1 += ww[0] * s.zmp_level_m;
             w1 += ww[0];
-            s3 += ww[2] * s.zmp_m;
+            s3 += ww[2] * s.zmp_level_m;
             w3 += ww[2];
             zlo = zlo.min(s.zmp_m);
             zhi = zhi.max(s.zmp_m);
@@ -449,6 +458,9 @@ fn m_step(
                 n.add([p.x_m - c[0], p.xd_m_s - c[1]], s.zmp_m - c[2], ww);
             }
         }
+        // Errors in variables: the noise in the regressors inflates their sums of squares.
+        n.xtx[0][0] -= means[j][3] * t.state_noise_var[0];
+        n.xtx[1][1] -= means[j][3] * t.state_noise_var[1];
     }
     let [k1, k2] = n.solve().ok_or_else(|| {
         IdError::Singular(

@@ -10,6 +10,7 @@ pub(crate) fn id_trial(t: &TrialTruth, name: &str) -> IdTrial {
         name: name.to_string(),
         motion: t.plan.map_or(Motion::A, |p| p.motion),
         dt_s: t.dt_s,
+        state_noise_var: [0.0; 2],
         samples: (r + 1..t.len())
             .map(|i| {
                 let w2 = (t.zdd_m_s2[i] + GRAVITY_M_S2) / t.z_m[i];
@@ -136,6 +137,7 @@ fn identification_is_invariant_to_mirroring_and_shifting_the_lab() {
                         xd_m_s: sign * p.xd_m_s,
                         xdd_m_s2: sign * p.xdd_m_s2,
                         zmp_m: sign * p.zmp_m + shift,
+                        zmp_level_m: sign * p.zmp_level_m + shift,
                         ..*p
                     })
                     .collect(),
@@ -208,7 +210,10 @@ fn bootstrap_intervals_cover_the_truth_and_are_reproducible() {
     let (b, _) = bootstrap(&trials, &Options::default(), 40, 9, &|| {}).unwrap();
     assert_eq!(fa, 0);
     assert_eq!(a, b);
-    let k1 = interval(&a, |f| f.k1).unwrap();
+    let est = identify(&trials, &Options::default()).unwrap();
+    let k1 = interval(&a, est.k1, stratum_size(&trials), |f| f.k1).unwrap();
+    let plain = percentile_interval(&a, |f| f.k1).unwrap();
+    assert!(k1.lo <= plain.lo && k1.hi >= plain.hi);
     assert!(k1.lo < k1.hi && k1.hi - k1.lo < 0.05, "{k1:?}");
 }
 
