@@ -8,7 +8,7 @@ use comzmp_core::identify::{
     Diagnostics, Fit, IdTrial, Interval, Method, OmegaMode, Options, bootstrap, diagnose, identify,
     interval, leave_one_trial_out, stratum_size,
 };
-use comzmp_core::model::{ClosedLoop, Controller, Gains, Support};
+use comzmp_core::model::{ClosedLoop, Controller, Gains, Mode, Support};
 use comzmp_io::atomic::write_atomic;
 use comzmp_io::process::process_session;
 use comzmp_io::session::Session;
@@ -74,18 +74,22 @@ pub struct IdentifyArgs {
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Samples this long after each valid start are not used (s): the zero-phase filter still mixes
-    /// in the preparatory phase there (its ringing after the ZMP's jump at a reference change moves
-    /// the limits by 2 mm at 0.2 s, 0.4 mm at 0.4 s, under 0.1 mm at 0.5 s).
-    #[arg(long, default_value_t = 0.5)]
-    pub start_guard_s: f64,
+    /// in the preparatory phase there (its ringing after the ZMP's jump at a reference change biases
+    /// k1 by 0.6 % at 0.5 s). Default 0.5, and 0 with --method paper (the paper's pipeline uses the
+    /// whole locus from the valid start).
+    #[arg(long)]
+    pub start_guard_s: Option<f64>,
     /// Samples this much longer after a valid start where the ZMP jumps by over 2 cm (a reference
-    /// change: the ringing after it biases k1 by 0.5 % at 0.5 s, under 0.05 % at 0.8 s).
-    #[arg(long, default_value_t = 0.3)]
-    pub jump_guard_s: f64,
+    /// change: k1 within 0.05 % at 0.8 s). Default 0.3, and 0 with --method paper.
+    #[arg(long)]
+    pub jump_guard_s: Option<f64>,
     /// Samples this long before each trial's end or trim are not used (s): the filter's padding
-    /// bends the derivatives of a fall there.
-    #[arg(long, default_value_t = 0.5)]
-    pub end_guard_s: f64,
+    /// bends the derivatives of a fall there. Default 0.5, and 0 with --method paper.
+    #[arg(long)]
+    pub end_guard_s: Option<f64>,
+    /// Largest feedback delay --method robust tries (s, in steps of 10 ms; 0: no delay).
+    #[arg(long, default_value_t = 0.2)]
+    pub max_delay_s: f64,
     /// Samples this close to a mode switch are not fitted (s): the filter rounds the corners of the
     /// saturation.
     #[arg(long, default_value_t = 0.1)]
@@ -181,10 +185,13 @@ pub fn identify_conditions(
 ) -> Result<Vec<ConditionResult>> {
     let mut out = Vec::new();
     for (k, (label, trials)) in groups.into_iter().enumerate() {
-        let short: Vec<&IdTrial> = trials.iter().filter(|t| t.samples.len() < 20).collect();
+        let short: Vec<&IdTrial> = trials
+            .iter()
+            .filter(|t| t.samples.iter().filter(|s| s.fit_weight > 0.0).count() < 20)
+            .collect();
         if let Some(t) = short.first() {
             eprintln!(
-                "comzmp identify: warning: {} trial(s) of {label} have under 20 valid samples (e.g. {})",
+                "comzmp identify: note: {} trial(s) of {label} keep under 20 samples after the guard intervals (e.g. {}); they still count in the labels",
                 short.len(),
                 t.name
             );
@@ -248,7 +255,22 @@ pub fn condition_json(r: &ConditionResult) -> Value {
         .and_then(|s| Controller::new(s, Gains { k1: f.k1, k2: f.k2 }, f.reference_m).ok())
         .and_then(|c| ClosedLoop::new(f.omega, c).ok())
         .and_then(|cl| cl.natural_frequency_and_damping());
-    let [n1, n2, n3] = f.samples_per_mode();
+    let [n1, n2, n3] = f.samples_per_mode(&r.trials);
+    let fitted = |t: &IdTrial| t.samples.iter().filter(|s| s.fit_weight > 0.0).count();
+    // Trials with fitted samples in each mode.
+    let mut tpm = [0usize; 3];
+    for (t, labels) in r.trials.iter().zip(&f.labels) {
+        for (k, m) in [Mode::S1, Mode::S2, Mode::S3].iter().enumerate() {
+            if t.samples
+                .iter()
+                .zip(labels)
+                .any(|(s, l)| s.fit_weight > 0.0 && *l == Some(*m))
+            {
+                tpm[k] += 1;
+            }
+        }
+    }
+    let trials_per_mode = json!({"S1": tpm[0], "S2": tpm[1], "S3": tpm[2]});
     let mut per_motion = serde_json::Map::new();
     for t in &r.trials {
         let e = per_motion
@@ -260,11 +282,14 @@ pub fn condition_json(r: &ConditionResult) -> Value {
         .trials
         .iter()
         .zip(&d.switches)
-        .map(|(t, sw)| {
+        .enumerate()
+        .map(|(j, (t, sw))| {
             json!({
                 "file": t.name,
                 "motion": t.motion.label(),
                 "samples": t.samples.len(),
+                "samples_fitted": fitted(t),
+                "region": d.trial_region.get(j).copied().unwrap_or("none"),
                 "switches": sw.iter().map(|(time, a, b)| json!({"t_s": time, "from": a.label(), "to": b.label()})).collect::<Vec<_>>(),
             })
         })
@@ -282,9 +307,11 @@ pub fn condition_json(r: &ConditionResult) -> Value {
     warnings.extend(d.warnings.iter().cloned());
     if let Some((o, i)) = f.omega_by_direction {
         if let Some(c) = ci(&|g: &Fit| g.omega_by_direction.map_or(f64::NAN, |(a, b)| a - b)) {
-            if !c.contains(0.0) {
+            // Significant and large enough to matter (2 % of omega): a bootstrap interval of a few
+            // thousandths excludes 0 for differences the filter's edges alone produce.
+            if !c.contains(0.0) && (o - i).abs() > 0.02 * f.omega {
                 warnings.push(format!(
-                    "omega differs with the direction of motion: {o:.3} outward, {i:.3} inward (95 % interval of the difference excludes 0)"
+                    "omega differs with the direction of motion: {o:.3} outward, {i:.3} inward (over 2 %, and the 95 % interval of the difference excludes 0)"
                 ));
             }
         }
@@ -315,10 +342,11 @@ pub fn condition_json(r: &ConditionResult) -> Value {
         "omega_by_direction": direction,
         "region": {"kind": d.region_kind, "strip_share": d.strip_share},
         "loci": {"left_region": d.crossings.left, "reentered_region": d.crossings.reentered},
-        "n_samples": r.trials.iter().map(|t| t.samples.len()).sum::<usize>(),
+        "n_samples": r.trials.iter().map(fitted).sum::<usize>(),
         "n_trials": r.trials.len(),
         "trials_per_motion": per_motion,
         "samples_per_mode": {"S1": n1, "S2": n2, "S3": n3},
+        "trials_per_mode": trials_per_mode,
         "residuals": {
             "rms_accel_m_s2": d.rms_accel_m_s2,
             "rms_zmp_mm": d.rms_zmp_m * 1e3,
@@ -524,27 +552,41 @@ pub fn switches_csv(results: &[ConditionResult]) -> String {
 }
 
 pub fn run(a: &IdentifyArgs) -> Result<()> {
-    for (name, v, default) in [
-        ("--start-guard-s", a.start_guard_s, 0.5),
-        ("--jump-guard-s", a.jump_guard_s, 0.3),
-        ("--end-guard-s", a.end_guard_s, 0.5),
-        ("--switch-guard-s", a.switch_guard_s, 0.1),
+    let paper = a.method == MethodArg::Paper;
+    let d = if paper {
+        Guards {
+            start_s: 0.0,
+            jump_s: 0.0,
+            end_s: 0.0,
+        }
+    } else {
+        Guards::default()
+    };
+    let guards = Guards {
+        start_s: a.start_guard_s.unwrap_or(d.start_s),
+        jump_s: a.jump_guard_s.unwrap_or(d.jump_s),
+        end_s: a.end_guard_s.unwrap_or(d.end_s),
+    };
+    for (name, v) in [
+        ("--start-guard-s", guards.start_s),
+        ("--jump-guard-s", guards.jump_s),
+        ("--end-guard-s", guards.end_s),
+        ("--switch-guard-s", a.switch_guard_s),
+        ("--max-delay-s", a.max_delay_s),
     ] {
         if !(v.is_finite() && (0.0..=2.0).contains(&v)) {
-            bail!("{name} {v}: give seconds between 0 and 2 (default {default})");
+            bail!("{name} {v}: give seconds between 0 and 2");
         }
     }
     let session = Session::from_path(&a.session)?;
-    let guards = Guards {
-        start_s: a.start_guard_s,
-        jump_s: a.jump_guard_s,
-        end_s: a.end_guard_s,
-    };
     let groups = session_trials(&session, &guards)?;
     let opts = Options {
         method: a.method.method(),
         omega: a.omega.mode(),
         guard_s: a.switch_guard_s,
+        delays_s: (0..=(a.max_delay_s / 0.01).round() as usize)
+            .map(|k| k as f64 * 0.01)
+            .collect(),
         ..Options::default()
     };
     let results = identify_conditions(groups, &opts, a.bootstrap, a.seed, !a.no_loto)?;

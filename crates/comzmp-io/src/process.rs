@@ -623,7 +623,8 @@ pub fn core_motion(m: MotionType) -> Motion {
 }
 
 impl ProcessedTrial {
-    /// The samples identification uses: from `start_guard_s` after the valid start (where the
+    /// The samples from the valid start to the trim, all labelled; fitted (`fit_weight` 1) from
+    /// `start_guard_s` after the valid start (where the
     /// zero-phase filter still mixes in the preparatory phase; `jump_guard_s` more where the ZMP jumps
     /// there by over 2 cm, as at a reference change, whose ringing lasts longer) to `end_guard_s`
     /// before the trim or
@@ -648,19 +649,23 @@ impl ProcessedTrial {
             .abs()
                 > ZMP_JUMP_M;
         let guard = start_guard_s.max(0.0) + if jumped { jump_guard_s.max(0.0) } else { 0.0 };
-        let from = self.valid_start + (guard * self.rate_hz).round() as usize;
-        let to = self
-            .valid_end
-            .min(self.time_s.len())
-            .saturating_sub((end_guard_s.max(0.0) * self.rate_hz).round() as usize);
+        let from = self.valid_start;
+        let to = self.valid_end.min(self.time_s.len()).max(from);
+        let fit_from = from + (guard * self.rate_hz).round() as usize;
+        let fit_to = to.saturating_sub((end_guard_s.max(0.0) * self.rate_hz).round() as usize);
         IdTrial {
             name: name.to_string(),
             motion: core_motion(motion),
             dt_s: 1.0 / self.rate_hz,
             state_noise_var: self.state_noise_var,
-            samples: (from..to.max(from))
+            samples: (from..to)
                 .map(|i| IdSample {
                     zmp_level_m: self.zmp_lp20_m[i],
+                    fit_weight: if (fit_from..fit_to).contains(&i) {
+                        1.0
+                    } else {
+                        0.0
+                    },
                     ..IdSample::new(
                         self.x_m[i],
                         self.xd_m_s[i],

@@ -8,7 +8,7 @@
 //! by 7 %. [`interval`] widens the percentiles about the point estimate by $\sqrt{n/(n-1)}$, with $n$
 //! the mean stratum size ([`stratum_size`]).
 
-use super::{Fit, IdError, IdTrial, Options, identify};
+use super::{Fit, IdError, IdTrial, Options, Start, identify};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::collections::BTreeMap;
@@ -101,6 +101,12 @@ pub fn bootstrap(
             .or_default()
             .push(j);
     }
+    // Every replicate starts its labelling loop at the fit of all trials (it converges in fewer
+    // passes there; it still relabels and refits until its own labels settle).
+    let full = identify(trials, opts)?;
+    let mut warm = opts.clone();
+    warm.start = Some(Start::from_fit(&full));
+    let opts = &warm;
     let results: Vec<Option<Fit>> = (0..n)
         .into_par_iter()
         .map(|b| {

@@ -2,7 +2,7 @@
 //! science.md section 3, the stable region of the identified controller, loci that leave or re-enter
 //! it, mode sequences with switch times, and leave-one-trial-out prediction.
 
-use super::{Fit, IdError, IdTrial, Method, Options, identify, omega2_of};
+use super::{Fit, IdError, IdTrial, Method, Options, Start, identify, omega2_of};
 use crate::model::{ClosedLoop, Controller, Gains, Mode, State, Support};
 use crate::region::StableRegion;
 
@@ -15,7 +15,7 @@ pub struct LociCrossings {
     pub reentered: usize,
 }
 
-/// Residuals and checks of a fit.
+/// Residuals and checks of a fit (residuals over the fitted samples).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Diagnostics {
     /// RMS of $\varepsilon = \ddot x - \omega^2 (x - x_Z)$ with the fit's plant (m/s²).
@@ -38,7 +38,11 @@ pub struct Diagnostics {
     pub strip_share: Option<f64>,
     /// Loci against that region.
     pub crossings: LociCrossings,
-    /// Mode switches of each trial: (time from the valid start s, from, to).
+    /// Each trial's locus against the region: `inside`, `outside`, `left` (starts inside, ends
+    /// outside), `reentered` (outside, later inside) or `none` (no samples, or no region).
+    pub trial_region: Vec<&'static str>,
+    /// Mode switches of each trial over all its samples, guard intervals included: (time from the
+    /// first sample s, from, to).
     pub switches: Vec<Vec<(f64, Mode, Mode)>>,
     /// Warnings from these checks.
     pub warnings: Vec<String>,
@@ -89,6 +93,18 @@ pub fn diagnose(trials: &[IdTrial], fit: &Fit) -> Diagnostics {
         let n = t.samples.len();
         let mut sw = Vec::new();
         for (i, s) in t.samples.iter().enumerate() {
+            let lab = fit.labels[j].get(i).copied().flatten();
+            if i > 0 {
+                if let (Some(a), Some(b)) = (fit.labels[j][i - 1], lab) {
+                    if a != b {
+                        sw.push((i as f64 * t.dt_s, a, b));
+                    }
+                }
+            }
+            // Residuals over the fitted samples only (not the guard intervals).
+            if s.fit_weight <= 0.0 {
+                continue;
+            }
             let w2 = omega2_of(fit.omega_mode, fit.omega, s);
             let p = w2 * (s.x_m - s.zmp_m);
             eps.push(s.xdd_m_s2 - p);
@@ -112,17 +128,9 @@ pub fn diagnose(trials: &[IdTrial], fit: &Fit) -> Diagnostics {
                 zs2 += s.zmp_m * s.zmp_m;
                 nz += 1;
             }
-            let lab = fit.labels[j].get(i).copied().flatten();
             if lab == Some(Mode::S2) {
                 lin_x.push(s.x_m);
                 lin_xd.push(s.xd_m_s);
-            }
-            if i > 0 {
-                if let (Some(a), Some(b)) = (fit.labels[j][i - 1], lab) {
-                    if a != b {
-                        sw.push((i as f64 * t.dt_s, a, b));
-                    }
-                }
             }
         }
         switches.push(sw);
@@ -138,23 +146,43 @@ pub fn diagnose(trials: &[IdTrial], fit: &Fit) -> Diagnostics {
     }
     let region = region_of(fit);
     let mut crossings = LociCrossings::default();
+    let mut trial_region = Vec::with_capacity(trials.len());
     if let Some(r) = &region {
         for (j, t) in trials.iter().enumerate() {
             let shift = fit.reference_m - fit.trial_reference_m(j);
-            let inside: Vec<bool> = t
+            let raw: Vec<bool> = t
                 .samples
                 .iter()
-                .step_by(4)
                 .map(|s| r.contains_state(State::new(s.x_m + shift, s.xd_m_s)))
                 .collect();
-            if inside.first() == Some(&true) && inside.contains(&false) {
-                crossings.left += 1;
-            }
-            if let Some(out) = inside.iter().position(|v| !v) {
-                if inside[out..].contains(&true) {
-                    crossings.reentered += 1;
+            // Runs shorter than 0.1 s (flicker along the boundary) take their neighbours' side.
+            let min_run = ((0.1 / t.dt_s).round() as usize).max(1);
+            let mut runs: Vec<(bool, usize)> = Vec::new();
+            for v in raw {
+                match runs.last_mut() {
+                    Some((w, n)) if *w == v => *n += 1,
+                    _ => runs.push((v, 1)),
                 }
             }
+            let sides: Vec<bool> = runs
+                .iter()
+                .filter(|(_, n)| *n >= min_run)
+                .map(|(v, _)| *v)
+                .collect();
+            let status = match (sides.first(), sides.iter().position(|v| !v)) {
+                (None, _) => "none",
+                (Some(true), None) => "inside",
+                (Some(_), Some(out)) if sides[out..].contains(&true) => {
+                    crossings.reentered += 1;
+                    "reentered"
+                }
+                (Some(true), Some(_)) => {
+                    crossings.left += 1;
+                    "left"
+                }
+                (Some(false), _) => "outside",
+            };
+            trial_region.push(status);
         }
         if crossings.left + crossings.reentered > 0 {
             warnings.push(format!(
@@ -184,6 +212,7 @@ pub fn diagnose(trials: &[IdTrial], fit: &Fit) -> Diagnostics {
             .as_ref()
             .map(|r| r.area_share(r.domain(), 400).strip_share),
         crossings,
+        trial_region,
         switches,
         warnings,
     }
@@ -202,6 +231,7 @@ pub fn leave_one_trial_out(trials: &[IdTrial], opts: &Options, fit: &Fit) -> Res
     if o.method == Method::Robust {
         o.delays_s = vec![fit.delay_s];
     }
+    o.start = Some(Start::from_fit(fit));
     let parts: Vec<Result<(f64, usize), IdError>> = (0..trials.len())
         .into_par_iter()
         .map(|j| {
@@ -217,6 +247,9 @@ pub fn leave_one_trial_out(trials: &[IdTrial], opts: &Options, fit: &Fit) -> Res
             let d = f.delay_samples(t.dt_s);
             let (mut s, mut n) = (0.0, 0usize);
             for i in d..t.samples.len() {
+                if t.samples[i].fit_weight <= 0.0 {
+                    continue;
+                }
                 let p = &t.samples[i - d];
                 let z = (c + f.k1 * p.x_m + f.k2 * p.xd_m_s).clamp(f.zmp_min_m, f.zmp_max_m);
                 s += (t.samples[i].zmp_m - z).powi(2);

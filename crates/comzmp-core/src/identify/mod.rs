@@ -26,7 +26,8 @@
 //!   2 Hz filter rounds the corners of the saturation).
 //! - [`Method::Robust`]: the structured fit with one reference per trial (P3) and a feedback delay
 //!   chosen on a grid by the simulated-trajectory error (P4: a delayed linear feedback fits the ZMP
-//!   equation as well as an undelayed one with other gains, so the equation error cannot choose it).
+//!   equation as well as an undelayed one with other gains, so the equation error cannot choose it),
+//!   a delay kept only where it beats none significantly (paired over the trials).
 //! - [`Method::KMeans`]: the clustering alternative of the journal successor: each sample goes to the
 //!   mode whose model predicts its ZMP best, then the modes are refitted.
 //! - [`Method::Em`]: a mixture of three regressions with Gaussian residuals fitted by expectation
@@ -69,6 +70,8 @@ pub struct IdSample {
     pub omega2_phys: f64,
     /// Kinematic $\omega^2 = (\ddot z + g)/z$ (1/s²).
     pub omega2_kin: f64,
+    /// 1 where the sample is fitted, 0 where it is only labelled (guard intervals).
+    pub fit_weight: f64,
 }
 
 impl IdSample {
@@ -90,6 +93,7 @@ impl IdSample {
             zmp_level_m: zmp_m,
             omega2_phys,
             omega2_kin: (zdd_m_s2 + GRAVITY_M_S2) / z_m,
+            fit_weight: 1.0,
         }
     }
 }
@@ -181,8 +185,38 @@ pub struct Options {
     pub guard_s: f64,
     /// Iteration limit of the labelling loops.
     pub max_iterations: usize,
-    /// Delays tried by [`Method::Robust`] (s).
+    /// Delays tried by [`Method::Robust`] (s), the first 0.
     pub delays_s: Vec<f64>,
+    /// Where the labelling loop starts (default: from the ZMP's percentiles).
+    pub start: Option<Start>,
+}
+
+/// A starting point of the labelling loop.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Start {
+    /// Lower limit (m).
+    pub zmp_min_m: f64,
+    /// Upper limit (m).
+    pub zmp_max_m: f64,
+    /// Position gain.
+    pub k1: f64,
+    /// Velocity gain (s).
+    pub k2: f64,
+    /// Intercept $c$ (m), every trial.
+    pub intercept_m: f64,
+}
+
+impl Start {
+    /// The start at a fit.
+    pub fn from_fit(f: &Fit) -> Self {
+        Self {
+            zmp_min_m: f.zmp_min_m,
+            zmp_max_m: f.zmp_max_m,
+            k1: f.k1,
+            k2: f.k2,
+            intercept_m: f.intercepts_m.iter().sum::<f64>() / f.intercepts_m.len().max(1) as f64,
+        }
+    }
 }
 
 impl Default for Options {
@@ -193,6 +227,7 @@ impl Default for Options {
             guard_s: 0.1,
             max_iterations: 100,
             delays_s: (0..=20).map(|k| k as f64 * 0.01).collect(),
+            start: None,
         }
     }
 }
@@ -261,11 +296,15 @@ impl Fit {
     pub fn zmp_max_rel_m(&self) -> f64 {
         self.zmp_max_m - self.reference_m
     }
-    /// Samples labelled S1, S2, S3.
-    pub fn samples_per_mode(&self) -> [usize; 3] {
+    /// Fitted samples (weight above 0) labelled S1, S2, S3.
+    pub fn samples_per_mode<T: Borrow<IdTrial>>(&self, trials: &[T]) -> [usize; 3] {
         let mut n = [0; 3];
-        for l in self.labels.iter().flatten().flatten() {
-            n[mode_index(*l)] += 1;
+        for (t, labels) in trials.iter().zip(&self.labels) {
+            for (s, l) in t.borrow().samples.iter().zip(labels) {
+                if let (Some(l), true) = (l, s.fit_weight > 0.0) {
+                    n[mode_index(*l)] += 1;
+                }
+            }
         }
         n
     }
@@ -313,12 +352,15 @@ pub fn omega2_of(mode: OmegaMode, omega: f64, s: &IdSample) -> f64 {
 /// of the mean per-sample value.
 pub fn plant_omega<T: Borrow<IdTrial>>(trials: &[T], mode: OmegaMode) -> Result<f64, IdError> {
     let trials: Vec<&IdTrial> = trials.iter().map(Borrow::borrow).collect();
-    let all = trials.iter().flat_map(|t| &t.samples);
+    let all = trials
+        .iter()
+        .flat_map(|t| &t.samples)
+        .filter(|s| s.fit_weight > 0.0);
     let w2 = match mode {
         OmegaMode::Fit => {
             let mut n = Normal::<1>::default();
             for s in all {
-                n.add([s.x_m - s.zmp_m], s.xdd_m_s2, 1.0);
+                n.add([s.x_m - s.zmp_m], s.xdd_m_s2, s.fit_weight);
             }
             n.solve().ok_or_else(|| {
                 IdError::Singular("the COM never leaves the ZMP: omega cannot be fitted".into())
@@ -360,7 +402,11 @@ pub fn plant_omega<T: Borrow<IdTrial>>(trials: &[T], mode: OmegaMode) -> Result<
 pub fn omega_by_direction<T: Borrow<IdTrial>>(trials: &[T]) -> Option<(f64, f64)> {
     let trials: Vec<&IdTrial> = trials.iter().map(Borrow::borrow).collect();
     let (mut out, mut inward) = (Normal::<1>::default(), Normal::<1>::default());
-    for s in trials.iter().flat_map(|t| &t.samples) {
+    for s in trials
+        .iter()
+        .flat_map(|t| &t.samples)
+        .filter(|s| s.fit_weight > 0.0)
+    {
         let d = s.x_m - s.zmp_m;
         if s.xd_m_s * d > 0.0 {
             out.add([d], s.xdd_m_s2, 1.0);
@@ -388,9 +434,8 @@ struct ControllerFit {
 }
 
 fn percentile(v: &mut [f64], p: f64) -> f64 {
-    v.sort_by(f64::total_cmp);
     let k = ((v.len() - 1) as f64 * p).round() as usize;
-    v[k]
+    *v.select_nth_unstable_by(k, f64::total_cmp).1
 }
 
 /// How the labelling loop assigns samples to modes.
@@ -555,37 +600,68 @@ fn fit_controller(
         .iter()
         .map(|t| (opts.guard_s / t.dt_s).round() as usize)
         .collect();
-    let mut zmps: Vec<f64> = trials
+    let n_fit: usize = trials
         .iter()
-        .flat_map(|t| t.samples.iter().map(|s| s.zmp_m))
-        .collect();
-    if zmps.len() < 20 {
+        .map(|t| t.samples.iter().filter(|s| s.fit_weight > 0.0).count())
+        .sum();
+    if n_fit < 20 {
         return Err(IdError::TooLittle(format!(
-            "{} samples in {} trials: too few to identify",
-            zmps.len(),
+            "{n_fit} samples in {} trials: too few to identify",
             trials.len()
         )));
     }
-    let lo = percentile(&mut zmps, 0.02);
-    let hi = percentile(&mut zmps, 0.98);
-    let r = hi - lo;
-    // Start: the gains from the middle of the ZMP range, all samples there linear.
-    let mut w: Vec<Vec<[f64; 3]>> = trials
-        .iter()
-        .enumerate()
-        .map(|(j, t)| {
-            t.samples
+    let (mut zmin, mut zmax, mut k1, mut k2, mut intercepts, r) = match &opts.start {
+        // A warm start (the bootstrap's, from the fit of all trials): the loop below still
+        // relabels and refits until the labels settle.
+        Some(st) => (
+            st.zmp_min_m,
+            st.zmp_max_m,
+            st.k1,
+            st.k2,
+            vec![st.intercept_m; trials.len()],
+            st.zmp_max_m - st.zmp_min_m,
+        ),
+        None => {
+            let mut zmps: Vec<f64> = trials
+                .iter()
+                .flat_map(|t| {
+                    t.samples
+                        .iter()
+                        .filter(|s| s.fit_weight > 0.0)
+                        .map(|s| s.zmp_m)
+                })
+                .collect();
+            let lo = percentile(&mut zmps, 0.02);
+            let hi = percentile(&mut zmps, 0.98);
+            let r = hi - lo;
+            // Start: the gains from the middle of the ZMP range, all samples there linear.
+            let w0: Vec<Vec<[f64; 3]>> = trials
                 .iter()
                 .enumerate()
-                .map(|(i, s)| {
-                    let mid = s.zmp_m > lo + 0.25 * r && s.zmp_m < hi - 0.25 * r;
-                    [0.0, if i >= delay[j] && mid { 1.0 } else { 0.0 }, 0.0]
+                .map(|(j, t)| {
+                    t.samples
+                        .iter()
+                        .enumerate()
+                        .map(|(i, s)| {
+                            let mid = s.zmp_m > lo + 0.25 * r && s.zmp_m < hi - 0.25 * r;
+                            [
+                                0.0,
+                                if i >= delay[j] && mid {
+                                    s.fit_weight
+                                } else {
+                                    0.0
+                                },
+                                0.0,
+                            ]
+                        })
+                        .collect()
                 })
-                .collect()
-        })
-        .collect();
-    let (_, _, mut k1, mut k2, mut intercepts, _) = m_step(trials, &delay, &w, per_trial, None)?;
-    let (mut zmin, mut zmax) = (lo, hi);
+                .collect();
+            let (_, _, k1, k2, intercepts, _) = m_step(trials, &delay, &w0, per_trial, None)?;
+            (lo, hi, k1, k2, intercepts, r)
+        }
+    };
+    let mut w: Vec<Vec<[f64; 3]>>;
     let mut labels: Vec<Vec<Option<Mode>>> = Vec::new();
     let mut warnings = Vec::new();
     let mut converged = false;
@@ -645,6 +721,11 @@ fn fit_controller(
             }
             if labeler != Labeler::Em {
                 ws = guarded_weights(&lab, guard[j]);
+            }
+            for (w, s) in ws.iter_mut().zip(&t.samples) {
+                for v in w.iter_mut() {
+                    *v *= s.fit_weight;
+                }
             }
             new_labels.push(lab);
             new_w.push(ws);
@@ -720,6 +801,7 @@ fn fit_paper(trials: &[&IdTrial], omega: f64) -> Result<ControllerFit, IdError> 
         .iter()
         .filter(|t| matches!(t.motion, Motion::A | Motion::D))
         .flat_map(|t| &t.samples)
+        .filter(|s| s.fit_weight > 0.0)
         .collect();
     if lin.len() < 10 {
         return Err(IdError::TooLittle(
@@ -739,7 +821,7 @@ fn fit_paper(trials: &[&IdTrial], omega: f64) -> Result<ControllerFit, IdError> 
             t.samples
                 .iter()
                 .map(|s| {
-                    if fall {
+                    if fall && s.fit_weight > 0.0 {
                         // xdd = w^2 (x - limit): the limit is x - xdd / w^2, averaged.
                         let l = s.x_m - s.xdd_m_s2 / w2;
                         if towards_max {
@@ -751,6 +833,8 @@ fn fit_paper(trials: &[&IdTrial], omega: f64) -> Result<ControllerFit, IdError> 
                             nd += 1;
                             Some(Mode::S3)
                         }
+                    } else if fall {
+                        Some(if towards_max { Mode::S1 } else { Mode::S3 })
                     } else {
                         Some(Mode::S2)
                     }
@@ -792,9 +876,24 @@ fn fit_paper(trials: &[&IdTrial], omega: f64) -> Result<ControllerFit, IdError> 
 /// RK4 per sample; the delayed state between samples is interpolated linearly (measured before the
 /// window, simulated inside it).
 pub fn trajectory_error<T: Borrow<IdTrial>>(trials: &[T], fit: &Fit) -> f64 {
+    let per = trajectory_errors(trials, fit);
+    let (s, n) = per
+        .iter()
+        .fold((0.0, 0usize), |(s, n), (e, k)| (s + e * *k as f64, n + k));
+    if n == 0 {
+        f64::NAN
+    } else {
+        (s / n as f64).sqrt()
+    }
+}
+
+/// Per trial: the mean squared simulated-trajectory error (m²) and its number of samples (see
+/// [`trajectory_error`]).
+pub fn trajectory_errors<T: Borrow<IdTrial>>(trials: &[T], fit: &Fit) -> Vec<(f64, usize)> {
     let trials: Vec<&IdTrial> = trials.iter().map(Borrow::borrow).collect();
-    let (mut sum, mut n) = (0.0, 0usize);
+    let mut out = Vec::with_capacity(trials.len());
     for (j, t) in trials.iter().enumerate() {
+        let (mut sum, mut n) = (0.0, 0usize);
         let dt = t.dt_s;
         let len = (1.0 / dt).round() as usize;
         let step = (len / 2).max(1);
@@ -803,6 +902,10 @@ pub fn trajectory_error<T: Borrow<IdTrial>>(trials: &[T], fit: &Fit) -> f64 {
         let m = t.samples.len();
         let mut start = first;
         while start + 1 < m {
+            if t.samples[start].fit_weight <= 0.0 {
+                start += 1;
+                continue;
+            }
             let end = (start + len).min(m);
             let mut hist: Vec<(f64, f64)> = Vec::with_capacity(end - start);
             let (mut x, mut v) = (t.samples[start].x_m, t.samples[start].xd_m_s);
@@ -857,12 +960,9 @@ pub fn trajectory_error<T: Borrow<IdTrial>>(trials: &[T], fit: &Fit) -> f64 {
             }
             start += step;
         }
+        out.push((if n == 0 { 0.0 } else { sum / n as f64 }, n));
     }
-    if n == 0 {
-        f64::NAN
-    } else {
-        (sum / n as f64).sqrt()
-    }
+    out
 }
 
 /// Identify the controller of a set of trials (one condition).
@@ -872,7 +972,11 @@ pub fn identify<T: Borrow<IdTrial>>(trials: &[T], opts: &Options) -> Result<Fit,
         return Err(IdError::TooLittle("no trials to identify".into()));
     }
     let omega = plant_omega(&trials, opts.omega)?;
-    let mut best: Option<(f64, Fit)> = None;
+    // Robust: every delay's fit and its per-trial trajectory errors. A delay replaces none only
+    // when it beats no delay on the same trials by more than twice the standard error of the paired
+    // differences: the errors of neighbouring delays differ by little more than noise (a delayed
+    // feedback is nearly an undelayed one with other gains), and noise must not choose a delay.
+    let mut candidates: Vec<(Vec<f64>, Fit)> = Vec::new();
     let delays: Vec<f64> = if opts.method == Method::Robust {
         opts.delays_s.clone()
     } else {
@@ -916,17 +1020,41 @@ pub fn identify<T: Borrow<IdTrial>>(trials: &[T], opts: &Options) -> Result<Fit,
                 .flatten(),
             warnings,
         };
-        let err = if delays.len() > 1 {
-            trajectory_error(&trials, &fit)
+        let per: Vec<f64> = if delays.len() > 1 {
+            trajectory_errors(&trials, &fit)
+                .iter()
+                .map(|(e, _)| *e)
+                .collect()
         } else {
-            0.0
+            Vec::new()
         };
-        if best.as_ref().is_none_or(|(e, _)| err < *e) {
-            best = Some((err, fit));
-        }
+        candidates.push((per, fit));
     }
-    let (_, mut fit) = best.ok_or_else(|| IdError::TooLittle("no delay to try".into()))?;
-    let [n1, _, n3] = fit.samples_per_mode();
+    let paired = |a: &[f64], b: &[f64]| -> (f64, f64) {
+        let d: Vec<f64> = a.iter().zip(b).map(|(x, y)| x - y).collect();
+        let n = d.len().max(1) as f64;
+        let m = d.iter().sum::<f64>() / n;
+        let var = d.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
+        (m, (var / n).sqrt())
+    };
+    let mut chosen = 0;
+    if candidates.len() > 1 {
+        let base = &candidates[0].0;
+        let mut best = (0.0, 0usize);
+        for (k, (per, _)) in candidates.iter().enumerate().skip(1) {
+            let (m, se) = paired(per, base);
+            if m + 2.0 * se < 0.0 && m < best.0 {
+                best = (m, k);
+            }
+        }
+        chosen = best.1;
+    }
+    let mut fit = candidates
+        .into_iter()
+        .nth(chosen)
+        .map(|c| c.1)
+        .ok_or_else(|| IdError::TooLittle("no delay to try".into()))?;
+    let [n1, _, n3] = fit.samples_per_mode(&trials);
     for (n, edge) in [(n1, "upper (S1)"), (n3, "lower (S3)")] {
         if n < 50 {
             fit.warnings.push(format!(
