@@ -100,7 +100,7 @@ pub struct IdentifyArgs {
 }
 
 impl MethodArg {
-    fn method(self) -> Method {
+    pub fn method(self) -> Method {
         match self {
             MethodArg::Paper => Method::Paper,
             MethodArg::Structured => Method::Structured,
@@ -112,7 +112,7 @@ impl MethodArg {
 }
 
 impl OmegaArg {
-    fn mode(self) -> OmegaMode {
+    pub fn mode(self) -> OmegaMode {
         match self {
             OmegaArg::Fit => OmegaMode::Fit,
             OmegaArg::Physical => OmegaMode::Physical,

@@ -3,6 +3,7 @@
 
 mod convert_cmd;
 mod cop_cmd;
+mod demo_cmd;
 mod identify_cmd;
 mod inspect_cmd;
 mod params;
@@ -26,6 +27,11 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// The main job on embedded defaults: simulate the paper's second experiment (128 trials, both
+    /// COM-height conditions), process, identify and write an HTML report; prints truth beside the
+    /// identified values.
+    #[command(after_help = demo_cmd::DEMO_EXAMPLES)]
+    Demo(demo_cmd::DemoArgs),
     /// The exact stable region of a controller: kind, share of the capture strip, boundary; or
     /// classify states from a CSV file.
     #[command(after_help = region_cmd::EXAMPLES)]
@@ -53,6 +59,9 @@ enum Command {
     /// bootstrap intervals and residual diagnostics.
     #[command(after_help = identify_cmd::EXAMPLES)]
     Identify(identify_cmd::IdentifyArgs),
+    /// Process and identify a session and write a self-contained HTML report with figures.
+    #[command(after_help = demo_cmd::REPORT_EXAMPLES)]
+    Report(demo_cmd::ReportArgs),
 }
 
 fn is_broken_pipe(e: &anyhow::Error) -> bool {
@@ -73,6 +82,8 @@ fn main() -> ExitCode {
         Command::Simulate(a) => simulate_cmd::run(&a),
         Command::Process(a) => process_cmd::run(&a),
         Command::Identify(a) => identify_cmd::run(&a),
+        Command::Demo(a) => demo_cmd::demo(&a),
+        Command::Report(a) => demo_cmd::report(&a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -5,10 +5,12 @@
 //!
 //! - [`portrait`]: phase portraits with switching lines, capture-strip edges, the exact stable region
 //!   and measured loci (the paper's Figs. 2, 6 and 10).
+//! - [`html`]: a self-contained HTML report (inline SVG, no scripts, no external resources).
 //!
 //! ## Reference
 //! Kaneta, Murai, Sugihara, Figs. 2, 6, 9 and 10.
 
+pub mod html;
 pub mod portrait;
 
 pub use portrait::{PlotError, PortraitOptions, portrait_png, portrait_svg};

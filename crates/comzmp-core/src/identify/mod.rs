@@ -43,7 +43,7 @@ pub mod lsq;
 mod recursive;
 
 pub use bootstrap::{Interval, bootstrap, interval, percentile_interval, stratum_size};
-pub use diagnostics::{Diagnostics, LociCrossings, diagnose, leave_one_trial_out};
+pub use diagnostics::{Diagnostics, LociCrossings, diagnose, leave_one_trial_out, region_of};
 pub use recursive::{RecursiveEstimate, RecursiveEstimator};
 
 use crate::model::{GRAVITY_M_S2, Mode};

@@ -1,0 +1,403 @@
+//! `comzmp demo` (the main job on embedded defaults) and `comzmp report`: a session to an HTML report
+//! with the identified controllers, their stable regions with the measured loci, and the tables.
+
+use crate::identify_cmd::{
+    ConditionResult, Guards, MethodArg, OmegaArg, identify_conditions, results_json, results_table,
+    session_trials,
+};
+use crate::simulate_cmd::{ConditionArg, ProtocolArg, SimulateArgs};
+use anyhow::{Context, Result};
+use clap::Args;
+use comzmp_core::geometry::Point;
+use comzmp_core::identify::{Options, region_of};
+use comzmp_io::atomic::write_atomic;
+use comzmp_io::phase_csv::Locus;
+use comzmp_io::session::Session;
+use comzmp_report::html::{Report, Section, Table, render};
+use comzmp_report::portrait::{PortraitOptions, portrait_png, portrait_svg};
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+
+pub const DEMO_EXAMPLES: &str = "\
+Examples:
+  # The paper's second experiment simulated, processed, identified and reported (a few seconds)
+  comzmp demo
+  # Elsewhere, another seed, more bootstrap replicates
+  comzmp demo --out /tmp/demo --seed 7 --bootstrap 1000";
+
+pub const REPORT_EXAMPLES: &str = "\
+Examples:
+  comzmp simulate --out session/ && comzmp report session/session.toml -o report.html
+  comzmp report lab/session.toml -o lab/report.html --method robust --omega physical";
+
+/// Arguments of `comzmp demo`.
+#[derive(Debug, Args)]
+pub struct DemoArgs {
+    /// Output folder: session/ (the simulated C3D files, manifest and truth), report.html,
+    /// results.json, table.txt and figures/.
+    #[arg(long, default_value = "comzmp-demo")]
+    pub out: PathBuf,
+    /// Random seed of the simulation and the bootstrap.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Bootstrap replicates for the 95 % intervals.
+    #[arg(long, default_value_t = 200)]
+    pub bootstrap: usize,
+}
+
+/// Arguments of `comzmp report`.
+#[derive(Debug, Args)]
+pub struct ReportArgs {
+    /// The session manifest (docs/session.md).
+    pub session: PathBuf,
+    /// The HTML report to write (figures go to a `figures` folder beside it).
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Identification method.
+    #[arg(long, value_enum, default_value_t = MethodArg::Structured)]
+    pub method: MethodArg,
+    /// Where omega comes from.
+    #[arg(long, value_enum, default_value_t = OmegaArg::Fit)]
+    pub omega: OmegaArg,
+    /// Bootstrap replicates for the 95 % intervals.
+    #[arg(long, default_value_t = 200)]
+    pub bootstrap: usize,
+    /// Random seed of the bootstrap.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+}
+
+/// The measured loci of a condition in the lab frame of the session reference (each trial shifted
+/// by its own reference's offset), coloured by motion type.
+fn loci_of(r: &ConditionResult) -> Vec<Locus> {
+    r.trials
+        .iter()
+        .enumerate()
+        .map(|(j, t)| {
+            let shift = r.fit.reference_m - r.fit.trial_reference_m(j);
+            Locus {
+                label: format!("({})", t.motion.label()),
+                trial: t.name.clone(),
+                points: t
+                    .samples
+                    .iter()
+                    .step_by(2)
+                    .map(|s| -> Point { [s.x_m + shift, s.xd_m_s] })
+                    .collect(),
+            }
+        })
+        .collect()
+}
+
+fn fmt(v: &Value, digits: usize) -> String {
+    v.as_f64()
+        .map_or_else(|| "-".into(), |x| format!("{x:.digits$}"))
+}
+
+/// Everything a report holds, written under `dir` (report file `html_name`).
+fn write_report(
+    session_path: &Path,
+    opts: &Options,
+    n_boot: usize,
+    seed: u64,
+    truth: Option<&Value>,
+    command: &str,
+    html_path: &Path,
+) -> Result<(Value, String)> {
+    let session = Session::from_path(session_path)?;
+    let guards = if opts.method == comzmp_core::identify::Method::Paper {
+        Guards {
+            start_s: 0.0,
+            jump_s: 0.0,
+            end_s: 0.0,
+        }
+    } else {
+        Guards::default()
+    };
+    let groups = session_trials(&session, &guards)?;
+    let results = identify_conditions(groups, opts, n_boot, seed, true)?;
+    let value = results_json(session_path, &results, n_boot, seed, &guards);
+    let table = results_table(&value);
+    let dir = html_path
+        .parent()
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| PathBuf::from("."));
+    let figures = dir.join("figures");
+    std::fs::create_dir_all(&figures)
+        .with_context(|| format!("{}: cannot create the figures folder", figures.display()))?;
+    let inputs: Vec<&Path> = session.trials.iter().map(|t| t.file.as_path()).collect();
+    let mut sections = vec![Section {
+        title: "Summary".into(),
+        paragraphs: vec![format!(
+            "{} trials of {} in {} condition(s), identified with the {} method (omega {}), 95 % intervals from {} trial-level bootstrap replicates stratified by motion type and side. Positions are lateral, in metres; the limits are relative to the reference.",
+            session.trials.len(),
+            session_path.display(),
+            results.len(),
+            opts.method.label(),
+            opts.omega.label(),
+            n_boot
+        )],
+        ..Section::default()
+    }];
+    for r in &results {
+        let c = &value["conditions"][&r.label];
+        let t = truth.map(|t| &t["conditions"][&r.label]);
+        let mut rows = Vec::new();
+        for (name, key, d) in [
+            ("omega (1/s)", "omega", 3),
+            ("x_Zmin (m)", "zmp_min_m", 4),
+            ("x_Zmax (m)", "zmp_max_m", 4),
+            ("k1", "k1", 3),
+            ("k2 (s)", "k2", 3),
+            ("reference (m)", "reference_m", 4),
+            ("delay (s)", "delay_s", 3),
+        ] {
+            let ci = c[key]["ci95"].as_array().map_or_else(
+                || "-".into(),
+                |a| format!("[{}, {}]", fmt(&a[0], d), fmt(&a[1], d)),
+            );
+            let mut row = vec![name.to_string(), fmt(&c[key]["value"], d), ci];
+            if let Some(t) = t {
+                row.push(fmt(&t[key], d));
+            }
+            rows.push(row);
+        }
+        let mut header = vec![
+            "Parameter".to_string(),
+            "Identified".into(),
+            "95 % interval".into(),
+        ];
+        if t.is_some() {
+            header.push("Truth".into());
+        }
+        let res = &c["residuals"];
+        let residuals = Table {
+            caption: "Residual analysis (paper Table I and the better-posed checks)".into(),
+            header: vec!["Check".into(), "Value".into()],
+            rows: vec![
+                vec![
+                    "RMS acceleration residual (m/s^2)".into(),
+                    fmt(&res["rms_accel_m_s2"], 4),
+                ],
+                vec!["RMS ZMP residual (mm)".into(), fmt(&res["rms_zmp_mm"], 2)],
+                vec![
+                    "1 - R^2 of the ZMP model".into(),
+                    fmt(&res["one_minus_r2"], 5),
+                ],
+                vec![
+                    "Leave-one-trial-out ZMP error (mm)".into(),
+                    fmt(&res["loto_rms_zmp_mm"], 2),
+                ],
+                vec![
+                    "Table I: corr(eps, w^2 (x - xZ))".into(),
+                    fmt(&res["table1_corr"], 3),
+                ],
+                vec![
+                    "corr(eps_phys, w^2 (x - xZ))".into(),
+                    fmt(&res["physical_corr"]["plant"], 3),
+                ],
+                vec![
+                    "corr(eps_phys, xd)".into(),
+                    fmt(&res["physical_corr"]["xd"], 3),
+                ],
+                vec![
+                    "corr(eps_phys, xdd)".into(),
+                    fmt(&res["physical_corr"]["xdd"], 3),
+                ],
+                vec![
+                    "corr(eps_phys, dxZ/dt)".into(),
+                    fmt(&res["physical_corr"]["zmp_rate"], 3),
+                ],
+            ],
+        };
+        let mut figs = Vec::new();
+        if let Some(region) = region_of(&r.fit) {
+            let bx = *region.domain();
+            let mut po = PortraitOptions::new(bx);
+            po.title = Some(format!(
+                "{}: identified controller and measured loci",
+                r.label
+            ));
+            po.strip_share = Some(region.area_share(&bx, 400).strip_share);
+            let loci = loci_of(r);
+            let svg = portrait_svg(&region, &loci, &po)?;
+            let png = portrait_png(&region, &loci, &po)?;
+            let stem = format!("portrait_{}", sanitize(&r.label));
+            write_atomic(
+                &figures.join(format!("{stem}.svg")),
+                svg.as_bytes(),
+                &inputs,
+            )?;
+            write_atomic(&figures.join(format!("{stem}.png")), &png, &inputs)?;
+            figs.push((
+                format!(
+                    "Phase portrait of the identified controller ({}): stable region (blue), switching lines (red), measured loci coloured by motion type (paper Figs. 6 and 10). Also figures/{stem}.svg and .png.",
+                    r.label
+                ),
+                svg,
+            ));
+        }
+        sections.push(Section {
+            title: format!("Condition {}", r.label),
+            paragraphs: vec![format!(
+                "{} trials, {} fitted samples (S1/S2/S3: {}/{}/{}); poles q1 = {}, q2 = {}; damping ratio {}, natural frequency {} rad/s; stable region {} ({} of the capture strip).",
+                c["n_trials"],
+                c["n_samples"],
+                c["samples_per_mode"]["S1"],
+                c["samples_per_mode"]["S2"],
+                c["samples_per_mode"]["S3"],
+                pole(&c["q1"]),
+                pole(&c["q2"]),
+                fmt(&c["damping_ratio"], 3),
+                fmt(&c["natural_frequency_rad_s"], 3),
+                c["region"]["kind"].as_str().unwrap_or("-"),
+                c["region"]["strip_share"]
+                    .as_f64()
+                    .map_or("-".into(), |v| format!("{:.1} %", 100.0 * v))
+            )],
+            tables: vec![
+                Table {
+                    caption: format!("Identification results, {} (like the paper's Tables II and III)", r.label),
+                    header,
+                    rows,
+                },
+                residuals,
+            ],
+            figures: figs,
+            warnings: c["warnings"]
+                .as_array()
+                .map(|w| w.iter().filter_map(|x| x.as_str().map(String::from)).collect())
+                .unwrap_or_default(),
+        });
+    }
+    let report = Report {
+        title: "comzmp: identification of the lateral standing controller".into(),
+        provenance: vec![
+            format!("command: {command}"),
+            format!("comzmp {}", env!("CARGO_PKG_VERSION")),
+            format!(
+                "settings: method {}, omega {}, bootstrap {n_boot}, seed {seed}, guards start {} s, jump {} s, end {} s, switch guard {} s",
+                opts.method.label(),
+                opts.omega.label(),
+                guards.start_s,
+                guards.jump_s,
+                guards.end_s,
+                opts.guard_s
+            ),
+            format!("session: {}", session_path.display()),
+        ],
+        sections,
+    };
+    let mut all = inputs.clone();
+    all.push(session_path);
+    write_atomic(html_path, render(&report).as_bytes(), &all)?;
+    write_atomic(
+        &dir.join("results.json"),
+        serde_json::to_string_pretty(&value)?.as_bytes(),
+        &all,
+    )?;
+    write_atomic(&dir.join("table.txt"), table.as_bytes(), &all)?;
+    Ok((value, table))
+}
+
+fn pole(q: &Value) -> String {
+    let (re, im) = (
+        q["re"].as_f64().unwrap_or(f64::NAN),
+        q["im"].as_f64().unwrap_or(f64::NAN),
+    );
+    if im.abs() > 1e-12 {
+        format!("{re:.3}{im:+.3}i")
+    } else {
+        format!("{re:.3}")
+    }
+}
+
+fn sanitize(s: &str) -> String {
+    s.chars()
+        .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+        .collect()
+}
+
+fn command_line() -> String {
+    std::env::args().collect::<Vec<_>>().join(" ")
+}
+
+pub fn demo(a: &DemoArgs) -> Result<()> {
+    let session_dir = a.out.join("session");
+    crate::simulate_cmd::run(&SimulateArgs {
+        protocol: ProtocolArg::Paper,
+        out: session_dir.clone(),
+        seed: a.seed,
+        params: None,
+        trials_per_type: 16,
+        condition: ConditionArg::Both,
+        effects: Vec::new(),
+    })?;
+    let manifest = session_dir.join("session.toml");
+    let truth: Value = serde_json::from_str(
+        &std::fs::read_to_string(session_dir.join("truth.json")).context("truth.json")?,
+    )?;
+    let html = a.out.join("report.html");
+    let opts = Options::default();
+    let (value, _) = write_report(
+        &manifest,
+        &opts,
+        a.bootstrap,
+        a.seed,
+        Some(&truth),
+        &command_line(),
+        &html,
+    )?;
+    println!(
+        "comzmp demo: the paper's second experiment, simulated (128 trials), processed and identified\n"
+    );
+    println!(
+        "{:<22} {:<12} {:>10} {:>10}  {:<22}",
+        "condition", "parameter", "truth", "identified", "95 % interval"
+    );
+    if let Some(conds) = value["conditions"].as_object() {
+        for (label, c) in conds {
+            for (key, d) in [
+                ("omega", 3),
+                ("zmp_min_m", 4),
+                ("zmp_max_m", 4),
+                ("k1", 3),
+                ("k2", 3),
+            ] {
+                let ci = c[key]["ci95"].as_array().map_or_else(
+                    || "-".into(),
+                    |x| format!("[{}, {}]", fmt(&x[0], d), fmt(&x[1], d)),
+                );
+                println!(
+                    "{:<22} {:<12} {:>10} {:>10}  {:<22}",
+                    label,
+                    key,
+                    fmt(&truth["conditions"][label][key], d),
+                    fmt(&c[key]["value"], d),
+                    ci
+                );
+            }
+        }
+    }
+    println!("\nreport: {}", html.display());
+    Ok(())
+}
+
+pub fn report(a: &ReportArgs) -> Result<()> {
+    let opts = Options {
+        method: a.method.method(),
+        omega: a.omega.mode(),
+        ..Options::default()
+    };
+    write_report(
+        &a.session,
+        &opts,
+        a.bootstrap,
+        a.seed,
+        None,
+        &command_line(),
+        &a.output,
+    )?;
+    eprintln!("comzmp report: {}", a.output.display());
+    Ok(())
+}
