@@ -292,3 +292,93 @@ fn force_integration_follows_the_com_point_on_quiet_standing_and_refuses_falls()
         "{err}"
     );
 }
+
+/// The COM from an OpenSim `.sto` per trial (Y-up ground frame, lateral along Z, half the C3D's
+/// rate) gives the same processed state as the C3D's own COM point.
+#[test]
+fn opensim_com_files_give_the_same_state_as_the_com_point() {
+    use comzmp_io::c3d::C3d;
+    use std::fmt::Write as _;
+    let dir = tempfile::tempdir().expect("tempdir");
+    let sim = dir.path().join("sim");
+    run(&[
+        "simulate",
+        "--out",
+        &sim.display().to_string(),
+        "--trials-per-type",
+        "1",
+        "--condition",
+        "controlled",
+    ]);
+    let manifest = std::fs::read_to_string(sim.join("session.toml")).expect("manifest");
+    let mut opensim = manifest.replace(
+        "source = \"point\"",
+        "source = \"opensim\"\nfile_lateral_axis = \"z\"\nfile_vertical_axis = \"y\"",
+    );
+    opensim = opensim.replace("point = \"CentreOfMass\"", "point = \"center_of_mass\"");
+    for entry in std::fs::read_dir(sim.join("trials")).expect("trials") {
+        let path = entry.expect("entry").path();
+        let c = C3d::from_path(&path).expect("c3d");
+        let p = c.points.find("CentreOfMass").expect("com");
+        let traj = c.points.trajectory(p);
+        let rate = c.points.rate_hz;
+        let rows: Vec<(f64, [f64; 3])> = traj
+            .iter()
+            .enumerate()
+            .step_by(2)
+            .map(|(k, q)| (k as f64 / rate, *q))
+            .collect();
+        let mut sto = format!(
+            "Positions\nversion=1\nnRows={}\nnColumns=4\ninDegrees=no\nendheader\ntime\tcenter_of_mass_X\tcenter_of_mass_Y\tcenter_of_mass_Z\n",
+            rows.len()
+        );
+        for (t, q) in &rows {
+            // OpenSim ground: X forward (lab -y), Y up (lab z), Z lateral (lab x).
+            let _ = writeln!(sto, "{t}\t{}\t{}\t{}", -q[1], q[2], q[0]);
+        }
+        let stem = path
+            .file_stem()
+            .expect("stem")
+            .to_string_lossy()
+            .to_string();
+        std::fs::write(sim.join(format!("trials/{stem}_pos_global.sto")), sto).expect("sto");
+        let rel = format!("file = \"trials/{stem}.c3d\"");
+        opensim = opensim.replace(
+            &rel,
+            &format!("{rel}\ncom_file = \"trials/{stem}_pos_global.sto\""),
+        );
+    }
+    std::fs::write(sim.join("opensim.toml"), &opensim).expect("manifest");
+    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+    run(&[
+        "process",
+        &sim.join("session.toml").display().to_string(),
+        "--out",
+        &a.display().to_string(),
+    ]);
+    run(&[
+        "process",
+        &sim.join("opensim.toml").display().to_string(),
+        "--out",
+        &b.display().to_string(),
+    ]);
+    let summary = csv(&a.join("summary.csv"));
+    assert_eq!(summary.len(), 4);
+    let (mut s, mut n) = (0.0, 0usize);
+    for r in &summary {
+        let (pa, pb) = (csv(&a.join(&r["output"])), csv(&b.join(&r["output"])));
+        let (xa, xb) = (column(&pa, "x_m"), column(&pb, "x_m"));
+        let (za, zb) = (column(&pa, "z_m"), column(&pb, "z_m"));
+        assert_eq!(xa.len(), xb.len());
+        for i in 0..xa.len() - 2 {
+            s += (xa[i] - xb[i]).powi(2) + (za[i] - zb[i]).powi(2);
+            n += 1;
+        }
+    }
+    let rms = (s / n as f64).sqrt();
+    eprintln!(
+        "OpenSim COM vs C3D point: RMS {:.3} mm over {n} samples",
+        rms * 1e3
+    );
+    assert!(rms < 5e-4, "RMS {rms} m");
+}

@@ -21,7 +21,8 @@
 //! padding = "scipy"`), and trials are cut at the
 //! valid start afterwards, so no guard interval is lost to the filter's start transient.
 //!
-//! COM sources: a named point; the Plug-in Gait markers with de Leva's tables
+//! COM sources: a named point; an OpenSim `.sto` per trial (interpolated to the C3D's frame times,
+//! with the file's own axes); the Plug-in Gait markers with de Leva's tables
 //! ([`comzmp_core::segments`]); or zero-point-to-zero-point integration of the horizontal force of
 //! the feet and assist plates ([`comzmp_core::com`], refused where the force keeps its sign for more
 //! than 1 s, as in falls and leans), with a constant height of 0.55 of the body height.
@@ -37,7 +38,8 @@
 
 use crate::c3d::C3d;
 use crate::forceplate::{PlateOptions, net_cop_wrench, plate_info, plate_signals};
-use crate::session::{ComSource, MotionType, Session, Sex, Trial};
+use crate::session::{Axis, ComSource, MotionType, Session, Sex, Trial};
+use crate::table::read_storage;
 use comzmp_core::com::com_from_force;
 use comzmp_core::identify::{IdSample, IdTrial};
 use comzmp_core::model::GRAVITY_M_S2;
@@ -151,6 +153,24 @@ fn fill_gaps(v: &mut [f64]) -> usize {
         filled += i - start;
     }
     filled
+}
+
+/// Linear interpolation of `v` sampled at increasing `times` at `t`; NaN outside the span.
+fn interpolate(times: &[f64], v: &[f64], t: f64) -> f64 {
+    let n = times.len().min(v.len());
+    if n == 0 || t < times[0] - 1e-9 || t > times[n - 1] + 1e-9 {
+        return f64::NAN;
+    }
+    let k = times[..n].partition_point(|&x| x <= t);
+    if k == 0 {
+        return v[0];
+    }
+    if k >= n {
+        return v[n - 1];
+    }
+    let (a, b) = (times[k - 1], times[k]);
+    let f = if b > a { (t - a) / (b - a) } else { 0.0 };
+    v[k - 1] + f * (v[k] - v[k - 1])
 }
 
 /// Labels of a frame's markers, `Subject:` prefixes allowed; the missing ones named in the error.
@@ -306,6 +326,54 @@ pub fn process_trial(session: &Session, trial: &Trial) -> Result<ProcessedTrial,
                 .iter()
                 .map(|q| (lat.sign * q[lat.index], session.vertical.sign * q[2]))
                 .unzip()
+        }
+        ComSource::OpenSim {
+            prefix,
+            lateral: fl,
+            vertical: fv,
+        } => {
+            let path = trial.com_file.as_ref().ok_or_else(|| {
+                data("[com] source = \"opensim\": add com_file to this [[trial]]".into())
+            })?;
+            let name = path.display().to_string();
+            let text = std::fs::read_to_string(path).map_err(|e| {
+                data(format!(
+                    "{name}: cannot read the COM file ({e}); check com_file"
+                ))
+            })?;
+            let t = read_storage(&text, &name).map_err(|e| data(e.to_string()))?;
+            let axes = ["X", "Y", "Z"];
+            let column = |axis: Axis| {
+                let key = format!("{prefix}_{}", axes[axis.index]);
+                t.column(&key)
+                    .map(|c| (axis.sign, c.values.clone()))
+                    .ok_or_else(|| {
+                        data(format!(
+                            "{name}: no column {key:?}; set [com] point to the column prefix (e.g. \"center_of_mass\")"
+                        ))
+                    })
+            };
+            let (ls, lv) = column(*fl)?;
+            let (vs, vv) = column(*fv)?;
+            // The C3D's frame times; outside the file's time span the samples are missing.
+            let t0 = (f64::from(c.first_frame) - 1.0) / rate;
+            let frames = c.points.n_frames().max(n_analog / spf);
+            let at = |v: &[f64], time: f64| -> f64 { interpolate(&t.time_s, v, time) };
+            let pairs: Vec<(f64, f64)> = (0..frames)
+                .map(|k| {
+                    let time = t0 + k as f64 / rate;
+                    (ls * at(&lv, time), vs * at(&vv, time))
+                })
+                .collect();
+            let covered = pairs.iter().filter(|p| p.0.is_finite()).count();
+            if covered * 2 < frames {
+                return Err(data(format!(
+                    "{name}: its times ({:.3} to {:.3} s) cover {covered} of the {frames} frames of the C3D; the COM file must be of the same trial",
+                    t.time_s.first().copied().unwrap_or(f64::NAN),
+                    t.time_s.last().copied().unwrap_or(f64::NAN)
+                )));
+            }
+            pairs.into_iter().unzip()
         }
         ComSource::ForceIntegration => {
             let height = session.height_m.ok_or_else(|| {

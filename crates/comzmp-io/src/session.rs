@@ -76,7 +76,7 @@ pub struct Axis {
 }
 
 /// Where the COM comes from.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum ComSource {
     /// A named point (C3D) or column prefix (OpenSim .sto).
     Point(String),
@@ -84,6 +84,16 @@ pub enum ComSource {
     ForceIntegration,
     /// Segmental model from markers (de Leva 1996).
     Segments,
+    /// Columns `{prefix}_X`, `_Y`, `_Z` of an OpenSim `.sto` per trial (e.g. BodyKinematics'
+    /// `center_of_mass`), with the file's own lateral and vertical axes.
+    OpenSim {
+        /// Column prefix.
+        prefix: String,
+        /// The file's lateral axis (often "z" in OpenSim's ground frame).
+        lateral: Axis,
+        /// The file's vertical axis (OpenSim: "y").
+        vertical: Axis,
+    },
 }
 
 /// A motion type of the protocol.
@@ -116,6 +126,8 @@ pub struct Trial {
     pub condition: String,
     /// Line of the `[[trial]]` entry.
     pub line: usize,
+    /// OpenSim `.sto` with the COM, resolved against the manifest's folder (`com_file`).
+    pub com_file: Option<PathBuf>,
 }
 
 /// A validated session manifest.
@@ -181,6 +193,8 @@ struct RawLab {
 struct RawCom {
     source: Option<String>,
     point: Option<String>,
+    file_lateral_axis: Option<String>,
+    file_vertical_axis: Option<String>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -204,6 +218,7 @@ struct RawTrial {
     file: String,
     motion: String,
     condition: Option<String>,
+    com_file: Option<String>,
 }
 
 fn com_needs_sex(raw: &Raw) -> bool {
@@ -362,13 +377,43 @@ impl Session {
             ),
             "force-integration" => ComSource::ForceIntegration,
             "segments" => ComSource::Segments,
+            "opensim" => {
+                let axis = |key: &str, v: Option<String>, default: &str| {
+                    let text = v.unwrap_or_else(|| default.into());
+                    parse_axis(&text).ok_or_else(|| {
+                        value(
+                            "com",
+                            key,
+                            0,
+                            format!(
+                                "{key} = {text:?}: use \"x\", \"y\" or \"z\", with \"-\" to flip"
+                            ),
+                        )
+                    })
+                };
+                ComSource::OpenSim {
+                    prefix: com_raw
+                        .and_then(|c| c.point.clone())
+                        .unwrap_or_else(|| "center_of_mass".into()),
+                    lateral: axis(
+                        "file_lateral_axis",
+                        com_raw.and_then(|c| c.file_lateral_axis.clone()),
+                        "z",
+                    )?,
+                    vertical: axis(
+                        "file_vertical_axis",
+                        com_raw.and_then(|c| c.file_vertical_axis.clone()),
+                        "y",
+                    )?,
+                }
+            }
             other => {
                 return Err(value(
                     "com",
                     "source",
                     0,
                     format!(
-                        "source = {other:?}: use \"point\", \"force-integration\" or \"segments\""
+                        "source = {other:?}: use \"point\", \"force-integration\", \"segments\" or \"opensim\""
                     ),
                 ));
             }
@@ -468,7 +513,20 @@ impl Session {
                     ));
                 }
             };
+            let com_file = t.com_file.as_ref().map(|f| dir.join(f));
+            if matches!(com, ComSource::OpenSim { .. }) && com_file.is_none() {
+                return Err(value(
+                    "trial",
+                    "file",
+                    i,
+                    format!(
+                        "[com] source = \"opensim\" needs com_file = \"....sto\" in every [[trial]] (the OpenSim file with the COM of {})",
+                        t.file
+                    ),
+                ));
+            }
             trials.push(Trial {
+                com_file,
                 file: dir.join(&t.file),
                 file_text: t.file.clone(),
                 motion,
