@@ -94,7 +94,8 @@ fn fmt(v: &Value, digits: usize) -> String {
         .map_or_else(|| "-".into(), |x| format!("{x:.digits$}"))
 }
 
-/// Everything a report holds, written under `dir` (report file `html_name`).
+/// Process and identify a session and write the report at `html_path`, with results.json,
+/// table.txt and figures/ beside it; returns the results object and the table.
 fn write_report(
     session_path: &Path,
     opts: &Options,

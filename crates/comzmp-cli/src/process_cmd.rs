@@ -3,8 +3,8 @@
 use anyhow::{Context, Result};
 use clap::Args;
 use comzmp_io::atomic::write_atomic;
-use comzmp_io::process::{process_session, trial_csv};
-use comzmp_io::session::{MotionType, Session};
+use comzmp_io::process::{core_motion, process_session, trial_csv};
+use comzmp_io::session::Session;
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
@@ -20,17 +20,6 @@ pub struct ProcessArgs {
     /// Output folder: one CSV per trial and summary.csv.
     #[arg(long)]
     pub out: PathBuf,
-}
-
-fn motion_label(m: MotionType) -> &'static str {
-    match m {
-        MotionType::A => "a",
-        MotionType::C => "c",
-        MotionType::D => "d",
-        MotionType::E => "e",
-        MotionType::Push => "push",
-        MotionType::Quiet => "quiet",
-    }
 }
 
 /// A progress bar on stderr when it is a terminal (hidden when piped).
@@ -78,7 +67,7 @@ pub fn run(a: &ProcessArgs) -> Result<()> {
             summary,
             "{},{},{},{},{},{},{},{},{}",
             trial.file_text,
-            motion_label(trial.motion),
+            core_motion(trial.motion).label(),
             trial.condition,
             t.valid_start_s(),
             t.valid_end as f64 / t.rate_hz,
