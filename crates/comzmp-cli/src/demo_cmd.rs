@@ -15,6 +15,7 @@ use comzmp_io::phase_csv::Locus;
 use comzmp_io::session::Session;
 use comzmp_report::html::{Report, Section, Table, render};
 use comzmp_report::portrait::{PortraitOptions, portrait_png, portrait_svg};
+use comzmp_report::series::{Series, series_png, series_svg};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 
@@ -234,6 +235,53 @@ fn write_report(
                 format!(
                     "Phase portrait of the identified controller ({}): stable region (blue), switching lines (red), measured loci coloured by motion type (paper Figs. 6 and 10). Also figures/{stem}.svg and .png.",
                     r.label
+                ),
+                svg,
+            ));
+        }
+        // One trial of each motion type: the time series with the limits and the mode bands.
+        let mut seen = Vec::new();
+        for (j, t) in r.trials.iter().enumerate() {
+            if seen.contains(&t.motion) || t.samples.len() < 2 {
+                continue;
+            }
+            seen.push(t.motion);
+            let fitted: Vec<usize> = t
+                .samples
+                .iter()
+                .enumerate()
+                .filter(|(_, s)| s.fit_weight > 0.0)
+                .map(|(i, _)| i)
+                .collect();
+            let span = |i: Option<&usize>| i.map_or(0.0, |&i| i as f64 * t.dt_s);
+            let series = Series {
+                title: format!("{} ({}), {}", t.name, t.motion.label(), r.label),
+                time_s: (0..t.samples.len()).map(|i| i as f64 * t.dt_s).collect(),
+                x_m: t.samples.iter().map(|s| s.x_m).collect(),
+                xd_m_s: t.samples.iter().map(|s| s.xd_m_s).collect(),
+                zmp_m: t.samples.iter().map(|s| s.zmp_m).collect(),
+                zmp_limits_m: (r.fit.zmp_min_m, r.fit.zmp_max_m),
+                reference_m: r.fit.trial_reference_m(j),
+                modes: r.fit.labels[j].clone(),
+                fitted_s: (span(fitted.first()), span(fitted.last())),
+            };
+            let svg = series_svg(&series, 900, 460)?;
+            let stem = format!("series_{}_{}", sanitize(&r.label), t.motion.label());
+            write_atomic(
+                &figures.join(format!("{stem}.svg")),
+                svg.as_bytes(),
+                &inputs,
+            )?;
+            write_atomic(
+                &figures.join(format!("{stem}.png")),
+                &series_png(&series, 900, 460)?,
+                &inputs,
+            )?;
+            figs.push((
+                format!(
+                    "Trial {} ({}): COM x (black) and ZMP (orange) with the identified limits (red) and the reference (grey); velocity below; modes S1/S2/S3 as red/green/blue bands; grey lines bound the fitted samples. Also figures/{stem}.svg and .png.",
+                    t.name,
+                    t.motion.label()
                 ),
                 svg,
             ));

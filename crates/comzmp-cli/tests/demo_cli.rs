@@ -41,7 +41,8 @@ fn demo_prints_truth_beside_identified_and_writes_a_self_contained_report() {
     assert_eq!(rows, 10, "{text}");
     assert!(text.contains("report.html"));
     let html = std::fs::read_to_string(out.join("report.html")).expect("report");
-    assert_eq!(html.matches("<svg").count(), 2);
+    // Per condition: the portrait and one time series per motion type.
+    assert_eq!(html.matches("<svg").count(), 2 * (1 + 4));
     assert!(!html.contains("<script") && !html.contains("src=") && !html.contains("<link"));
     assert!(html.contains("Provenance") && html.contains("comzmp demo"));
     for f in [
@@ -49,6 +50,7 @@ fn demo_prints_truth_beside_identified_and_writes_a_self_contained_report() {
         "table.txt",
         "figures/portrait_controlled_height.svg",
         "figures/portrait_uncontrolled_height.png",
+        "figures/series_controlled_height_d.svg",
         "session/session.toml",
     ] {
         assert!(out.join(f).exists(), "{f}");

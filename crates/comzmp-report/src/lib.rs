@@ -5,6 +5,7 @@
 //!
 //! - [`portrait`]: phase portraits with switching lines, capture-strip edges, the exact stable region
 //!   and measured loci (the paper's Figs. 2, 6 and 10).
+//! - [`series`]: per-trial time series with the support limits and mode bands.
 //! - [`html`]: a self-contained HTML report (inline SVG, no scripts, no external resources).
 //!
 //! ## Reference
@@ -12,5 +13,6 @@
 
 pub mod html;
 pub mod portrait;
+pub mod series;
 
 pub use portrait::{PlotError, PortraitOptions, portrait_png, portrait_svg};

@@ -70,7 +70,7 @@ impl PortraitOptions {
 
 static FONT: Once = Once::new();
 
-fn register_font() {
+pub(crate) fn register_font() {
     FONT.call_once(|| {
         // DejaVu Sans (Bitstream Vera licence, assets/DejaVuSans-LICENSE.txt): no system fonts needed.
         let _ = plotters::style::register_font(
@@ -133,6 +133,11 @@ pub fn portrait_png(
         draw(&root, region, loci, opts)?;
         root.present().map_err(|e| PlotError::Draw(e.to_string()))?;
     }
+    encode_png(&rgb, w, h)
+}
+
+/// Encode RGB pixels as PNG.
+pub(crate) fn encode_png(rgb: &[u8], w: u32, h: u32) -> Result<Vec<u8>, PlotError> {
     let mut png_bytes = Vec::new();
     {
         let mut enc = png::Encoder::new(&mut png_bytes, w, h);
@@ -142,7 +147,7 @@ pub fn portrait_png(
             .write_header()
             .map_err(|e| PlotError::Png(e.to_string()))?;
         writer
-            .write_image_data(&rgb)
+            .write_image_data(rgb)
             .map_err(|e| PlotError::Png(e.to_string()))?;
     }
     Ok(png_bytes)
@@ -162,7 +167,7 @@ fn check(opts: &PortraitOptions) -> Result<(), PlotError> {
     }
 }
 
-fn err<E: std::fmt::Display>(e: E) -> PlotError {
+pub(crate) fn err<E: std::fmt::Display>(e: E) -> PlotError {
     PlotError::Draw(e.to_string())
 }
 
