@@ -1,9 +1,10 @@
-//! `comzmp demo` (the main job on embedded defaults) and `comzmp report`: a session to an HTML report
-//! with the identified controllers, their stable regions with the measured loci, and the tables.
+//! `comzmp demo` (the main job on embedded defaults), `comzmp report` and `comzmp run`: a session to
+//! an HTML report with the identified controllers, their stable regions with the measured loci,
+//! per-trial time series, and the tables.
 
 use crate::identify_cmd::{
     ConditionResult, Guards, MethodArg, OmegaArg, identify_conditions, results_json, results_table,
-    session_trials,
+    session_trials, switches_csv,
 };
 use crate::simulate_cmd::{ConditionArg, ProtocolArg, SimulateArgs};
 use anyhow::{Context, Result};
@@ -96,7 +97,7 @@ fn fmt(v: &Value, digits: usize) -> String {
 }
 
 /// Process and identify a session and write the report at `html_path`, with results.json,
-/// table.txt and figures/ beside it; returns the results object and the table.
+/// table.txt, switches.csv and figures/ beside it; returns the results object and the table.
 fn write_report(
     session_path: &Path,
     opts: &Options,
@@ -304,19 +305,25 @@ fn write_report(
                     .as_f64()
                     .map_or("-".into(), |v| format!("{:.1} %", 100.0 * v))
             )],
-            tables: vec![
-                Table {
-                    caption: format!("Identification results, {} (like the paper's Tables II and III)", r.label),
-                    header,
-                    rows,
-                },
-                residuals,
-            ],
-            figures: figs,
+            tables: vec![Table {
+                caption: format!(
+                    "Identification results, {} (like the paper's Tables II and III)",
+                    r.label
+                ),
+                header,
+                rows,
+            }],
+            figures: figs.drain(..1.min(figs.len())).collect(),
             warnings: c["warnings"]
                 .as_array()
                 .map(|w| w.iter().filter_map(|x| x.as_str().map(String::from)).collect())
                 .unwrap_or_default(),
+        });
+        sections.push(Section {
+            title: format!("Condition {}: residuals and trials", r.label),
+            tables: vec![residuals],
+            figures: figs,
+            ..Section::default()
         });
     }
     let report = Report {
@@ -346,6 +353,11 @@ fn write_report(
         &all,
     )?;
     write_atomic(&dir.join("table.txt"), table.as_bytes(), &all)?;
+    write_atomic(
+        &dir.join("switches.csv"),
+        switches_csv(&results).as_bytes(),
+        &all,
+    )?;
     Ok((value, table))
 }
 
@@ -429,6 +441,60 @@ pub fn demo(a: &DemoArgs) -> Result<()> {
         }
     }
     println!("\nreport: {}", html.display());
+    Ok(())
+}
+
+/// Arguments of `comzmp run`.
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// The session manifest (docs/session.md).
+    pub session: PathBuf,
+    /// Output folder: processed/ (one CSV per trial and summary.csv), report.html, results.json,
+    /// table.txt, switches.csv and figures/.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Identification method.
+    #[arg(long, value_enum, default_value_t = MethodArg::Structured)]
+    pub method: MethodArg,
+    /// Where omega comes from.
+    #[arg(long, value_enum, default_value_t = OmegaArg::Fit)]
+    pub omega: OmegaArg,
+    /// Bootstrap replicates for the 95 % intervals.
+    #[arg(long, default_value_t = 200)]
+    pub bootstrap: usize,
+    /// Random seed of the bootstrap.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+}
+
+pub const RUN_EXAMPLES: &str = "\
+Examples:
+  # Process, identify and report a lab session in one go
+  comzmp run lab/session.toml --out lab/results/
+  comzmp run lab/session.toml --out lab/robust/ --method robust --bootstrap 1000";
+
+pub fn run(a: &RunArgs) -> Result<()> {
+    crate::process_cmd::run(&crate::process_cmd::ProcessArgs {
+        session: a.session.clone(),
+        out: a.out.join("processed"),
+    })?;
+    let opts = Options {
+        method: a.method.method(),
+        omega: a.omega.mode(),
+        ..Options::default()
+    };
+    let html = a.out.join("report.html");
+    let (_, table) = write_report(
+        &a.session,
+        &opts,
+        a.bootstrap,
+        a.seed,
+        None,
+        &command_line(),
+        &html,
+    )?;
+    print!("{table}");
+    eprintln!("comzmp run: {}", html.display());
     Ok(())
 }
 

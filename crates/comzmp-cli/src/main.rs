@@ -62,6 +62,9 @@ enum Command {
     /// Process and identify a session and write a self-contained HTML report with figures.
     #[command(after_help = demo_cmd::REPORT_EXAMPLES)]
     Report(demo_cmd::ReportArgs),
+    /// Process, identify and report a session in one go (CSV, JSON, HTML and figures in one folder).
+    #[command(after_help = demo_cmd::RUN_EXAMPLES)]
+    Run(demo_cmd::RunArgs),
 }
 
 fn is_broken_pipe(e: &anyhow::Error) -> bool {
@@ -84,6 +87,7 @@ fn main() -> ExitCode {
         Command::Identify(a) => identify_cmd::run(&a),
         Command::Demo(a) => demo_cmd::demo(&a),
         Command::Report(a) => demo_cmd::report(&a),
+        Command::Run(a) => demo_cmd::run(&a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

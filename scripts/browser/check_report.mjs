@@ -1,0 +1,35 @@
+// Open a comzmp HTML report in headless Chromium (Debian's /usr/bin/chromium) and fail on console
+// errors, page errors or any request other than the file itself; save a screenshot.
+// Usage: node check_report.mjs REPORT.html SCREENSHOT.png (SHOT_HEIGHT=px sets the viewport height)
+import { chromium } from "playwright-core";
+import { pathToFileURL } from "node:url";
+import path from "node:path";
+
+const [report, shot] = process.argv.slice(2);
+if (!report || !shot) {
+  console.error("usage: node check_report.mjs REPORT.html SCREENSHOT.png");
+  process.exit(2);
+}
+const url = pathToFileURL(path.resolve(report)).href;
+const browser = await chromium.launch({
+  executablePath: process.env.CHROMIUM ?? "/usr/bin/chromium",
+  args: ["--no-sandbox"],
+});
+const height = Number(process.env.SHOT_HEIGHT ?? 900);
+const page = await browser.newPage({ viewport: { width: 1200, height } });
+const problems = [];
+page.on("console", (m) => {
+  if (m.type() === "error" || m.type() === "warning") problems.push(`console ${m.type()}: ${m.text()}`);
+});
+page.on("pageerror", (e) => problems.push(`page error: ${e.message}`));
+page.on("request", (r) => {
+  if (r.url() !== url) problems.push(`request: ${r.url()}`);
+});
+await page.goto(url, { waitUntil: "load" });
+const svgs = await page.locator("svg").count();
+const title = await page.title();
+await page.screenshot({ path: shot, fullPage: false });
+await browser.close();
+console.log(`${report}: "${title}", ${svgs} inline SVG figures, ${problems.length} problems`);
+for (const p of problems) console.log(`  ${p}`);
+if (problems.length > 0 || svgs === 0) process.exit(1);
