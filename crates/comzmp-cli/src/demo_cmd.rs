@@ -14,10 +14,12 @@ use comzmp_core::identify::{Options, region_of};
 use comzmp_io::atomic::write_atomic;
 use comzmp_io::phase_csv::Locus;
 use comzmp_io::session::Session;
+use comzmp_report::charts::{Histogram, heatmap_svg, histograms_svg, overlay_svg};
 use comzmp_report::html::{Report, Section, Table, render};
 use comzmp_report::portrait::{PortraitOptions, portrait_png, portrait_svg};
 use comzmp_report::series::{Series, series_png, series_svg};
 use serde_json::Value;
+use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 pub const DEMO_EXAMPLES: &str = "\
@@ -287,6 +289,108 @@ fn write_report(
                 svg,
             ));
         }
+        // Residual map: RMS ZMP residual over the phase plane (fitted samples, relative to each
+        // trial's reference).
+        {
+            let (nx, nv) = (24usize, 24usize);
+            let (xr, vr) = match region_of(&r.fit) {
+                Some(reg) => {
+                    let b = *reg.domain();
+                    ((b.x.0 - r.fit.reference_m, b.x.1 - r.fit.reference_m), b.xd)
+                }
+                None => ((-0.5, 0.5), (-1.5, 1.5)),
+            };
+            let mut sum = vec![vec![(0.0, 0usize); nv]; nx];
+            for (j, t) in r.trials.iter().enumerate() {
+                let refj = r.fit.trial_reference_m(j);
+                for (i, smp) in t.samples.iter().enumerate() {
+                    if smp.fit_weight <= 0.0 {
+                        continue;
+                    }
+                    let Some(zp) = r.fit.predicted_zmp(&r.trials, j, i) else {
+                        continue;
+                    };
+                    let fx = (smp.x_m - refj - xr.0) / (xr.1 - xr.0);
+                    let fv = (smp.xd_m_s - vr.0) / (vr.1 - vr.0);
+                    if (0.0..1.0).contains(&fx) && (0.0..1.0).contains(&fv) {
+                        let c = &mut sum[(fx * nx as f64) as usize][(fv * nv as f64) as usize];
+                        c.0 += (smp.zmp_m - zp).powi(2);
+                        c.1 += 1;
+                    }
+                }
+            }
+            let cells: Vec<Vec<Option<f64>>> = sum
+                .iter()
+                .map(|col| {
+                    col.iter()
+                        .map(|(s2, n)| (*n > 0).then(|| (s2 / *n as f64).sqrt() * 1e3))
+                        .collect()
+                })
+                .collect();
+            let svg = heatmap_svg(
+                &format!("{}: RMS ZMP residual over the phase plane", r.label),
+                xr,
+                vr,
+                &cells,
+                "mm",
+                900,
+                640,
+            )?;
+            let stem = format!("residual_map_{}", sanitize(&r.label));
+            write_atomic(
+                &figures.join(format!("{stem}.svg")),
+                svg.as_bytes(),
+                &inputs,
+            )?;
+            figs.push((
+                format!(
+                    "RMS of the measured minus the predicted ZMP in cells of the phase plane ({}), fitted samples: where the model holds less well. Also figures/{stem}.svg.",
+                    r.label
+                ),
+                svg,
+            ));
+        }
+        if !r.replicates.is_empty() {
+            let f = &r.fit;
+            let b = &r.replicates;
+            let panel =
+                |name: &str, g: &dyn Fn(&comzmp_core::identify::Fit) -> f64, key: &str| Histogram {
+                    name: name.to_string(),
+                    values: b.iter().map(g).collect(),
+                    estimate: g(f),
+                    truth: t.and_then(|t| t[key].as_f64()),
+                };
+            let panels = vec![
+                panel("omega (1/s)", &|g| g.omega, "omega"),
+                panel("x_Zmin (m)", &|g| g.zmp_min_rel_m(), "zmp_min_m"),
+                panel("x_Zmax (m)", &|g| g.zmp_max_rel_m(), "zmp_max_m"),
+                panel("k1", &|g| g.k1, "k1"),
+                panel("k2 (s)", &|g| g.k2, "k2"),
+                panel("reference (m)", &|g| g.reference_m, "reference_m"),
+            ];
+            let svg = histograms_svg(
+                &format!(
+                    "{}: {} bootstrap replicates (black: estimate, red: truth)",
+                    r.label,
+                    b.len()
+                ),
+                &panels,
+                900,
+            )?;
+            let stem = format!("bootstrap_{}", sanitize(&r.label));
+            write_atomic(
+                &figures.join(format!("{stem}.svg")),
+                svg.as_bytes(),
+                &inputs,
+            )?;
+            figs.push((
+                format!(
+                    "Bootstrap distributions of the parameters ({}). Also figures/{stem}.svg.",
+                    r.label
+                ),
+                svg,
+            ));
+        }
         sections.push(Section {
             title: format!("Condition {}", r.label),
             paragraphs: vec![format!(
@@ -326,6 +430,71 @@ fn write_report(
             ..Section::default()
         });
     }
+    if results.len() > 1 {
+        let groups: Vec<(String, Vec<Vec<Point>>)> = results
+            .iter()
+            .map(|r| {
+                (
+                    r.label.clone(),
+                    r.trials
+                        .iter()
+                        .enumerate()
+                        .map(|(j, t)| {
+                            let refj = r.fit.trial_reference_m(j);
+                            t.samples
+                                .iter()
+                                .step_by(2)
+                                .map(|s| -> Point { [s.x_m - refj, s.xd_m_s] })
+                                .collect()
+                        })
+                        .collect(),
+                )
+            })
+            .collect();
+        let svg = overlay_svg(
+            "Measured loci of every condition, relative to each trial's reference",
+            &groups,
+            900,
+            700,
+        )?;
+        write_atomic(&figures.join("loci_overlay.svg"), svg.as_bytes(), &inputs)?;
+        sections.push(Section {
+            title: "All conditions".into(),
+            paragraphs: vec![
+                "The conditions side by side are the portraits above; here their loci overlaid (paper Fig. 9 in one plane). Also figures/loci_overlay.svg."
+                    .into(),
+            ],
+            figures: vec![(
+                "Loci of all trials, coloured by condition.".into(),
+                svg,
+            )],
+            ..Section::default()
+        });
+    }
+    let mut csv = String::from("condition,parameter,value,ci95_lo,ci95_hi\n");
+    if let Some(conds) = value["conditions"].as_object() {
+        for (label, c) in conds {
+            for key in [
+                "omega",
+                "zmp_min_m",
+                "zmp_max_m",
+                "k1",
+                "k2",
+                "reference_m",
+                "delay_s",
+            ] {
+                let ci = c[key]["ci95"].as_array();
+                let _ = writeln!(
+                    csv,
+                    "{label},{key},{},{},{}",
+                    c[key]["value"],
+                    ci.map_or(Value::Null, |a| a[0].clone()),
+                    ci.map_or(Value::Null, |a| a[1].clone())
+                );
+            }
+        }
+    }
+    write_atomic(&dir.join("results.csv"), csv.as_bytes(), &inputs)?;
     let report = Report {
         title: "comzmp: identification of the lateral standing controller".into(),
         provenance: vec![

@@ -41,8 +41,9 @@ fn demo_prints_truth_beside_identified_and_writes_a_self_contained_report() {
     assert_eq!(rows, 10, "{text}");
     assert!(text.contains("report.html"));
     let html = std::fs::read_to_string(out.join("report.html")).expect("report");
-    // Per condition: the portrait and one time series per motion type.
-    assert_eq!(html.matches("<svg").count(), 2 * (1 + 4));
+    // Per condition: the portrait, one time series per motion type, the residual map and the
+    // bootstrap distributions; then the loci of both conditions overlaid.
+    assert_eq!(html.matches("<svg").count(), 2 * (1 + 4 + 2) + 1);
     assert!(!html.contains("<script") && !html.contains("src=") && !html.contains("<link"));
     assert!(html.contains("Provenance") && html.contains("comzmp demo"));
     for f in [
@@ -51,6 +52,11 @@ fn demo_prints_truth_beside_identified_and_writes_a_self_contained_report() {
         "figures/portrait_controlled_height.svg",
         "figures/portrait_uncontrolled_height.png",
         "figures/series_controlled_height_d.svg",
+        "figures/bootstrap_uncontrolled_height.svg",
+        "figures/residual_map_controlled_height.svg",
+        "figures/loci_overlay.svg",
+        "results.csv",
+        "switches.csv",
         "session/session.toml",
     ] {
         assert!(out.join(f).exists(), "{f}");

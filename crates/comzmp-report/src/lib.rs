@@ -6,11 +6,13 @@
 //! - [`portrait`]: phase portraits with switching lines, capture-strip edges, the exact stable region
 //!   and measured loci (the paper's Figs. 2, 6 and 10).
 //! - [`series`]: per-trial time series with the support limits and mode bands.
+//! - [`charts`]: bootstrap distributions, loci of several conditions overlaid, residual maps.
 //! - [`html`]: a self-contained HTML report (inline SVG, no scripts, no external resources).
 //!
 //! ## Reference
 //! Kaneta, Murai, Sugihara, Figs. 2, 6, 9 and 10.
 
+pub mod charts;
 pub mod html;
 pub mod portrait;
 pub mod series;
