@@ -242,32 +242,40 @@ fn write_report(
                 svg,
             ));
         }
-        // One trial of each motion type: the time series with the limits and the mode bands.
+        // Every trial's time series as PNG in figures/trials/; one trial of each motion type also
+        // inline (and as SVG).
+        let trial_dir = figures.join("trials");
+        std::fs::create_dir_all(&trial_dir)
+            .with_context(|| format!("{}: cannot create the folder", trial_dir.display()))?;
+        let pngs: Vec<Result<(String, Vec<u8>)>> = {
+            use rayon::prelude::*;
+            (0..r.trials.len())
+                .into_par_iter()
+                .filter_map(|j| series_of(r, j).map(|s| (j, s)))
+                .map(|(j, s)| {
+                    let stem = Path::new(&r.trials[j].name)
+                        .file_stem()
+                        .map_or_else(|| format!("trial_{j}"), |x| x.to_string_lossy().to_string());
+                    Ok((
+                        format!("{}_{}.png", sanitize(&r.label), sanitize(&stem)),
+                        series_png(&s, 900, 460)?,
+                    ))
+                })
+                .collect()
+        };
+        for p in pngs {
+            let (name, bytes) = p?;
+            write_atomic(&trial_dir.join(name), &bytes, &inputs)?;
+        }
         let mut seen = Vec::new();
         for (j, t) in r.trials.iter().enumerate() {
-            if seen.contains(&t.motion) || t.samples.len() < 2 {
+            if seen.contains(&t.motion) {
                 continue;
             }
-            seen.push(t.motion);
-            let fitted: Vec<usize> = t
-                .samples
-                .iter()
-                .enumerate()
-                .filter(|(_, s)| s.fit_weight > 0.0)
-                .map(|(i, _)| i)
-                .collect();
-            let span = |i: Option<&usize>| i.map_or(0.0, |&i| i as f64 * t.dt_s);
-            let series = Series {
-                title: format!("{} ({}), {}", t.name, t.motion.label(), r.label),
-                time_s: (0..t.samples.len()).map(|i| i as f64 * t.dt_s).collect(),
-                x_m: t.samples.iter().map(|s| s.x_m).collect(),
-                xd_m_s: t.samples.iter().map(|s| s.xd_m_s).collect(),
-                zmp_m: t.samples.iter().map(|s| s.zmp_m).collect(),
-                zmp_limits_m: (r.fit.zmp_min_m, r.fit.zmp_max_m),
-                reference_m: r.fit.trial_reference_m(j),
-                modes: r.fit.labels[j].clone(),
-                fitted_s: (span(fitted.first()), span(fitted.last())),
+            let Some(series) = series_of(r, j) else {
+                continue;
             };
+            seen.push(t.motion);
             let svg = series_svg(&series, 900, 460)?;
             let stem = format!("series_{}_{}", sanitize(&r.label), t.motion.label());
             write_atomic(
@@ -282,7 +290,7 @@ fn write_report(
             )?;
             figs.push((
                 format!(
-                    "Trial {} ({}): COM x (black) and ZMP (orange) with the identified limits (red) and the reference (grey); velocity below; modes S1/S2/S3 as red/green/blue bands; grey lines bound the fitted samples. Also figures/{stem}.svg and .png.",
+                    "Trial {} ({}): COM x (black) and ZMP (orange) with the identified limits (red) and the reference (grey); velocity below; modes S1/S2/S3 as red/green/blue bands; grey lines bound the fitted samples. Also figures/{stem}.svg and .png; every trial is in figures/trials/.",
                     t.name,
                     t.motion.label()
                 ),
@@ -528,6 +536,33 @@ fn write_report(
         &all,
     )?;
     Ok((value, table))
+}
+
+/// The time series of trial `j` of a condition (`None` under two samples).
+fn series_of(r: &ConditionResult, j: usize) -> Option<Series> {
+    let t = &r.trials[j];
+    if t.samples.len() < 2 {
+        return None;
+    }
+    let fitted: Vec<usize> = t
+        .samples
+        .iter()
+        .enumerate()
+        .filter(|(_, s)| s.fit_weight > 0.0)
+        .map(|(i, _)| i)
+        .collect();
+    let span = |i: Option<&usize>| i.map_or(0.0, |&i| i as f64 * t.dt_s);
+    Some(Series {
+        title: format!("{} ({}), {}", t.name, t.motion.label(), r.label),
+        time_s: (0..t.samples.len()).map(|i| i as f64 * t.dt_s).collect(),
+        x_m: t.samples.iter().map(|s| s.x_m).collect(),
+        xd_m_s: t.samples.iter().map(|s| s.xd_m_s).collect(),
+        zmp_m: t.samples.iter().map(|s| s.zmp_m).collect(),
+        zmp_limits_m: (r.fit.zmp_min_m, r.fit.zmp_max_m),
+        reference_m: r.fit.trial_reference_m(j),
+        modes: r.fit.labels[j].clone(),
+        fitted_s: (span(fitted.first()), span(fitted.last())),
+    })
 }
 
 fn pole(q: &Value) -> String {

@@ -56,6 +56,7 @@ fn demo_prints_truth_beside_identified_and_writes_a_self_contained_report() {
         "figures/residual_map_controlled_height.svg",
         "figures/loci_overlay.svg",
         "results.csv",
+        "figures/trials/controlled_height_controlled_e_right_16.png",
         "switches.csv",
         "session/session.toml",
     ] {
