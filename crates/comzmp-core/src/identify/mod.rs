@@ -10,7 +10,9 @@
 //! The plant and the controller are fitted separately: the ZMP is measured (the net COP of the feet),
 //! so the controller is a regression of the ZMP on the state, free of the double differentiation, of
 //! process noise in $\ddot x$ (P1) and of $\omega$; $\omega$ comes from the plant alone, by one of
-//! [`OmegaMode`].
+//! [`OmegaMode`]. The io crate gives the plant's acceleration as the feet's lateral force over the
+//! mass ([`IdSample::xdd_m_s2`]), filtered like the state and the ZMP, so that the plant relation
+//! holds sample by sample for the filtered signals.
 //!
 //! # Methods
 //! - [`Method::Paper`]: the paper's design, by motion type: $\omega$ from (a)(c)(d)(e), the limits
@@ -34,8 +36,8 @@
 //!   maximisation (soft labels).
 //!
 //! ## References
-//! Kaneta, Murai, Sugihara (the paper); T. Sugihara, D. Kaneta, N. Murai, "Identification of a human
-//! standing controller...", Frontiers in Robotics and AI 8:729575 (2022) (K-means and EM).
+//! Kaneta, Murai, Sugihara (the paper); T. Sugihara, D. Kaneta, N. Murai, Frontiers in Robotics and
+//! AI 8:729575 (2022) (the K-means and EM fits); `../shared/notes/science.md` section 3.
 
 mod bootstrap;
 mod diagnostics;
