@@ -382,3 +382,43 @@ fn opensim_com_files_give_the_same_state_as_the_com_point() {
     );
     assert!(rms < 5e-4, "RMS {rms} m");
 }
+
+/// A COM point missing in most frames is an error naming the file, not a silently filled curve.
+#[test]
+fn a_mostly_missing_com_is_refused() {
+    use comzmp_io::c3d::{C3d, C3dWriter};
+    let dir = tempfile::tempdir().expect("tempdir");
+    let sim = dir.path().join("sim");
+    run(&[
+        "simulate",
+        "--out",
+        &sim.display().to_string(),
+        "--trials-per-type",
+        "1",
+        "--condition",
+        "controlled",
+    ]);
+    let trial = sim.join("trials/controlled_a_left_01.c3d");
+    let c = C3d::from_path(&trial).expect("read");
+    let mut w = C3dWriter::from_c3d(&c, "trial").expect("writer");
+    let n = w.positions_m.len();
+    for p in &mut w.positions_m[..n * 3 / 5] {
+        *p = [f64::NAN; 3];
+    }
+    std::fs::write(&trial, w.to_bytes().expect("bytes")).expect("write");
+    let out = Command::new(env!("CARGO_BIN_EXE_comzmp"))
+        .args([
+            "process",
+            &sim.join("session.toml").display().to_string(),
+            "--out",
+            &dir.path().join("out").display().to_string(),
+        ])
+        .output()
+        .expect("run");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("controlled_a_left_01.c3d") && err.contains("COM is missing"),
+        "{err}"
+    );
+}

@@ -426,6 +426,14 @@ pub fn process_trial(session: &Session, trial: &Trial) -> Result<ProcessedTrial,
                 .unzip()
         }
     };
+    let valid_x = x.iter().filter(|v| v.is_finite()).count();
+    if valid_x * 2 < x.len() {
+        return Err(data(format!(
+            "the COM is missing in {} of {} frames: check the COM source ([com]) and the markers",
+            x.len() - valid_x,
+            x.len()
+        )));
+    }
     let gaps = fill_gaps(&mut x) + fill_gaps(&mut z);
     if gaps > 0 {
         warnings.push(format!(
