@@ -3,16 +3,18 @@
 //! per-trial time series, and the tables.
 
 use crate::identify_cmd::{
-    ConditionResult, Guards, MethodArg, OmegaArg, identify_conditions, results_json, results_table,
+    ConditionResult, FitArgs, Settings, identify_conditions, results_json, results_table,
     session_trials, switches_csv,
 };
+use crate::process_cmd::{processed_trials, write_processed};
 use crate::simulate_cmd::{ConditionArg, ProtocolArg, SimulateArgs};
 use anyhow::{Context, Result};
 use clap::Args;
 use comzmp_core::geometry::Point;
-use comzmp_core::identify::{Options, region_of};
+use comzmp_core::identify::region_of;
 use comzmp_io::atomic::write_atomic;
 use comzmp_io::phase_csv::Locus;
+use comzmp_io::process::ProcessedTrial;
 use comzmp_io::session::Session;
 use comzmp_report::charts::{Histogram, heatmap_svg, histograms_svg, overlay_svg};
 use comzmp_report::html::{Report, Section, Table, render};
@@ -57,18 +59,8 @@ pub struct ReportArgs {
     /// The HTML report to write (figures go to a `figures` folder beside it).
     #[arg(short, long)]
     pub output: PathBuf,
-    /// Identification method.
-    #[arg(long, value_enum, default_value_t = MethodArg::Structured)]
-    pub method: MethodArg,
-    /// Where omega comes from.
-    #[arg(long, value_enum, default_value_t = OmegaArg::Fit)]
-    pub omega: OmegaArg,
-    /// Bootstrap replicates for the 95 % intervals.
-    #[arg(long, default_value_t = 200)]
-    pub bootstrap: usize,
-    /// Random seed of the bootstrap.
-    #[arg(long, default_value_t = 1)]
-    pub seed: u64,
+    #[command(flatten)]
+    pub fit: FitArgs,
 }
 
 /// The measured loci of a condition in the lab frame of the session reference (each trial shifted
@@ -98,30 +90,22 @@ fn fmt(v: &Value, digits: usize) -> String {
         .map_or_else(|| "-".into(), |x| format!("{x:.digits$}"))
 }
 
-/// Process and identify a session and write the report at `html_path`, with results.json,
-/// table.txt, switches.csv and figures/ beside it; returns the results object and the table.
+/// Identify the processed trials of a session and write the report at `html_path`, with
+/// results.json, results.csv, table.txt, switches.csv and figures/ beside it; returns the results
+/// object and the table.
 fn write_report(
-    session_path: &Path,
-    opts: &Options,
-    n_boot: usize,
-    seed: u64,
+    session: &Session,
+    processed: &[ProcessedTrial],
+    st: &Settings,
     truth: Option<&Value>,
     command: &str,
     html_path: &Path,
 ) -> Result<(Value, String)> {
-    let session = Session::from_path(session_path)?;
-    let guards = if opts.method == comzmp_core::identify::Method::Paper {
-        Guards {
-            start_s: 0.0,
-            jump_s: 0.0,
-            end_s: 0.0,
-        }
-    } else {
-        Guards::default()
-    };
-    let groups = session_trials(&session, &guards)?;
-    let results = identify_conditions(groups, opts, n_boot, seed, true)?;
-    let value = results_json(session_path, &results, n_boot, seed, &guards);
+    let session_path = session.path.as_path();
+    let (opts, guards, n_boot, seed) = (&st.opts, &st.guards, st.bootstrap, st.seed);
+    let groups = session_trials(session, processed, guards);
+    let results = identify_conditions(groups, st, true)?;
+    let value = results_json(session_path, &results, st);
     let table = results_table(&value);
     let dir = html_path
         .parent()
@@ -603,12 +587,11 @@ pub fn demo(a: &DemoArgs) -> Result<()> {
         &std::fs::read_to_string(session_dir.join("truth.json")).context("truth.json")?,
     )?;
     let html = a.out.join("report.html");
-    let opts = Options::default();
+    let session = Session::from_path(&manifest)?;
     let (value, _) = write_report(
-        &manifest,
-        &opts,
-        a.bootstrap,
-        a.seed,
+        &session,
+        &processed_trials(&session)?,
+        &Settings::defaults(a.bootstrap, a.seed),
         Some(&truth),
         &command_line(),
         &html,
@@ -657,18 +640,8 @@ pub struct RunArgs {
     /// table.txt, switches.csv and figures/.
     #[arg(long)]
     pub out: PathBuf,
-    /// Identification method.
-    #[arg(long, value_enum, default_value_t = MethodArg::Structured)]
-    pub method: MethodArg,
-    /// Where omega comes from.
-    #[arg(long, value_enum, default_value_t = OmegaArg::Fit)]
-    pub omega: OmegaArg,
-    /// Bootstrap replicates for the 95 % intervals.
-    #[arg(long, default_value_t = 200)]
-    pub bootstrap: usize,
-    /// Random seed of the bootstrap.
-    #[arg(long, default_value_t = 1)]
-    pub seed: u64,
+    #[command(flatten)]
+    pub fit: FitArgs,
 }
 
 pub const RUN_EXAMPLES: &str = "\
@@ -678,41 +651,25 @@ Examples:
   comzmp run lab/session.toml --out lab/robust/ --method robust --bootstrap 1000";
 
 pub fn run(a: &RunArgs) -> Result<()> {
-    crate::process_cmd::run(&crate::process_cmd::ProcessArgs {
-        session: a.session.clone(),
-        out: a.out.join("processed"),
-    })?;
-    let opts = Options {
-        method: a.method.method(),
-        omega: a.omega.mode(),
-        ..Options::default()
-    };
+    let st = a.fit.settings()?;
+    let session = Session::from_path(&a.session)?;
+    // Processed once: the CSVs and the identification share it.
+    let processed = processed_trials(&session)?;
+    write_processed(&session, &processed, &a.out.join("processed"))?;
     let html = a.out.join("report.html");
-    let (_, table) = write_report(
-        &a.session,
-        &opts,
-        a.bootstrap,
-        a.seed,
-        None,
-        &command_line(),
-        &html,
-    )?;
+    let (_, table) = write_report(&session, &processed, &st, None, &command_line(), &html)?;
     print!("{table}");
     eprintln!("comzmp run: {}", html.display());
     Ok(())
 }
 
 pub fn report(a: &ReportArgs) -> Result<()> {
-    let opts = Options {
-        method: a.method.method(),
-        omega: a.omega.mode(),
-        ..Options::default()
-    };
+    let st = a.fit.settings()?;
+    let session = Session::from_path(&a.session)?;
     write_report(
-        &a.session,
-        &opts,
-        a.bootstrap,
-        a.seed,
+        &session,
+        &processed_trials(&session)?,
+        &st,
         None,
         &command_line(),
         &a.output,

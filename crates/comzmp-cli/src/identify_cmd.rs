@@ -1,7 +1,7 @@
 //! `comzmp identify`: process a session and identify the controller of each condition, with bootstrap
 //! intervals, diagnostics, and a table like the paper's Tables II and III (or `--json`).
 
-use crate::process_cmd::progress_bar;
+use crate::process_cmd::{processed_trials, progress_bar};
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
 use comzmp_core::identify::{
@@ -10,7 +10,7 @@ use comzmp_core::identify::{
 };
 use comzmp_core::model::{ClosedLoop, Controller, Gains, Mode, Support};
 use comzmp_io::atomic::write_atomic;
-use comzmp_io::process::process_session;
+use comzmp_io::process::ProcessedTrial;
 use comzmp_io::session::Session;
 use serde_json::{Value, json};
 use std::fmt::Write as _;
@@ -49,11 +49,9 @@ pub enum OmegaArg {
     Varying,
 }
 
-/// Arguments of `comzmp identify`.
+/// The identification settings shared by `identify`, `report` and `run`.
 #[derive(Debug, Args)]
-pub struct IdentifyArgs {
-    /// The session manifest (docs/session.md).
-    pub session: PathBuf,
+pub struct FitArgs {
     /// Identification method.
     #[arg(long, value_enum, default_value_t = MethodArg::Structured)]
     pub method: MethodArg,
@@ -67,12 +65,6 @@ pub struct IdentifyArgs {
     /// Random seed of the bootstrap.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Print one JSON object instead of the tables.
-    #[arg(long)]
-    pub json: bool,
-    /// Also write results.json, table.txt and switches.csv into this folder.
-    #[arg(long)]
-    pub out: Option<PathBuf>,
     /// Samples this long after each valid start are not used (s): the zero-phase filter still mixes
     /// in the preparatory phase there (its ringing after the ZMP's jump at a reference change biases
     /// k1 by 0.6 % at 0.5 s). Default 0.5, and 0 with --method paper (the paper's pipeline uses the
@@ -94,6 +86,80 @@ pub struct IdentifyArgs {
     /// saturation.
     #[arg(long, default_value_t = 0.1)]
     pub switch_guard_s: f64,
+}
+
+/// Validated identification settings.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Settings {
+    pub opts: Options,
+    pub guards: Guards,
+    pub bootstrap: usize,
+    pub seed: u64,
+}
+
+impl Settings {
+    /// The defaults (the structured method) with `bootstrap` replicates and `seed`.
+    pub fn defaults(bootstrap: usize, seed: u64) -> Self {
+        Self {
+            opts: Options::default(),
+            guards: Guards::for_method(Method::Structured),
+            bootstrap,
+            seed,
+        }
+    }
+}
+
+impl FitArgs {
+    /// The settings, every interval checked.
+    pub fn settings(&self) -> Result<Settings> {
+        let method = self.method.method();
+        let d = Guards::for_method(method);
+        let guards = Guards {
+            start_s: self.start_guard_s.unwrap_or(d.start_s),
+            jump_s: self.jump_guard_s.unwrap_or(d.jump_s),
+            end_s: self.end_guard_s.unwrap_or(d.end_s),
+        };
+        for (name, v) in [
+            ("--start-guard-s", guards.start_s),
+            ("--jump-guard-s", guards.jump_s),
+            ("--end-guard-s", guards.end_s),
+            ("--switch-guard-s", self.switch_guard_s),
+            ("--max-delay-s", self.max_delay_s),
+        ] {
+            if !(v.is_finite() && (0.0..=2.0).contains(&v)) {
+                bail!("{name} {v}: give seconds between 0 and 2");
+            }
+        }
+        Ok(Settings {
+            opts: Options {
+                method,
+                omega: self.omega.mode(),
+                guard_s: self.switch_guard_s,
+                delays_s: (0..=(self.max_delay_s / 0.01).round() as usize)
+                    .map(|k| k as f64 * 0.01)
+                    .collect(),
+                ..Options::default()
+            },
+            guards,
+            bootstrap: self.bootstrap,
+            seed: self.seed,
+        })
+    }
+}
+
+/// Arguments of `comzmp identify`.
+#[derive(Debug, Args)]
+pub struct IdentifyArgs {
+    /// The session manifest (docs/session.md).
+    pub session: PathBuf,
+    #[command(flatten)]
+    pub fit: FitArgs,
+    /// Print one JSON object instead of the tables.
+    #[arg(long)]
+    pub json: bool,
+    /// Also write results.json, table.txt and switches.csv into this folder.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
     /// Skip the leave-one-trial-out prediction error (one refit per trial).
     #[arg(long)]
     pub no_loto: bool,
@@ -140,25 +206,35 @@ pub struct Guards {
     pub end_s: f64,
 }
 
-impl Default for Guards {
-    fn default() -> Self {
-        Self {
-            start_s: 0.5,
-            jump_s: 0.3,
-            end_s: 0.5,
+impl Guards {
+    /// The defaults of a method: none for the paper's (its pipeline uses the whole locus from the
+    /// valid start), else 0.5 s, 0.3 s more after a ZMP jump, and 0.5 s before the end.
+    pub fn for_method(method: Method) -> Self {
+        if method == Method::Paper {
+            Self {
+                start_s: 0.0,
+                jump_s: 0.0,
+                end_s: 0.0,
+            }
+        } else {
+            Self {
+                start_s: 0.5,
+                jump_s: 0.3,
+                end_s: 0.5,
+            }
         }
     }
 }
 
 /// The processed trials of a session grouped by condition (manifest order), with the guards of
 /// [`comzmp_io::process::ProcessedTrial::to_id_trial`].
-pub fn session_trials(session: &Session, guards: &Guards) -> Result<Vec<(String, Vec<IdTrial>)>> {
-    let bar = progress_bar(session.trials.len(), "processing");
-    let results = process_session(session, &|| bar.inc(1));
-    bar.finish_and_clear();
+pub fn session_trials(
+    session: &Session,
+    processed: &[ProcessedTrial],
+    guards: &Guards,
+) -> Vec<(String, Vec<IdTrial>)> {
     let mut groups: Vec<(String, Vec<IdTrial>)> = Vec::new();
-    for (trial, r) in session.trials.iter().zip(results) {
-        let p = r.with_context(|| format!("{} (line {})", session.path.display(), trial.line))?;
+    for (trial, p) in session.trials.iter().zip(processed) {
         let t = p.to_id_trial(
             &trial.file_text,
             trial.motion,
@@ -172,17 +248,16 @@ pub fn session_trials(session: &Session, guards: &Guards) -> Result<Vec<(String,
             None => groups.push((trial.condition.clone(), vec![t])),
         }
     }
-    Ok(groups)
+    groups
 }
 
 /// Identify every condition of a session.
 pub fn identify_conditions(
     groups: Vec<(String, Vec<IdTrial>)>,
-    opts: &Options,
-    n_boot: usize,
-    seed: u64,
+    st: &Settings,
     loto: bool,
 ) -> Result<Vec<ConditionResult>> {
+    let (opts, n_boot, seed) = (&st.opts, st.bootstrap, st.seed);
     let mut out = Vec::new();
     for (k, (label, trials)) in groups.into_iter().enumerate() {
         let short: Vec<&IdTrial> = trials
@@ -375,13 +450,8 @@ pub fn condition_json(r: &ConditionResult) -> Value {
 }
 
 /// The whole result object.
-pub fn results_json(
-    session: &Path,
-    results: &[ConditionResult],
-    n_boot: usize,
-    seed: u64,
-    guards: &Guards,
-) -> Value {
+pub fn results_json(session: &Path, results: &[ConditionResult], st: &Settings) -> Value {
+    let guards = &st.guards;
     let mut conditions = serde_json::Map::new();
     for r in results {
         conditions.insert(r.label.clone(), condition_json(r));
@@ -389,8 +459,8 @@ pub fn results_json(
     json!({
         "comzmp_version": env!("CARGO_PKG_VERSION"),
         "session": session.display().to_string(),
-        "bootstrap": n_boot,
-        "seed": seed,
+        "bootstrap": st.bootstrap,
+        "seed": st.seed,
         "guards_s": {"start": guards.start_s, "jump": guards.jump_s, "end": guards.end_s},
         "conditions": conditions,
     })
@@ -552,45 +622,11 @@ pub fn switches_csv(results: &[ConditionResult]) -> String {
 }
 
 pub fn run(a: &IdentifyArgs) -> Result<()> {
-    let paper = a.method == MethodArg::Paper;
-    let d = if paper {
-        Guards {
-            start_s: 0.0,
-            jump_s: 0.0,
-            end_s: 0.0,
-        }
-    } else {
-        Guards::default()
-    };
-    let guards = Guards {
-        start_s: a.start_guard_s.unwrap_or(d.start_s),
-        jump_s: a.jump_guard_s.unwrap_or(d.jump_s),
-        end_s: a.end_guard_s.unwrap_or(d.end_s),
-    };
-    for (name, v) in [
-        ("--start-guard-s", guards.start_s),
-        ("--jump-guard-s", guards.jump_s),
-        ("--end-guard-s", guards.end_s),
-        ("--switch-guard-s", a.switch_guard_s),
-        ("--max-delay-s", a.max_delay_s),
-    ] {
-        if !(v.is_finite() && (0.0..=2.0).contains(&v)) {
-            bail!("{name} {v}: give seconds between 0 and 2");
-        }
-    }
+    let st = a.fit.settings()?;
     let session = Session::from_path(&a.session)?;
-    let groups = session_trials(&session, &guards)?;
-    let opts = Options {
-        method: a.method.method(),
-        omega: a.omega.mode(),
-        guard_s: a.switch_guard_s,
-        delays_s: (0..=(a.max_delay_s / 0.01).round() as usize)
-            .map(|k| k as f64 * 0.01)
-            .collect(),
-        ..Options::default()
-    };
-    let results = identify_conditions(groups, &opts, a.bootstrap, a.seed, !a.no_loto)?;
-    let value = results_json(&a.session, &results, a.bootstrap, a.seed, &guards);
+    let groups = session_trials(&session, &processed_trials(&session)?, &st.guards);
+    let results = identify_conditions(groups, &st, !a.no_loto)?;
+    let value = results_json(&a.session, &results, &st);
     let table = results_table(&value);
     if let Some(dir) = &a.out {
         std::fs::create_dir_all(dir)

@@ -3,10 +3,10 @@
 use anyhow::{Context, Result};
 use clap::Args;
 use comzmp_io::atomic::write_atomic;
-use comzmp_io::process::{core_motion, process_session, trial_csv};
+use comzmp_io::process::{ProcessedTrial, core_motion, process_session, trial_csv};
 use comzmp_io::session::Session;
 use std::fmt::Write as _;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 pub const EXAMPLES: &str = "\
 Examples:
@@ -34,34 +34,43 @@ pub fn progress_bar(len: usize, what: &str) -> indicatif::ProgressBar {
     bar
 }
 
-pub fn run(a: &ProcessArgs) -> Result<()> {
-    let session = Session::from_path(&a.session)?;
-    std::fs::create_dir_all(&a.out)
-        .with_context(|| format!("{}: cannot create the output folder", a.out.display()))?;
+/// Process every trial of a session on all cores, with a progress bar; the first failing trial is
+/// the error, naming the manifest line.
+pub fn processed_trials(session: &Session) -> Result<Vec<ProcessedTrial>> {
+    let bar = progress_bar(session.trials.len(), "processing");
+    let results = process_session(session, &|| bar.inc(1));
+    bar.finish_and_clear();
+    session
+        .trials
+        .iter()
+        .zip(results)
+        .map(|(trial, r)| {
+            r.with_context(|| format!("{} (line {})", session.path.display(), trial.line))
+        })
+        .collect()
+}
+
+/// Write one CSV per processed trial and summary.csv into `out`.
+pub fn write_processed(session: &Session, trials: &[ProcessedTrial], out: &Path) -> Result<()> {
+    std::fs::create_dir_all(out)
+        .with_context(|| format!("{}: cannot create the output folder", out.display()))?;
     let mut summary = String::from(
         "file,motion,condition,valid_start_s,valid_end_s,duration_s,samples,output,warnings\n",
     );
-    let inputs: Vec<&std::path::Path> = session.trials.iter().map(|t| t.file.as_path()).collect();
-    let bar = progress_bar(session.trials.len(), "processing");
-    let results = process_session(&session, &|| bar.inc(1));
-    bar.finish_and_clear();
-    let mut trials = Vec::with_capacity(results.len());
-    for (trial, r) in session.trials.iter().zip(results) {
-        trials.push(r.with_context(|| format!("{} (line {})", a.session.display(), trial.line))?);
-    }
+    let inputs: Vec<&Path> = session.trials.iter().map(|t| t.file.as_path()).collect();
     // Formatting the CSVs is most of the remaining work: on all cores too.
     let texts: Vec<String> = {
         use rayon::prelude::*;
         trials.par_iter().map(trial_csv).collect()
     };
-    for ((trial, t), text) in session.trials.iter().zip(&trials).zip(texts) {
+    for ((trial, t), text) in session.trials.iter().zip(trials).zip(texts) {
         let stem = trial
             .file
             .file_stem()
             .map(|s| s.to_string_lossy().to_string())
             .unwrap_or_else(|| "trial".into());
         let name = format!("{stem}.csv");
-        write_atomic(&a.out.join(&name), text.as_bytes(), &inputs)?;
+        write_atomic(&out.join(&name), text.as_bytes(), &inputs)?;
         let samples = t.valid_end.saturating_sub(t.valid_start);
         writeln!(
             summary,
@@ -77,7 +86,14 @@ pub fn run(a: &ProcessArgs) -> Result<()> {
             t.warnings.join("; ").replace(',', ";")
         )?;
     }
-    write_atomic(&a.out.join("summary.csv"), summary.as_bytes(), &inputs)?;
+    write_atomic(&out.join("summary.csv"), summary.as_bytes(), &inputs)?;
+    Ok(())
+}
+
+pub fn run(a: &ProcessArgs) -> Result<()> {
+    let session = Session::from_path(&a.session)?;
+    let trials = processed_trials(&session)?;
+    write_processed(&session, &trials, &a.out)?;
     eprintln!(
         "comzmp process: {} trials processed into {}",
         session.trials.len(),
