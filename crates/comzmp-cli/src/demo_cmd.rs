@@ -199,190 +199,7 @@ fn write_report(
                 ],
             ],
         };
-        let mut figs = Vec::new();
-        if let Some(region) = region_of(&r.fit) {
-            let bx = *region.domain();
-            let mut po = PortraitOptions::new(bx);
-            po.title = Some(format!(
-                "{}: identified controller and measured loci",
-                r.label
-            ));
-            po.strip_share = Some(region.area_share(&bx, 400).strip_share);
-            let loci = loci_of(r);
-            let svg = portrait_svg(&region, &loci, &po)?;
-            let png = portrait_png(&region, &loci, &po)?;
-            let stem = format!("portrait_{}", sanitize(&r.label));
-            write_atomic(
-                &figures.join(format!("{stem}.svg")),
-                svg.as_bytes(),
-                &inputs,
-            )?;
-            write_atomic(&figures.join(format!("{stem}.png")), &png, &inputs)?;
-            figs.push((
-                format!(
-                    "Phase portrait of the identified controller ({}): stable region (blue), switching lines (red), measured loci coloured by motion type (paper Figs. 6 and 10). Also figures/{stem}.svg and .png.",
-                    r.label
-                ),
-                svg,
-            ));
-        }
-        // Every trial's time series as PNG in figures/trials/; one trial of each motion type also
-        // inline (and as SVG).
-        let trial_dir = figures.join("trials");
-        std::fs::create_dir_all(&trial_dir)
-            .with_context(|| format!("{}: cannot create the folder", trial_dir.display()))?;
-        let pngs: Vec<Result<(String, Vec<u8>)>> = {
-            use rayon::prelude::*;
-            (0..r.trials.len())
-                .into_par_iter()
-                .filter_map(|j| series_of(r, j).map(|s| (j, s)))
-                .map(|(j, s)| {
-                    let stem = Path::new(&r.trials[j].name)
-                        .file_stem()
-                        .map_or_else(|| format!("trial_{j}"), |x| x.to_string_lossy().to_string());
-                    Ok((
-                        format!("{}_{}.png", sanitize(&r.label), sanitize(&stem)),
-                        series_png(&s, 900, 460)?,
-                    ))
-                })
-                .collect()
-        };
-        for p in pngs {
-            let (name, bytes) = p?;
-            write_atomic(&trial_dir.join(name), &bytes, &inputs)?;
-        }
-        let mut seen = Vec::new();
-        for (j, t) in r.trials.iter().enumerate() {
-            if seen.contains(&t.motion) {
-                continue;
-            }
-            let Some(series) = series_of(r, j) else {
-                continue;
-            };
-            seen.push(t.motion);
-            let svg = series_svg(&series, 900, 460)?;
-            let stem = format!("series_{}_{}", sanitize(&r.label), t.motion.label());
-            write_atomic(
-                &figures.join(format!("{stem}.svg")),
-                svg.as_bytes(),
-                &inputs,
-            )?;
-            write_atomic(
-                &figures.join(format!("{stem}.png")),
-                &series_png(&series, 900, 460)?,
-                &inputs,
-            )?;
-            figs.push((
-                format!(
-                    "Trial {} ({}): COM x (black) and ZMP (orange) with the identified limits (red) and the reference (grey); velocity below; modes S1/S2/S3 as red/green/blue bands; grey lines bound the fitted samples. Also figures/{stem}.svg and .png; every trial is in figures/trials/.",
-                    t.name,
-                    t.motion.label()
-                ),
-                svg,
-            ));
-        }
-        // Residual map: RMS ZMP residual over the phase plane (fitted samples, relative to each
-        // trial's reference).
-        {
-            let (nx, nv) = (24usize, 24usize);
-            let (xr, vr) = match region_of(&r.fit) {
-                Some(reg) => {
-                    let b = *reg.domain();
-                    ((b.x.0 - r.fit.reference_m, b.x.1 - r.fit.reference_m), b.xd)
-                }
-                None => ((-0.5, 0.5), (-1.5, 1.5)),
-            };
-            let mut sum = vec![vec![(0.0, 0usize); nv]; nx];
-            for (j, t) in r.trials.iter().enumerate() {
-                let refj = r.fit.trial_reference_m(j);
-                for (i, smp) in t.samples.iter().enumerate() {
-                    if smp.fit_weight <= 0.0 {
-                        continue;
-                    }
-                    let Some(zp) = r.fit.predicted_zmp(&r.trials, j, i) else {
-                        continue;
-                    };
-                    let fx = (smp.x_m - refj - xr.0) / (xr.1 - xr.0);
-                    let fv = (smp.xd_m_s - vr.0) / (vr.1 - vr.0);
-                    if (0.0..1.0).contains(&fx) && (0.0..1.0).contains(&fv) {
-                        let c = &mut sum[(fx * nx as f64) as usize][(fv * nv as f64) as usize];
-                        c.0 += (smp.zmp_m - zp).powi(2);
-                        c.1 += 1;
-                    }
-                }
-            }
-            let cells: Vec<Vec<Option<f64>>> = sum
-                .iter()
-                .map(|col| {
-                    col.iter()
-                        .map(|(s2, n)| (*n > 0).then(|| (s2 / *n as f64).sqrt() * 1e3))
-                        .collect()
-                })
-                .collect();
-            let svg = heatmap_svg(
-                &format!("{}: RMS ZMP residual over the phase plane", r.label),
-                xr,
-                vr,
-                &cells,
-                "mm",
-                900,
-                640,
-            )?;
-            let stem = format!("residual_map_{}", sanitize(&r.label));
-            write_atomic(
-                &figures.join(format!("{stem}.svg")),
-                svg.as_bytes(),
-                &inputs,
-            )?;
-            figs.push((
-                format!(
-                    "RMS of the measured minus the predicted ZMP in cells of the phase plane ({}), fitted samples: where the model holds less well. Also figures/{stem}.svg.",
-                    r.label
-                ),
-                svg,
-            ));
-        }
-        if !r.replicates.is_empty() {
-            let f = &r.fit;
-            let b = &r.replicates;
-            let panel =
-                |name: &str, g: &dyn Fn(&comzmp_core::identify::Fit) -> f64, key: &str| Histogram {
-                    name: name.to_string(),
-                    values: b.iter().map(g).collect(),
-                    estimate: g(f),
-                    truth: t.and_then(|t| t[key].as_f64()),
-                };
-            let panels = vec![
-                panel("omega (1/s)", &|g| g.omega, "omega"),
-                panel("x_Zmin (m)", &|g| g.zmp_min_rel_m(), "zmp_min_m"),
-                panel("x_Zmax (m)", &|g| g.zmp_max_rel_m(), "zmp_max_m"),
-                panel("k1", &|g| g.k1, "k1"),
-                panel("k2 (s)", &|g| g.k2, "k2"),
-                panel("reference (m)", &|g| g.reference_m, "reference_m"),
-            ];
-            let svg = histograms_svg(
-                &format!(
-                    "{}: {} bootstrap replicates (black: estimate, red: truth)",
-                    r.label,
-                    b.len()
-                ),
-                &panels,
-                900,
-            )?;
-            let stem = format!("bootstrap_{}", sanitize(&r.label));
-            write_atomic(
-                &figures.join(format!("{stem}.svg")),
-                svg.as_bytes(),
-                &inputs,
-            )?;
-            figs.push((
-                format!(
-                    "Bootstrap distributions of the parameters ({}). Also figures/{stem}.svg.",
-                    r.label
-                ),
-                svg,
-            ));
-        }
+        let mut figs = condition_figures(r, t, &figures, &inputs)?;
         sections.push(Section {
             title: format!("Condition {}", r.label),
             paragraphs: vec![format!(
@@ -520,6 +337,186 @@ fn write_report(
         &all,
     )?;
     Ok((value, table))
+}
+
+/// The figures of one condition, written to `figures` as files and returned (caption, SVG) for
+/// inlining: the identified portrait with the loci, every trial's time series (one per motion
+/// type inlined), the residual map and the bootstrap distributions.
+fn condition_figures(
+    r: &ConditionResult,
+    t: Option<&Value>,
+    figures: &Path,
+    inputs: &[&Path],
+) -> Result<Vec<(String, String)>> {
+    let mut figs = Vec::new();
+    if let Some(region) = region_of(&r.fit) {
+        let bx = *region.domain();
+        let mut po = PortraitOptions::new(bx);
+        po.title = Some(format!(
+            "{}: identified controller and measured loci",
+            r.label
+        ));
+        po.strip_share = Some(region.area_share(&bx, 400).strip_share);
+        let loci = loci_of(r);
+        let svg = portrait_svg(&region, &loci, &po)?;
+        let png = portrait_png(&region, &loci, &po)?;
+        let stem = format!("portrait_{}", sanitize(&r.label));
+        write_atomic(&figures.join(format!("{stem}.svg")), svg.as_bytes(), inputs)?;
+        write_atomic(&figures.join(format!("{stem}.png")), &png, inputs)?;
+        figs.push((
+            format!(
+                "Phase portrait of the identified controller ({}): stable region (blue), switching lines (red), measured loci coloured by motion type (paper Figs. 6 and 10). Also figures/{stem}.svg and .png.",
+                r.label
+            ),
+            svg,
+        ));
+    }
+    // Every trial's time series as PNG in figures/trials/; one trial of each motion type also
+    // inline (and as SVG).
+    let trial_dir = figures.join("trials");
+    std::fs::create_dir_all(&trial_dir)
+        .with_context(|| format!("{}: cannot create the folder", trial_dir.display()))?;
+    let pngs: Vec<Result<(String, Vec<u8>)>> = {
+        use rayon::prelude::*;
+        (0..r.trials.len())
+            .into_par_iter()
+            .filter_map(|j| series_of(r, j).map(|s| (j, s)))
+            .map(|(j, s)| {
+                let stem = Path::new(&r.trials[j].name)
+                    .file_stem()
+                    .map_or_else(|| format!("trial_{j}"), |x| x.to_string_lossy().to_string());
+                Ok((
+                    format!("{}_{}.png", sanitize(&r.label), sanitize(&stem)),
+                    series_png(&s, 900, 460)?,
+                ))
+            })
+            .collect()
+    };
+    for p in pngs {
+        let (name, bytes) = p?;
+        write_atomic(&trial_dir.join(name), &bytes, inputs)?;
+    }
+    let mut seen = Vec::new();
+    for (j, t) in r.trials.iter().enumerate() {
+        if seen.contains(&t.motion) {
+            continue;
+        }
+        let Some(series) = series_of(r, j) else {
+            continue;
+        };
+        seen.push(t.motion);
+        let svg = series_svg(&series, 900, 460)?;
+        let stem = format!("series_{}_{}", sanitize(&r.label), t.motion.label());
+        write_atomic(&figures.join(format!("{stem}.svg")), svg.as_bytes(), inputs)?;
+        write_atomic(
+            &figures.join(format!("{stem}.png")),
+            &series_png(&series, 900, 460)?,
+            inputs,
+        )?;
+        figs.push((
+            format!(
+                "Trial {} ({}): COM x (black) and ZMP (orange) with the identified limits (red) and the reference (grey); velocity below; modes S1/S2/S3 as red/green/blue bands; grey lines bound the fitted samples. Also figures/{stem}.svg and .png; every trial is in figures/trials/.",
+                t.name,
+                t.motion.label()
+            ),
+            svg,
+        ));
+    }
+    // Residual map: RMS ZMP residual over the phase plane (fitted samples, relative to each
+    // trial's reference).
+    {
+        let (nx, nv) = (24usize, 24usize);
+        let (xr, vr) = match region_of(&r.fit) {
+            Some(reg) => {
+                let b = *reg.domain();
+                ((b.x.0 - r.fit.reference_m, b.x.1 - r.fit.reference_m), b.xd)
+            }
+            None => ((-0.5, 0.5), (-1.5, 1.5)),
+        };
+        let mut sum = vec![vec![(0.0, 0usize); nv]; nx];
+        for (j, t) in r.trials.iter().enumerate() {
+            let refj = r.fit.trial_reference_m(j);
+            for (i, smp) in t.samples.iter().enumerate() {
+                if smp.fit_weight <= 0.0 {
+                    continue;
+                }
+                let Some(zp) = r.fit.predicted_zmp(&r.trials, j, i) else {
+                    continue;
+                };
+                let fx = (smp.x_m - refj - xr.0) / (xr.1 - xr.0);
+                let fv = (smp.xd_m_s - vr.0) / (vr.1 - vr.0);
+                if (0.0..1.0).contains(&fx) && (0.0..1.0).contains(&fv) {
+                    let c = &mut sum[(fx * nx as f64) as usize][(fv * nv as f64) as usize];
+                    c.0 += (smp.zmp_m - zp).powi(2);
+                    c.1 += 1;
+                }
+            }
+        }
+        let cells: Vec<Vec<Option<f64>>> = sum
+            .iter()
+            .map(|col| {
+                col.iter()
+                    .map(|(s2, n)| (*n > 0).then(|| (s2 / *n as f64).sqrt() * 1e3))
+                    .collect()
+            })
+            .collect();
+        let svg = heatmap_svg(
+            &format!("{}: RMS ZMP residual over the phase plane", r.label),
+            xr,
+            vr,
+            &cells,
+            "mm",
+            900,
+            640,
+        )?;
+        let stem = format!("residual_map_{}", sanitize(&r.label));
+        write_atomic(&figures.join(format!("{stem}.svg")), svg.as_bytes(), inputs)?;
+        figs.push((
+            format!(
+                "RMS of the measured minus the predicted ZMP in cells of the phase plane ({}), fitted samples: where the model holds less well. Also figures/{stem}.svg.",
+                r.label
+            ),
+            svg,
+        ));
+    }
+    if !r.replicates.is_empty() {
+        let f = &r.fit;
+        let b = &r.replicates;
+        let panel =
+            |name: &str, g: &dyn Fn(&comzmp_core::identify::Fit) -> f64, key: &str| Histogram {
+                name: name.to_string(),
+                values: b.iter().map(g).collect(),
+                estimate: g(f),
+                truth: t.and_then(|t| t[key].as_f64()),
+            };
+        let panels = vec![
+            panel("omega (1/s)", &|g| g.omega, "omega"),
+            panel("x_Zmin (m)", &|g| g.zmp_min_rel_m(), "zmp_min_m"),
+            panel("x_Zmax (m)", &|g| g.zmp_max_rel_m(), "zmp_max_m"),
+            panel("k1", &|g| g.k1, "k1"),
+            panel("k2 (s)", &|g| g.k2, "k2"),
+            panel("reference (m)", &|g| g.reference_m, "reference_m"),
+        ];
+        let svg = histograms_svg(
+            &format!(
+                "{}: {} bootstrap replicates (black: estimate, red: truth)",
+                r.label,
+                b.len()
+            ),
+            &panels,
+            900,
+        )?;
+        let stem = format!("bootstrap_{}", sanitize(&r.label));
+        write_atomic(&figures.join(format!("{stem}.svg")), svg.as_bytes(), inputs)?;
+        figs.push((
+            format!(
+                "Bootstrap distributions of the parameters ({}). Also figures/{stem}.svg.",
+                r.label
+            ),
+            svg,
+        ));
+    }
+    Ok(figs)
 }
 
 /// The time series of trial `j` of a condition (`None` under two samples).
