@@ -3,7 +3,6 @@
 
 mod convert_cmd;
 mod cop_cmd;
-mod demo_cmd;
 mod identify_cmd;
 mod inspect_cmd;
 mod params;
@@ -11,6 +10,7 @@ mod portrait_cmd;
 mod process_cmd;
 mod recordings;
 mod region_cmd;
+mod report_cmd;
 mod simulate_cmd;
 
 use clap::{Parser, Subcommand};
@@ -30,8 +30,8 @@ enum Command {
     /// The main job on embedded defaults: simulate the paper's second experiment (128 trials, both
     /// COM-height conditions), process, identify and write an HTML report; prints truth beside the
     /// identified values.
-    #[command(after_help = demo_cmd::DEMO_EXAMPLES)]
-    Demo(demo_cmd::DemoArgs),
+    #[command(after_help = report_cmd::DEMO_EXAMPLES)]
+    Demo(report_cmd::DemoArgs),
     /// The exact stable region of a controller: kind, share of the capture strip, boundary; or
     /// classify states from a CSV file.
     #[command(after_help = region_cmd::EXAMPLES)]
@@ -60,11 +60,11 @@ enum Command {
     #[command(after_help = identify_cmd::EXAMPLES)]
     Identify(identify_cmd::IdentifyArgs),
     /// Process and identify a session and write a self-contained HTML report with figures.
-    #[command(after_help = demo_cmd::REPORT_EXAMPLES)]
-    Report(demo_cmd::ReportArgs),
+    #[command(after_help = report_cmd::REPORT_EXAMPLES)]
+    Report(report_cmd::ReportArgs),
     /// Process, identify and report a session in one go (CSV, JSON, HTML and figures in one folder).
-    #[command(after_help = demo_cmd::RUN_EXAMPLES)]
-    Run(demo_cmd::RunArgs),
+    #[command(after_help = report_cmd::RUN_EXAMPLES)]
+    Run(report_cmd::RunArgs),
 }
 
 fn is_broken_pipe(e: &anyhow::Error) -> bool {
@@ -85,9 +85,9 @@ fn main() -> ExitCode {
         Command::Simulate(a) => simulate_cmd::run(&a),
         Command::Process(a) => process_cmd::run(&a),
         Command::Identify(a) => identify_cmd::run(&a),
-        Command::Demo(a) => demo_cmd::demo(&a),
-        Command::Report(a) => demo_cmd::report(&a),
-        Command::Run(a) => demo_cmd::run(&a),
+        Command::Demo(a) => report_cmd::demo(&a),
+        Command::Report(a) => report_cmd::report(&a),
+        Command::Run(a) => report_cmd::run(&a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
