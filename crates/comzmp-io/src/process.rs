@@ -249,8 +249,42 @@ pub const ZMP_JUMP_M: f64 = 0.02;
 /// give the COM).
 pub const COM_HEIGHT_PER_BODY_HEIGHT: f64 = 0.55;
 
-/// Process one trial of a session.
-pub fn process_trial(session: &Session, trial: &Trial) -> Result<ProcessedTrial, ProcessError> {
+/// The signals of one trial as read, before any filter: the COM at the point rate (lateral and
+/// height, gaps filled), and the feet's net COP, vertical and lateral force and the assist plate's
+/// lateral force at the analog rate (lab frame along the session's axes, SI). The offline path
+/// ([`process_trial`]) and the live replay share it.
+#[derive(Debug, Clone)]
+pub struct RawTrial {
+    /// The C3D file, for messages.
+    pub file: String,
+    /// Point (frame) rate (Hz).
+    pub rate_hz: f64,
+    /// Analog rate (Hz).
+    pub analog_rate_hz: f64,
+    /// Analog samples per frame.
+    pub samples_per_frame: usize,
+    /// The file's first frame number (1-based).
+    pub first_frame: u32,
+    /// Lateral COM per frame (m).
+    pub x_m: Vec<f64>,
+    /// COM height per frame (m).
+    pub z_m: Vec<f64>,
+    /// Lateral net COP of the feet per analog sample (m).
+    pub zmp_analog_m: Vec<f64>,
+    /// Vertical force of the feet per analog sample (N).
+    pub fz_analog_n: Vec<f64>,
+    /// Lateral force of the assist plate per analog sample (N), zeros without one.
+    pub assist_analog_n: Vec<f64>,
+    /// Lateral force of the feet per analog sample (N).
+    pub fx_feet_analog_n: Vec<f64>,
+    /// Time of the file's valid-start event (s), if any.
+    pub valid_start_event_s: Option<f64>,
+    /// Warnings so far.
+    pub warnings: Vec<String>,
+}
+
+/// Read one trial's raw signals (see [`RawTrial`]); the same checks as [`process_trial`].
+pub fn read_raw_trial(session: &Session, trial: &Trial) -> Result<RawTrial, ProcessError> {
     let file = trial.file.display().to_string();
     let data = |problem: String| ProcessError::Data {
         file: file.clone(),
@@ -440,6 +474,57 @@ pub fn process_trial(session: &Session, trial: &Trial) -> Result<ProcessedTrial,
             "{gaps} missing COM samples filled by interpolation"
         ));
     }
+    let fx_feet_analog_n: Vec<f64> = (0..n_analog)
+        .map(|i| {
+            feet.iter()
+                .map(|s| lat.sign * s.force_n[i][lat.index])
+                .sum::<f64>()
+        })
+        .collect();
+    let valid_start_event_s = c
+        .events
+        .iter()
+        .find(|e| e.label.trim().eq_ignore_ascii_case(VALID_START_EVENT))
+        .map(|e| e.time_s);
+    Ok(RawTrial {
+        file,
+        rate_hz: rate,
+        analog_rate_hz: analog_rate,
+        samples_per_frame: spf,
+        first_frame: c.first_frame,
+        x_m: x,
+        z_m: z,
+        zmp_analog_m: zmp_a,
+        fz_analog_n: fz_a,
+        assist_analog_n: assist_a,
+        fx_feet_analog_n,
+        valid_start_event_s,
+        warnings,
+    })
+}
+
+/// Process one trial of a session.
+pub fn process_trial(session: &Session, trial: &Trial) -> Result<ProcessedTrial, ProcessError> {
+    let RawTrial {
+        file,
+        rate_hz: rate,
+        analog_rate_hz: analog_rate,
+        samples_per_frame: spf,
+        first_frame,
+        x_m: x,
+        z_m: z,
+        zmp_analog_m: zmp_a,
+        fz_analog_n: fz_a,
+        assist_analog_n: assist_a,
+        fx_feet_analog_n: fx_feet_a,
+        valid_start_event_s,
+        mut warnings,
+    } = read_raw_trial(session, trial)?;
+    let n_analog = zmp_a.len();
+    let data = |problem: String| ProcessError::Data {
+        file: file.clone(),
+        problem,
+    };
     let filt = |v: &[f64], fs: f64| session_filter(session, &file, v, fs);
     let n = x.len();
     if n < 10 || n_analog < (n - 1) * spf + 1 {
@@ -458,13 +543,6 @@ pub fn process_trial(session: &Session, trial: &Trial) -> Result<ProcessedTrial,
     let zmp = at_frames(filt(&zmp_a, analog_rate)?);
     let fz = at_frames(filt(&fz_a, analog_rate)?);
     let assist = at_frames(filt(&assist_a, analog_rate)?);
-    let fx_feet_a: Vec<f64> = (0..n_analog)
-        .map(|i| {
-            feet.iter()
-                .map(|s| lat.sign * s.force_n[i][lat.index])
-                .sum::<f64>()
-        })
-        .collect();
     let fx_feet = at_frames(filt(&fx_feet_a, analog_rate)?);
     let dt = 1.0 / rate;
     let xd = derivative(&xf, dt);
@@ -500,14 +578,10 @@ pub fn process_trial(session: &Session, trial: &Trial) -> Result<ProcessedTrial,
     } else {
         None
     };
-    let from_event = c
-        .events
-        .iter()
-        .find(|e| e.label.trim().eq_ignore_ascii_case(VALID_START_EVENT))
-        .map(|e| {
-            let frame = (e.time_s * rate).round() - (f64::from(c.first_frame) - 1.0);
-            frame.clamp(0.0, (n - 1) as f64) as usize
-        });
+    let from_event = valid_start_event_s.map(|time_s| {
+        let frame = (time_s * rate).round() - (f64::from(first_frame) - 1.0);
+        frame.clamp(0.0, (n - 1) as f64) as usize
+    });
     let valid_start = from_plate.or(from_event).unwrap_or(0);
     if from_plate.is_none() && from_event.is_none() {
         warnings.push(format!(
