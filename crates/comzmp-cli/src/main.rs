@@ -5,6 +5,7 @@ mod convert_cmd;
 mod cop_cmd;
 mod identify_cmd;
 mod inspect_cmd;
+mod live_cmd;
 mod params;
 mod portrait_cmd;
 mod process_cmd;
@@ -65,6 +66,11 @@ enum Command {
     /// Process, identify and report a session in one go (CSV, JSON, HTML and figures in one folder).
     #[command(after_help = report_cmd::RUN_EXAMPLES)]
     Run(report_cmd::RunArgs),
+    /// The realtime display (paper Fig. 7): a web server with the subject view (COM, support,
+    /// reference, COM height) and the experimenter view (live phase plane, stable region, trials,
+    /// the controller estimate converging), fed by the simulator, a recording or UDP.
+    #[command(after_help = live_cmd::EXAMPLES)]
+    Live(live_cmd::LiveArgs),
 }
 
 fn is_broken_pipe(e: &anyhow::Error) -> bool {
@@ -88,6 +94,7 @@ fn main() -> ExitCode {
         Command::Demo(a) => report_cmd::demo(&a),
         Command::Report(a) => report_cmd::report(&a),
         Command::Run(a) => report_cmd::run(&a),
+        Command::Live(a) => live_cmd::run(&a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

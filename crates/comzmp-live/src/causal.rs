@@ -75,7 +75,7 @@ pub struct LivePipeline {
     zmp: StreamFilter,
     z: StreamFilter,
     mass_kg: f64,
-    last: Option<(f64, f64, f64)>,
+    last: [Option<Filtered>; 2],
     estimator: RecursiveEstimator,
 }
 
@@ -93,34 +93,55 @@ impl LivePipeline {
             zmp: StreamFilter::new(order, cutoff_hz, rate_hz)?,
             z: StreamFilter::new(order, cutoff_hz, rate_hz)?,
             mass_kg,
-            last: None,
+            last: [None, None],
             estimator: RecursiveEstimator::default(),
         })
     }
 
-    /// Take one sample.
-    pub fn push(&mut self, s: &LiveSample) -> LiveState {
+    /// Start the controller estimate afresh.
+    pub fn reset_estimate(&mut self) {
+        self.estimator = RecursiveEstimator::default();
+    }
+
+    /// Take one sample; it feeds the estimator only when `estimate` is set (the valid part of a
+    /// trial). The state shown is the newest, with the velocity by a backward difference; the
+    /// estimator gets the sample before, with central differences (no half-sample lag between the
+    /// acceleration and $x - x_Z$).
+    pub fn push(&mut self, s: &LiveSample, estimate: bool) -> LiveState {
         let x = self.x.push(s.x_m);
         let zmp = s.zmp_m.map_or(f64::NAN, |v| self.zmp.push(v));
         let z = s.z_m.map_or(f64::NAN, |v| self.z.push(v));
-        let (xd, xdd) = match self.last {
-            Some((t0, x0, v0)) if s.t_s > t0 => {
-                let dt = s.t_s - t0;
-                let v = (x - x0) / dt;
-                (v, (v - v0) / dt)
-            }
-            _ => (0.0, 0.0),
+        let now = Filtered {
+            t_s: s.t_s,
+            x_m: x,
+            zmp_m: zmp,
+            z_m: z,
+            fz_n: s.fz_n.unwrap_or(f64::NAN),
         };
-        self.last = Some((s.t_s, x, xd));
-        if zmp.is_finite() {
-            let height = if z.is_finite() { z } else { f64::NAN };
-            let phys = match (s.fz_n, height.is_finite()) {
-                (Some(f), true) => f / (self.mass_kg * height),
-                _ => GRAVITY_M_S2 / height,
+        let xd = match self.last {
+            [Some(a), _] if s.t_s > a.t_s => (x - a.x_m) / (s.t_s - a.t_s),
+            _ => 0.0,
+        };
+        if let [Some(b), Some(a)] = self.last
+            && estimate
+            && b.zmp_m.is_finite()
+            && s.t_s > b.t_s
+            && b.t_s > a.t_s
+        {
+            let v1 = (b.x_m - a.x_m) / (b.t_s - a.t_s);
+            let v2 = (x - b.x_m) / (s.t_s - b.t_s);
+            let xd_c = (x - a.x_m) / (s.t_s - a.t_s);
+            let xdd_c = 2.0 * (v2 - v1) / (s.t_s - a.t_s);
+            let phys = if b.fz_n.is_finite() && b.z_m.is_finite() {
+                b.fz_n / (self.mass_kg * b.z_m)
+            } else {
+                GRAVITY_M_S2 / b.z_m
             };
-            self.estimator
-                .update(&IdSample::new(x, xd, xdd, zmp, height, 0.0, phys));
+            self.estimator.update(&IdSample::new(
+                b.x_m, xd_c, xdd_c, b.zmp_m, b.z_m, 0.0, phys,
+            ));
         }
+        self.last = [Some(now), self.last[0]];
         LiveState {
             t_s: s.t_s,
             x_m: x,
@@ -130,6 +151,16 @@ impl LivePipeline {
             estimate: self.estimator.estimate(),
         }
     }
+}
+
+/// A filtered sample kept for the central differences.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Filtered {
+    t_s: f64,
+    x_m: f64,
+    zmp_m: f64,
+    z_m: f64,
+    fz_n: f64,
 }
 
 #[cfg(test)]
@@ -180,7 +211,7 @@ mod tests {
                 zmp_m: Some(0.0),
                 fz_n: Some(686.0),
             };
-            last = Some((t, p.push(&s)));
+            last = Some((t, p.push(&s, true)));
         }
         let (t, st) = last.unwrap();
         let w = 2.0 * std::f64::consts::PI * 0.2;
@@ -194,6 +225,6 @@ mod tests {
         );
         let v = 0.05 * w * (w * (t - tau - 0.0025)).cos();
         assert!((st.xd_m_s - v).abs() < 2e-3, "{} vs {v}", st.xd_m_s);
-        assert_eq!(st.estimate.samples, 2000);
+        assert_eq!(st.estimate.samples, 1998);
     }
 }

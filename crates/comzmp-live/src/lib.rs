@@ -14,4 +14,8 @@
 //! reference).
 
 pub mod causal;
+pub mod hub;
 pub mod line;
+pub mod server;
+pub mod sim;
+pub mod source;

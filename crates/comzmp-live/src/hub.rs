@@ -1,0 +1,852 @@
+//! The hub: the one place the live state lives. Sources push samples into it, the display ticker
+//! turns it into frames, and WebSocket clients send it commands. Every buffer in it is bounded
+//! (the phase-plane trail, the estimate history, the points since the last frame), so memory stays
+//! flat however long it runs.
+//!
+//! Trials: a trial runs from "start" to "stop"; its samples feed the controller estimate from its
+//! valid start on (the experimenter marks it, or the source does: a push's release or a reference
+//! change in `sim`, the file's valid start in `replay`).
+
+use crate::causal::{LivePipeline, LiveState};
+use crate::line::{LineStats, LiveSample};
+use comzmp_core::geometry::PhaseBox;
+use comzmp_core::identify::RecursiveEstimate;
+use comzmp_core::model::{ClosedLoop, Controller, Gains, Support};
+use comzmp_core::region::{StableRegion, default_box};
+use serde::{Deserialize, Serialize};
+use serde_json::{Value, json};
+use std::collections::VecDeque;
+use std::time::{Instant, SystemTime, UNIX_EPOCH};
+
+/// Samples used to measure the stream's rate before the filters are designed.
+const RATE_PROBE_SAMPLES: usize = 10;
+/// Trail points are kept at most this often (s).
+const TRAIL_SPACING_S: f64 = 0.01;
+/// Estimate history: one point per this many seconds, this many points.
+const HISTORY_SPACING_S: f64 = 0.25;
+const HISTORY_POINTS: usize = 480;
+/// Points kept for the next frame at most.
+const FRAME_POINTS_MAX: usize = 64;
+
+/// A controller given on the command line (`--params`), lab frame.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Params {
+    /// $\omega$ (1/s).
+    pub omega: f64,
+    /// Lower support limit (m).
+    pub zmp_min_m: f64,
+    /// Upper support limit (m).
+    pub zmp_max_m: f64,
+    /// Position gain.
+    pub k1: f64,
+    /// Velocity gain (s).
+    pub k2: f64,
+    /// Identified reference (m).
+    pub reference_m: f64,
+}
+
+impl Params {
+    /// The controller of one condition of a `results.json` (from `comzmp identify --out` or
+    /// `comzmp run`), or of a flat object with the keys `omega`, `zmp_min_m`, `zmp_max_m`, `k1`,
+    /// `k2`, `reference_m` (numbers, or objects with a `value`). `condition` picks one of several.
+    pub fn from_json(v: &Value, condition: Option<&str>) -> Result<Self, String> {
+        let c = match v.get("conditions").and_then(Value::as_object) {
+            Some(conds) => {
+                let names: Vec<&str> = conds.keys().map(String::as_str).collect();
+                match condition {
+                    Some(n) => conds.get(n).ok_or_else(|| {
+                        format!("no condition {n:?}; the file has {}", names.join(", "))
+                    })?,
+                    None if conds.len() == 1 => conds.values().next().unwrap_or(&Value::Null),
+                    None => {
+                        return Err(format!(
+                            "{} conditions ({}): choose one with --condition",
+                            names.len(),
+                            names.join(", ")
+                        ));
+                    }
+                }
+            }
+            None => v,
+        };
+        let get = |k: &str| -> Result<f64, String> {
+            let x = &c[k];
+            x.as_f64()
+                .or_else(|| x["value"].as_f64())
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| {
+                    format!("no number {k:?} (a results.json of comzmp identify has it)")
+                })
+        };
+        let p = Self {
+            omega: get("omega")?,
+            zmp_min_m: get("zmp_min_m")?,
+            zmp_max_m: get("zmp_max_m")?,
+            k1: get("k1")?,
+            k2: get("k2")?,
+            reference_m: get("reference_m")?,
+        };
+        p.closed_loop(p.reference_m).ok_or_else(|| {
+            "the controller is not valid (omega > 0 and zmp_min_m < zmp_max_m are needed)"
+                .to_string()
+        })?;
+        Ok(p)
+    }
+
+    /// The closed loop with this controller about `reference_m`.
+    pub fn closed_loop(&self, reference_m: f64) -> Option<ClosedLoop> {
+        closed_loop(
+            self.omega,
+            self.zmp_min_m,
+            self.zmp_max_m,
+            self.k1,
+            self.k2,
+            reference_m,
+        )
+    }
+}
+
+fn closed_loop(
+    omega: f64,
+    lo: f64,
+    hi: f64,
+    k1: f64,
+    k2: f64,
+    reference: f64,
+) -> Option<ClosedLoop> {
+    let support = Support::new(lo, hi).ok()?;
+    let c = Controller::new(support, Gains { k1, k2 }, reference).ok()?;
+    ClosedLoop::new(omega, c).ok()
+}
+
+/// The closed loop of a running estimate, once all of its parameters are usable.
+pub fn estimate_closed_loop(e: &RecursiveEstimate) -> Option<ClosedLoop> {
+    if e.linear_samples < 50 || !(e.k1 > 1.0 && e.k2 > 0.0) {
+        return None;
+    }
+    closed_loop(e.omega, e.zmp_min_m, e.zmp_max_m, e.k1, e.k2, e.reference_m)
+}
+
+/// The stable region of `cl` as the page draws it: per row of the phase-plane view (`rows` values
+/// of $\dot x$ across `view`), the stable $x$ intervals, exact by [`StableRegion::row_intervals`].
+pub fn region_json(cl: &ClosedLoop, view: PhaseBox, rows: usize, source: &str) -> Value {
+    let d = default_box(cl);
+    let domain = PhaseBox {
+        x: (d.x.0.min(view.x.0), d.x.1.max(view.x.1)),
+        xd: (d.xd.0.min(view.xd.0), d.xd.1.max(view.xd.1)),
+    };
+    let s = cl.support();
+    let controller = json!({
+        "omega": cl.omega(), "zmp_min_m": s.zmp_min(), "zmp_max_m": s.zmp_max(),
+        "k1": cl.controller.gains.k1, "k2": cl.controller.gains.k2,
+        "reference_m": cl.controller.reference,
+    });
+    match StableRegion::new(cl, domain) {
+        Ok(r) => {
+            let rows = rows.max(1);
+            let mut out = Vec::new();
+            let dy = (view.xd.1 - view.xd.0) / rows as f64;
+            let rows: Vec<Value> = (0..rows)
+                .map(|i| {
+                    let y = view.xd.0 + (i as f64 + 0.5) * dy;
+                    out.clear();
+                    r.row_intervals(y, view.x, &mut out);
+                    json!([y, out.iter().map(|(a, b)| [*a, *b]).collect::<Vec<_>>()])
+                })
+                .collect();
+            json!({
+                "source": source, "kind": r.kind().label(), "controller": controller,
+                "box": {"x": [view.x.0, view.x.1], "xd": [view.xd.0, view.xd.1]},
+                "row_height_m_s": dy, "rows": rows,
+            })
+        }
+        Err(e) => json!({"source": source, "controller": controller, "error": e.to_string()}),
+    }
+}
+
+/// A command from a display client (JSON text, `{"cmd": ...}`).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(tag = "cmd", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Command {
+    /// Show a new reference position (m).
+    SetReference {
+        /// Lateral position (m).
+        x_m: f64,
+    },
+    /// Show a new COM-height reference (m); `null` hides it.
+    SetHeightReference {
+        /// Height (m).
+        z_m: Option<f64>,
+    },
+    /// Push the simulated subject (`sim` only): `direction` +1 or -1 along the lateral axis.
+    Push {
+        /// Sign of the push.
+        direction: f64,
+    },
+    /// Start a trial.
+    TrialStart,
+    /// Mark the valid start of the running trial now.
+    MarkValidStart,
+    /// Stop the running trial.
+    TrialStop,
+    /// Start the controller estimate afresh.
+    ResetEstimate,
+}
+
+/// Parse a client message; the error says what was wrong (it is counted, not answered).
+pub fn parse_command(text: &str) -> Result<Command, String> {
+    if text.len() > 4096 {
+        return Err(format!("{} bytes: too long for a command", text.len()));
+    }
+    let c: Command = serde_json::from_str(text).map_err(|e| e.to_string())?;
+    let finite = match c {
+        Command::SetReference { x_m } => x_m.is_finite() && x_m.abs() < 10.0,
+        Command::SetHeightReference { z_m } => {
+            z_m.is_none_or(|z| z.is_finite() && z > 0.2 && z < 3.0)
+        }
+        Command::Push { direction } => direction.is_finite() && direction != 0.0,
+        _ => true,
+    };
+    if finite {
+        Ok(c)
+    } else {
+        Err("value out of range".into())
+    }
+}
+
+/// Counters of the server, sent in every frame and at `/api/stats`.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct Stats {
+    /// Samples taken from the source.
+    pub samples: u64,
+    /// UDP line counters (udp source).
+    pub udp_accepted: u64,
+    /// Malformed UDP lines.
+    pub udp_malformed: u64,
+    /// UDP lines with a non-finite value.
+    pub udp_non_finite: u64,
+    /// UDP lines with an implausible value.
+    pub udp_out_of_range: u64,
+    /// UDP lines whose time did not advance.
+    pub udp_out_of_order: u64,
+    /// Commands applied.
+    pub ws_commands: u64,
+    /// WebSocket messages that were not commands (counted by the server, ignored).
+    pub ws_malformed: u64,
+    /// Commands that do not apply to this source (a push without `sim`).
+    pub ws_ignored: u64,
+    /// Clients connected now.
+    pub clients: u64,
+    /// Frames built.
+    pub frames_built: u64,
+    /// Frames sent (all clients).
+    pub frames_sent: u64,
+    /// Frames a client skipped because it was too slow to take them in time (all clients).
+    pub frames_skipped: u64,
+    /// Largest age of a frame when it was sent (µs): from its build to the socket.
+    pub max_send_age_us: u64,
+}
+
+impl Stats {
+    /// Take the UDP reader's counters.
+    pub fn set_udp(&mut self, s: &LineStats) {
+        self.udp_accepted = s.accepted;
+        self.udp_malformed = s.malformed;
+        self.udp_non_finite = s.non_finite;
+        self.udp_out_of_range = s.out_of_range;
+        self.udp_out_of_order = s.out_of_order;
+    }
+}
+
+/// The trial state.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct TrialState {
+    /// Trial number (1-based; 0 before the first).
+    pub number: u32,
+    /// A trial is running.
+    pub running: bool,
+    /// Its start (stream time, s).
+    pub start_s: Option<f64>,
+    /// Its valid start (stream time, s).
+    pub valid_start_s: Option<f64>,
+    /// The filtered state at the valid start (x m, xd m/s).
+    pub valid_state: Option<[f64; 2]>,
+}
+
+/// How the hub is set up.
+#[derive(Debug, Clone)]
+pub struct HubConfig {
+    /// Source name, for the page.
+    pub source: String,
+    /// Pushes are possible (sim).
+    pub can_push: bool,
+    /// Filter order and design cutoff (Hz).
+    pub order: usize,
+    /// Design cutoff (Hz).
+    pub cutoff_hz: f64,
+    /// Subject mass (kg).
+    pub mass_kg: f64,
+    /// A given controller.
+    pub params: Option<Params>,
+    /// Initial reference (m).
+    pub reference_m: f64,
+    /// Initial height reference (m).
+    pub height_reference_m: Option<f64>,
+    /// Length of the phase-plane trail (s).
+    pub trail_s: f64,
+    /// The lateral range the subject view shows (m).
+    pub view_range_m: (f64, f64),
+    /// Auto-stop a trial this long after its valid start (s), sources that start trials themselves.
+    pub auto_trial_s: Option<f64>,
+    /// Samples this long after a valid start are shown but do not feed the estimate (s): the
+    /// causal filter still carries what came before (a push, the hold).
+    pub estimate_guard_s: f64,
+}
+
+/// One frame as sent to every client.
+#[derive(Debug, Clone)]
+pub struct Frame {
+    /// The JSON text.
+    pub text: String,
+    /// When it was built.
+    pub built: Instant,
+    /// Arrival of the newest sample in it.
+    pub newest_arrival: Option<Instant>,
+    /// Region version it refers to.
+    pub region_version: u64,
+}
+
+/// What a source or client changed that the source must act on (sim).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum SourceRequest {
+    /// New reference (m).
+    Reference(f64),
+    /// New height reference (m).
+    HeightReference(f64),
+    /// Push with this sign.
+    Push(f64),
+}
+
+/// The live state.
+#[derive(Debug)]
+pub struct Hub {
+    cfg: HubConfig,
+    probe: Vec<(LiveSample, Instant)>,
+    pipeline: Option<LivePipeline>,
+    rate_hz: f64,
+    latest: Option<LiveState>,
+    newest_arrival: Option<Instant>,
+    trail: VecDeque<[f64; 3]>,
+    fresh: VecDeque<[f64; 3]>,
+    history: VecDeque<[f64; 7]>,
+    reference_m: f64,
+    height_reference_m: Option<f64>,
+    trial: TrialState,
+    /// Counters.
+    pub stats: Stats,
+    requests: VecDeque<SourceRequest>,
+    region_version: u64,
+    region: Value,
+    region_key: Option<[f64; 6]>,
+    region_at: Option<Instant>,
+    seq: u64,
+    note: Option<(f64, String)>,
+}
+
+impl Hub {
+    /// A hub with nothing yet.
+    pub fn new(cfg: HubConfig) -> Self {
+        Self {
+            reference_m: cfg.reference_m,
+            height_reference_m: cfg.height_reference_m,
+            probe: Vec::new(),
+            pipeline: None,
+            rate_hz: f64::NAN,
+            latest: None,
+            newest_arrival: None,
+            trail: VecDeque::new(),
+            fresh: VecDeque::new(),
+            history: VecDeque::new(),
+            trial: TrialState::default(),
+            stats: Stats::default(),
+            requests: VecDeque::new(),
+            region_version: 0,
+            region: Value::Null,
+            region_key: None,
+            region_at: None,
+            seq: 0,
+            note: None,
+            cfg,
+        }
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &HubConfig {
+        &self.cfg
+    }
+
+    /// The measured sample rate (Hz), NaN before it is known.
+    pub fn rate_hz(&self) -> f64 {
+        self.rate_hz
+    }
+
+    /// The newest state.
+    pub fn latest(&self) -> Option<&LiveState> {
+        self.latest.as_ref()
+    }
+
+    /// The trial state.
+    pub fn trial(&self) -> &TrialState {
+        &self.trial
+    }
+
+    /// The displayed reference (m).
+    pub fn reference_m(&self) -> f64 {
+        self.reference_m
+    }
+
+    /// Requests for the source (sim), oldest first.
+    pub fn take_requests(&mut self) -> Vec<SourceRequest> {
+        self.requests.drain(..).collect()
+    }
+
+    fn request(&mut self, r: SourceRequest) {
+        if self.requests.len() >= 64 {
+            self.requests.pop_front();
+        }
+        self.requests.push_back(r);
+    }
+
+    /// Take one sample that arrived at `arrival`.
+    pub fn push_sample(&mut self, s: LiveSample, arrival: Instant) {
+        self.stats.samples += 1;
+        if self.pipeline.is_none() {
+            self.probe.push((s, arrival));
+            if self.probe.len() < RATE_PROBE_SAMPLES {
+                return;
+            }
+            let mut dts: Vec<f64> = self
+                .probe
+                .windows(2)
+                .map(|w| w[1].0.t_s - w[0].0.t_s)
+                .collect();
+            dts.sort_by(f64::total_cmp);
+            let rate = 1.0 / dts[dts.len() / 2];
+            // The filter needs its cutoff under Nyquist; a slow stream is taken unfiltered-ish.
+            let cutoff = self.cfg.cutoff_hz.min(0.4 * rate);
+            match LivePipeline::new(rate, self.cfg.order, cutoff, self.cfg.mass_kg) {
+                Ok(p) => {
+                    self.pipeline = Some(p);
+                    self.rate_hz = rate;
+                }
+                Err(_) => {
+                    // Not a usable rate yet (e.g. a burst of identical stamps): probe again.
+                    self.probe.clear();
+                    return;
+                }
+            }
+            for (s, a) in std::mem::take(&mut self.probe) {
+                self.take(s, a);
+            }
+            return;
+        }
+        self.take(s, arrival);
+    }
+
+    fn estimating(&self, t_s: f64) -> bool {
+        self.trial.running
+            && self
+                .trial
+                .valid_start_s
+                .is_some_and(|v| t_s >= v + self.cfg.estimate_guard_s)
+    }
+
+    fn take(&mut self, s: LiveSample, arrival: Instant) {
+        let estimate = self.estimating(s.t_s);
+        let Some(p) = self.pipeline.as_mut() else {
+            return;
+        };
+        let st = p.push(&s, estimate);
+        self.newest_arrival = Some(arrival);
+        let point = [st.t_s, st.x_m, st.xd_m_s];
+        if self
+            .trail
+            .back()
+            .is_none_or(|b| st.t_s - b[0] >= TRAIL_SPACING_S - 1e-9)
+        {
+            let cap = (self.cfg.trail_s / TRAIL_SPACING_S).ceil() as usize + 1;
+            while self.trail.len() >= cap {
+                self.trail.pop_front();
+            }
+            self.trail.push_back(point);
+            while self.fresh.len() >= FRAME_POINTS_MAX {
+                self.fresh.pop_front();
+            }
+            self.fresh.push_back(point);
+        }
+        if self
+            .history
+            .back()
+            .is_none_or(|b| st.t_s - b[0] >= HISTORY_SPACING_S)
+        {
+            let e = &st.estimate;
+            while self.history.len() >= HISTORY_POINTS {
+                self.history.pop_front();
+            }
+            self.history.push_back([
+                st.t_s,
+                e.omega,
+                e.k1,
+                e.k2,
+                e.zmp_min_m,
+                e.zmp_max_m,
+                e.reference_m,
+            ]);
+        }
+        if self.trial.running
+            && let (Some(v), Some(limit)) = (self.trial.valid_start_s, self.cfg.auto_trial_s)
+            && st.t_s - v > limit
+        {
+            self.trial.running = false;
+        }
+        if self.trial.valid_start_s.is_some_and(|v| v <= st.t_s) && self.trial.valid_state.is_none()
+        {
+            self.trial.valid_state = Some([st.x_m, st.xd_m_s]);
+        }
+        self.latest = Some(st);
+    }
+
+    /// Apply a client's command; false when it does not apply to this source.
+    pub fn apply(&mut self, c: Command) -> bool {
+        match c {
+            Command::SetReference { x_m } => {
+                self.reference_m = x_m;
+                self.request(SourceRequest::Reference(x_m));
+            }
+            Command::SetHeightReference { z_m } => {
+                self.height_reference_m = z_m;
+                if let Some(z) = z_m {
+                    self.request(SourceRequest::HeightReference(z));
+                }
+            }
+            Command::Push { direction } => {
+                if !self.cfg.can_push {
+                    self.stats.ws_ignored += 1;
+                    return false;
+                }
+                self.request(SourceRequest::Push(direction.signum()));
+            }
+            Command::TrialStart => self.start_trial(),
+            Command::MarkValidStart => {
+                let t = self.now_s();
+                self.mark_valid_start(t);
+            }
+            Command::TrialStop => self.trial.running = false,
+            Command::ResetEstimate => {
+                if let Some(p) = self.pipeline.as_mut() {
+                    p.reset_estimate();
+                }
+                self.history.clear();
+            }
+        }
+        self.stats.ws_commands += 1;
+        true
+    }
+
+    fn now_s(&self) -> f64 {
+        self.latest.map_or(0.0, |s| s.t_s)
+    }
+
+    /// Start a trial now.
+    pub fn start_trial(&mut self) {
+        self.trial = TrialState {
+            number: self.trial.number + 1,
+            running: true,
+            start_s: Some(self.now_s()),
+            valid_start_s: None,
+            valid_state: None,
+        };
+    }
+
+    /// Mark the valid start at stream time `t_s` (starting a trial when none runs).
+    pub fn mark_valid_start(&mut self, t_s: f64) {
+        if !self.trial.running {
+            self.start_trial();
+        }
+        self.trial.valid_start_s = Some(t_s);
+        self.trial.valid_state = None;
+    }
+
+    /// Show a note (what the source did) at stream time `t_s`.
+    pub fn note(&mut self, t_s: f64, text: &str) {
+        self.note = Some((t_s, text.to_string()));
+    }
+
+    /// Stop the running trial.
+    pub fn stop_trial(&mut self) {
+        self.trial.running = false;
+    }
+
+    /// The controller whose stable region to show, and where it comes from: the given parameters
+    /// about the displayed reference, else the running estimate once usable.
+    pub fn region_controller(&self) -> Option<(ClosedLoop, &'static str)> {
+        if let Some(p) = &self.cfg.params {
+            return p.closed_loop(self.reference_m).map(|c| (c, "params"));
+        }
+        let e = self.latest.as_ref()?.estimate;
+        estimate_closed_loop(&e).map(|c| (c, "estimate"))
+    }
+
+    /// Whether the region should be recomputed for `cl` (changed by more than 1 %, or 2 mm, and
+    /// not recomputed in the last second).
+    pub fn region_due(&self, cl: &ClosedLoop, now: Instant) -> bool {
+        let s = cl.support();
+        let key = [
+            cl.omega(),
+            s.zmp_min(),
+            s.zmp_max(),
+            cl.controller.gains.k1,
+            cl.controller.gains.k2,
+            cl.controller.reference,
+        ];
+        let Some(old) = self.region_key else {
+            return true;
+        };
+        if self
+            .region_at
+            .is_some_and(|t| now.duration_since(t).as_secs_f64() < 1.0)
+        {
+            return false;
+        }
+        key.iter().zip(&old).enumerate().any(|(i, (a, b))| {
+            let tol = if matches!(i, 1 | 2 | 5) {
+                0.002
+            } else {
+                0.01 * b.abs().max(1e-3)
+            };
+            (a - b).abs() > tol
+        })
+    }
+
+    /// Store a computed region (its JSON) for `cl`.
+    pub fn set_region(&mut self, cl: &ClosedLoop, region: Value, now: Instant) {
+        let s = cl.support();
+        self.region_key = Some([
+            cl.omega(),
+            s.zmp_min(),
+            s.zmp_max(),
+            cl.controller.gains.k1,
+            cl.controller.gains.k2,
+            cl.controller.reference,
+        ]);
+        self.region_at = Some(now);
+        self.region_version += 1;
+        self.region = region;
+    }
+
+    /// The region message (sent on connect and when it changes).
+    pub fn region_message(&self) -> String {
+        json!({"type": "region", "version": self.region_version, "region": self.region}).to_string()
+    }
+
+    /// The hello message: configuration for a new client.
+    pub fn hello_message(&self) -> String {
+        json!({
+            "type": "hello",
+            "version": env!("CARGO_PKG_VERSION"),
+            "source": self.cfg.source,
+            "can_push": self.cfg.can_push,
+            "params": self.cfg.params,
+            "view_range_m": [self.cfg.view_range_m.0, self.cfg.view_range_m.1],
+            "trail_s": self.cfg.trail_s,
+            "filter": {"order": self.cfg.order, "cutoff_hz": self.cfg.cutoff_hz},
+            "history": self.history.iter().collect::<Vec<_>>(),
+            "trail": self.trail.iter().collect::<Vec<_>>(),
+        })
+        .to_string()
+    }
+
+    /// Build the next frame from the newest state.
+    pub fn frame(&mut self, now: Instant) -> Frame {
+        self.seq += 1;
+        self.stats.frames_built += 1;
+        let points: Vec<[f64; 3]> = self.fresh.drain(..).collect();
+        let unix_us = SystemTime::now()
+            .duration_since(UNIX_EPOCH)
+            .map_or(0, |d| d.as_micros() as u64);
+        let nan_null = |v: f64| if v.is_finite() { json!(v) } else { Value::Null };
+        let state = self.latest.map(|s| {
+            let e = s.estimate;
+            json!({
+                "t_s": s.t_s, "x_m": nan_null(s.x_m), "xd_m_s": nan_null(s.xd_m_s),
+                "zmp_m": nan_null(s.zmp_m), "z_m": nan_null(s.z_m),
+                "estimate": {
+                    "omega": nan_null(e.omega), "zmp_min_m": nan_null(e.zmp_min_m),
+                    "zmp_max_m": nan_null(e.zmp_max_m), "k1": nan_null(e.k1), "k2": nan_null(e.k2),
+                    "reference_m": nan_null(e.reference_m), "samples": e.samples,
+                    "linear_samples": e.linear_samples,
+                },
+            })
+        });
+        let history = self.history.back().filter(|h| {
+            points
+                .first()
+                .is_some_and(|p| h[0] >= p[0] - HISTORY_SPACING_S)
+        });
+        let text = json!({
+            "type": "frame",
+            "seq": self.seq,
+            "built_unix_us": unix_us,
+            "newest_age_us": self.newest_arrival.map(|a| now.duration_since(a).as_micros() as u64),
+            "rate_hz": nan_null(self.rate_hz),
+            "state": state,
+            "points": points,
+            "history": history.map(|h| h.iter().map(|v| nan_null(*v)).collect::<Vec<_>>()),
+            "reference_m": self.reference_m,
+            "height_reference_m": self.height_reference_m,
+            "trial": self.trial,
+            "estimating": self.latest.is_some_and(|s| self.estimating(s.t_s)),
+            "region_version": self.region_version,
+            "note": self.note.as_ref().map(|(t, n)| json!({"t_s": t, "text": n})),
+            "stats": self.stats,
+        })
+        .to_string();
+        Frame {
+            text,
+            built: now,
+            newest_arrival: self.newest_arrival,
+            region_version: self.region_version,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cfg() -> HubConfig {
+        HubConfig {
+            source: "test".into(),
+            can_push: false,
+            order: 2,
+            cutoff_hz: 2.0,
+            mass_kg: 70.0,
+            params: None,
+            reference_m: 0.0,
+            height_reference_m: None,
+            trail_s: 5.0,
+            view_range_m: (-0.3, 0.3),
+            auto_trial_s: None,
+            estimate_guard_s: 0.0,
+        }
+    }
+
+    fn sample(t: f64) -> LiveSample {
+        LiveSample {
+            t_s: t,
+            x_m: 0.01 * t.sin(),
+            z_m: Some(1.0),
+            zmp_m: Some(0.0),
+            fz_n: None,
+        }
+    }
+
+    #[test]
+    fn params_come_from_a_results_file_or_a_flat_object() {
+        let r = json!({"conditions": {
+            "a": {"omega": {"value": 2.7}, "zmp_min_m": {"value": -0.2}, "zmp_max_m": {"value": 0.18},
+                  "k1": {"value": 1.94}, "k2": {"value": 0.45}, "reference_m": {"value": 0.0}},
+            "b": {"omega": 2.27, "zmp_min_m": -0.22, "zmp_max_m": 0.21, "k1": 2.03, "k2": 0.67, "reference_m": 0.01}}});
+        assert!(
+            Params::from_json(&r, None)
+                .unwrap_err()
+                .contains("--condition")
+        );
+        assert!(
+            Params::from_json(&r, Some("c"))
+                .unwrap_err()
+                .contains("a, b")
+        );
+        assert!((Params::from_json(&r, Some("a")).unwrap().k1 - 1.94).abs() < 1e-12);
+        let b = Params::from_json(&r["conditions"]["b"], None).unwrap();
+        assert!((b.reference_m - 0.01).abs() < 1e-12);
+        let bad = json!({"omega": 2.0, "zmp_min_m": 0.2, "zmp_max_m": 0.1, "k1": 2.0, "k2": 0.5, "reference_m": 0.0});
+        assert!(Params::from_json(&bad, None).is_err());
+    }
+
+    #[test]
+    fn commands_parse_and_junk_is_refused() {
+        assert_eq!(
+            parse_command(r#"{"cmd":"set_reference","x_m":0.02}"#),
+            Ok(Command::SetReference { x_m: 0.02 })
+        );
+        assert_eq!(
+            parse_command(r#"{"cmd":"trial_start"}"#),
+            Ok(Command::TrialStart)
+        );
+        for bad in [
+            "",
+            "{",
+            "null",
+            r#"{"cmd":"launch"}"#,
+            r#"{"cmd":"set_reference"}"#,
+            r#"{"cmd":"set_reference","x_m":"a"}"#,
+            r#"{"cmd":"set_reference","x_m":1e400}"#,
+            r#"{"cmd":"set_reference","x_m":0.1,"y":1}"#,
+            r#"{"cmd":"push","direction":0}"#,
+        ] {
+            assert!(parse_command(bad).is_err(), "{bad}");
+        }
+        assert!(parse_command(&"x".repeat(5000)).is_err());
+    }
+
+    #[test]
+    fn the_rate_is_measured_and_buffers_stay_bounded() {
+        let mut h = Hub::new(cfg());
+        let now = Instant::now();
+        for i in 0..100_000 {
+            h.push_sample(sample(i as f64 / 1000.0), now);
+            if i % 16 == 0 {
+                let _ = h.frame(now);
+            }
+        }
+        assert!((h.rate_hz() - 1000.0).abs() < 1e-6);
+        assert!(h.trail.len() <= 501, "{}", h.trail.len());
+        assert!(h.history.len() <= HISTORY_POINTS);
+        assert!(h.fresh.len() <= FRAME_POINTS_MAX);
+        assert_eq!(h.stats.samples, 100_000);
+        // No trial: nothing estimated.
+        assert_eq!(h.latest().unwrap().estimate.samples, 0);
+    }
+
+    #[test]
+    fn only_the_valid_part_of_a_trial_feeds_the_estimate() {
+        let mut h = Hub::new(cfg());
+        let now = Instant::now();
+        for i in 0..200 {
+            h.push_sample(sample(i as f64 / 100.0), now);
+        }
+        assert!(h.apply(Command::TrialStart));
+        for i in 200..300 {
+            h.push_sample(sample(i as f64 / 100.0), now);
+        }
+        assert_eq!(h.latest().unwrap().estimate.samples, 0);
+        h.apply(Command::MarkValidStart);
+        for i in 300..400 {
+            h.push_sample(sample(i as f64 / 100.0), now);
+        }
+        assert_eq!(h.latest().unwrap().estimate.samples, 100);
+        assert!(h.trial().valid_state.is_some());
+        h.apply(Command::TrialStop);
+        for i in 400..500 {
+            h.push_sample(sample(i as f64 / 100.0), now);
+        }
+        assert_eq!(h.latest().unwrap().estimate.samples, 100);
+        // A push without the sim source is ignored and counted.
+        assert!(!h.apply(Command::Push { direction: 1.0 }));
+        assert_eq!(h.stats.ws_ignored, 1);
+        let f: Value = serde_json::from_str(&h.frame(now).text).unwrap();
+        assert_eq!(f["trial"]["number"], 1);
+        assert_eq!(f["stats"]["ws_ignored"], 1);
+    }
+}

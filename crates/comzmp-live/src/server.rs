@@ -1,0 +1,552 @@
+//! The server: an axum app on one tokio runtime.
+//!
+//! - The source task pushes samples into the [`Hub`] as they arrive (UDP datagrams, the simulator's
+//!   real-time clock, or a recording's time stamps).
+//! - The display ticker builds one frame per display period from the newest state and publishes it
+//!   on a `watch` channel, which holds only the newest frame: a slow client skips frames instead of
+//!   queueing them, and nothing a client does can hold up the source or the ticker.
+//! - Each WebSocket client has its own task: it sends the newest frame when there is one, drops a
+//!   frame that has waited longer than [`MAX_FRAME_AGE`], gives up on a client whose socket takes
+//!   longer than [`SEND_TIMEOUT`] to take a frame, and reads the client's commands (counted and
+//!   ignored when they are not commands).
+//! - The page (HTML, JavaScript, CSS) is compiled into the binary; nothing is fetched from
+//!   elsewhere.
+//!
+//! Latency, as measured by the `latency` benchmark: a frame carries the newest sample; its latency
+//! is the time from that sample's arrival to the frame leaving for the socket.
+
+use crate::hub::{Frame, Hub, HubConfig, SourceRequest, parse_command, region_json};
+use crate::line::LineReader;
+use crate::sim::{LiveSim, SimEvent};
+use crate::source::Recording;
+use axum::Router;
+use axum::extract::State;
+use axum::extract::ws::{Message, Utf8Bytes, WebSocket, WebSocketUpgrade};
+use axum::http::header;
+use axum::response::{Html, IntoResponse, Json, Response};
+use axum::routing::get;
+use comzmp_core::geometry::PhaseBox;
+use futures_util::{SinkExt, StreamExt};
+use std::net::SocketAddr;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex, MutexGuard};
+use std::time::{Duration, Instant};
+use tokio::net::{TcpListener, UdpSocket};
+use tokio::sync::watch;
+use tokio::time::{MissedTickBehavior, interval, timeout};
+
+/// A frame older than this when its client is ready is dropped, not sent.
+pub const MAX_FRAME_AGE: Duration = Duration::from_millis(100);
+/// A client whose socket does not take a frame within this time is disconnected.
+pub const SEND_TIMEOUT: Duration = Duration::from_secs(2);
+/// Largest WebSocket message accepted from a client (bytes).
+const MAX_CLIENT_MESSAGE: usize = 16 * 1024;
+
+const INDEX_HTML: &str = include_str!("../assets/index.html");
+const SUBJECT_HTML: &str = include_str!("../assets/subject.html");
+const EXPERIMENTER_HTML: &str = include_str!("../assets/experimenter.html");
+const LIVE_JS: &str = include_str!("../assets/live.js");
+const LIVE_CSS: &str = include_str!("../assets/live.css");
+
+/// Errors of the server.
+#[derive(Debug, thiserror::Error)]
+pub enum LiveError {
+    /// The web address cannot be bound.
+    #[error(
+        "cannot listen on {addr} ({source}); is another program using it? choose another with --bind"
+    )]
+    Bind {
+        /// The address.
+        addr: SocketAddr,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// The UDP address cannot be bound.
+    #[error("cannot receive UDP on {addr} ({source}); choose another port with --source udp:PORT")]
+    Udp {
+        /// The address.
+        addr: SocketAddr,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// The server stopped with an error.
+    #[error("the web server failed: {0}")]
+    Serve(std::io::Error),
+}
+
+/// A source ready to run.
+#[derive(Debug)]
+pub enum LiveSource {
+    /// The simulated subject, with the push strength (m/s²).
+    Sim {
+        /// The simulator.
+        sim: Box<LiveSim>,
+        /// Acceleration of a push (m/s²).
+        push_m_s2: f64,
+    },
+    /// A recording at `speed` times real time, repeated when `looped`.
+    Replay {
+        /// The recording.
+        recording: Recording,
+        /// Playback speed.
+        speed: f64,
+        /// Play again from the start at the end.
+        looped: bool,
+    },
+    /// UDP lines on this address.
+    Udp(SocketAddr),
+}
+
+/// Server settings.
+#[derive(Debug, Clone)]
+pub struct ServeOptions {
+    /// Web address.
+    pub bind: SocketAddr,
+    /// Frames per second.
+    pub display_hz: f64,
+    /// The phase-plane view (x m, xd m/s).
+    pub phase_view: PhaseBox,
+}
+
+#[derive(Debug, Default)]
+struct SendStats {
+    sent: AtomicU64,
+    skipped: AtomicU64,
+    max_age_us: AtomicU64,
+    malformed: AtomicU64,
+}
+
+struct App {
+    hub: Mutex<Hub>,
+    frames: watch::Receiver<Arc<WireFrame>>,
+    send: SendStats,
+    shutdown: watch::Receiver<bool>,
+}
+
+/// A frame on the wire: its text shared by every client.
+#[derive(Debug)]
+struct WireFrame {
+    text: Utf8Bytes,
+    built: Instant,
+    region_version: u64,
+}
+
+impl From<Frame> for WireFrame {
+    fn from(f: Frame) -> Self {
+        Self {
+            text: f.text.into(),
+            built: f.built,
+            region_version: f.region_version,
+        }
+    }
+}
+
+fn lock(m: &Mutex<Hub>) -> MutexGuard<'_, Hub> {
+    m.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// A running server.
+pub struct Running {
+    /// The web address bound (the port when `--bind` asked for 0).
+    pub addr: SocketAddr,
+    /// The UDP address bound (udp source).
+    pub udp_addr: Option<SocketAddr>,
+    app: Arc<App>,
+    stop: watch::Sender<bool>,
+    task: tokio::task::JoinHandle<Result<(), LiveError>>,
+}
+
+impl Running {
+    /// A copy of the counters now.
+    pub fn stats(&self) -> crate::hub::Stats {
+        let mut s = lock(&self.app.hub).stats;
+        merge_send_stats(&mut s, &self.app.send);
+        s
+    }
+
+    /// Stop, and wait for the server to finish.
+    pub async fn stop(self) -> Result<(), LiveError> {
+        let _ = self.stop.send(true);
+        match self.task.await {
+            Ok(r) => r,
+            Err(e) => Err(LiveError::Serve(std::io::Error::other(e.to_string()))),
+        }
+    }
+
+    /// Wait until the server ends (on a stop through [`Running::stopper`], or an error); returns
+    /// the final counters.
+    pub async fn wait(self) -> Result<crate::hub::Stats, LiveError> {
+        let Running { app, task, .. } = self;
+        match task.await {
+            Ok(r) => r?,
+            Err(e) => return Err(LiveError::Serve(std::io::Error::other(e.to_string()))),
+        }
+        let mut s = lock(&app.hub).stats;
+        merge_send_stats(&mut s, &app.send);
+        Ok(s)
+    }
+
+    /// A handle that stops the server from elsewhere (e.g. on Ctrl-C).
+    pub fn stopper(&self) -> watch::Sender<bool> {
+        self.stop.clone()
+    }
+}
+
+fn merge_send_stats(s: &mut crate::hub::Stats, send: &SendStats) {
+    s.frames_sent = send.sent.load(Ordering::Relaxed);
+    s.frames_skipped = send.skipped.load(Ordering::Relaxed);
+    s.max_send_age_us = send.max_age_us.load(Ordering::Relaxed);
+    s.ws_malformed = send.malformed.load(Ordering::Relaxed);
+}
+
+/// Bind, start the source, the ticker and the web server; returns at once.
+pub async fn start(
+    opts: ServeOptions,
+    cfg: HubConfig,
+    source: LiveSource,
+) -> Result<Running, LiveError> {
+    let listener = TcpListener::bind(opts.bind)
+        .await
+        .map_err(|source| LiveError::Bind {
+            addr: opts.bind,
+            source,
+        })?;
+    let addr = listener.local_addr().map_err(LiveError::Serve)?;
+    let udp = match &source {
+        LiveSource::Udp(a) => Some(
+            UdpSocket::bind(a)
+                .await
+                .map_err(|source| LiveError::Udp { addr: *a, source })?,
+        ),
+        _ => None,
+    };
+    let udp_addr = udp.as_ref().and_then(|u| u.local_addr().ok());
+    let mut hub = Hub::new(cfg);
+    let first: WireFrame = hub.frame(Instant::now()).into();
+    let (frame_tx, frame_rx) = watch::channel(Arc::new(first));
+    let (stop_tx, stop_rx) = watch::channel(false);
+    let app = Arc::new(App {
+        hub: Mutex::new(hub),
+        frames: frame_rx,
+        send: SendStats::default(),
+        shutdown: stop_rx.clone(),
+    });
+    match source {
+        LiveSource::Sim { sim, push_m_s2 } => {
+            tokio::spawn(run_sim(*sim, push_m_s2, app.clone()));
+        }
+        LiveSource::Replay {
+            recording,
+            speed,
+            looped,
+        } => {
+            tokio::spawn(run_replay(recording, speed, looped, app.clone()));
+        }
+        LiveSource::Udp(_) => {
+            if let Some(sock) = udp {
+                tokio::spawn(run_udp(sock, app.clone()));
+            }
+        }
+    }
+    tokio::spawn(run_ticker(
+        opts.display_hz,
+        opts.phase_view,
+        frame_tx,
+        app.clone(),
+    ));
+    let router = Router::new()
+        .route("/", get(|| async { Html(INDEX_HTML) }))
+        .route("/subject", get(|| async { Html(SUBJECT_HTML) }))
+        .route("/experimenter", get(|| async { Html(EXPERIMENTER_HTML) }))
+        .route(
+            "/live.js",
+            get(|| async { asset("text/javascript", LIVE_JS) }),
+        )
+        .route("/live.css", get(|| async { asset("text/css", LIVE_CSS) }))
+        .route("/ws", get(ws_handler))
+        .route("/api/stats", get(stats_handler))
+        .with_state(app.clone());
+    let mut stop = stop_rx;
+    let task = tokio::spawn(async move {
+        axum::serve(listener, router)
+            .with_graceful_shutdown(async move {
+                let _ = stop.wait_for(|s| *s).await;
+            })
+            .await
+            .map_err(LiveError::Serve)
+    });
+    Ok(Running {
+        addr,
+        udp_addr,
+        app,
+        stop: stop_tx,
+        task,
+    })
+}
+
+fn asset(mime: &'static str, body: &'static str) -> Response {
+    ([(header::CONTENT_TYPE, mime)], body).into_response()
+}
+
+async fn stats_handler(State(app): State<Arc<App>>) -> Json<crate::hub::Stats> {
+    let mut s = lock(&app.hub).stats;
+    merge_send_stats(&mut s, &app.send);
+    Json(s)
+}
+
+async fn ws_handler(ws: WebSocketUpgrade, State(app): State<Arc<App>>) -> Response {
+    ws.max_message_size(MAX_CLIENT_MESSAGE)
+        .max_frame_size(MAX_CLIENT_MESSAGE)
+        .on_upgrade(move |socket| client(socket, app))
+}
+
+async fn client(socket: WebSocket, app: Arc<App>) {
+    let (mut tx, mut rx) = socket.split();
+    let mut frames = app.frames.clone();
+    let (hello, region, mut region_version) = {
+        let mut h = lock(&app.hub);
+        h.stats.clients += 1;
+        (
+            h.hello_message(),
+            h.region_message(),
+            frames.borrow().region_version,
+        )
+    };
+    let mut shutdown = app.shutdown.clone();
+    let sender = async {
+        for m in [hello, region] {
+            if tx.send(Message::Text(m.into())).await.is_err() {
+                return;
+            }
+        }
+        loop {
+            tokio::select! {
+                r = frames.changed() => if r.is_err() { return },
+                _ = shutdown.wait_for(|s| *s) => return,
+            }
+            let f = frames.borrow_and_update().clone();
+            if f.region_version != region_version {
+                region_version = f.region_version;
+                let m = lock(&app.hub).region_message();
+                if tx.send(Message::Text(m.into())).await.is_err() {
+                    return;
+                }
+            }
+            let age = f.built.elapsed();
+            if age > MAX_FRAME_AGE {
+                app.send.skipped.fetch_add(1, Ordering::Relaxed);
+                continue;
+            }
+            match timeout(SEND_TIMEOUT, tx.send(Message::Text(f.text.clone()))).await {
+                Ok(Ok(())) => {
+                    app.send.sent.fetch_add(1, Ordering::Relaxed);
+                    app.send
+                        .max_age_us
+                        .fetch_max(age.as_micros() as u64, Ordering::Relaxed);
+                }
+                _ => return,
+            }
+        }
+    };
+    let receiver = async {
+        while let Some(Ok(msg)) = rx.next().await {
+            match msg {
+                Message::Text(t) => match parse_command(t.as_str()) {
+                    Ok(c) => {
+                        lock(&app.hub).apply(c);
+                    }
+                    Err(_) => {
+                        app.send.malformed.fetch_add(1, Ordering::Relaxed);
+                    }
+                },
+                Message::Binary(_) => {
+                    app.send.malformed.fetch_add(1, Ordering::Relaxed);
+                }
+                Message::Close(_) => return,
+                Message::Ping(_) | Message::Pong(_) => {}
+            }
+        }
+    };
+    tokio::select! {
+        _ = sender => {},
+        _ = receiver => {},
+    }
+    lock(&app.hub).stats.clients -= 1;
+}
+
+async fn run_ticker(
+    display_hz: f64,
+    view: PhaseBox,
+    frames: watch::Sender<Arc<WireFrame>>,
+    app: Arc<App>,
+) {
+    let period = Duration::from_secs_f64(1.0 / display_hz.clamp(1.0, 1000.0));
+    let mut tick = interval(period);
+    tick.set_missed_tick_behavior(MissedTickBehavior::Skip);
+    let busy = Arc::new(AtomicBool::new(false));
+    let mut shutdown = app.shutdown.clone();
+    loop {
+        tokio::select! {
+            _ = tick.tick() => {},
+            _ = shutdown.wait_for(|s| *s) => return,
+        }
+        let now = Instant::now();
+        let (frame, region) = {
+            let mut h = lock(&app.hub);
+            merge_send_stats(&mut h.stats, &app.send);
+            let frame = h.frame(now);
+            let region = h
+                .region_controller()
+                .filter(|(cl, _)| !busy.load(Ordering::Relaxed) && h.region_due(cl, now));
+            (frame, region)
+        };
+        frames.send_replace(Arc::new(frame.into()));
+        if let Some((cl, src)) = region {
+            busy.store(true, Ordering::Relaxed);
+            let app = app.clone();
+            let busy = busy.clone();
+            tokio::task::spawn_blocking(move || {
+                let r = region_json(&cl, view, 120, src);
+                lock(&app.hub).set_region(&cl, r, Instant::now());
+                busy.store(false, Ordering::Relaxed);
+            });
+        }
+    }
+}
+
+async fn run_sim(mut sim: LiveSim, push_m_s2: f64, app: Arc<App>) {
+    let dt = sim.dt_s();
+    let start = Instant::now();
+    let mut done: u64 = 0;
+    let mut tick = interval(Duration::from_millis(2));
+    tick.set_missed_tick_behavior(MissedTickBehavior::Skip);
+    let mut events = Vec::new();
+    let mut shutdown = app.shutdown.clone();
+    loop {
+        tokio::select! {
+            _ = tick.tick() => {},
+            _ = shutdown.wait_for(|s| *s) => return,
+        }
+        let due = (start.elapsed().as_secs_f64() / dt) as u64;
+        // After a stall (a suspended laptop), skip ahead instead of a burst of old samples.
+        if due > done + (1.0 / dt) as u64 {
+            done = due - 1;
+        }
+        let now = Instant::now();
+        let mut h = lock(&app.hub);
+        for r in h.take_requests() {
+            match r {
+                SourceRequest::Reference(x) => {
+                    sim.set_reference(x);
+                    // A reference change releases the subject: a new trial from now.
+                    h.stop_trial();
+                    h.mark_valid_start(sim.time_s());
+                }
+                SourceRequest::HeightReference(z) => sim.set_height_reference(z),
+                SourceRequest::Push(d) => sim.push(d * push_m_s2),
+            }
+        }
+        while done < due {
+            let s = sim.step(&mut events);
+            h.push_sample(s, now);
+            done += 1;
+            for e in events.drain(..) {
+                match e {
+                    SimEvent::ValidStart(t) => {
+                        h.stop_trial();
+                        h.mark_valid_start(t);
+                        h.note(t, "pushed: valid start at the release");
+                    }
+                    SimEvent::Fell(t) => {
+                        h.stop_trial();
+                        h.note(t, "fell: held by the spotter");
+                    }
+                    SimEvent::StandsAgain(t) => h.note(t, "stands again at the reference"),
+                }
+            }
+        }
+    }
+}
+
+async fn run_replay(rec: Recording, speed: f64, looped: bool, app: Arc<App>) {
+    let n = rec.samples.len();
+    if n < 2 {
+        return;
+    }
+    let span = rec.samples[n - 1].t_s + (rec.samples[n - 1].t_s - rec.samples[n - 2].t_s);
+    let speed = if speed.is_finite() && speed > 0.0 {
+        speed
+    } else {
+        1.0
+    };
+    let mut tick = interval(Duration::from_millis(2));
+    tick.set_missed_tick_behavior(MissedTickBehavior::Skip);
+    let mut shutdown = app.shutdown.clone();
+    let mut pass = 0u32;
+    loop {
+        let offset = f64::from(pass) * span;
+        let start = Instant::now();
+        let mut i = 0usize;
+        let mut valid_marked = false;
+        {
+            let mut h = lock(&app.hub);
+            h.start_trial();
+            h.note(
+                offset,
+                &format!("replay of {} (pass {})", rec.name, pass + 1),
+            );
+        }
+        while i < n {
+            tokio::select! {
+                _ = tick.tick() => {},
+                _ = shutdown.wait_for(|s| *s) => return,
+            }
+            let due_s = start.elapsed().as_secs_f64() * speed;
+            let now = Instant::now();
+            let mut h = lock(&app.hub);
+            let _ = h.take_requests();
+            while i < n && rec.samples[i].t_s <= due_s {
+                let mut s = rec.samples[i];
+                if !valid_marked && rec.valid_start_s.is_some_and(|v| s.t_s >= v) {
+                    h.mark_valid_start(s.t_s + offset);
+                    valid_marked = true;
+                }
+                if rec.valid_end_s.is_some_and(|v| s.t_s > v) && h.trial().running {
+                    h.stop_trial();
+                }
+                s.t_s += offset;
+                h.push_sample(s, now);
+                i += 1;
+            }
+        }
+        lock(&app.hub).stop_trial();
+        if !looped {
+            return;
+        }
+        pass += 1;
+    }
+}
+
+async fn run_udp(sock: UdpSocket, app: Arc<App>) {
+    let mut buf = vec![0u8; 65_536];
+    let mut reader = LineReader::default();
+    let mut shutdown = app.shutdown.clone();
+    loop {
+        let got = tokio::select! {
+            r = sock.recv_from(&mut buf) => r,
+            _ = shutdown.wait_for(|s| *s) => return,
+        };
+        let Ok((len, _)) = got else {
+            continue;
+        };
+        let now = Instant::now();
+        let text = String::from_utf8_lossy(&buf[..len]);
+        let samples = reader.feed(&text);
+        let mut h = lock(&app.hub);
+        for s in samples {
+            h.push_sample(s, now);
+        }
+        h.stats.set_udp(&reader.stats);
+        let _ = h.take_requests();
+    }
+}
