@@ -25,6 +25,7 @@ use axum::extract::ws::{Message, Utf8Bytes, WebSocket, WebSocketUpgrade};
 use axum::http::header;
 use axum::response::{Html, IntoResponse, Json, Response};
 use axum::routing::get;
+use axum::serve::ListenerExt as _;
 use comzmp_core::geometry::PhaseBox;
 use futures_util::{SinkExt, StreamExt};
 use std::net::SocketAddr;
@@ -267,6 +268,11 @@ pub async fn start(
         .route("/api/stats", get(stats_handler))
         .with_state(app.clone());
     let mut stop = stop_rx;
+    // Small frames must leave at once: without TCP_NODELAY a frame can wait for the client's
+    // delayed acknowledgement of the previous one (up to 40 ms).
+    let listener = listener.tap_io(|tcp| {
+        let _ = tcp.set_nodelay(true);
+    });
     let task = tokio::spawn(async move {
         axum::serve(listener, router)
             .with_graceful_shutdown(async move {

@@ -1,0 +1,208 @@
+//! Load test of `comzmp live` (the real binary, loopback): 20 WebSocket clients for 60 s at the
+//! 60 Hz display rate, plus one client that connects and never reads. Memory (the server's
+//! resident set) stays flat, no client receives a frame older than 100 ms, every reading client
+//! gets nearly every frame, and malformed messages are counted and ignored. About 65 s: run by
+//! .ci/run with `cargo test --release -p comzmp-cli --test live_load`.
+
+use futures_util::{SinkExt, StreamExt};
+use serde_json::Value;
+use std::io::{BufRead, BufReader};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+use tokio_tungstenite::connect_async;
+
+use tokio_tungstenite::tungstenite::Message;
+
+const CLIENTS: usize = 20;
+const SECONDS: f64 = 60.0;
+
+fn rss_kib(pid: u32) -> Option<u64> {
+    let s = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
+    s.lines()
+        .find(|l| l.starts_with("VmRSS:"))?
+        .split_whitespace()
+        .nth(1)?
+        .parse()
+        .ok()
+}
+
+fn unix_us() -> u64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0, |d| d.as_micros() as u64)
+}
+
+#[derive(Debug, Default)]
+struct ClientReport {
+    frames: u64,
+    max_age_us: u64,
+    malformed_sent: u64,
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn twenty_clients_for_a_minute_keep_memory_flat_and_frames_fresh() {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_comzmp"))
+        .args([
+            "live",
+            "--source",
+            "sim",
+            "--bind",
+            "127.0.0.1:0",
+            "--duration-s",
+            "120",
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .unwrap();
+    let pid = child.id();
+    let mut lines = BufReader::new(child.stdout.take().unwrap()).lines();
+    let base = loop {
+        let l = lines
+            .next()
+            .expect("the server prints its address")
+            .unwrap();
+        if let Some(i) = l.find("http://") {
+            break l[i..].trim().trim_end_matches('/').to_string();
+        }
+    };
+    let ws_url = format!("{}/ws", base.replace("http://", "ws://"));
+    // One client that never reads, with a small receive buffer: its socket fills within seconds,
+    // and the server must carry on without it (and drop it).
+    let stalled = {
+        let host: std::net::SocketAddr = base.trim_start_matches("http://").parse().unwrap();
+        let sock = tokio::net::TcpSocket::new_v4().unwrap();
+        sock.set_recv_buffer_size(4096).unwrap();
+        let tcp = sock.connect(host).await.unwrap();
+        tokio_tungstenite::client_async(ws_url.as_str(), tcp)
+            .await
+            .unwrap()
+            .0
+    };
+    let start = Instant::now();
+    let end = start + Duration::from_secs_f64(SECONDS);
+    let mut tasks = Vec::new();
+    for k in 0..CLIENTS {
+        let url = ws_url.clone();
+        tasks.push(tokio::spawn(async move {
+            let (mut ws, _) = connect_async(&url).await.unwrap();
+            let mut r = ClientReport::default();
+            let mut next_junk = Instant::now() + Duration::from_millis(500 + 100 * k as u64);
+            while Instant::now() < end {
+                if Instant::now() >= next_junk {
+                    ws.send(Message::Text("{\"cmd\": \"nonsense\"}".into()))
+                        .await
+                        .unwrap();
+                    r.malformed_sent += 1;
+                    next_junk += Duration::from_secs(5);
+                }
+                let left = end.saturating_duration_since(Instant::now());
+                let Ok(m) = tokio::time::timeout(left.min(Duration::from_secs(1)), ws.next()).await
+                else {
+                    continue;
+                };
+                let Some(Ok(Message::Text(t))) = m else {
+                    panic!("client {k}: the connection ended: {m:?}");
+                };
+                let got = unix_us();
+                let v: Value = serde_json::from_str(t.as_str()).unwrap();
+                if v["type"] == "frame" {
+                    r.frames += 1;
+                    let built = v["built_unix_us"].as_u64().unwrap();
+                    r.max_age_us = r.max_age_us.max(got.saturating_sub(built));
+                }
+            }
+            r
+        }));
+    }
+    // The server's resident memory once a second.
+    let mut rss = Vec::new();
+    let mut during = None;
+    while Instant::now() < end {
+        tokio::time::sleep(Duration::from_secs(1)).await;
+        let t = start.elapsed().as_secs_f64();
+        rss.push((t, rss_kib(pid).unwrap()));
+        if during.is_none() && t > SECONDS - 5.0 {
+            during = Some(get_stats(&base).await);
+        }
+    }
+    let during = during.unwrap();
+    let mut reports = Vec::new();
+    for t in tasks {
+        reports.push(t.await.unwrap());
+    }
+    let stats = get_stats(&base).await;
+    drop(stalled);
+    let _ = child.kill();
+    let _ = child.wait();
+
+    let frames: Vec<u64> = reports.iter().map(|r| r.frames).collect();
+    let max_age_ms = reports.iter().map(|r| r.max_age_us).max().unwrap() as f64 / 1000.0;
+    let junk: u64 = reports.iter().map(|r| r.malformed_sent).sum();
+    // Memory: after a 10 s warm-up, the resident set's growth and its least-squares slope.
+    let warm: Vec<(f64, u64)> = rss.iter().copied().filter(|(t, _)| *t >= 10.0).collect();
+    let (t0, r0) = warm[0];
+    let (t1, r1) = *warm.last().unwrap();
+    let peak = warm.iter().map(|p| p.1).max().unwrap();
+    let n = warm.len() as f64;
+    let mt = warm.iter().map(|p| p.0).sum::<f64>() / n;
+    let mr = warm.iter().map(|p| p.1 as f64).sum::<f64>() / n;
+    let slope = warm
+        .iter()
+        .map(|p| (p.0 - mt) * (p.1 as f64 - mr))
+        .sum::<f64>()
+        / warm.iter().map(|p| (p.0 - mt).powi(2)).sum::<f64>();
+    println!(
+        "{CLIENTS} clients for {SECONDS} s: frames per client {}..{}; oldest frame received {max_age_ms:.1} ms; server: {} clients 5 s before the end, sent {}, skipped {}, oldest at sending {:.1} ms, malformed counted {} of {junk} sent",
+        frames.iter().min().unwrap(),
+        frames.iter().max().unwrap(),
+        during["clients"],
+        stats["frames_sent"],
+        stats["frames_skipped"],
+        stats["max_send_age_us"].as_f64().unwrap() / 1000.0,
+        stats["ws_malformed"],
+    );
+    println!(
+        "server RSS: {} KiB at {t0:.0} s, {r1} KiB at {t1:.0} s, peak {peak} KiB; slope {slope:.2} KiB/s",
+        r0
+    );
+    let expected = SECONDS * 60.0;
+    for (k, f) in frames.iter().enumerate() {
+        assert!(
+            *f as f64 > 0.95 * expected,
+            "client {k}: {f} frames of {expected}"
+        );
+    }
+    assert_eq!(
+        during["clients"].as_u64().unwrap(),
+        CLIENTS as u64,
+        "the stalled client was not dropped"
+    );
+    assert!(
+        max_age_ms < 100.0,
+        "a frame {max_age_ms} ms old was received"
+    );
+    assert!(stats["max_send_age_us"].as_f64().unwrap() < 100_000.0);
+    assert_eq!(stats["ws_malformed"].as_u64().unwrap(), junk);
+    assert!(
+        r1 as f64 - (r0 as f64) < 2048.0,
+        "RSS grew {r0} -> {r1} KiB"
+    );
+    assert!(
+        peak as f64 - (r0 as f64) < 4096.0,
+        "RSS peak {peak} vs {r0} KiB"
+    );
+    assert!(slope.abs() < 20.0, "RSS slope {slope} KiB/s");
+}
+
+async fn get_stats(base: &str) -> Value {
+    use tokio::io::{AsyncReadExt, AsyncWriteExt};
+    let host = base.trim_start_matches("http://").to_string();
+    let mut s = tokio::net::TcpStream::connect(&host).await.unwrap();
+    s.write_all(b"GET /api/stats HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n")
+        .await
+        .unwrap();
+    let mut out = String::new();
+    s.read_to_string(&mut out).await.unwrap();
+    serde_json::from_str(out.split("\r\n\r\n").nth(1).unwrap()).unwrap()
+}

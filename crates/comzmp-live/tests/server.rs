@@ -1,0 +1,215 @@
+//! The server in-process on loopback: UDP lines in, WebSocket frames out; malformed UDP lines and
+//! WebSocket messages are counted and ignored; the page and its assets are served from the binary.
+
+use comzmp_core::geometry::PhaseBox;
+use comzmp_live::hub::{HubConfig, Params};
+use comzmp_live::server::{LiveSource, Running, ServeOptions, start};
+use futures_util::{SinkExt, StreamExt};
+use serde_json::Value;
+use std::time::{Duration, Instant};
+use tokio::net::UdpSocket;
+use tokio_tungstenite::connect_async;
+use tokio_tungstenite::tungstenite::Message;
+
+fn config(params: Option<Params>) -> HubConfig {
+    HubConfig {
+        source: "udp".into(),
+        can_push: false,
+        order: 2,
+        cutoff_hz: 2.0,
+        mass_kg: 70.0,
+        params,
+        reference_m: 0.0,
+        height_reference_m: None,
+        trail_s: 5.0,
+        view_range_m: (-0.3, 0.3),
+        auto_trial_s: None,
+        estimate_guard_s: 0.0,
+    }
+}
+
+async fn udp_server(params: Option<Params>) -> Running {
+    start(
+        ServeOptions {
+            bind: "127.0.0.1:0".parse().unwrap(),
+            display_hz: 60.0,
+            phase_view: PhaseBox {
+                x: (-0.3, 0.3),
+                xd: (-0.8, 0.8),
+            },
+        },
+        config(params),
+        LiveSource::Udp("127.0.0.1:0".parse().unwrap()),
+    )
+    .await
+    .unwrap()
+}
+
+async fn next_json<S>(ws: &mut S, kind: &str) -> Value
+where
+    S: StreamExt<Item = Result<Message, tokio_tungstenite::tungstenite::Error>> + Unpin,
+{
+    let deadline = Instant::now() + Duration::from_secs(5);
+    loop {
+        let left = deadline.saturating_duration_since(Instant::now());
+        let m = tokio::time::timeout(left, ws.next())
+            .await
+            .expect("a message within 5 s")
+            .unwrap()
+            .unwrap();
+        if let Message::Text(t) = m {
+            let v: Value = serde_json::from_str(t.as_str()).unwrap();
+            if v["type"] == kind {
+                return v;
+            }
+        }
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn udp_samples_become_frames_and_junk_is_counted_not_fatal() {
+    let server = udp_server(None).await;
+    let udp_addr = server.udp_addr.unwrap();
+    let (mut ws, _) = connect_async(format!("ws://{}/ws", server.addr))
+        .await
+        .unwrap();
+    let hello = next_json(&mut ws, "hello").await;
+    assert_eq!(hello["source"], "udp");
+    let tx = UdpSocket::bind("127.0.0.1:0").await.unwrap();
+    // 200 good samples (two per datagram), then junk of every kind, then 100 more good ones.
+    for i in (0..200).step_by(2) {
+        let t = i as f64 * 0.005;
+        let text = format!(
+            "{t}, 0.01, 1.0, 0.0, 686\n{}, 0.01, 1.0, 0.0, 686\n",
+            t + 0.005
+        );
+        tx.send_to(text.as_bytes(), udp_addr).await.unwrap();
+    }
+    let junk: [&[u8]; 7] = [
+        b"hello world\n",
+        b"1.5, nan, 1.0\n",
+        b"2.0, 5000.0\n",
+        b"0.1, 0.01\n",
+        b"# a comment\n\n",
+        b"\xff\xfe\x00garbage",
+        b"3.0, 0.01, 1.0, 0.0, 686, 7, 8\n",
+    ];
+    for j in junk {
+        tx.send_to(j, udp_addr).await.unwrap();
+    }
+    for i in 200..300 {
+        let t = 1.0 + i as f64 * 0.005;
+        tx.send_to(format!("{t} 0.02 1.0 0.0 686").as_bytes(), udp_addr)
+            .await
+            .unwrap();
+    }
+    // Junk on the WebSocket too.
+    for m in [
+        Message::Text("not json".into()),
+        Message::Text(r#"{"cmd":"launch"}"#.into()),
+        Message::Text(r#"{"cmd":"set_reference","x_m":"left"}"#.into()),
+        Message::Binary(vec![0u8, 1, 2].into()),
+        Message::Text(r#"{"cmd":"push","direction":1}"#.into()),
+        Message::Text(r#"{"cmd":"set_reference","x_m":0.04}"#.into()),
+    ] {
+        ws.send(m).await.unwrap();
+    }
+    let deadline = Instant::now() + Duration::from_secs(5);
+    let frame = loop {
+        let f = next_json(&mut ws, "frame").await;
+        if f["stats"]["samples"] == 300 && f["reference_m"] == 0.04 {
+            break f;
+        }
+        assert!(Instant::now() < deadline, "last frame {f}");
+    };
+    let s = &frame["stats"];
+    assert_eq!(s["udp_accepted"], 300);
+    assert_eq!(s["udp_malformed"], 3, "{s}"); // words, the invalid UTF-8 line, 7 fields
+    assert_eq!(s["udp_non_finite"], 1);
+    assert_eq!(s["udp_out_of_range"], 1);
+    assert_eq!(s["udp_out_of_order"], 1);
+    assert_eq!(s["ws_malformed"], 4);
+    assert_eq!(s["ws_ignored"], 1); // a push without the simulator
+    assert_eq!(s["ws_commands"], 1);
+    assert!((frame["rate_hz"].as_f64().unwrap() - 200.0).abs() < 1e-6);
+    let x = frame["state"]["x_m"].as_f64().unwrap();
+    // The step from 0.01 to 0.02 m, through the 2nd-order Butterworth (4 % overshoot).
+    assert!(x > 0.01 && x < 0.021, "{x}");
+    // Still serving, and the page and its assets are there.
+    let stats = server.stats();
+    assert_eq!(stats.clients, 1);
+    drop(ws);
+    server.stop().await.unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_region_of_given_parameters_is_sent_and_follows_the_reference() {
+    let p = Params {
+        omega: 2.74,
+        zmp_min_m: -0.20,
+        zmp_max_m: 0.18,
+        k1: 1.94,
+        k2: 0.45,
+        reference_m: 0.0,
+    };
+    let server = udp_server(Some(p)).await;
+    let (mut ws, _) = connect_async(format!("ws://{}/ws", server.addr))
+        .await
+        .unwrap();
+    // The first region message may come before the first computation (null).
+    let mut r = next_json(&mut ws, "region").await;
+    if r["region"].is_null() {
+        r = next_json(&mut ws, "region").await;
+    }
+    assert_eq!(r["region"]["source"], "params");
+    assert_eq!(r["region"]["kind"], "bounded");
+    let rows = r["region"]["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 120);
+    // The reference (0, 0) is inside: the middle row holds an interval around x = 0.
+    let mid = &rows[60];
+    assert!(mid[0].as_f64().unwrap().abs() < 0.01);
+    assert!(
+        mid[1]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|iv| iv[0].as_f64().unwrap() < 0.0 && iv[1].as_f64().unwrap() > 0.0)
+    );
+    ws.send(Message::Text(
+        r#"{"cmd":"set_reference","x_m":0.05}"#.into(),
+    ))
+    .await
+    .unwrap();
+    let r2 = next_json(&mut ws, "region").await;
+    assert!((r2["region"]["controller"]["reference_m"].as_f64().unwrap() - 0.05).abs() < 1e-12);
+    server.stop().await.unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_views_and_assets_are_embedded() {
+    let server = udp_server(None).await;
+    for (path, needle) in [
+        ("/", "Subject view"),
+        ("/subject", "id=\"com\""),
+        ("/experimenter", "id=\"phase\""),
+        ("/live.js", "WebSocket"),
+        ("/live.css", "#com"),
+        ("/api/stats", "frames_built"),
+    ] {
+        let body = http_get(server.addr, path).await;
+        assert!(body.starts_with("HTTP/1.1 200"), "{path}: {body}");
+        assert!(body.contains(needle), "{path}");
+    }
+    server.stop().await.unwrap();
+}
+
+async fn http_get(addr: std::net::SocketAddr, path: &str) -> String {
+    use tokio::io::{AsyncReadExt, AsyncWriteExt};
+    let mut s = tokio::net::TcpStream::connect(addr).await.unwrap();
+    s.write_all(format!("GET {path} HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n").as_bytes())
+        .await
+        .unwrap();
+    let mut out = String::new();
+    s.read_to_string(&mut out).await.unwrap();
+    out
+}
