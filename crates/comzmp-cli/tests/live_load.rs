@@ -4,6 +4,9 @@
 //! gets nearly every frame, and malformed messages are counted and ignored. About 65 s: run by
 //! .ci/run with `cargo test --release -p comzmp-cli --test live_load`.
 
+// Test helpers outside #[test] functions unwrap as the tests do.
+#![allow(clippy::unwrap_used)]
+
 use futures_util::{SinkExt, StreamExt};
 use serde_json::Value;
 use std::io::{BufRead, BufReader};

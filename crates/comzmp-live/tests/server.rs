@@ -1,6 +1,9 @@
 //! The server in-process on loopback: UDP lines in, WebSocket frames out; malformed UDP lines and
 //! WebSocket messages are counted and ignored; the page and its assets are served from the binary.
 
+// Test helpers outside #[test] functions unwrap as the tests do.
+#![allow(clippy::unwrap_used)]
+
 use comzmp_core::geometry::PhaseBox;
 use comzmp_live::hub::{HubConfig, Params};
 use comzmp_live::server::{LiveSource, Running, ServeOptions, start};
