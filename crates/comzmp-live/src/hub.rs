@@ -351,6 +351,7 @@ pub struct Hub {
     region_at: Option<Instant>,
     seq: u64,
     note: Option<(f64, String)>,
+    history_sent_s: f64,
 }
 
 impl Hub {
@@ -376,6 +377,7 @@ impl Hub {
             region_at: None,
             seq: 0,
             note: None,
+            history_sent_s: f64::NEG_INFINITY,
             cfg,
         }
     }
@@ -547,6 +549,7 @@ impl Hub {
                     p.reset_estimate();
                 }
                 self.history.clear();
+                self.history_sent_s = f64::NEG_INFINITY;
             }
         }
         self.stats.ws_commands += 1;
@@ -688,11 +691,15 @@ impl Hub {
                 },
             })
         });
-        let history = self.history.back().filter(|h| {
-            points
-                .first()
-                .is_some_and(|p| h[0] >= p[0] - HISTORY_SPACING_S)
-        });
+        // The newest estimate-history point, once (clients keep the history).
+        let history = self
+            .history
+            .back()
+            .filter(|h| h[0] > self.history_sent_s)
+            .copied();
+        if let Some(h) = history {
+            self.history_sent_s = h[0];
+        }
         let text = json!({
             "type": "frame",
             "seq": self.seq,
