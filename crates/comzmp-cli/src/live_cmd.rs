@@ -235,14 +235,15 @@ pub fn run(a: &LiveArgs) -> Result<()> {
     if view_m.0 >= view_m.1 || !view_m.0.is_finite() || !view_m.1.is_finite() {
         bail!("--view-m {},{}: MIN must be below MAX", view_m.0, view_m.1);
     }
+    // The capture strip spans omega * (x_Z - x) in xd: omega times the view's half-width covers it,
+    // a third more leaves room.
     let omega = params.map(|p| p.omega).or(omega).unwrap_or(3.0);
-    let xd = 2.0 * omega * 0.5 * (view_m.1 - view_m.0) / 1.5;
-    let (filter_order, cutoff_hz) = (a.order, a.cutoff_hz);
+    let xd = 4.0 / 3.0 * omega * 0.5 * (view_m.1 - view_m.0);
     let cfg = HubConfig {
         source: name.clone(),
         can_push,
-        order: filter_order,
-        cutoff_hz,
+        order: a.order,
+        cutoff_hz: a.cutoff_hz,
         mass_kg,
         params,
         reference_m: a.reference_m,

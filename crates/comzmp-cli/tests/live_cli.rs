@@ -42,11 +42,20 @@ fn a_c3d_trial_replays_every_frame_through_the_session_settings() {
         .expect("a (d) trial");
     let processed = dir.path().join("processed");
     assert!(
-        comzmp(&["process", &session, "--out", &processed.display().to_string()])
-            .status
-            .success()
+        comzmp(&[
+            "process",
+            &session,
+            "--out",
+            &processed.display().to_string()
+        ])
+        .status
+        .success()
     );
-    let stem = trial.file_stem().expect("stem").to_string_lossy().to_string();
+    let stem = trial
+        .file_stem()
+        .expect("stem")
+        .to_string_lossy()
+        .to_string();
     let csv = std::fs::read_dir(&processed)
         .expect("processed")
         .filter_map(Result::ok)
@@ -116,7 +125,15 @@ fn bad_sources_params_and_addresses_are_refused_with_the_fix() {
         "choose one with --condition",
     );
     fails_with(
-        &["live", "--source", "sim", "--params", &two, "--condition", "x"],
+        &[
+            "live",
+            "--source",
+            "sim",
+            "--params",
+            &two,
+            "--condition",
+            "x",
+        ],
         "the file has a, b",
     );
     fails_with(

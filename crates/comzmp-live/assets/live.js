@@ -55,6 +55,12 @@ function onFrame(f) {
   live.frame = f;
   live.frames += 1;
   const keep = live.hello ? live.hello.trail_s : 5;
+  const lastT = live.trail.length ? live.trail[live.trail.length - 1][0] : -Infinity;
+  if (f.points.length && f.points[0][0] < lastT) {
+    // The stream started again (its time went back).
+    live.trail = [];
+    live.history = [];
+  }
   for (const p of f.points) live.trail.push(p);
   if (live.trail.length) {
     const t1 = live.trail[live.trail.length - 1][0];
@@ -260,7 +266,7 @@ function drawTables() {
   document.getElementById("note").textContent = f.note ? `${f.note.t_s.toFixed(2)} s: ${f.note.text}` : "";
   const s = f.stats;
   document.getElementById("stats").textContent =
-    `samples ${s.samples}, clients ${s.clients}, frames sent ${s.frames_sent}, skipped ${s.frames_skipped}\n` +
+    `samples ${s.samples}, clients ${s.clients}, frames sent ${s.frames_sent}, skipped ${s.frames_skipped}, stream restarts ${s.restarts}\n` +
     `UDP lines accepted ${s.udp_accepted}, malformed ${s.udp_malformed}, non-finite ${s.udp_non_finite}, ` +
     `out of range ${s.udp_out_of_range}, out of order ${s.udp_out_of_order}\n` +
     `commands ${s.ws_commands}, malformed messages ${s.ws_malformed}, not applicable ${s.ws_ignored}`;

@@ -229,6 +229,8 @@ pub struct Stats {
     pub udp_out_of_range: u64,
     /// UDP lines whose time did not advance.
     pub udp_out_of_order: u64,
+    /// Times the stream started again (its time went back).
+    pub restarts: u64,
     /// Commands applied.
     pub ws_commands: u64,
     /// WebSocket messages that were not commands (counted by the server, ignored).
@@ -310,8 +312,6 @@ pub struct Frame {
     pub text: String,
     /// When it was built.
     pub built: Instant,
-    /// Arrival of the newest sample in it.
-    pub newest_arrival: Option<Instant>,
     /// Region version it refers to.
     pub region_version: u64,
 }
@@ -347,6 +347,7 @@ pub struct Hub {
     requests: VecDeque<SourceRequest>,
     region_version: u64,
     region: Value,
+    region_text: String,
     region_key: Option<[f64; 6]>,
     region_at: Option<Instant>,
     seq: u64,
@@ -373,6 +374,7 @@ impl Hub {
             requests: VecDeque::new(),
             region_version: 0,
             region: Value::Null,
+            region_text: json!({"type": "region", "version": 0, "region": null}).to_string(),
             region_key: None,
             region_at: None,
             seq: 0,
@@ -419,9 +421,18 @@ impl Hub {
         self.requests.push_back(r);
     }
 
-    /// Take one sample that arrived at `arrival`.
+    /// Take one sample that arrived at `arrival`. A sample whose time does not advance starts the
+    /// stream afresh (the sender restarted): the filters, the trail and the estimate start again.
     pub fn push_sample(&mut self, s: LiveSample, arrival: Instant) {
         self.stats.samples += 1;
+        let last = self
+            .probe
+            .last()
+            .map(|p| p.0.t_s)
+            .or(self.latest.map(|l| l.t_s));
+        if last.is_some_and(|l| s.t_s <= l) {
+            self.restart(s.t_s);
+        }
         if self.pipeline.is_none() {
             self.probe.push((s, arrival));
             if self.probe.len() < RATE_PROBE_SAMPLES {
@@ -453,6 +464,23 @@ impl Hub {
             return;
         }
         self.take(s, arrival);
+    }
+
+    fn restart(&mut self, t_s: f64) {
+        self.probe.clear();
+        self.pipeline = None;
+        self.rate_hz = f64::NAN;
+        self.latest = None;
+        self.trail.clear();
+        self.fresh.clear();
+        self.history.clear();
+        self.history_sent_s = f64::NEG_INFINITY;
+        self.trial.running = false;
+        self.stats.restarts += 1;
+        self.note(
+            t_s,
+            "the stream restarted (its time went back): filters and estimate start again",
+        );
     }
 
     fn estimating(&self, t_s: f64) -> bool {
@@ -550,6 +578,12 @@ impl Hub {
                 }
                 self.history.clear();
                 self.history_sent_s = f64::NEG_INFINITY;
+                // A region drawn from the old estimate no longer applies.
+                if self.cfg.params.is_none() && !self.region.is_null() {
+                    self.region = Value::Null;
+                    self.region_key = None;
+                    self.region_changed();
+                }
             }
         }
         self.stats.ws_commands += 1;
@@ -643,13 +677,25 @@ impl Hub {
             cl.controller.reference,
         ]);
         self.region_at = Some(now);
-        self.region_version += 1;
         self.region = region;
+        self.region_changed();
     }
 
-    /// The region message (sent on connect and when it changes).
+    /// The version of the region (one more at each change).
+    pub fn region_version(&self) -> u64 {
+        self.region_version
+    }
+
+    /// The region message (sent on connect and when it changes), serialized once per change.
     pub fn region_message(&self) -> String {
-        json!({"type": "region", "version": self.region_version, "region": self.region}).to_string()
+        self.region_text.clone()
+    }
+
+    fn region_changed(&mut self) {
+        self.region_version += 1;
+        self.region_text =
+            json!({"type": "region", "version": self.region_version, "region": self.region})
+                .to_string();
     }
 
     /// The hello message: configuration for a new client.
@@ -721,7 +767,6 @@ impl Hub {
         Frame {
             text,
             built: now,
-            newest_arrival: self.newest_arrival,
             region_version: self.region_version,
         }
     }
@@ -824,6 +869,13 @@ mod tests {
         assert_eq!(h.stats.samples, 100_000);
         // No trial: nothing estimated.
         assert_eq!(h.latest().unwrap().estimate.samples, 0);
+        // The sender restarts: the stream starts again, the rate is measured again.
+        for i in 0..20 {
+            h.push_sample(sample(i as f64 / 200.0), now);
+        }
+        assert_eq!(h.stats.restarts, 1);
+        assert!((h.rate_hz() - 200.0).abs() < 1e-6);
+        assert!(h.trail.len() <= 20);
     }
 
     #[test]

@@ -9,7 +9,8 @@
 //! `z_m` the COM height (m), `zmp_m` the lateral ZMP or net COP of the feet (m), `fz_n` the vertical
 //! force of the feet (N). Blank lines and lines starting with `#` are ignored. A line that does not
 //! parse, carries a non-finite or implausible value, or does not advance the time is dropped and
-//! counted in [`LineStats`]; the stream goes on.
+//! counted in [`LineStats`]; the stream goes on. A time stamp more than [`RESTART_BACK_S`] behind the last
+//! starts a new stream (the sender restarted its clock).
 
 /// One streamed sample (SI, lab frame along the lateral axis).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -69,7 +70,13 @@ pub struct LineStats {
     pub out_of_range: u64,
     /// Lines whose time did not advance.
     pub out_of_order: u64,
+    /// Accepted lines whose time went back by over [`RESTART_BACK_S`]: the sender restarted.
+    pub restarts: u64,
 }
+
+/// A time stamp this far (s) behind the last one starts a new stream (the sender restarted); a
+/// smaller step back is an out-of-order line.
+pub const RESTART_BACK_S: f64 = 1.0;
 
 /// Parse one line (`Ok(None)` for a blank or comment line).
 pub fn parse_line(line: &str) -> Result<Option<LiveSample>, LineError> {
@@ -141,7 +148,10 @@ impl LineReader {
                 Ok(None) => {}
                 Ok(Some(s)) => {
                     if let Some(last) = self.last_s {
-                        if s.t_s <= last {
+                        if s.t_s < last - RESTART_BACK_S {
+                            // The sender's clock started again: a new stream.
+                            self.stats.restarts += 1;
+                        } else if s.t_s <= last {
                             self.stats.out_of_order += 1;
                             continue;
                         }
@@ -182,8 +192,16 @@ mod tests {
                 non_finite: 1,
                 out_of_range: 1,
                 out_of_order: 1,
+                restarts: 0,
             }
         );
+        // The sender restarts its clock: accepted as a new stream, counted.
+        let again = r.feed("0.0,0.01\n0.005,0.01\n");
+        assert_eq!(again.len(), 0, "0.0 is within 1 s of 0.03: out of order");
+        let later = r.feed("5.0,0.01\n3.0,0.01\n3.005,0.01\n");
+        assert_eq!(later.len(), 3);
+        assert_eq!(r.stats.restarts, 1);
+        assert_eq!(r.stats.out_of_order, 3);
     }
 
     proptest! {

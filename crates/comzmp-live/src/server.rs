@@ -312,11 +312,7 @@ async fn client(socket: WebSocket, app: Arc<App>) {
     let (hello, region, mut region_version) = {
         let mut h = lock(&app.hub);
         h.stats.clients += 1;
-        (
-            h.hello_message(),
-            h.region_message(),
-            frames.borrow().region_version,
-        )
+        (h.hello_message(), h.region_message(), h.region_version())
     };
     let mut shutdown = app.shutdown.clone();
     let sender = async {
@@ -331,9 +327,12 @@ async fn client(socket: WebSocket, app: Arc<App>) {
                 _ = shutdown.wait_for(|s| *s) => return,
             }
             let f = frames.borrow_and_update().clone();
-            if f.region_version != region_version {
-                region_version = f.region_version;
-                let m = lock(&app.hub).region_message();
+            if f.region_version > region_version {
+                let (m, v) = {
+                    let h = lock(&app.hub);
+                    (h.region_message(), h.region_version())
+                };
+                region_version = v;
                 if tx.send(Message::Text(m.into())).await.is_err() {
                     return;
                 }
@@ -543,6 +542,8 @@ async fn run_udp(sock: UdpSocket, app: Arc<App>) {
             _ = shutdown.wait_for(|s| *s) => return,
         };
         let Ok((len, _)) = got else {
+            // A socket error (e.g. an ICMP report): do not spin on it.
+            tokio::time::sleep(Duration::from_millis(1)).await;
             continue;
         };
         let now = Instant::now();
