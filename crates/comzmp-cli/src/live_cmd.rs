@@ -298,7 +298,7 @@ pub fn run(a: &LiveArgs) -> Result<()> {
         });
         let s = running.wait().await?;
         eprintln!(
-            "comzmp live: stopped; {} samples; UDP lines accepted {}, dropped {} (malformed {}, non-finite {}, out of range {}, out of order {}); commands {}, malformed messages {}; frames sent {}, skipped {}, oldest at sending {:.1} ms",
+            "comzmp live: stopped; {} samples; UDP lines accepted {}, dropped {} (malformed {}, non-finite {}, out of range {}, out of order {}); commands {}, malformed messages {}; frames sent {}, skipped {}, oldest at sending {:.1} ms; sample to frame leaving: median {:.2} ms, p99 {:.2} ms",
             s.samples,
             s.udp_accepted,
             s.udp_malformed + s.udp_non_finite + s.udp_out_of_range + s.udp_out_of_order,
@@ -310,7 +310,9 @@ pub fn run(a: &LiveArgs) -> Result<()> {
             s.ws_malformed,
             s.frames_sent,
             s.frames_skipped,
-            s.max_send_age_us as f64 / 1000.0
+            s.max_send_age_us as f64 / 1000.0,
+            s.latency_p50_us as f64 / 1000.0,
+            s.latency_p99_us as f64 / 1000.0
         );
         anyhow::Ok(())
     })

@@ -2,12 +2,16 @@
 //!
 //! The server runs in-process on loopback (UDP source, 60 Hz display). A sender thread sends one
 //! line per millisecond whose time stamp is the sender's clock; a WebSocket client (same process,
-//! same clock) takes each frame and computes, for the newest sample the frame carries, the time
-//! from that sample's sending to the frame's arrival: UDP transit, the causal filter and the
-//! estimator, the wait for the display tick (at most one sample period, since a frame carries the
-//! newest sample), the frame's JSON and the WebSocket transit. That bounds the time from a sample
-//! arriving on UDP to its frame leaving from above. The server's own figure (newest sample's
-//! arrival to the frame's build) is printed beside it.
+//! same clock) takes each frame.
+//!
+//! Printed: the server's own figure, the issue's: from a sample's arrival on UDP to the first frame
+//! carrying it (as its newest sample) leaving for the socket, as the server's client task records
+//! it; and the client's: from the sending of a frame's newest sample to the frame's arrival
+//! (adds the UDP and WebSocket transit and the client's scheduling). A frame is built by the
+//! source as soon as a sample makes it due, so its newest sample has just arrived; when the sender
+//! stalls (this machine has 2 cores for the sender, the server and the client), the frame waits
+//! for the next sample or the 1 ms ticker, and the client's figure shows the stall, so the
+//! sender's own gaps are printed too.
 //!
 //! Distributions are not what criterion measures, so this is a plain `harness = false` bench:
 //! `cargo bench -p comzmp-live --bench latency` (COMZMP_LATENCY_S sets the duration, default 20 s).
@@ -43,20 +47,7 @@ fn main() {
         .build()
         .expect("runtime");
     rt.block_on(async move {
-        let cfg = HubConfig {
-            source: "udp".into(),
-            can_push: false,
-            order: 2,
-            cutoff_hz: 2.0,
-            mass_kg: 70.0,
-            params: None,
-            reference_m: 0.0,
-            height_reference_m: None,
-            trail_s: 5.0,
-            view_range_m: (-0.3, 0.3),
-            auto_trial_s: None,
-            estimate_guard_s: 0.3,
-        };
+        let cfg = HubConfig::new("udp");
         let server = start(
             ServeOptions {
                 bind: "127.0.0.1:0".parse().expect("addr"),
@@ -89,7 +80,15 @@ fn main() {
                 let period = Duration::from_millis(1);
                 let mut next = Instant::now();
                 let mut sent = 0u64;
+                let mut last = Instant::now();
+                let mut gaps = (0u64, Duration::ZERO);
                 while !stop.load(Ordering::Relaxed) {
+                    let gap = last.elapsed();
+                    last = Instant::now();
+                    if gap > Duration::from_millis(5) {
+                        gaps.0 += 1;
+                    }
+                    gaps.1 = gaps.1.max(gap);
                     let t = clock.elapsed().as_secs_f64();
                     let x = 0.03 * (t * 1.3).sin();
                     let zmp = 1.6 * x + 0.02 * (t * 7.0).sin();
@@ -104,11 +103,10 @@ fn main() {
                         next = now;
                     }
                 }
-                sent
+                (sent, gaps)
             })
         };
         let mut e2e_ms = Vec::new();
-        let mut server_ms = Vec::new();
         let warmup = 1.0;
         let end = Duration::from_secs_f64(seconds + warmup);
         while clock.elapsed() < end {
@@ -125,31 +123,34 @@ fn main() {
             if let Some(ts) = v["state"]["t_s"].as_f64() {
                 e2e_ms.push(1000.0 * (got - ts));
             }
-            if let Some(a) = v["newest_age_us"].as_f64() {
-                server_ms.push(a / 1000.0);
-            }
         }
         stop.store(true, Ordering::Relaxed);
-        let sent = sender.join().unwrap_or(0);
-        let stats = server.stop().await;
+        let (sent, gaps) = sender.join().unwrap_or((0, (0, Duration::ZERO)));
+        let server_stats = server.stats();
+        let stopped = server.stop().await;
         e2e_ms.sort_by(f64::total_cmp);
-        server_ms.sort_by(f64::total_cmp);
         println!(
             "live latency at 1 kHz UDP input, 60 Hz display, {seconds} s: {} frames, {sent} samples sent",
             e2e_ms.len()
         );
-        for (name, v) in [
-            ("sample sent -> frame received (client)", &e2e_ms),
-            ("sample arrived -> frame built (server)", &server_ms),
-        ] {
-            println!(
-                "  {name}: median {:.3} ms, p99 {:.3} ms, max {:.3} ms",
-                percentile(v, 0.5),
-                percentile(v, 0.99),
-                v.last().copied().unwrap_or(f64::NAN)
-            );
-        }
-        if let Err(e) = stats {
+        println!(
+            "  sample arrived on UDP -> its first frame left (server, {} frames): median {:.2} ms, p99 {:.2} ms (50 us bins)",
+            server_stats.latency_frames,
+            server_stats.latency_p50_us as f64 / 1000.0,
+            server_stats.latency_p99_us as f64 / 1000.0
+        );
+        println!(
+            "  frame's newest sample sent -> frame received (client): median {:.3} ms, p99 {:.3} ms, max {:.3} ms",
+            percentile(&e2e_ms, 0.5),
+            percentile(&e2e_ms, 0.99),
+            e2e_ms.last().copied().unwrap_or(f64::NAN)
+        );
+        println!(
+            "  the sender's own stalls: {} gaps over 5 ms between sends, longest {:.1} ms (a stall ages the newest sample)",
+            gaps.0,
+            gaps.1.as_secs_f64() * 1000.0
+        );
+        if let Err(e) = stopped {
             println!("  server stopped with an error: {e}");
         }
     });

@@ -16,7 +16,7 @@ use comzmp_core::region::{StableRegion, default_box};
 use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 use std::collections::VecDeque;
-use std::time::{Instant, SystemTime, UNIX_EPOCH};
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 /// Samples used to measure the stream's rate before the filters are designed.
 const RATE_PROBE_SAMPLES: usize = 10;
@@ -247,6 +247,13 @@ pub struct Stats {
     pub frames_skipped: u64,
     /// Largest age of a frame when it was sent (µs): from its build to the socket.
     pub max_send_age_us: u64,
+    /// Frames in the latency figures: per client, each first frame carrying a new newest sample.
+    pub latency_frames: u64,
+    /// Median time from a sample's arrival to the first frame carrying it leaving (µs, upper edge
+    /// of a 50 µs bin).
+    pub latency_p50_us: u64,
+    /// 99th percentile of the same (µs).
+    pub latency_p99_us: u64,
 }
 
 impl Stats {
@@ -305,6 +312,28 @@ pub struct HubConfig {
     pub estimate_guard_s: f64,
 }
 
+impl HubConfig {
+    /// The defaults of `comzmp live` for a source that cannot push and runs no trials itself: the
+    /// paper's filter (2nd order, 2 Hz), 70 kg, reference 0, a 5 s trail, a lateral view of
+    /// ±0.3 m, the estimate from 0.3 s after each valid start.
+    pub fn new(source: &str) -> Self {
+        Self {
+            source: source.to_string(),
+            can_push: false,
+            order: 2,
+            cutoff_hz: 2.0,
+            mass_kg: 70.0,
+            params: None,
+            reference_m: 0.0,
+            height_reference_m: None,
+            trail_s: 5.0,
+            view_range_m: (-0.3, 0.3),
+            auto_trial_s: None,
+            estimate_guard_s: 0.3,
+        }
+    }
+}
+
 /// One frame as sent to every client.
 #[derive(Debug, Clone)]
 pub struct Frame {
@@ -312,6 +341,10 @@ pub struct Frame {
     pub text: String,
     /// When it was built.
     pub built: Instant,
+    /// Arrival of the newest sample in it.
+    pub newest_arrival: Option<Instant>,
+    /// Which sample that is (the count of samples taken).
+    pub newest_sample: u64,
     /// Region version it refers to.
     pub region_version: u64,
 }
@@ -353,6 +386,7 @@ pub struct Hub {
     seq: u64,
     note: Option<(f64, String)>,
     history_sent_s: f64,
+    next_frame: Option<Instant>,
 }
 
 impl Hub {
@@ -380,6 +414,7 @@ impl Hub {
             seq: 0,
             note: None,
             history_sent_s: f64::NEG_INFINITY,
+            next_frame: None,
             cfg,
         }
     }
@@ -715,6 +750,30 @@ impl Hub {
         .to_string()
     }
 
+    /// Whether a frame is due at `now` for frames every `period`; when it is, the next one is
+    /// scheduled a period after this one's slot (so the rate holds on average), or a period after
+    /// `now` when the schedule fell behind.
+    pub fn frame_due(&mut self, now: Instant, period: Duration) -> bool {
+        match self.next_frame {
+            Some(due) if now < due => false,
+            Some(due) => {
+                let next = due + period;
+                self.next_frame = Some(if next <= now { now + period } else { next });
+                true
+            }
+            None => {
+                self.next_frame = Some(now + period);
+                true
+            }
+        }
+    }
+
+    /// Time since the newest sample arrived (all of `now` - start when none has).
+    pub fn idle_for(&self, now: Instant) -> Duration {
+        self.newest_arrival
+            .map_or(Duration::MAX, |a| now.saturating_duration_since(a))
+    }
+
     /// Build the next frame from the newest state.
     pub fn frame(&mut self, now: Instant) -> Frame {
         self.seq += 1;
@@ -767,6 +826,8 @@ impl Hub {
         Frame {
             text,
             built: now,
+            newest_arrival: self.newest_arrival,
+            newest_sample: self.stats.samples,
             region_version: self.region_version,
         }
     }
@@ -778,18 +839,8 @@ mod tests {
 
     fn cfg() -> HubConfig {
         HubConfig {
-            source: "test".into(),
-            can_push: false,
-            order: 2,
-            cutoff_hz: 2.0,
-            mass_kg: 70.0,
-            params: None,
-            reference_m: 0.0,
-            height_reference_m: None,
-            trail_s: 5.0,
-            view_range_m: (-0.3, 0.3),
-            auto_trial_s: None,
             estimate_guard_s: 0.0,
+            ..HubConfig::new("test")
         }
     }
 
@@ -824,6 +875,30 @@ mod tests {
         assert!((b.reference_m - 0.01).abs() < 1e-12);
         let bad = json!({"omega": 2.0, "zmp_min_m": 0.2, "zmp_max_m": 0.1, "k1": 2.0, "k2": 0.5, "reference_m": 0.0});
         assert!(Params::from_json(&bad, None).is_err());
+    }
+
+    #[test]
+    fn frames_are_due_once_a_period_on_average() {
+        let mut h = Hub::new(cfg());
+        let t0 = Instant::now();
+        let period = Duration::from_micros(16_667);
+        // Checked every millisecond for 10 s: 600 frames, never two within 15 ms.
+        let mut at = Vec::new();
+        for ms in 0..10_000u64 {
+            let now = t0 + Duration::from_millis(ms);
+            if h.frame_due(now, period) {
+                at.push(ms);
+            }
+        }
+        assert!((599..=601).contains(&at.len()), "{}", at.len());
+        assert!(
+            at.windows(2)
+                .all(|w| w[1] - w[0] >= 16 && w[1] - w[0] <= 17)
+        );
+        // After a stall the schedule restarts from now instead of a burst.
+        let late = t0 + Duration::from_secs(20);
+        assert!(h.frame_due(late, period));
+        assert!(!h.frame_due(late + Duration::from_millis(1), period));
     }
 
     #[test]

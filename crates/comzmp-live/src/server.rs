@@ -2,9 +2,11 @@
 //!
 //! - The source task pushes samples into the [`Hub`] as they arrive (UDP datagrams, the simulator's
 //!   real-time clock, or a recording's time stamps).
-//! - The display ticker builds one frame per display period from the newest state and publishes it
-//!   on a `watch` channel, which holds only the newest frame: a slow client skips frames instead of
-//!   queueing them, and nothing a client does can hold up the source or the ticker.
+//! - A frame is built from the newest state once per display period, by the source right after it
+//!   took the samples that made the frame due (so the newest sample in a frame has just arrived),
+//!   or by a ticker when samples stop. It is published on a `watch` channel, which holds only the
+//!   newest frame: a slow client skips frames instead of queueing them, and nothing a client does
+//!   can hold up the source.
 //! - Each WebSocket client has its own task: it sends the newest frame when there is one, drops a
 //!   frame that has waited longer than [`MAX_FRAME_AGE`], gives up on a client whose socket takes
 //!   longer than [`SEND_TIMEOUT`] to take a frame, and reads the client's commands (counted and
@@ -12,8 +14,9 @@
 //! - The page (HTML, JavaScript, CSS) is compiled into the binary; nothing is fetched from
 //!   elsewhere.
 //!
-//! Latency, as measured by the `latency` benchmark: a frame carries the newest sample; its latency
-//! is the time from that sample's arrival to the frame leaving for the socket.
+//! Latency: each client task records, for the first frame it sends that carries a new newest
+//! sample, the time from that sample's arrival to the frame's leaving for the socket
+//! (`latency_p50_us`, `latency_p99_us` in the counters; the `latency` benchmark reports them).
 
 use crate::hub::{Frame, Hub, HubConfig, SourceRequest, parse_command, region_json};
 use crate::line::LineReader;
@@ -34,6 +37,7 @@ use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 use tokio::net::{TcpListener, UdpSocket};
 use tokio::sync::watch;
+
 use tokio::time::{MissedTickBehavior, interval, timeout};
 
 /// A frame older than this when its client is ready is dropped, not sent.
@@ -115,11 +119,60 @@ struct SendStats {
     skipped: AtomicU64,
     max_age_us: AtomicU64,
     malformed: AtomicU64,
+    latency: LatencyHistogram,
+}
+
+/// Width of a latency bin (µs) and the bins (0 to 100 ms; the last one holds everything beyond).
+const LATENCY_BIN_US: u64 = 50;
+const LATENCY_BINS: usize = 2001;
+
+/// Latencies from a sample's arrival to the first frame carrying it leaving for a socket, in bins
+/// of [`LATENCY_BIN_US`].
+#[derive(Debug)]
+struct LatencyHistogram(Vec<AtomicU64>);
+
+impl Default for LatencyHistogram {
+    fn default() -> Self {
+        Self((0..LATENCY_BINS).map(|_| AtomicU64::new(0)).collect())
+    }
+}
+
+impl LatencyHistogram {
+    fn record(&self, d: Duration) {
+        let bin = (d.as_micros() as u64 / LATENCY_BIN_US).min(LATENCY_BINS as u64 - 1);
+        self.0[bin as usize].fetch_add(1, Ordering::Relaxed);
+    }
+
+    /// Count, and the upper edges (µs) of the bins holding the 50th and 99th percentiles.
+    fn percentiles(&self) -> (u64, u64, u64) {
+        let counts: Vec<u64> = self.0.iter().map(|c| c.load(Ordering::Relaxed)).collect();
+        let n: u64 = counts.iter().sum();
+        let at = |q: f64| {
+            let rank = ((n as f64) * q).ceil().max(1.0) as u64;
+            let mut acc = 0;
+            for (i, c) in counts.iter().enumerate() {
+                acc += c;
+                if acc >= rank {
+                    return (i as u64 + 1) * LATENCY_BIN_US;
+                }
+            }
+            0
+        };
+        if n == 0 {
+            (0, 0, 0)
+        } else {
+            (n, at(0.5), at(0.99))
+        }
+    }
 }
 
 struct App {
     hub: Mutex<Hub>,
     frames: watch::Receiver<Arc<WireFrame>>,
+    publish: watch::Sender<Arc<WireFrame>>,
+    period: Duration,
+    view: PhaseBox,
+    region_busy: AtomicBool,
     send: SendStats,
     shutdown: watch::Receiver<bool>,
 }
@@ -130,6 +183,8 @@ struct WireFrame {
     text: Utf8Bytes,
     built: Instant,
     region_version: u64,
+    newest_arrival: Option<Instant>,
+    newest_sample: u64,
 }
 
 impl From<Frame> for WireFrame {
@@ -138,6 +193,8 @@ impl From<Frame> for WireFrame {
             text: f.text.into(),
             built: f.built,
             region_version: f.region_version,
+            newest_arrival: f.newest_arrival,
+            newest_sample: f.newest_sample,
         }
     }
 }
@@ -198,6 +255,10 @@ fn merge_send_stats(s: &mut crate::hub::Stats, send: &SendStats) {
     s.frames_skipped = send.skipped.load(Ordering::Relaxed);
     s.max_send_age_us = send.max_age_us.load(Ordering::Relaxed);
     s.ws_malformed = send.malformed.load(Ordering::Relaxed);
+    let (n, p50, p99) = send.latency.percentiles();
+    s.latency_frames = n;
+    s.latency_p50_us = p50;
+    s.latency_p99_us = p99;
 }
 
 /// Bind, start the source, the ticker and the web server; returns at once.
@@ -229,6 +290,10 @@ pub async fn start(
     let app = Arc::new(App {
         hub: Mutex::new(hub),
         frames: frame_rx,
+        publish: frame_tx,
+        period: Duration::from_secs_f64(1.0 / opts.display_hz.clamp(1.0, 1000.0)),
+        view: opts.phase_view,
+        region_busy: AtomicBool::new(false),
         send: SendStats::default(),
         shutdown: stop_rx.clone(),
     });
@@ -249,12 +314,7 @@ pub async fn start(
             }
         }
     }
-    tokio::spawn(run_ticker(
-        opts.display_hz,
-        opts.phase_view,
-        frame_tx,
-        app.clone(),
-    ));
+    tokio::spawn(run_ticker(app.clone()));
     let router = Router::new()
         .route("/", get(|| async { Html(INDEX_HTML) }))
         .route("/subject", get(|| async { Html(SUBJECT_HTML) }))
@@ -315,6 +375,7 @@ async fn client(socket: WebSocket, app: Arc<App>) {
         (h.hello_message(), h.region_message(), h.region_version())
     };
     let mut shutdown = app.shutdown.clone();
+    let mut last_newest = 0u64;
     let sender = async {
         for m in [hello, region] {
             if tx.send(Message::Text(m.into())).await.is_err() {
@@ -345,6 +406,12 @@ async fn client(socket: WebSocket, app: Arc<App>) {
             match timeout(SEND_TIMEOUT, tx.send(Message::Text(f.text.clone()))).await {
                 Ok(Ok(())) => {
                     app.send.sent.fetch_add(1, Ordering::Relaxed);
+                    if f.newest_sample > last_newest {
+                        last_newest = f.newest_sample;
+                        if let Some(a) = f.newest_arrival {
+                            app.send.latency.record(a.elapsed());
+                        }
+                    }
                     app.send
                         .max_age_us
                         .fetch_max(age.as_micros() as u64, Ordering::Relaxed);
@@ -379,42 +446,44 @@ async fn client(socket: WebSocket, app: Arc<App>) {
     lock(&app.hub).stats.clients -= 1;
 }
 
-async fn run_ticker(
-    display_hz: f64,
-    view: PhaseBox,
-    frames: watch::Sender<Arc<WireFrame>>,
-    app: Arc<App>,
-) {
-    let period = Duration::from_secs_f64(1.0 / display_hz.clamp(1.0, 1000.0));
-    let mut tick = interval(period);
+/// Publish a frame when one is due (see [`Hub::frame_due`]), and start the region's
+/// recomputation when it is due. Called by the source right after it took samples, so a frame
+/// carries a sample that has just arrived, and by the ticker, so frames keep coming when no samples
+/// do.
+fn publish_if_due(app: &Arc<App>, h: &mut Hub, now: Instant) {
+    if !h.frame_due(now, app.period) {
+        return;
+    }
+    merge_send_stats(&mut h.stats, &app.send);
+    let frame = h.frame(now);
+    app.publish.send_replace(Arc::new(frame.into()));
+    let region = h
+        .region_controller()
+        .filter(|(cl, _)| !app.region_busy.load(Ordering::Relaxed) && h.region_due(cl, now));
+    if let Some((cl, src)) = region {
+        app.region_busy.store(true, Ordering::Relaxed);
+        let app = app.clone();
+        tokio::task::spawn_blocking(move || {
+            let r = region_json(&cl, app.view, 120, src);
+            lock(&app.hub).set_region(&cl, r, Instant::now());
+            app.region_busy.store(false, Ordering::Relaxed);
+        });
+    }
+}
+
+async fn run_ticker(app: Arc<App>) {
+    let mut tick = interval(Duration::from_millis(1));
     tick.set_missed_tick_behavior(MissedTickBehavior::Skip);
-    let busy = Arc::new(AtomicBool::new(false));
     let mut shutdown = app.shutdown.clone();
     loop {
         tokio::select! {
             _ = tick.tick() => {},
             _ = shutdown.wait_for(|s| *s) => return,
         }
-        let now = Instant::now();
-        let (frame, region) = {
-            let mut h = lock(&app.hub);
-            merge_send_stats(&mut h.stats, &app.send);
-            let frame = h.frame(now);
-            let region = h
-                .region_controller()
-                .filter(|(cl, _)| !busy.load(Ordering::Relaxed) && h.region_due(cl, now));
-            (frame, region)
-        };
-        frames.send_replace(Arc::new(frame.into()));
-        if let Some((cl, src)) = region {
-            busy.store(true, Ordering::Relaxed);
-            let app = app.clone();
-            let busy = busy.clone();
-            tokio::task::spawn_blocking(move || {
-                let r = region_json(&cl, view, 120, src);
-                lock(&app.hub).set_region(&cl, r, Instant::now());
-                busy.store(false, Ordering::Relaxed);
-            });
+        let mut h = lock(&app.hub);
+        // Frames come from the source while samples flow; the ticker fills in when they stop.
+        if h.idle_for(Instant::now()) > Duration::from_millis(1) {
+            publish_if_due(&app, &mut h, Instant::now());
         }
     }
 }
@@ -470,6 +539,7 @@ async fn run_sim(mut sim: LiveSim, push_m_s2: f64, app: Arc<App>) {
                 }
             }
         }
+        publish_if_due(&app, &mut h, Instant::now());
     }
 }
 
@@ -523,6 +593,7 @@ async fn run_replay(rec: Recording, speed: f64, looped: bool, app: Arc<App>) {
                 h.push_sample(s, now);
                 i += 1;
             }
+            publish_if_due(&app, &mut h, Instant::now());
         }
         lock(&app.hub).stop_trial();
         if !looped {
@@ -555,5 +626,6 @@ async fn run_udp(sock: UdpSocket, app: Arc<App>) {
         }
         h.stats.set_udp(&reader.stats);
         let _ = h.take_requests();
+        publish_if_due(&app, &mut h, Instant::now());
     }
 }

@@ -268,18 +268,10 @@ mod estimate_tests {
     fn pushes_through_the_hub_make_the_estimate_converge_to_the_subject() {
         let subj = Subject::table_iii();
         let mut hub = Hub::new(HubConfig {
-            source: "sim".into(),
             can_push: true,
-            order: 2,
-            cutoff_hz: 2.0,
             mass_kg: subj.mass_kg,
-            params: None,
-            reference_m: 0.0,
-            height_reference_m: None,
-            trail_s: 5.0,
-            view_range_m: (-0.3, 0.3),
             auto_trial_s: Some(3.5),
-            estimate_guard_s: 0.3,
+            ..HubConfig::new("sim")
         });
         let mut sim = LiveSim::new(subj, 200.0, 5);
         let mut ev = Vec::new();

@@ -16,18 +16,9 @@ use tokio_tungstenite::tungstenite::Message;
 
 fn config(params: Option<Params>) -> HubConfig {
     HubConfig {
-        source: "udp".into(),
-        can_push: false,
-        order: 2,
-        cutoff_hz: 2.0,
-        mass_kg: 70.0,
         params,
-        reference_m: 0.0,
-        height_reference_m: None,
-        trail_s: 5.0,
-        view_range_m: (-0.3, 0.3),
-        auto_trial_s: None,
         estimate_guard_s: 0.0,
+        ..HubConfig::new("udp")
     }
 }
 
