@@ -377,10 +377,17 @@ async fn client(socket: WebSocket, app: Arc<App>) {
     let mut shutdown = app.shutdown.clone();
     let mut last_newest = 0u64;
     let sender = async {
+        // Every send is bounded in time: a client that stops reading is dropped, never waited on.
+        macro_rules! send_or_drop {
+            ($m:expr) => {
+                match timeout(SEND_TIMEOUT, tx.send($m)).await {
+                    Ok(Ok(())) => {}
+                    _ => return,
+                }
+            };
+        }
         for m in [hello, region] {
-            if tx.send(Message::Text(m.into())).await.is_err() {
-                return;
-            }
+            send_or_drop!(Message::Text(m.into()));
         }
         loop {
             tokio::select! {
@@ -394,34 +401,34 @@ async fn client(socket: WebSocket, app: Arc<App>) {
                     (h.region_message(), h.region_version())
                 };
                 region_version = v;
-                if tx.send(Message::Text(m.into())).await.is_err() {
-                    return;
-                }
+                send_or_drop!(Message::Text(m.into()));
             }
             let age = f.built.elapsed();
             if age > MAX_FRAME_AGE {
                 app.send.skipped.fetch_add(1, Ordering::Relaxed);
                 continue;
             }
-            match timeout(SEND_TIMEOUT, tx.send(Message::Text(f.text.clone()))).await {
-                Ok(Ok(())) => {
-                    app.send.sent.fetch_add(1, Ordering::Relaxed);
-                    if f.newest_sample > last_newest {
-                        last_newest = f.newest_sample;
-                        if let Some(a) = f.newest_arrival {
-                            app.send.latency.record(a.elapsed());
-                        }
-                    }
-                    app.send
-                        .max_age_us
-                        .fetch_max(age.as_micros() as u64, Ordering::Relaxed);
+            send_or_drop!(Message::Text(f.text.clone()));
+            app.send.sent.fetch_add(1, Ordering::Relaxed);
+            if f.newest_sample > last_newest {
+                last_newest = f.newest_sample;
+                if let Some(a) = f.newest_arrival {
+                    app.send.latency.record(a.elapsed());
                 }
-                _ => return,
             }
+            app.send
+                .max_age_us
+                .fetch_max(age.as_micros() as u64, Ordering::Relaxed);
         }
     };
     let receiver = async {
-        while let Some(Ok(msg)) = rx.next().await {
+        while let Some(got) = rx.next().await {
+            let Ok(msg) = got else {
+                // A protocol error or a message over the size limit: counted; the connection
+                // cannot go on after it.
+                app.send.malformed.fetch_add(1, Ordering::Relaxed);
+                return;
+            };
             match msg {
                 Message::Text(t) => match parse_command(t.as_str()) {
                     Ok(c) => {

@@ -129,9 +129,18 @@ async fn udp_samples_become_frames_and_junk_is_counted_not_fatal() {
     let x = frame["state"]["x_m"].as_f64().unwrap();
     // The step from 0.01 to 0.02 m, through the 2nd-order Butterworth (4 % overshoot).
     assert!(x > 0.01 && x < 0.021, "{x}");
-    // Still serving, and the page and its assets are there.
-    let stats = server.stats();
-    assert_eq!(stats.clients, 1);
+    // A message over the size limit is counted and ends only that client's connection.
+    let (mut big, _) = connect_async(format!("ws://{}/ws", server.addr))
+        .await
+        .unwrap();
+    let _ = big.send(Message::Text("x".repeat(20_000).into())).await;
+    let deadline = Instant::now() + Duration::from_secs(5);
+    while server.stats().ws_malformed < 5 || server.stats().clients > 1 {
+        assert!(Instant::now() < deadline, "{:?}", server.stats());
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+    let f = next_json(&mut ws, "frame").await;
+    assert_eq!(f["stats"]["clients"], 1);
     drop(ws);
     server.stop().await.unwrap();
 }
