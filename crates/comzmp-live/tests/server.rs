@@ -216,3 +216,66 @@ async fn http_get(addr: std::net::SocketAddr, path: &str) -> String {
     s.read_to_string(&mut out).await.unwrap();
     out
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_replay_runs_one_trial_from_its_valid_start_to_its_end() {
+    use comzmp_live::line::LiveSample;
+    use comzmp_live::source::Recording;
+    // 4 s at 200 Hz; valid from 1 s to 3 s.
+    let samples: Vec<LiveSample> = (0..800)
+        .map(|i| {
+            let t = i as f64 / 200.0;
+            let x = 0.02 * (2.0 * t).sin();
+            LiveSample {
+                t_s: t,
+                x_m: x,
+                z_m: Some(0.95),
+                zmp_m: Some(1.9 * x),
+                fz_n: Some(686.7),
+            }
+        })
+        .collect();
+    let server = start(
+        ServeOptions {
+            bind: "127.0.0.1:0".parse().unwrap(),
+            display_hz: 60.0,
+            phase_view: PhaseBox {
+                x: (-0.3, 0.3),
+                xd: (-0.8, 0.8),
+            },
+        },
+        config(None),
+        LiveSource::Replay {
+            recording: Recording {
+                name: "synthetic".into(),
+                samples,
+                valid_start_s: Some(1.0),
+                valid_end_s: Some(3.0),
+            },
+            speed: 20.0,
+            looped: false,
+        },
+    )
+    .await
+    .unwrap();
+    let (mut ws, _) = connect_async(format!("ws://{}/ws", server.addr))
+        .await
+        .unwrap();
+    let deadline = Instant::now() + Duration::from_secs(5);
+    let f = loop {
+        let f = next_json(&mut ws, "frame").await;
+        if f["stats"]["samples"] == 800 {
+            break f;
+        }
+        assert!(Instant::now() < deadline, "{f}");
+    };
+    assert_eq!(f["trial"]["number"], 1);
+    assert_eq!(f["trial"]["running"], false);
+    assert!((f["trial"]["valid_start_s"].as_f64().unwrap() - 1.0).abs() < 1e-9);
+    // The estimate took the valid part only: 1 s to 3 s at 200 Hz (one sample either side for the
+    // central differences).
+    let n = f["state"]["estimate"]["samples"].as_u64().unwrap();
+    assert!((399..=402).contains(&n), "{n}");
+    assert!(f["trial"]["valid_state"].is_array());
+    server.stop().await.unwrap();
+}
