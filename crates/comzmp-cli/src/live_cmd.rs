@@ -56,7 +56,7 @@ pub struct LiveArgs {
     /// The condition of --params to use, when it has several.
     #[arg(long)]
     pub condition: Option<String>,
-    /// Session manifest: lab axes, COM source and plates of a C3D replay, and the mass and filter.
+    /// Session manifest: lab axes, COM source and plates of a C3D replay, and the mass.
     #[arg(long)]
     pub session: Option<PathBuf>,
     /// Body mass (kg), for F_z / (m z); default the session's, else 70.

@@ -480,7 +480,8 @@ impl Hub {
                 .collect();
             dts.sort_by(f64::total_cmp);
             let rate = 1.0 / dts[dts.len() / 2];
-            // The filter needs its cutoff under Nyquist; a slow stream is taken unfiltered-ish.
+            // The design needs the cutoff under Nyquist: a stream slower than 2.5 times the
+            // cutoff gets a cutoff of 0.4 times its rate.
             let cutoff = self.cfg.cutoff_hz.min(0.4 * rate);
             match LivePipeline::new(rate, self.cfg.order, cutoff, self.cfg.mass_kg) {
                 Ok(p) => {

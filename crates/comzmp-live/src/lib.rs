@@ -1,13 +1,23 @@
 //! # comzmp-live
 //!
-//! The live path of comzmp (paper Fig. 7: the subject sees the COM and the reference in real time).
-//! This first part is the server-independent core:
+//! The live display of comzmp (paper Fig. 7: the subject sees the COM and the reference in real
+//! time), served by `comzmp live` to a browser: a subject view (the lateral COM, the support, the
+//! reference position, the COM height against its reference) and an experimenter view (the live
+//! phase plane over the stable region, trial controls, the valid start, the controller estimate as it
+//! converges). `docs/live.md` is the user's guide.
 //!
 //! - [`line`](mod@line): the documented text line protocol for streamed samples (UDP), with counters of
 //!   malformed input that is dropped, never fatal.
 //! - [`causal`]: causal processing for the live path: a streaming Butterworth low-pass (the offline
-//!   path's zero-phase filter cannot run live), backward differences, and the recursive estimator of
-//!   the controller ([`comzmp_core::identify::RecursiveEstimator`]).
+//!   path's zero-phase filter cannot run live), differences, and the recursive estimator of the
+//!   controller ([`comzmp_core::identify::RecursiveEstimator`]).
+//! - [`sim`]: the paper's closed loop in real time, following the displayed reference, with pushes.
+//! - [`source`]: the sources (`sim`, `replay:FILE` through the offline reader, `udp:PORT`).
+//! - [`hub`]: the live state, bounded buffers, trials, commands and frames.
+//! - [`server`]: the axum/WebSocket server and the embedded page.
+//!
+//! The server is written on axum and tokio (the well-kept web stack of Rust); the page is plain
+//! HTML, CSS and JavaScript compiled into the binary (no framework, nothing fetched from elsewhere).
 //!
 //! ## Reference
 //! Kaneta, Murai, Sugihara, section IV and Fig. 7 (realtime presentation of the COM and the

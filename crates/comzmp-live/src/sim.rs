@@ -22,7 +22,7 @@ use comzmp_core::protocol::Subject;
 use comzmp_core::sim::Stepper;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution, Normal};
+use rand_distr::{Distribution, StandardNormal};
 
 /// What happened at a simulated sample.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -143,8 +143,7 @@ impl LiveSim {
     pub fn step(&mut self, events: &mut Vec<SimEvent>) -> LiveSample {
         let dt = self.dt_s;
         let t = self.t_s;
-        let normal = Normal::new(0.0, 1.0).unwrap_or_else(|_| unreachable!());
-        let noise: [f64; 4] = std::array::from_fn(|_| normal.sample(&mut self.rng));
+        let noise: [f64; 4] = std::array::from_fn(|_| StandardNormal.sample(&mut self.rng));
         // Height: first-order lag to its reference.
         let alpha = 1.0 - (-dt / HEIGHT_LAG_S).exp();
         self.z_m += alpha * (self.z_reference_m - self.z_m);
