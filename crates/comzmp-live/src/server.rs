@@ -423,11 +423,17 @@ async fn client(socket: WebSocket, app: Arc<App>) {
     };
     let receiver = async {
         while let Some(got) = rx.next().await {
-            let Ok(msg) = got else {
-                // A protocol error or a message over the size limit: counted; the connection
-                // cannot go on after it.
-                app.send.malformed.fetch_add(1, Ordering::Relaxed);
-                return;
+            let msg = match got {
+                Ok(m) => m,
+                Err(e) => {
+                    // A message over the size limit or a protocol error is the client's fault:
+                    // counted. A connection that just went away is not. Either way it cannot go
+                    // on.
+                    if is_client_fault(e) {
+                        app.send.malformed.fetch_add(1, Ordering::Relaxed);
+                    }
+                    return;
+                }
             };
             match msg {
                 Message::Text(t) => match parse_command(t.as_str()) {
@@ -475,6 +481,19 @@ fn publish_if_due(app: &Arc<App>, h: &mut Hub, now: Instant) {
             lock(&app.hub).set_region(&cl, r, Instant::now());
             app.region_busy.store(false, Ordering::Relaxed);
         });
+    }
+}
+
+/// Whether a WebSocket receive error is the client's doing (too big, not the protocol, not UTF-8)
+/// rather than the connection going away.
+fn is_client_fault(e: axum::Error) -> bool {
+    use tungstenite::Error as E;
+    use tungstenite::error::ProtocolError as P;
+    match e.into_inner().downcast_ref::<E>() {
+        // A client that goes away without a closing handshake (a closed tab) is no fault.
+        Some(E::Protocol(P::ResetWithoutClosingHandshake)) => false,
+        Some(E::Capacity(_) | E::Protocol(_) | E::Utf8(_)) => true,
+        _ => false,
     }
 }
 

@@ -139,6 +139,19 @@ async fn udp_samples_become_frames_and_junk_is_counted_not_fatal() {
         assert!(Instant::now() < deadline, "{:?}", server.stats());
         tokio::time::sleep(Duration::from_millis(20)).await;
     }
+    // A client that goes away without a closing handshake is not counted.
+    let (gone, _) = connect_async(format!("ws://{}/ws", server.addr))
+        .await
+        .unwrap();
+    while server.stats().clients < 2 {
+        tokio::time::sleep(Duration::from_millis(10)).await;
+    }
+    drop(gone);
+    while server.stats().clients > 1 {
+        assert!(Instant::now() < deadline, "{:?}", server.stats());
+        tokio::time::sleep(Duration::from_millis(10)).await;
+    }
+    assert_eq!(server.stats().ws_malformed, 5);
     let f = next_json(&mut ws, "frame").await;
     assert_eq!(f["stats"]["clients"], 1);
     drop(ws);
