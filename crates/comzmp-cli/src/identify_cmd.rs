@@ -621,6 +621,29 @@ pub fn switches_csv(results: &[ConditionResult]) -> String {
     o
 }
 
+/// Write results.json, table.txt and switches.csv into `dir` (atomically, never over `inputs`).
+pub fn write_results(
+    dir: &Path,
+    value: &Value,
+    table: &str,
+    results: &[ConditionResult],
+    inputs: &[&Path],
+) -> Result<()> {
+    write_atomic(
+        &dir.join("results.json"),
+        serde_json::to_string_pretty(value)?.as_bytes(),
+        inputs,
+    )?;
+    write_atomic(&dir.join("table.txt"), table.as_bytes(), inputs)?;
+    write_atomic(
+        &dir.join("switches.csv"),
+        switches_csv(results).as_bytes(),
+        inputs,
+    )?;
+    Ok(())
+}
+
+/// Run `comzmp identify`.
 pub fn run(a: &IdentifyArgs) -> Result<()> {
     let st = a.fit.settings()?;
     let session = Session::from_path(&a.session)?;
@@ -634,17 +657,7 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
         let inputs: Vec<&Path> = session.trials.iter().map(|t| t.file.as_path()).collect();
         let mut all = inputs.clone();
         all.push(a.session.as_path());
-        write_atomic(
-            &dir.join("results.json"),
-            serde_json::to_string_pretty(&value)?.as_bytes(),
-            &all,
-        )?;
-        write_atomic(&dir.join("table.txt"), table.as_bytes(), &all)?;
-        write_atomic(
-            &dir.join("switches.csv"),
-            switches_csv(&results).as_bytes(),
-            &all,
-        )?;
+        write_results(dir, &value, &table, &results, &all)?;
     }
     if a.json {
         println!("{}", serde_json::to_string_pretty(&value)?);

@@ -4,7 +4,7 @@
 
 use crate::identify_cmd::{
     ConditionResult, FitArgs, Settings, identify_conditions, results_json, results_table,
-    session_trials, switches_csv,
+    session_trials, write_results,
 };
 use crate::process_cmd::{processed_trials, write_processed};
 use crate::simulate_cmd::{ConditionArg, ProtocolArg, SimulateArgs};
@@ -325,17 +325,7 @@ fn write_report(
     let mut all = inputs.clone();
     all.push(session_path);
     write_atomic(html_path, render(&report).as_bytes(), &all)?;
-    write_atomic(
-        &dir.join("results.json"),
-        serde_json::to_string_pretty(&value)?.as_bytes(),
-        &all,
-    )?;
-    write_atomic(&dir.join("table.txt"), table.as_bytes(), &all)?;
-    write_atomic(
-        &dir.join("switches.csv"),
-        switches_csv(&results).as_bytes(),
-        &all,
-    )?;
+    write_results(&dir, &value, &table, &results, &all)?;
     Ok((value, table))
 }
 
