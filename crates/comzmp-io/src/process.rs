@@ -503,8 +503,13 @@ pub fn read_raw_trial(session: &Session, trial: &Trial) -> Result<RawTrial, Proc
     })
 }
 
-/// Process one trial of a session.
+/// Process one trial of a session: [`read_raw_trial`], then [`process_raw`].
 pub fn process_trial(session: &Session, trial: &Trial) -> Result<ProcessedTrial, ProcessError> {
+    process_raw(session, read_raw_trial(session, trial)?)
+}
+
+/// Process a trial's raw signals (filter, derivatives, valid start, trimming).
+pub fn process_raw(session: &Session, raw: RawTrial) -> Result<ProcessedTrial, ProcessError> {
     let RawTrial {
         file,
         rate_hz: rate,
@@ -519,7 +524,7 @@ pub fn process_trial(session: &Session, trial: &Trial) -> Result<ProcessedTrial,
         fx_feet_analog_n: fx_feet_a,
         valid_start_event_s,
         mut warnings,
-    } = read_raw_trial(session, trial)?;
+    } = raw;
     let n_analog = zmp_a.len();
     let data = |problem: String| ProcessError::Data {
         file: file.clone(),

@@ -11,7 +11,7 @@
 //! - `udp:PORT` or `udp:HOST:PORT`: lines of [`crate::line`] (loopback unless a host is given).
 
 use crate::line::LiveSample;
-use comzmp_io::process::{process_trial, read_raw_trial};
+use comzmp_io::process::{process_raw, read_raw_trial};
 use comzmp_io::session::{MotionType, Session, Trial};
 use comzmp_io::table::{TextSpec, read_text};
 use std::net::SocketAddr;
@@ -90,7 +90,8 @@ pub fn load_recording(path: &Path, session: Option<&Session>) -> Result<Recordin
                 com_file: None,
             });
         let raw = read_raw_trial(session, &trial).map_err(|e| e.to_string())?;
-        let processed = process_trial(session, &trial).map_err(|e| e.to_string())?;
+        // The offline processing of the same signals gives the valid start and the trim.
+        let processed = process_raw(session, raw.clone()).map_err(|e| e.to_string())?;
         let spf = raw.samples_per_frame.max(1);
         let mean = |v: &[f64], f: usize| -> f64 {
             let s = &v[(f * spf).min(v.len())..((f + 1) * spf).min(v.len())];
