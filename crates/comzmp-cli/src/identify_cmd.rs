@@ -5,8 +5,8 @@ use crate::process_cmd::{processed_trials, progress_bar};
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
 use comzmp_core::identify::{
-    Diagnostics, Fit, IdTrial, Interval, Method, OmegaMode, Options, bootstrap, diagnose, identify,
-    interval, leave_one_trial_out, stratum_size,
+    Assessment, Diagnostics, Fit, IdTrial, Method, OmegaMode, Options, Param, Warning, assess,
+    bootstrap, diagnose, identify, interval, leave_one_trial_out, stratum_size,
 };
 use comzmp_core::model::{ClosedLoop, Controller, Gains, Mode, Support};
 use comzmp_io::atomic::write_atomic;
@@ -163,7 +163,16 @@ pub struct IdentifyArgs {
     /// Skip the leave-one-trial-out prediction error (one refit per trial).
     #[arg(long)]
     pub no_loto: bool,
+    /// Exit with code 3 (after writing every output) when any parameter is not `identified`, for
+    /// batch pipelines.
+    #[arg(long)]
+    pub strict: bool,
 }
+
+/// `--strict` found parameters that are not identified (exit code 3).
+#[derive(Debug, thiserror::Error)]
+#[error("--strict: {0} parameter(s) are not identified (see the warnings above)")]
+pub struct StrictFailure(pub usize);
 
 impl MethodArg {
     pub fn method(self) -> Method {
@@ -196,6 +205,28 @@ pub struct ConditionResult {
     pub loto_m: Option<f64>,
     pub replicates: Vec<Fit>,
     pub failed_replicates: usize,
+    /// Statuses and warnings of every parameter.
+    pub assessment: Assessment,
+}
+
+impl ConditionResult {
+    /// Parameters that are not `identified`.
+    pub fn not_identified(&self) -> usize {
+        self.assessment.not_identified().count()
+    }
+}
+
+/// Print a condition's warnings on stderr, each with the parameters it concerns.
+pub fn print_warnings(label: &str, warnings: &[Warning]) {
+    for w in warnings {
+        let params: Vec<&str> = w.parameters.iter().map(|p| p.key()).collect();
+        let on = if params.is_empty() {
+            String::new()
+        } else {
+            format!(" [{}: {}]", params.join(", "), w.status.label())
+        };
+        eprintln!("comzmp: warning: {label}: {}{on}: {}", w.code, w.message);
+    }
 }
 
 /// The guard intervals of [`comzmp_io::process::ProcessedTrial::to_id_trial`] (s).
@@ -289,6 +320,8 @@ pub fn identify_conditions(
         } else {
             (Vec::new(), 0)
         };
+        let assessment = assess(&trials, &fit, &diagnostics, &replicates, failed_replicates);
+        print_warnings(&label, &assessment.warnings);
         out.push(ConditionResult {
             label,
             trials,
@@ -297,15 +330,34 @@ pub fn identify_conditions(
             loto_m,
             replicates,
             failed_replicates,
+            assessment,
         });
     }
     Ok(out)
 }
 
-fn with_ci(value: f64, ci: Option<Interval>) -> Value {
+/// A parameter's object: value, honest interval (or null), status and, when not identified, the
+/// reason.
+fn param_json(a: &Assessment, p: Param) -> Value {
+    let v = a.verdict(p);
+    let mut o = json!({
+        "value": v.value,
+        "ci95": v.ci95.map(|c| json!([c.lo, c.hi])).unwrap_or(Value::Null),
+        "status": v.status.label(),
+    });
+    if let Some(r) = &v.reason {
+        o["reason"] = json!(r);
+    }
+    o
+}
+
+/// A warning's object.
+fn warning_json(w: &Warning) -> Value {
     json!({
-        "value": value,
-        "ci95": ci.map(|c| json!([c.lo, c.hi])).unwrap_or(Value::Null),
+        "code": w.code,
+        "parameters": w.parameters.iter().map(|p| p.key()).collect::<Vec<_>>(),
+        "status": w.status.label(),
+        "message": w.message,
     })
 }
 
@@ -321,6 +373,7 @@ fn motions_used(method: Method) -> [&'static str; 3] {
 pub fn condition_json(r: &ConditionResult) -> Value {
     let f = &r.fit;
     let d = &r.diagnostics;
+    let a = &r.assessment;
     let b = &r.replicates;
     let n_strat = stratum_size(&r.trials);
     let ci = |g: &dyn Fn(&Fit) -> f64| interval(b, g(f), n_strat, g);
@@ -378,19 +431,6 @@ pub fn condition_json(r: &ConditionResult) -> Value {
                 .unwrap_or(Value::Null),
         })
     });
-    let mut warnings = f.warnings.clone();
-    warnings.extend(d.warnings.iter().cloned());
-    if let Some((o, i)) = f.omega_by_direction {
-        if let Some(c) = ci(&|g: &Fit| g.omega_by_direction.map_or(f64::NAN, |(a, b)| a - b)) {
-            // Significant and large enough to matter (2 % of omega): a bootstrap interval of a few
-            // thousandths excludes 0 for differences the filter's edges alone produce.
-            if !c.contains(0.0) && (o - i).abs() > 0.02 * f.omega {
-                warnings.push(format!(
-                    "omega differs with the direction of motion: {o:.3} outward, {i:.3} inward (over 2 %, and the 95 % interval of the difference excludes 0)"
-                ));
-            }
-        }
-    }
     let refs: Vec<f64> = (0..r.trials.len())
         .map(|j| f.trial_reference_m(j))
         .collect();
@@ -401,13 +441,13 @@ pub fn condition_json(r: &ConditionResult) -> Value {
     json!({
         "method": f.method.label(),
         "omega_mode": f.omega_mode.label(),
-        "omega": with_ci(f.omega, ci(&|g| g.omega)),
-        "zmp_min_m": with_ci(f.zmp_min_rel_m(), ci(&|g| g.zmp_min_rel_m())),
-        "zmp_max_m": with_ci(f.zmp_max_rel_m(), ci(&|g| g.zmp_max_rel_m())),
-        "k1": with_ci(f.k1, ci(&|g| g.k1)),
-        "k2": with_ci(f.k2, ci(&|g| g.k2)),
-        "reference_m": with_ci(f.reference_m, ci(&|g| g.reference_m)),
-        "delay_s": with_ci(f.delay_s, ci(&|g| g.delay_s)),
+        "omega": param_json(a, Param::Omega),
+        "zmp_min_m": param_json(a, Param::ZmpMin),
+        "zmp_max_m": param_json(a, Param::ZmpMax),
+        "k1": param_json(a, Param::K1),
+        "k2": param_json(a, Param::K2),
+        "reference_m": param_json(a, Param::Reference),
+        "delay_s": param_json(a, Param::Delay),
         "zmp_limits_lab_m": [f.zmp_min_m, f.zmp_max_m],
         "trial_reference_sd_m": reference_sd,
         "q1": {"re": q.q1.re, "im": q.q1.im},
@@ -436,6 +476,7 @@ pub fn condition_json(r: &ConditionResult) -> Value {
             "loto_rms_zmp_mm": r.loto_m.map(|v| v * 1e3),
         },
         "excitation_corr_x_xd": d.excitation_corr,
+        "lag_scan_rms_zmp_mm": d.lag_scan.iter().map(|(l, e)| json!([l, e * 1e3])).collect::<Vec<_>>(),
         "bootstrap": {"replicates": b.len(), "failed": r.failed_replicates},
         "iterations": f.iterations,
         "converged": f.converged,
@@ -445,7 +486,7 @@ pub fn condition_json(r: &ConditionResult) -> Value {
             "gains": motions_used(f.method)[2],
         },
         "trials": trials,
-        "warnings": warnings,
+        "warnings": a.warnings.iter().map(warning_json).collect::<Vec<_>>(),
     })
 }
 
@@ -497,8 +538,8 @@ pub fn results_table(results: &Value) -> String {
         );
         let _ = writeln!(
             o,
-            "  {:<16} {:>10}  {:<22} Applied motion types",
-            "Parameter", "Identified", "95 % interval"
+            "  {:<16} {:>10}  {:<22} {:<18} Applied motion types",
+            "Parameter", "Identified", "95 % interval", "Status"
         );
         let used = &c["applied_motion_types"];
         for (name, key, digits, u) in [
@@ -512,11 +553,12 @@ pub fn results_table(results: &Value) -> String {
         ] {
             let _ = writeln!(
                 o,
-                "  {:<16} {:>10.*}  {:<22} {}",
+                "  {:<16} {:>10.*}  {:<22} {:<18} {}",
                 name,
                 digits,
                 c[key]["value"].as_f64().unwrap_or(f64::NAN),
                 fmt_ci(&c[key], digits),
+                c[key]["status"].as_str().unwrap_or("-"),
                 u.as_str().unwrap_or("")
             );
         }
@@ -591,12 +633,34 @@ pub fn results_table(results: &Value) -> String {
         }
         if let Some(w) = c["warnings"].as_array() {
             for x in w {
-                let _ = writeln!(o, "  warning: {}", x.as_str().unwrap_or(""));
+                let _ = writeln!(o, "  warning: {}", warning_line(x));
             }
         }
         o.push('\n');
     }
     o
+}
+
+/// One warning object of the JSON as a line: code, the parameters with the status given, message.
+pub fn warning_line(x: &Value) -> String {
+    let params: Vec<&str> = x["parameters"]
+        .as_array()
+        .map(|a| a.iter().filter_map(Value::as_str).collect())
+        .unwrap_or_default();
+    let on = if params.is_empty() {
+        String::new()
+    } else {
+        format!(
+            " [{}: {}]",
+            params.join(", "),
+            x["status"].as_str().unwrap_or("")
+        )
+    };
+    format!(
+        "{}{on}: {}",
+        x["code"].as_str().unwrap_or(""),
+        x["message"].as_str().unwrap_or("")
+    )
 }
 
 /// The switches of every trial as CSV.
@@ -663,6 +727,15 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
         println!("{}", serde_json::to_string_pretty(&value)?);
     } else {
         print!("{table}");
+    }
+    strict_check(a.strict, &results)
+}
+
+/// With `--strict`, the [`StrictFailure`] of parameters that are not identified.
+pub fn strict_check(strict: bool, results: &[ConditionResult]) -> Result<()> {
+    let n: usize = results.iter().map(ConditionResult::not_identified).sum();
+    if strict && n > 0 {
+        return Err(StrictFailure(n).into());
     }
     Ok(())
 }

@@ -99,6 +99,10 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) if is_broken_pipe(&e) => ExitCode::SUCCESS,
+        Err(e) if e.downcast_ref::<identify_cmd::StrictFailure>().is_some() => {
+            eprintln!("comzmp: {e:#}");
+            ExitCode::from(3)
+        }
         Err(e) => {
             eprintln!("comzmp: error: {e:#}");
             ExitCode::from(2)

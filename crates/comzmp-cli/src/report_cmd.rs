@@ -229,7 +229,7 @@ fn write_report(
             figures: figs.drain(..1.min(figs.len())).collect(),
             warnings: c["warnings"]
                 .as_array()
-                .map(|w| w.iter().filter_map(|x| x.as_str().map(String::from)).collect())
+                .map(|w| w.iter().map(crate::identify_cmd::warning_line).collect())
                 .unwrap_or_default(),
         });
         sections.push(Section {

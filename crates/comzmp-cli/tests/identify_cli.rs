@@ -92,7 +92,8 @@ fn structured_recovers_both_truths_within_the_promised_accuracy() {
     }
 }
 
-/// P3 (1 cm reference spread): robust keeps the gains within 2 %; structured is biased. P1: the
+/// P3 (1 cm reference spread): robust and the default (structured, one reference per trial) keep
+/// the gains within 2 %. P1: the
 /// fitted omega is biased, the physical one is not.
 #[test]
 fn robust_handles_reference_spread_and_physical_omega_handles_process_noise() {
@@ -119,10 +120,8 @@ fn robust_handles_reference_spread_and_physical_omega_handles_process_noise() {
             100.0 * (v(s, "k2") / k2 - 1.0)
         );
         assert!(rel(v(c, "k1"), k1) < 0.02 && rel(v(c, "k2"), k2) < 0.02);
-        assert!(
-            rel(v(s, "k1"), k1) > 0.02,
-            "structured should be biased by the spread"
-        );
+        // The default (structured) fits one reference per trial too: no bias from the spread.
+        assert!(rel(v(s, "k1"), k1) < 0.02 && rel(v(s, "k2"), k2) < 0.02);
         assert!(c["trial_reference_sd_m"].as_f64().expect("sd") > 0.005);
     }
     let p1 = dir.path().join("p1");

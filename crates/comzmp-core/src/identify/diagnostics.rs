@@ -2,9 +2,10 @@
 //! science.md section 3, the stable region of the identified controller, loci that leave or re-enter
 //! it, mode sequences with switch times, and leave-one-trial-out prediction.
 
-use super::{Fit, IdError, IdTrial, Method, Options, Start, identify, omega2_of};
+use super::{Fit, IdError, IdTrial, Method, Options, Start, Status, Warning, identify, omega2_of};
 use crate::model::{ClosedLoop, Controller, Gains, Mode, State, Support};
 use crate::region::StableRegion;
+use std::borrow::Borrow;
 
 /// Loci against the stable region of the identified controller.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -44,8 +45,143 @@ pub struct Diagnostics {
     /// Mode switches of each trial over all its samples, guard intervals included: (time from the
     /// first sample s, from, to).
     pub switches: Vec<Vec<(f64, Mode, Mode)>>,
+    /// The lag scan of [`lag_scan`]: (lag s, RMS ZMP residual m).
+    pub lag_scan: Vec<(f64, f64)>,
     /// Warnings from these checks.
-    pub warnings: Vec<String>,
+    pub warnings: Vec<Warning>,
+}
+
+/// Relative rise of the lag scan's RMS 50 ms either side of its minimum that counts as a sharp
+/// minimum: a delay the data fix.
+pub const SHARP_MINIMUM: f64 = 0.2;
+
+/// What the lag scan says about a feedback delay.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DelayEvidence {
+    /// Lag of the minimum (s), refined between the grid points by a parabola.
+    pub lag_s: f64,
+    /// RMS ZMP residual at the minimum and without lag (m).
+    pub rms_at_lag_m: f64,
+    /// RMS ZMP residual without lag (m).
+    pub rms_no_lag_m: f64,
+    /// The smallest relative rise of the RMS at lags 50 ms or more from the minimum.
+    pub sharpness: f64,
+    /// The minimum sits on the last lag scanned.
+    pub at_bound: bool,
+}
+
+impl DelayEvidence {
+    /// True when the minimum is sharp and inside the scanned range.
+    pub fn determined(&self) -> bool {
+        self.sharpness >= SHARP_MINIMUM && !self.at_bound
+    }
+}
+
+/// The evidence of a lag scan ([`lag_scan`]); `None` for fewer than two lags.
+pub fn delay_evidence(scan: &[(f64, f64)]) -> Option<DelayEvidence> {
+    if scan.len() < 2 {
+        return None;
+    }
+    let (k, &(lag, best)) = scan
+        .iter()
+        .enumerate()
+        .min_by(|a, b| a.1.1.total_cmp(&b.1.1))?;
+    let at_bound = k + 1 == scan.len();
+    let mut lag_s = lag;
+    if k > 0 && k + 1 < scan.len() {
+        let (a, b, c) = (scan[k - 1].1, best, scan[k + 1].1);
+        let den = a - 2.0 * b + c;
+        if den > 0.0 {
+            let h = scan[k + 1].0 - lag;
+            lag_s = lag + 0.5 * h * (a - c) / den;
+        }
+    }
+    let sharpness = scan
+        .iter()
+        .filter(|(l, _)| (l - lag).abs() >= 0.05 - 1e-9)
+        .map(|(_, e)| e / best - 1.0)
+        .fold(f64::INFINITY, f64::min);
+    Some(DelayEvidence {
+        lag_s: lag_s.max(0.0),
+        rms_at_lag_m: best,
+        rms_no_lag_m: scan[0].1,
+        sharpness: if sharpness.is_finite() {
+            sharpness
+        } else {
+            0.0
+        },
+        at_bound,
+    })
+}
+
+/// The equation error of the linear controller against a feedback lag: for each lag $L$ (0 to
+/// `max_lag_s` in 10 ms steps) the ZMP of the fit's linear-mode samples regressed on
+/// $x(t - L)$, $\dot x(t - L)$ with one intercept per trial, and the RMS residual (m). A delayed
+/// feedback fitted without its delay leaves residuals of second order in $\tau\omega$ (science.md
+/// section 3): a clear minimum at $L > 0$ is evidence of a delay. Samples within 0.2 s of a mode
+/// switch are left out (the filter mixes the modes there and biases the scan).
+pub fn lag_scan<T: Borrow<IdTrial>>(trials: &[T], fit: &Fit, max_lag_s: f64) -> Vec<(f64, f64)> {
+    let steps = (max_lag_s / 0.01).round().max(0.0) as usize;
+    let mut out = Vec::with_capacity(steps + 1);
+    for k in 0..=steps {
+        let lag_s = k as f64 * 0.01;
+        let (mut n, mut sse, mut count) = (super::lsq::Normal::<2>::default(), 0.0, 0usize);
+        let mut per_trial: Vec<Vec<(f64, f64, f64)>> = Vec::with_capacity(trials.len());
+        for (j, t) in trials.iter().enumerate() {
+            let t: &IdTrial = t.borrow();
+            let d = (lag_s / t.dt_s).round() as usize;
+            let guard = (0.2 / t.dt_s).round() as usize;
+            let labels = &fit.labels[j];
+            let m = t.samples.len();
+            // Distance to the nearest label change.
+            let mut near = vec![false; m];
+            for i in 1..m {
+                if labels[i] != labels[i - 1] {
+                    for v in near
+                        .iter_mut()
+                        .take((i + guard).min(m))
+                        .skip(i.saturating_sub(guard))
+                    {
+                        *v = true;
+                    }
+                }
+            }
+            let rows: Vec<(f64, f64, f64)> = (d..m)
+                .filter(|&i| {
+                    t.samples[i].fit_weight > 0.0 && labels[i] == Some(Mode::S2) && !near[i]
+                })
+                .map(|i| {
+                    let p = &t.samples[i - d];
+                    (p.x_m, p.xd_m_s, t.samples[i].zmp_m)
+                })
+                .collect();
+            per_trial.push(rows);
+        }
+        let centred: Vec<Vec<[f64; 3]>> = per_trial
+            .iter()
+            .map(|rows| {
+                let c = rows.len().max(1) as f64;
+                let mx = rows.iter().map(|r| r.0).sum::<f64>() / c;
+                let mv = rows.iter().map(|r| r.1).sum::<f64>() / c;
+                let mz = rows.iter().map(|r| r.2).sum::<f64>() / c;
+                rows.iter()
+                    .map(|r| [r.0 - mx, r.1 - mv, r.2 - mz])
+                    .collect()
+            })
+            .collect();
+        for r in centred.iter().flatten() {
+            n.add([r[0], r[1]], r[2], 1.0);
+        }
+        let Some([a, b]) = n.solve() else {
+            break;
+        };
+        for r in centred.iter().flatten() {
+            sse += (r[2] - a * r[0] - b * r[1]).powi(2);
+            count += 1;
+        }
+        out.push((lag_s, (sse / count.max(1) as f64).sqrt()));
+    }
+    out
 }
 
 fn corr(a: &[f64], b: &[f64]) -> f64 {
@@ -139,9 +275,14 @@ pub fn diagnose(trials: &[IdTrial], fit: &Fit) -> Diagnostics {
     let var_z = zs2 / nz.max(1) as f64 - (zs / nz.max(1) as f64).powi(2);
     let mut warnings = Vec::new();
     let excitation_corr = corr(&lin_x, &lin_xd);
-    if excitation_corr.abs() > 0.95 {
-        warnings.push(format!(
-            "position and velocity move together in the linear mode (correlation {excitation_corr:.3}): k1 and k2 are poorly excited"
+    if excitation_corr.abs() > 0.95 && excitation_corr.abs() <= 0.98 {
+        warnings.push(Warning::new(
+            "gains_weakly_excited",
+            &[],
+            Status::Identified,
+            format!(
+                "position and velocity move together in the linear mode (correlation {excitation_corr:.3}): k1 and k2 are weakly excited"
+            ),
         ));
     }
     let region = region_of(fit);
@@ -185,9 +326,14 @@ pub fn diagnose(trials: &[IdTrial], fit: &Fit) -> Diagnostics {
             trial_region.push(status);
         }
         if crossings.left + crossings.reentered > 0 {
-            warnings.push(format!(
-                "{} loci leave the identified stable region and {} come back into it: the model does not hold everywhere",
-                crossings.left, crossings.reentered
+            warnings.push(Warning::new(
+                "loci_cross_region",
+                &[],
+                Status::Identified,
+                format!(
+                    "{} loci leave the identified stable region and {} come back into it: the model does not hold everywhere",
+                    crossings.left, crossings.reentered
+                ),
             ));
         }
     }
@@ -214,6 +360,7 @@ pub fn diagnose(trials: &[IdTrial], fit: &Fit) -> Diagnostics {
         crossings,
         trial_region,
         switches,
+        lag_scan: lag_scan(trials, fit, 0.25),
         warnings,
     }
 }

@@ -39,13 +39,18 @@
 //! Kaneta, Murai, Sugihara (the paper); T. Sugihara, D. Kaneta, N. Murai, Frontiers in Robotics and
 //! AI 8:729575 (2022) (the K-means and EM fits); `../shared/notes/science.md` section 3.
 
+mod assess;
 mod bootstrap;
 mod diagnostics;
 pub mod lsq;
 mod recursive;
 
+pub use assess::{Assessment, Param, Status, Verdict, Warning, assess};
 pub use bootstrap::{Interval, bootstrap, interval, percentile_interval, stratum_size};
-pub use diagnostics::{Diagnostics, LociCrossings, diagnose, leave_one_trial_out, region_of};
+pub use diagnostics::{
+    DelayEvidence, Diagnostics, LociCrossings, SHARP_MINIMUM, delay_evidence, diagnose, lag_scan,
+    leave_one_trial_out, region_of,
+};
 pub use recursive::{RecursiveEstimate, RecursiveEstimator};
 
 use crate::model::{GRAVITY_M_S2, Mode};
@@ -277,8 +282,8 @@ pub struct Fit {
     /// $\omega$ fitted separately where the COM moves away from / towards the ZMP:
     /// (outward, inward), with [`OmegaMode::Fit`] only.
     pub omega_by_direction: Option<(f64, f64)>,
-    /// Things the user should know.
-    pub warnings: Vec<String>,
+    /// What the fit found about its own parameters (see [`assess`]).
+    pub warnings: Vec<Warning>,
 }
 
 impl Fit {
@@ -432,7 +437,7 @@ struct ControllerFit {
     labels: Vec<Vec<Option<Mode>>>,
     iterations: usize,
     converged: bool,
-    warnings: Vec<String>,
+    warnings: Vec<Warning>,
 }
 
 fn percentile(v: &mut [f64], p: f64) -> f64 {
@@ -457,7 +462,7 @@ fn m_step(
     w: &[Vec<[f64; 3]>],
     per_trial: bool,
     prev: Option<(f64, f64)>,
-) -> Result<(f64, f64, f64, f64, Vec<f64>, Vec<String>), IdError> {
+) -> Result<(f64, f64, f64, f64, Vec<f64>, Vec<Warning>), IdError> {
     let mut warnings = Vec::new();
     let (mut s1, mut w1, mut s3, mut w3) = (0.0, 0.0, 0.0, 0.0);
     let (mut zlo, mut zhi) = (f64::INFINITY, f64::NEG_INFINITY);
@@ -480,24 +485,35 @@ fn m_step(
             m[3] += ww[1];
         }
     }
-    let pooled = means.iter().fold([0.0; 4], |a, m| {
-        [a[0] + m[0], a[1] + m[1], a[2] + m[2], a[3] + m[3]]
-    });
+    let add = |a: [f64; 4], m: &[f64; 4]| [a[0] + m[0], a[1] + m[1], a[2] + m[2], a[3] + m[3]];
+    let pooled = means.iter().fold([0.0; 4], add);
     if pooled[3] < 10.0 {
         return Err(IdError::TooLittle(format!(
             "only {:.0} samples in the linear mode S2: the gains cannot be fitted",
             pooled[3]
         )));
     }
+    // A trial gets its own intercept where it has enough linear-mode samples to fix it; the others
+    // share one, fitted on them alone (a dummy-variable regression, by centring).
+    let own: Vec<bool> = trials
+        .iter()
+        .zip(&means)
+        .map(|(t, m)| per_trial && m[3] * t.dt_s >= MIN_OWN_INTERCEPT_S)
+        .collect();
+    let rest = means
+        .iter()
+        .zip(&own)
+        .filter(|(_, o)| !**o)
+        .fold([0.0; 4], |a, (m, _)| add(a, m));
     let centre = |m: &[f64; 4]| [m[0] / m[3], m[1] / m[3], m[2] / m[3]];
-    let pc = centre(&pooled);
+    let pc = if rest[3] > 1e-9 {
+        centre(&rest)
+    } else {
+        centre(&pooled)
+    };
     let mut n = Normal::<2>::default();
     for (j, t) in trials.iter().enumerate() {
-        let c = if per_trial && means[j][3] > 1e-9 {
-            centre(&means[j])
-        } else {
-            pc
-        };
+        let c = if own[j] { centre(&means[j]) } else { pc };
         for (i, s) in t.samples.iter().enumerate().skip(delay[j]) {
             let ww = w[j][i][1];
             if ww > 0.0 {
@@ -517,8 +533,9 @@ fn m_step(
     let pooled_c = pc[2] - k1 * pc[0] - k2 * pc[1];
     let intercepts: Vec<f64> = means
         .iter()
-        .map(|m| {
-            if per_trial && m[3] > 1e-9 {
+        .zip(&own)
+        .map(|(m, own)| {
+            if *own {
                 let c = centre(m);
                 c[2] - k1 * c[0] - k2 * c[1]
             } else {
@@ -529,21 +546,34 @@ fn m_step(
     let zmax = if w1 > 1e-9 {
         s1 / w1
     } else {
-        warnings.push(
-            "no samples saturated at the upper limit: zmp_max is the largest ZMP seen".into(),
-        );
+        warnings.push(Warning::new(
+            "limit_not_reached",
+            &[Param::ZmpMax],
+            Status::NotIdentifiable,
+            format!(
+                "no fitted sample is saturated at the upper limit: the ZMP reached [{zlo:.4}, {zhi:.4}] m (lab), the limit lies at or beyond {zhi:.4} m and the value given is only that bound"
+            ),
+        ));
         prev.map_or(zhi, |p| p.1.max(zhi))
     };
     let zmin = if w3 > 1e-9 {
         s3 / w3
     } else {
-        warnings.push(
-            "no samples saturated at the lower limit: zmp_min is the smallest ZMP seen".into(),
-        );
+        warnings.push(Warning::new(
+            "limit_not_reached",
+            &[Param::ZmpMin],
+            Status::NotIdentifiable,
+            format!(
+                "no fitted sample is saturated at the lower limit: the ZMP reached [{zlo:.4}, {zhi:.4}] m (lab), the limit lies at or below {zlo:.4} m and the value given is only that bound"
+            ),
+        ));
         prev.map_or(zlo, |p| p.0.min(zlo))
     };
     Ok((zmin, zmax, k1, k2, intercepts, warnings))
 }
+
+/// Linear-mode time a trial needs for an intercept (reference) of its own (s, fitted samples).
+const MIN_OWN_INTERCEPT_S: f64 = 0.3;
 
 /// Hard weights from labels, zero within `guard` samples of a label change.
 fn guarded_weights(labels: &[Option<Mode>], guard: usize) -> Vec<[f64; 3]> {
@@ -774,9 +804,14 @@ fn fit_controller(
         warnings = warn;
     }
     if !converged {
-        warnings.push(format!(
-            "the labels did not settle in {} iterations",
-            opts.max_iterations
+        warnings.push(Warning::new(
+            "labels_not_settled",
+            &Param::CONTROLLER,
+            Status::PoorlyDetermined,
+            format!(
+                "the mode labels did not settle in {} iterations: the fit may sit between two labellings",
+                opts.max_iterations
+            ),
         ));
     }
     Ok(ControllerFit {
@@ -979,19 +1014,41 @@ pub fn identify<T: Borrow<IdTrial>>(trials: &[T], opts: &Options) -> Result<Fit,
     // differences: the errors of neighbouring delays differ by little more than noise (a delayed
     // feedback is nearly an undelayed one with other gains), and noise must not choose a delay.
     let mut candidates: Vec<(Vec<f64>, Fit)> = Vec::new();
-    let delays: Vec<f64> = if opts.method == Method::Robust {
+    let mut delays: Vec<f64> = if opts.method == Method::Robust {
         opts.delays_s.clone()
     } else {
         vec![0.0]
     };
+    // Robust: where the lag scan of the undelayed fit has a sharp minimum, that is the delay.
+    if delays.len() > 1 {
+        let max_lag = delays.iter().copied().fold(0.0, f64::max);
+        let mut o = opts.clone();
+        o.delays_s = vec![0.0];
+        let f0 = identify(&trials, &o)?;
+        if let Some(ev) = delay_evidence(&lag_scan(&trials, &f0, max_lag)) {
+            if ev.determined() {
+                delays = vec![ev.lag_s];
+            }
+        }
+    }
     for &delay in &delays {
         let c = match opts.method {
             Method::Paper => fit_paper(&trials, omega)?,
-            Method::Structured => fit_controller(&trials, 0.0, false, Labeler::Partition, opts)?,
+            Method::Structured => fit_controller(&trials, 0.0, true, Labeler::Partition, opts)?,
             Method::Robust => fit_controller(&trials, delay, true, Labeler::Partition, opts)?,
             Method::KMeans => fit_controller(&trials, 0.0, false, Labeler::Residual, opts)?,
             Method::Em => fit_controller(&trials, 0.0, false, Labeler::Em, opts)?,
         };
+        if !(c.zmin < c.zmax && c.k1.is_finite() && c.k2.is_finite()) {
+            return Err(IdError::Singular(format!(
+                "the {} fit ended with limits [{:.4}, {:.4}] m and gains k1 = {:.3}, k2 = {:.3}: its modes are not separated by these data (try --method structured)",
+                opts.method.label(),
+                c.zmin,
+                c.zmax,
+                c.k1,
+                c.k2
+            )));
+        }
         let n_trials = trials.len() as f64;
         let mean_c = c.intercepts.iter().sum::<f64>() / n_trials;
         let reference_m = if (1.0 - c.k1).abs() > 1e-9 {
@@ -1001,7 +1058,12 @@ pub fn identify<T: Borrow<IdTrial>>(trials: &[T], opts: &Options) -> Result<Fit,
         };
         let mut warnings = c.warnings;
         if !reference_m.is_finite() {
-            warnings.push("k1 = 1: the reference position is not identifiable".into());
+            warnings.push(Warning::new(
+                "reference_not_identifiable",
+                &[Param::Reference],
+                Status::NotIdentifiable,
+                "k1 = 1: the reference position is not identifiable",
+            ));
         }
         let fit = Fit {
             method: opts.method,
@@ -1057,10 +1119,18 @@ pub fn identify<T: Borrow<IdTrial>>(trials: &[T], opts: &Options) -> Result<Fit,
         .map(|c| c.1)
         .ok_or_else(|| IdError::TooLittle("no delay to try".into()))?;
     let [n1, _, n3] = fit.samples_per_mode(&trials);
-    for (n, edge) in [(n1, "upper (S1)"), (n3, "lower (S3)")] {
+    for (n, edge, param) in [
+        (n1, "upper (S1)", Param::ZmpMax),
+        (n3, "lower (S3)", Param::ZmpMin),
+    ] {
         if n < 50 {
-            fit.warnings.push(format!(
-                "only {n} samples saturated at the {edge} limit: that limit is poorly determined"
+            fit.warnings.push(Warning::new(
+                "few_saturated_samples",
+                &[param],
+                Status::PoorlyDetermined,
+                format!(
+                    "only {n} samples saturated at the {edge} limit: that limit is poorly determined"
+                ),
             ));
         }
     }

@@ -1,0 +1,506 @@
+//! What a fit can claim: a status per parameter and structured warnings.
+//!
+//! Every check of a fit (in [`super::identify`], [`super::diagnose`] and [`assess`] here) that finds
+//! a parameter the data do not determine produces a [`Warning`] with a machine-readable `code`, the
+//! [`Param`]s it concerns and the [`Status`] it gives them. A parameter's status is the worst status
+//! any warning gives it; its reason is that warning's message. A 95 % interval is kept only where it
+//! is honest: never of zero width, never from strata of one trial.
+//!
+//! The warning codes are documented in `docs/identification.md`.
+
+use super::{
+    Diagnostics, Fit, IdTrial, Interval, Method, OmegaMode, delay_evidence, interval, plant_omega,
+};
+use crate::identify::stratum_size;
+use crate::protocol::Motion;
+use std::collections::BTreeMap;
+
+/// A parameter of a fit, named by its key in the JSON output.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Param {
+    /// $\omega$ (1/s).
+    Omega,
+    /// Lower support limit relative to the reference (m).
+    ZmpMin,
+    /// Upper support limit relative to the reference (m).
+    ZmpMax,
+    /// Position gain.
+    K1,
+    /// Velocity gain (s).
+    K2,
+    /// Reference position (m, lab).
+    Reference,
+    /// Feedback delay (s).
+    Delay,
+}
+
+impl Param {
+    /// Every parameter, in output order.
+    pub const ALL: [Param; 7] = [
+        Param::Omega,
+        Param::ZmpMin,
+        Param::ZmpMax,
+        Param::K1,
+        Param::K2,
+        Param::Reference,
+        Param::Delay,
+    ];
+    /// The controller's parameters (everything but the plant's $\omega$ and the delay).
+    pub const CONTROLLER: [Param; 5] = [
+        Param::ZmpMin,
+        Param::ZmpMax,
+        Param::K1,
+        Param::K2,
+        Param::Reference,
+    ];
+    /// The key in the JSON output.
+    pub fn key(self) -> &'static str {
+        match self {
+            Param::Omega => "omega",
+            Param::ZmpMin => "zmp_min_m",
+            Param::ZmpMax => "zmp_max_m",
+            Param::K1 => "k1",
+            Param::K2 => "k2",
+            Param::Reference => "reference_m",
+            Param::Delay => "delay_s",
+        }
+    }
+    /// The parameter's value in a fit (limits relative to the reference).
+    pub fn value(self, f: &Fit) -> f64 {
+        match self {
+            Param::Omega => f.omega,
+            Param::ZmpMin => f.zmp_min_rel_m(),
+            Param::ZmpMax => f.zmp_max_rel_m(),
+            Param::K1 => f.k1,
+            Param::K2 => f.k2,
+            Param::Reference => f.reference_m,
+            Param::Delay => f.delay_s,
+        }
+    }
+}
+
+/// How far a parameter's value can be trusted, worst last.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Status {
+    /// Determined by the data, within its interval.
+    Identified,
+    /// The value of an equivalent model, not the physical parameter (the gains of a delayed
+    /// feedback fitted as an undelayed one).
+    Effective,
+    /// The data carry it only weakly, or a check failed: the value may be far off.
+    PoorlyDetermined,
+    /// The data do not carry it at all; the value is a placeholder for the output's shape.
+    NotIdentifiable,
+}
+
+impl Status {
+    /// Name in the output.
+    pub fn label(self) -> &'static str {
+        match self {
+            Status::Identified => "identified",
+            Status::Effective => "effective",
+            Status::PoorlyDetermined => "poorly_determined",
+            Status::NotIdentifiable => "not_identifiable",
+        }
+    }
+}
+
+/// A finding about a fit.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Warning {
+    /// Machine-readable code (`docs/identification.md` lists them).
+    pub code: &'static str,
+    /// The parameters it concerns (may be empty: a note about the data).
+    pub parameters: Vec<Param>,
+    /// The status it gives those parameters.
+    pub status: Status,
+    /// What was found and what to do, for a person.
+    pub message: String,
+}
+
+impl Warning {
+    /// A warning.
+    pub fn new(
+        code: &'static str,
+        parameters: &[Param],
+        status: Status,
+        message: impl Into<String>,
+    ) -> Self {
+        Self {
+            code,
+            parameters: parameters.to_vec(),
+            status,
+            message: message.into(),
+        }
+    }
+}
+
+/// One parameter's verdict.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Verdict {
+    /// The parameter.
+    pub param: Param,
+    /// Its value (limits relative to the reference).
+    pub value: f64,
+    /// Its honest 95 % interval, if any.
+    pub ci95: Option<Interval>,
+    /// Its status.
+    pub status: Status,
+    /// Why, when not identified.
+    pub reason: Option<String>,
+    /// False for a parameter the method does not estimate (the delay of every method but
+    /// `robust`): its status is `not_identifiable` and it does not count as a finding.
+    pub estimated: bool,
+}
+
+/// Every parameter's verdict and every warning of a fit.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Assessment {
+    /// In the order of [`Param::ALL`].
+    pub verdicts: Vec<Verdict>,
+    /// The fit's, the diagnostics' and the assessment's own warnings.
+    pub warnings: Vec<Warning>,
+}
+
+impl Assessment {
+    /// The verdict of `p`.
+    pub fn verdict(&self, p: Param) -> &Verdict {
+        // Built from Param::ALL in order.
+        &self.verdicts[Param::ALL.iter().position(|q| *q == p).unwrap_or(0)]
+    }
+    /// The estimated parameters that are not `identified`.
+    pub fn not_identified(&self) -> impl Iterator<Item = &Verdict> {
+        self.verdicts
+            .iter()
+            .filter(|v| v.estimated && v.status != Status::Identified)
+    }
+}
+
+/// Share of failed bootstrap replicates above which no interval is trusted.
+const MAX_FAILED_SHARE: f64 = 0.1;
+/// Relative gap between the fitted and the physical $\omega$ that is flagged.
+const OMEGA_GAP: f64 = 0.05;
+
+/// Assess a fit: gather its warnings and the diagnostics', add the plausibility checks and the
+/// interval checks, and give each parameter its status. `replicates` are the bootstrap fits (may be
+/// empty when no bootstrap was asked for), `failed` the replicates whose fit failed.
+pub fn assess(
+    trials: &[IdTrial],
+    fit: &Fit,
+    diagnostics: &Diagnostics,
+    replicates: &[Fit],
+    failed: usize,
+) -> Assessment {
+    let mut w: Vec<Warning> = fit.warnings.clone();
+    w.extend(diagnostics.warnings.iter().cloned());
+    plausibility(trials, fit, diagnostics, &mut w);
+    // Intervals.
+    let n_strat = stratum_size(trials);
+    let mut strata: BTreeMap<(Motion, i8), usize> = BTreeMap::new();
+    for t in trials {
+        *strata.entry((t.motion, t.side())).or_default() += 1;
+    }
+    let smallest = strata.values().copied().min().unwrap_or(0);
+    let asked = !replicates.is_empty() || failed > 0;
+    let mut honest = asked;
+    if asked && smallest < 2 {
+        honest = false;
+        w.push(Warning::new(
+            "no_interval",
+            &Param::ALL,
+            Status::PoorlyDetermined,
+            format!(
+                "a (motion type, side) stratum holds only {smallest} trial: the trial bootstrap cannot vary it, so no interval is given; record at least 2 trials of each type and side"
+            ),
+        ));
+    }
+    let total = replicates.len() + failed;
+    if asked && total > 0 && failed as f64 > MAX_FAILED_SHARE * total as f64 {
+        honest = false;
+        w.push(Warning::new(
+            "bootstrap_failures",
+            &Param::ALL,
+            Status::PoorlyDetermined,
+            format!(
+                "{failed} of {total} bootstrap replicates could not be fitted: the fit depends on a few trials, no interval is given"
+            ),
+        ));
+    }
+    let estimates_delay = fit.method == Method::Robust;
+    delay_checks(fit, diagnostics, estimates_delay, &mut w);
+    if let (Some((o, i)), true) = (fit.omega_by_direction, honest) {
+        let diff = |g: &Fit| g.omega_by_direction.map_or(f64::NAN, |(a, b)| a - b);
+        let biased = w.iter().any(|x| x.code == "omega_fit_vs_physical");
+        if let Some(c) = interval(replicates, o - i, n_strat, diff) {
+            // Significant and large enough to matter (2 % of omega): a bootstrap interval of a few
+            // thousandths excludes 0 for differences the filter's edges alone produce. Not where
+            // the fitted omega is itself biased (process noise biases the two halves differently).
+            if !biased && !c.contains(0.0) && (o - i).abs() > 0.02 * fit.omega {
+                w.push(Warning::new(
+                    "omega_direction",
+                    &[],
+                    Status::Identified,
+                    format!(
+                        "omega differs with the direction of motion: {o:.3} outward, {i:.3} inward (over 2 %, and the 95 % interval of the difference excludes 0)"
+                    ),
+                ));
+            }
+        }
+    }
+    let mut verdicts = Vec::with_capacity(Param::ALL.len());
+    for p in Param::ALL {
+        let value = p.value(fit);
+        let mut ci = if honest {
+            interval(replicates, value, n_strat, |g| p.value(g))
+        } else {
+            None
+        };
+        if let Some(c) = ci {
+            let scale = value.abs().max(1e-3);
+            if (c.hi - c.lo) <= 1e-9 * scale && !(p == Param::Delay && !estimates_delay) {
+                ci = None;
+                w.push(Warning::new(
+                    "zero_width_interval",
+                    &[p],
+                    Status::PoorlyDetermined,
+                    format!(
+                        "every bootstrap replicate gives {} = {value:.4}: the data do not vary it, which is no evidence of precision",
+                        p.key()
+                    ),
+                ));
+            }
+        }
+        if !estimates_delay && p == Param::Delay {
+            ci = None;
+        }
+        if let Some(c) = ci.as_mut() {
+            let f = systematic_floor(p, value);
+            c.lo = c.lo.min(value - f);
+            c.hi = c.hi.max(value + f);
+        }
+        if let Some(c) = ci {
+            if let Some(msg) = too_wide(p, value, c) {
+                w.push(Warning::new(
+                    "wide_interval",
+                    &[p],
+                    Status::PoorlyDetermined,
+                    msg,
+                ));
+            }
+        }
+        let estimated = estimates_delay || p != Param::Delay;
+        verdicts.push(Verdict {
+            param: p,
+            value,
+            ci95: ci,
+            status: if estimated {
+                Status::Identified
+            } else {
+                Status::NotIdentifiable
+            },
+            reason: (!estimated).then(|| {
+                format!(
+                    "not estimated: the {} method assumes no feedback delay (--method robust estimates one)",
+                    fit.method.label()
+                )
+            }),
+            estimated,
+        });
+    }
+    for v in verdicts.iter_mut().filter(|v| v.estimated) {
+        for x in &w {
+            if x.parameters.contains(&v.param) && x.status > v.status {
+                v.status = x.status;
+                v.reason = Some(x.message.clone());
+            }
+        }
+    }
+    Assessment {
+        verdicts,
+        warnings: w,
+    }
+}
+
+/// The systematic allowance every interval includes (half-width): the trial bootstrap measures
+/// the spread between trials, not the bias that filtering, sampling and the plates' calibration
+/// leave in every trial alike (0.1 to 0.3 % in omega and the gains, a fraction of a millimetre in
+/// the limits on clean simulated sessions; force-plate COP accuracy is a few millimetres).
+pub fn systematic_floor(p: Param, value: f64) -> f64 {
+    match p {
+        Param::Omega => 0.003 * value.abs(),
+        Param::ZmpMin | Param::ZmpMax | Param::Reference => 0.001,
+        Param::K1 | Param::K2 => 0.005 * value.abs(),
+        Param::Delay => 0.01,
+    }
+}
+
+/// An interval too wide for the value to mean much, with the message.
+fn too_wide(p: Param, value: f64, c: Interval) -> Option<String> {
+    let width = c.hi - c.lo;
+    let (limit, what) = match p {
+        Param::Omega => (0.2 * value.abs(), "20 % of omega"),
+        Param::ZmpMin | Param::ZmpMax | Param::Reference => (0.03, "3 cm"),
+        Param::K1 => (0.5 * (value - 1.0).abs().max(0.1), "half of k1 - 1"),
+        Param::K2 => (0.5 * value.abs().max(0.05), "half of k2"),
+        Param::Delay => (0.1, "100 ms"),
+    };
+    (width > limit).then(|| {
+        format!(
+            "the 95 % interval of {} is [{:.4}, {:.4}], wider than {what}",
+            p.key(),
+            c.lo,
+            c.hi
+        )
+    })
+}
+
+/// What the lag scan says about the delay and so about the gains (docs/identification.md, "The
+/// feedback delay").
+fn delay_checks(fit: &Fit, d: &Diagnostics, estimates_delay: bool, w: &mut Vec<Warning>) {
+    let Some(ev) = delay_evidence(&d.lag_scan) else {
+        return;
+    };
+    let max_lag = d.lag_scan.last().map_or(0.0, |l| l.0);
+    let gains = [Param::K1, Param::K2];
+    if ev.determined() {
+        if estimates_delay {
+            if (fit.delay_s - ev.lag_s).abs() > 0.03 {
+                w.push(Warning::new(
+                    "delay_inconsistent",
+                    &[Param::Delay],
+                    Status::PoorlyDetermined,
+                    format!(
+                        "the fitted delay {:.3} s differs from the lag scan's sharp minimum at {:.3} s",
+                        fit.delay_s, ev.lag_s
+                    ),
+                ));
+            }
+        } else if ev.lag_s > 0.02 {
+            w.push(Warning::new(
+                "feedback_delay",
+                &gains,
+                Status::Effective,
+                format!(
+                    "the ZMP follows the state about {:.3} s late (lag scan: RMS ZMP residual {:.2} mm there, {:.2} mm without lag): k1 and k2 are the no-delay equivalent of a delayed feedback; --method robust fits the delay",
+                    ev.lag_s,
+                    1e3 * ev.rms_at_lag_m,
+                    1e3 * ev.rms_no_lag_m
+                ),
+            ));
+        }
+        return;
+    }
+    let why = if ev.at_bound {
+        format!("the lag scan's minimum sits on its bound {max_lag:.2} s (the delay may be longer)")
+    } else {
+        format!(
+            "the ZMP residual of the linear mode changes by under {:.0} % over lags of 0 to {max_lag:.2} s (smallest rise {:.0} %): these loci do not fix a feedback delay",
+            100.0 * super::SHARP_MINIMUM,
+            100.0 * ev.sharpness
+        )
+    };
+    w.push(Warning::new(
+        "delay_undetermined",
+        &gains,
+        Status::Effective,
+        format!(
+            "{why}; k1 and k2 are the no-delay equivalent, the subject's own gains only if there is no delay (push-back trials fix the delay)"
+        ),
+    ));
+    if estimates_delay {
+        w.push(Warning::new(
+            if ev.at_bound {
+                "delay_at_bound"
+            } else {
+                "delay_undetermined"
+            },
+            &[Param::Delay],
+            if fit.delay_s > 0.0 {
+                Status::PoorlyDetermined
+            } else {
+                Status::NotIdentifiable
+            },
+            format!("{why}; the delay given was chosen by the simulated-trajectory error alone"),
+        ));
+    }
+}
+
+/// The plausibility checks of a fit (issue 13, item 6).
+fn plausibility(trials: &[IdTrial], fit: &Fit, d: &Diagnostics, w: &mut Vec<Warning>) {
+    if fit.k1 <= 1.0 || fit.k2 <= 0.0 {
+        w.push(Warning::new(
+            "gains_implausible",
+            &[Param::K1, Param::K2],
+            Status::PoorlyDetermined,
+            format!(
+                "k1 = {:.3}, k2 = {:.3}: a standing subject needs k1 > 1 and k2 > 0 (else the reference is not a stable equilibrium); the linear-mode samples do not determine the gains",
+                fit.k1, fit.k2
+            ),
+        ));
+    }
+    if d.one_minus_r2.is_finite() && d.one_minus_r2 > 0.5 {
+        w.push(Warning::new(
+            "poor_fit",
+            &Param::CONTROLLER,
+            Status::PoorlyDetermined,
+            format!(
+                "1 - R^2 of the ZMP model is {:.2} (over 0.5): the controller model explains less than half of the ZMP's variance",
+                d.one_minus_r2
+            ),
+        ));
+    }
+    if d.excitation_corr.abs() > 0.98 {
+        w.push(Warning::new(
+            "gains_poorly_excited",
+            &[Param::K1, Param::K2],
+            Status::PoorlyDetermined,
+            format!(
+                "position and velocity move together in the linear mode (correlation {:.3}): k1 and k2 cannot be told apart; add trials from other states",
+                d.excitation_corr
+            ),
+        ));
+    }
+    // Fitted against physical omega.
+    if fit.omega_mode == OmegaMode::Fit {
+        if let Ok(phys) = plant_omega(trials, OmegaMode::Physical) {
+            let gap = (fit.omega - phys) / phys;
+            if gap.abs() > OMEGA_GAP {
+                w.push(Warning::new(
+                    "omega_fit_vs_physical",
+                    &[Param::Omega],
+                    Status::PoorlyDetermined,
+                    format!(
+                        "the fitted omega {:.3} differs from the plates' physical omega {phys:.3} by {:+.1} % (over 5 %): process noise (a torque about the COM) biases the fit; use --omega physical",
+                        fit.omega,
+                        100.0 * gap
+                    ),
+                ));
+            }
+        }
+    }
+    // Samples and trials per mode.
+    let [_, n2, _] = fit.samples_per_mode(trials);
+    let mut tpm = [0usize; 3];
+    for (t, labels) in trials.iter().zip(&fit.labels) {
+        let mut seen = [false; 3];
+        for (s, l) in t.samples.iter().zip(labels) {
+            if let (Some(l), true) = (l, s.fit_weight > 0.0) {
+                seen[super::mode_index(*l)] = true;
+            }
+        }
+        for k in 0..3 {
+            tpm[k] += usize::from(seen[k]);
+        }
+    }
+    if fit.method != Method::Paper && (n2 < 200 || tpm[1] < 3) {
+        w.push(Warning::new(
+            "few_linear_samples",
+            &[Param::K1, Param::K2, Param::Reference],
+            Status::PoorlyDetermined,
+            format!(
+                "only {n2} fitted samples in {} trials are in the linear mode S2: the gains rest on too little data",
+                tpm[1]
+            ),
+        ));
+    }
+}
