@@ -41,6 +41,8 @@ pub enum MethodArg {
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum OmegaArg {
+    /// The plates' physical omega where the session has it, else fitted (default)
+    Auto,
     /// Regress the acceleration on x - xZ
     Fit,
     /// Fz/(m z) per sample from the plates and the COM height
@@ -56,7 +58,7 @@ pub struct FitArgs {
     #[arg(long, value_enum, default_value_t = MethodArg::Structured)]
     pub method: MethodArg,
     /// Where omega comes from.
-    #[arg(long, value_enum, default_value_t = OmegaArg::Fit)]
+    #[arg(long, value_enum, default_value_t = OmegaArg::Auto)]
     pub omega: OmegaArg,
     /// Bootstrap replicates for the 95 % intervals (0 = none); whole trials are resampled within
     /// (motion type, side) strata and the whole fit rerun.
@@ -189,6 +191,7 @@ impl MethodArg {
 impl OmegaArg {
     pub fn mode(self) -> OmegaMode {
         match self {
+            OmegaArg::Auto => OmegaMode::Auto,
             OmegaArg::Fit => OmegaMode::Fit,
             OmegaArg::Physical => OmegaMode::Physical,
             OmegaArg::Varying => OmegaMode::Varying,

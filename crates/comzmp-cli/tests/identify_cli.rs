@@ -126,7 +126,21 @@ fn robust_handles_reference_spread_and_physical_omega_handles_process_noise() {
     }
     let p1 = dir.path().join("p1");
     let truth = simulate(&p1, 6, &["--effects", "p1"]);
-    let fit = identify(&p1, &["--bootstrap", "0", "--no-loto"]);
+    let fit = identify(&p1, &["--bootstrap", "0", "--no-loto", "--omega", "fit"]);
+    // The default (auto) takes the plates' omega and says the fit disagrees.
+    let auto = identify(&p1, &["--bootstrap", "0", "--no-loto"]);
+    for c in auto["conditions"].as_object().expect("conditions").values() {
+        assert_eq!(c["omega_mode"], "physical");
+        assert!(
+            c["warnings"]
+                .as_array()
+                .expect("warnings")
+                .iter()
+                .any(|w| w["code"] == "omega_fit_vs_physical"),
+            "{}",
+            c["warnings"]
+        );
+    }
     let phys = identify(
         &p1,
         &["--bootstrap", "0", "--no-loto", "--omega", "physical"],

@@ -245,6 +245,10 @@ pub const FORCE_INTEGRATION_MAX_FORCE_PER_WEIGHT: f64 = 0.05;
 /// A change of the ZMP across the valid start larger than this (m) is a jump (a reference change).
 pub const ZMP_JUMP_M: f64 = 0.02;
 
+/// Guard at a trial's start and end for the saturation levels (s): the 20 Hz ZMP settles in a
+/// few tens of milliseconds, so a fall shorter than the heavy filter's guards keeps its plateau.
+pub const LEVEL_GUARD_S: f64 = 0.1;
+
 /// Fraction of the body height at which a standing adult's COM sits (used when only force plates
 /// give the COM).
 pub const COM_HEIGHT_PER_BODY_HEIGHT: f64 = 0.55;
@@ -808,6 +812,11 @@ impl ProcessedTrial {
         let to = self.valid_end.min(self.time_s.len()).max(from);
         let fit_from = from + (guard * self.rate_hz).round() as usize;
         let fit_to = to.saturating_sub((end_guard_s.max(0.0) * self.rate_hz).round() as usize);
+        // The saturation levels come from the 20 Hz ZMP: guards of its own settling time only.
+        let level_from = from + (LEVEL_GUARD_S.min(guard) * self.rate_hz).round() as usize;
+        let level_to = to.saturating_sub(
+            (LEVEL_GUARD_S.min(end_guard_s.max(0.0)) * self.rate_hz).round() as usize,
+        );
         IdTrial {
             name: name.to_string(),
             motion: core_motion(motion),
@@ -817,6 +826,11 @@ impl ProcessedTrial {
                 .map(|i| IdSample {
                     zmp_level_m: self.zmp_lp20_m[i],
                     fit_weight: if (fit_from..fit_to).contains(&i) {
+                        1.0
+                    } else {
+                        0.0
+                    },
+                    level_weight: if (level_from..level_to).contains(&i) {
                         1.0
                     } else {
                         0.0

@@ -194,6 +194,7 @@ pub fn assess(
     let mut w: Vec<Warning> = fit.warnings.clone();
     w.extend(diagnostics.warnings.iter().cloned());
     plausibility(trials, fit, diagnostics, &mut w);
+    plateau_checks(trials, fit, &mut w);
     // Intervals.
     let n_strat = stratum_size(trials);
     let mut strata: BTreeMap<(Motion, i8), usize> = BTreeMap::new();
@@ -257,7 +258,7 @@ pub fn assess(
         };
         if let Some(c) = ci {
             let scale = value.abs().max(1e-3);
-            if (c.hi - c.lo) <= 1e-9 * scale && !(p == Param::Delay && !estimates_delay) {
+            if (estimates_delay || p != Param::Delay) && (c.hi - c.lo) <= 1e-9 * scale {
                 ci = None;
                 w.push(Warning::new(
                     "zero_width_interval",
@@ -323,12 +324,12 @@ pub fn assess(
 
 /// The systematic allowance every interval includes (half-width): the trial bootstrap measures
 /// the spread between trials, not the bias that filtering, sampling and the plates' calibration
-/// leave in every trial alike (0.1 to 0.3 % in omega and the gains, a fraction of a millimetre in
-/// the limits on clean simulated sessions; force-plate COP accuracy is a few millimetres).
+/// leave in every trial alike (0.1 to 0.3 % in omega and the gains, up to about a millimetre in the
+/// limits on simulated sessions with a ZMP lag; force-plate COP accuracy is a few millimetres).
 pub fn systematic_floor(p: Param, value: f64) -> f64 {
     match p {
         Param::Omega => 0.003 * value.abs(),
-        Param::ZmpMin | Param::ZmpMax | Param::Reference => 0.001,
+        Param::ZmpMin | Param::ZmpMax | Param::Reference => 0.002,
         Param::K1 | Param::K2 => 0.005 * value.abs(),
         Param::Delay => 0.01,
     }
@@ -357,10 +358,10 @@ fn too_wide(p: Param, value: f64, c: Interval) -> Option<String> {
 /// What the lag scan says about the delay and so about the gains (docs/identification.md, "The
 /// feedback delay").
 fn delay_checks(fit: &Fit, d: &Diagnostics, estimates_delay: bool, w: &mut Vec<Warning>) {
-    let Some(ev) = delay_evidence(&d.lag_scan) else {
+    let Some(ev) = fit.delay_evidence.or_else(|| delay_evidence(&d.lag_scan)) else {
         return;
     };
-    let max_lag = d.lag_scan.last().map_or(0.0, |l| l.0);
+    let max_lag = d.lag_scan.last().map_or(super::LAG_SCAN_MAX_S, |l| l.0);
     let gains = [Param::K1, Param::K2];
     if ev.determined() {
         if estimates_delay {
@@ -401,7 +402,7 @@ fn delay_checks(fit: &Fit, d: &Diagnostics, estimates_delay: bool, w: &mut Vec<W
     };
     w.push(Warning::new(
         "delay_undetermined",
-        &gains,
+        &[Param::K1, Param::K2, Param::Reference],
         Status::Effective,
         format!(
             "{why}; k1 and k2 are the no-delay equivalent, the subject's own gains only if there is no delay (push-back trials fix the delay)"
@@ -422,6 +423,45 @@ fn delay_checks(fit: &Fit, d: &Diagnostics, estimates_delay: bool, w: &mut Vec<W
             },
             format!("{why}; the delay given was chosen by the simulated-trajectory error alone"),
         ));
+    }
+}
+
+/// Each saturated mode must show a plateau: over its samples the ZMP must sit closer to the limit
+/// than the linear model's command puts it (else the labelling loop settled on a spurious level,
+/// e.g. the tops of pushes that never reach the support's edge).
+fn plateau_checks(trials: &[IdTrial], fit: &Fit, w: &mut Vec<Warning>) {
+    use crate::model::Mode;
+    for (mode, limit, param) in [
+        (Mode::S1, fit.zmp_max_m, Param::ZmpMax),
+        (Mode::S3, fit.zmp_min_m, Param::ZmpMin),
+    ] {
+        let (mut flat, mut lin, mut n) = (0.0, 0.0, 0usize);
+        for (j, t) in trials.iter().enumerate() {
+            for (i, s) in t.samples.iter().enumerate() {
+                if fit.labels[j].get(i).copied().flatten() != Some(mode) || s.weight_in(mode) <= 0.0
+                {
+                    continue;
+                }
+                if let Some(c) = fit.command(trials, j, i) {
+                    flat += (s.zmp_level_m - limit).powi(2);
+                    lin += (s.zmp_m - c).powi(2);
+                    n += 1;
+                }
+            }
+        }
+        if n > 0 && lin < 4.0 * flat {
+            w.push(Warning::new(
+                "no_plateau",
+                &[param],
+                Status::PoorlyDetermined,
+                format!(
+                    "the {n} samples labelled saturated at {} do not sit on a plateau (RMS {:.1} mm from it, {:.1} mm from the linear command): the ZMP may never have reached the support's edge",
+                    param.key(),
+                    1e3 * (flat / n as f64).sqrt(),
+                    1e3 * (lin / n as f64).sqrt()
+                ),
+            ));
+        }
     }
 }
 
@@ -461,6 +501,23 @@ fn plausibility(trials: &[IdTrial], fit: &Fit, d: &Diagnostics, w: &mut Vec<Warn
         ));
     }
     // Fitted against physical omega.
+    if fit.omega_mode == OmegaMode::Physical {
+        if let Ok(fitted) = plant_omega(trials, OmegaMode::Fit) {
+            let gap = (fitted - fit.omega) / fit.omega;
+            if gap.abs() > OMEGA_GAP {
+                w.push(Warning::new(
+                    "omega_fit_vs_physical",
+                    &[Param::K1, Param::K2],
+                    Status::PoorlyDetermined,
+                    format!(
+                        "the acceleration fits omega = {fitted:.3}, {:+.1} % from the plates' physical {:.3} used here: a disturbance (torque about the COM) or a COM-height error; the physical omega is kept, but a disturbance also moves the loci and may bias the gains by a few percent",
+                        100.0 * gap,
+                        fit.omega
+                    ),
+                ));
+            }
+        }
+    }
     if fit.omega_mode == OmegaMode::Fit {
         if let Ok(phys) = plant_omega(trials, OmegaMode::Physical) {
             let gap = (fit.omega - phys) / phys;
@@ -484,8 +541,10 @@ fn plausibility(trials: &[IdTrial], fit: &Fit, d: &Diagnostics, w: &mut Vec<Warn
     for (t, labels) in trials.iter().zip(&fit.labels) {
         let mut seen = [false; 3];
         for (s, l) in t.samples.iter().zip(labels) {
-            if let (Some(l), true) = (l, s.fit_weight > 0.0) {
-                seen[super::mode_index(*l)] = true;
+            if let Some(l) = l {
+                if s.weight_in(*l) > 0.0 {
+                    seen[super::mode_index(*l)] = true;
+                }
             }
         }
         for k in 0..3 {

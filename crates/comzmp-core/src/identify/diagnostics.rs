@@ -55,6 +55,10 @@ pub struct Diagnostics {
 /// minimum: a delay the data fix.
 pub const SHARP_MINIMUM: f64 = 0.2;
 
+/// Residuals below this (m) are taken as exact: on noise-free linear-mode loci every lag fits
+/// (the lagged state is a linear map of the current one), and rounding must not make a minimum.
+pub const SCAN_FLOOR_M: f64 = 1e-4;
+
 /// What the lag scan says about a feedback delay.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DelayEvidence {
@@ -64,7 +68,8 @@ pub struct DelayEvidence {
     pub rms_at_lag_m: f64,
     /// RMS ZMP residual without lag (m).
     pub rms_no_lag_m: f64,
-    /// The smallest relative rise of the RMS at lags 50 ms or more from the minimum.
+    /// The smallest rise of the RMS at lags 50 ms or more from the minimum, relative to the
+    /// minimum (or to [`SCAN_FLOOR_M`] where the minimum is smaller).
     pub sharpness: f64,
     /// The minimum sits on the last lag scanned.
     pub at_bound: bool,
@@ -99,7 +104,7 @@ pub fn delay_evidence(scan: &[(f64, f64)]) -> Option<DelayEvidence> {
     let sharpness = scan
         .iter()
         .filter(|(l, _)| (l - lag).abs() >= 0.05 - 1e-9)
-        .map(|(_, e)| e / best - 1.0)
+        .map(|(_, e)| (e - best) / best.max(SCAN_FLOOR_M))
         .fold(f64::INFINITY, f64::min);
     Some(DelayEvidence {
         lag_s: lag_s.max(0.0),
@@ -360,7 +365,7 @@ pub fn diagnose(trials: &[IdTrial], fit: &Fit) -> Diagnostics {
         crossings,
         trial_region,
         switches,
-        lag_scan: lag_scan(trials, fit, 0.25),
+        lag_scan: lag_scan(trials, fit, super::LAG_SCAN_MAX_S),
         warnings,
     }
 }

@@ -79,6 +79,21 @@ pub struct IdSample {
     pub omega2_kin: f64,
     /// 1 where the sample is fitted, 0 where it is only labelled (guard intervals).
     pub fit_weight: f64,
+    /// 1 where the sample may fix a saturation level (S1/S3, from [`IdSample::zmp_level_m`]), 0
+    /// where not. The level needs only the lightly filtered ZMP, so its guards are short: a short
+    /// fall keeps its saturated samples where the heavy filter's guards would eat them.
+    pub level_weight: f64,
+}
+
+impl IdSample {
+    /// The weight of this sample in mode `m`'s fit: the level weight in the saturated modes, the
+    /// fit weight in the linear one.
+    pub fn weight_in(&self, m: Mode) -> f64 {
+        match m {
+            Mode::S2 => self.fit_weight,
+            Mode::S1 | Mode::S3 => self.level_weight,
+        }
+    }
 }
 
 impl IdSample {
@@ -101,6 +116,7 @@ impl IdSample {
             omega2_phys,
             omega2_kin: (zdd_m_s2 + GRAVITY_M_S2) / z_m,
             fit_weight: 1.0,
+            level_weight: 1.0,
         }
     }
 }
@@ -168,6 +184,11 @@ pub enum OmegaMode {
     Physical,
     /// $(\ddot z + g)/z$ per sample (the paper's P2 analysis).
     Varying,
+    /// [`OmegaMode::Physical`] where the session has it (a finite $F_z/(m z)$ in at least 90 % of
+    /// the fitted samples), else [`OmegaMode::Fit`]: the fitted value is biased towards 0 by
+    /// process noise (closed-loop bias, science.md section 3), the plates' is not. Resolved by
+    /// [`OmegaMode::resolve`]; a fit records the mode it used.
+    Auto,
 }
 
 impl OmegaMode {
@@ -177,6 +198,27 @@ impl OmegaMode {
             OmegaMode::Fit => "fit",
             OmegaMode::Physical => "physical",
             OmegaMode::Varying => "varying",
+            OmegaMode::Auto => "auto",
+        }
+    }
+    /// The mode used on `trials`: [`OmegaMode::Auto`] resolved, the others as they are.
+    pub fn resolve<T: Borrow<IdTrial>>(self, trials: &[T]) -> OmegaMode {
+        if self != OmegaMode::Auto {
+            return self;
+        }
+        let (mut n, mut finite) = (0usize, 0usize);
+        for s in trials
+            .iter()
+            .flat_map(|t| &t.borrow().samples)
+            .filter(|s| s.fit_weight > 0.0)
+        {
+            n += 1;
+            finite += usize::from(s.omega2_phys.is_finite() && s.omega2_phys > 0.0);
+        }
+        if n > 0 && finite as f64 >= 0.9 * n as f64 {
+            OmegaMode::Physical
+        } else {
+            OmegaMode::Fit
         }
     }
 }
@@ -230,7 +272,7 @@ impl Default for Options {
     fn default() -> Self {
         Self {
             method: Method::Structured,
-            omega: OmegaMode::Fit,
+            omega: OmegaMode::Auto,
             guard_s: 0.1,
             max_iterations: 100,
             delays_s: (0..=20).map(|k| k as f64 * 0.01).collect(),
@@ -284,6 +326,9 @@ pub struct Fit {
     pub omega_by_direction: Option<(f64, f64)>,
     /// What the fit found about its own parameters (see [`assess`]).
     pub warnings: Vec<Warning>,
+    /// The lag scan's evidence of a feedback delay, on the undelayed fit's labels (the one
+    /// [`Method::Robust`] chose its delay by).
+    pub delay_evidence: Option<DelayEvidence>,
 }
 
 impl Fit {
@@ -303,13 +348,15 @@ impl Fit {
     pub fn zmp_max_rel_m(&self) -> f64 {
         self.zmp_max_m - self.reference_m
     }
-    /// Fitted samples (weight above 0) labelled S1, S2, S3.
+    /// Fitted samples labelled S1, S2, S3 (weight in their mode above 0, [`IdSample::weight_in`]).
     pub fn samples_per_mode<T: Borrow<IdTrial>>(&self, trials: &[T]) -> [usize; 3] {
         let mut n = [0; 3];
         for (t, labels) in trials.iter().zip(&self.labels) {
             for (s, l) in t.borrow().samples.iter().zip(labels) {
-                if let (Some(l), true) = (l, s.fit_weight > 0.0) {
-                    n[mode_index(*l)] += 1;
+                if let Some(l) = l {
+                    if s.weight_in(*l) > 0.0 {
+                        n[mode_index(*l)] += 1;
+                    }
                 }
             }
         }
@@ -350,7 +397,7 @@ pub(crate) fn mode_index(m: Mode) -> usize {
 pub fn omega2_of(mode: OmegaMode, omega: f64, s: &IdSample) -> f64 {
     match mode {
         OmegaMode::Fit => omega * omega,
-        OmegaMode::Physical => s.omega2_phys,
+        OmegaMode::Physical | OmegaMode::Auto => s.omega2_phys,
         OmegaMode::Varying => s.omega2_kin,
     }
 }
@@ -359,6 +406,7 @@ pub fn omega2_of(mode: OmegaMode, omega: f64, s: &IdSample) -> f64 {
 /// of the mean per-sample value.
 pub fn plant_omega<T: Borrow<IdTrial>>(trials: &[T], mode: OmegaMode) -> Result<f64, IdError> {
     let trials: Vec<&IdTrial> = trials.iter().map(Borrow::borrow).collect();
+    let mode = mode.resolve(&trials);
     let all = trials
         .iter()
         .flat_map(|t| &t.samples)
@@ -373,7 +421,7 @@ pub fn plant_omega<T: Borrow<IdTrial>>(trials: &[T], mode: OmegaMode) -> Result<
                 IdError::Singular("the COM never leaves the ZMP: omega cannot be fitted".into())
             })?[0]
         }
-        OmegaMode::Physical | OmegaMode::Varying => {
+        OmegaMode::Physical | OmegaMode::Varying | OmegaMode::Auto => {
             let (mut sum, mut n) = (0.0, 0usize);
             for s in all {
                 let v = if mode == OmegaMode::Physical {
@@ -396,12 +444,29 @@ pub fn plant_omega<T: Borrow<IdTrial>>(trials: &[T], mode: OmegaMode) -> Result<
         }
     };
     if w2 > 0.0 && w2.is_finite() {
-        Ok(w2.sqrt())
-    } else {
-        Err(IdError::Singular(format!(
-            "omega^2 = {w2}: the plant does not diverge from the ZMP (check the lateral axis and the ZMP)"
-        )))
+        return Ok(w2.sqrt());
     }
+    // Why: too little excursion of the COM from the ZMP (quiet standing), or a plant that pulls
+    // the COM towards the ZMP, which points to a wrong axis or sign.
+    let (mut sum, mut n) = (0.0, 0usize);
+    for s in trials
+        .iter()
+        .flat_map(|t| &t.samples)
+        .filter(|s| s.fit_weight > 0.0)
+    {
+        sum += (s.x_m - s.zmp_m).powi(2);
+        n += 1;
+    }
+    let rms_mm = 1e3 * (sum / n.max(1) as f64).sqrt();
+    Err(IdError::Singular(if rms_mm < 10.0 {
+        format!(
+            "omega^2 fitted as {w2:.3}: the COM stays within {rms_mm:.1} mm (RMS) of the ZMP, too little to fit omega (quiet standing?); use --omega physical"
+        )
+    } else {
+        format!(
+            "omega^2 fitted as {w2:.3} although the COM moves {rms_mm:.0} mm (RMS) from the ZMP: the plant pulls the COM towards the ZMP, so the lateral axis or the ZMP's sign is likely wrong (check [axes] in the session)"
+        )
+    }))
 }
 
 /// $\omega$ fitted separately where the COM moves away from the ZMP ($\dot x (x - x_Z) > 0$) and
@@ -572,6 +637,12 @@ fn m_step(
     Ok((zmin, zmax, k1, k2, intercepts, warnings))
 }
 
+/// The longest lag the lag scan tries for a method without a delay (s).
+pub const LAG_SCAN_MAX_S: f64 = 0.25;
+
+/// A ZMP range (2nd to 98th percentile, m) below this is quiet standing: no saturation to find.
+const QUIET_ZMP_RANGE_M: f64 = 0.04;
+
 /// Linear-mode time a trial needs for an intercept (reference) of its own (s, fitted samples).
 const MIN_OWN_INTERCEPT_S: f64 = 0.3;
 
@@ -663,8 +734,19 @@ fn fit_controller(
                         .map(|s| s.zmp_m)
                 })
                 .collect();
-            let lo = percentile(&mut zmps, 0.02);
-            let hi = percentile(&mut zmps, 0.98);
+            let mut lo = percentile(&mut zmps, 0.02);
+            let mut hi = percentile(&mut zmps, 0.98);
+            if hi - lo < QUIET_ZMP_RANGE_M {
+                // Quiet standing: the ZMP never nears the support's edges; start with every
+                // sample linear (the limits are then reported as not reached).
+                let (a, b) = zmps
+                    .iter()
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &z| {
+                        (a.min(z), b.max(z))
+                    });
+                lo = a - QUIET_ZMP_RANGE_M;
+                hi = b + QUIET_ZMP_RANGE_M;
+            }
             let r = hi - lo;
             // Start: the gains from the middle of the ZMP range, all samples there linear.
             let w0: Vec<Vec<[f64; 3]>> = trials
@@ -755,9 +837,9 @@ fn fit_controller(
                 ws = guarded_weights(&lab, guard[j]);
             }
             for (w, s) in ws.iter_mut().zip(&t.samples) {
-                for v in w.iter_mut() {
-                    *v *= s.fit_weight;
-                }
+                w[0] *= s.level_weight;
+                w[1] *= s.fit_weight;
+                w[2] *= s.level_weight;
             }
             new_labels.push(lab);
             new_w.push(ws);
@@ -1008,7 +1090,8 @@ pub fn identify<T: Borrow<IdTrial>>(trials: &[T], opts: &Options) -> Result<Fit,
     if trials.is_empty() {
         return Err(IdError::TooLittle("no trials to identify".into()));
     }
-    let omega = plant_omega(&trials, opts.omega)?;
+    let omega_mode = opts.omega.resolve(&trials);
+    let omega = plant_omega(&trials, omega_mode)?;
     // Robust: every delay's fit and its per-trial trajectory errors. A delay replaces none only
     // when it beats no delay on the same trials by more than twice the standard error of the paired
     // differences: the errors of neighbouring delays differ by little more than noise (a delayed
@@ -1020,24 +1103,28 @@ pub fn identify<T: Borrow<IdTrial>>(trials: &[T], opts: &Options) -> Result<Fit,
         vec![0.0]
     };
     // Robust: where the lag scan of the undelayed fit has a sharp minimum, that is the delay.
+    let mut evidence = None;
     if delays.len() > 1 {
         let max_lag = delays.iter().copied().fold(0.0, f64::max);
         let mut o = opts.clone();
         o.delays_s = vec![0.0];
         let f0 = identify(&trials, &o)?;
-        if let Some(ev) = delay_evidence(&lag_scan(&trials, &f0, max_lag)) {
-            if ev.determined() {
-                delays = vec![ev.lag_s];
-            }
-        }
+        // Elsewhere no delay: the loci cannot fix one, and the simulated-trajectory error chose
+        // delays the data did not carry (40 ms on a session without any); assess() then labels the
+        // gains effective and the delay not identifiable.
+        evidence = f0.delay_evidence;
+        delays = match evidence {
+            Some(ev) if ev.determined() && ev.lag_s <= max_lag => vec![ev.lag_s],
+            _ => vec![0.0],
+        };
     }
     for &delay in &delays {
         let c = match opts.method {
             Method::Paper => fit_paper(&trials, omega)?,
             Method::Structured => fit_controller(&trials, 0.0, true, Labeler::Partition, opts)?,
             Method::Robust => fit_controller(&trials, delay, true, Labeler::Partition, opts)?,
-            Method::KMeans => fit_controller(&trials, 0.0, false, Labeler::Residual, opts)?,
-            Method::Em => fit_controller(&trials, 0.0, false, Labeler::Em, opts)?,
+            Method::KMeans => fit_controller(&trials, 0.0, true, Labeler::Residual, opts)?,
+            Method::Em => fit_controller(&trials, 0.0, true, Labeler::Em, opts)?,
         };
         if !(c.zmin < c.zmax && c.k1.is_finite() && c.k2.is_finite()) {
             return Err(IdError::Singular(format!(
@@ -1067,7 +1154,7 @@ pub fn identify<T: Borrow<IdTrial>>(trials: &[T], opts: &Options) -> Result<Fit,
         }
         let fit = Fit {
             method: opts.method,
-            omega_mode: opts.omega,
+            omega_mode,
             omega,
             zmp_min_m: c.zmin,
             zmp_max_m: c.zmax,
@@ -1079,10 +1166,11 @@ pub fn identify<T: Borrow<IdTrial>>(trials: &[T], opts: &Options) -> Result<Fit,
             labels: c.labels,
             iterations: c.iterations,
             converged: c.converged,
-            omega_by_direction: (opts.omega == OmegaMode::Fit)
+            omega_by_direction: (omega_mode == OmegaMode::Fit)
                 .then(|| omega_by_direction(&trials))
                 .flatten(),
             warnings,
+            delay_evidence: evidence,
         };
         let per: Vec<f64> = if delays.len() > 1 {
             trajectory_errors(&trials, &fit)
@@ -1118,12 +1206,16 @@ pub fn identify<T: Borrow<IdTrial>>(trials: &[T], opts: &Options) -> Result<Fit,
         .nth(chosen)
         .map(|c| c.1)
         .ok_or_else(|| IdError::TooLittle("no delay to try".into()))?;
+    if fit.delay_evidence.is_none() {
+        fit.delay_evidence = delay_evidence(&lag_scan(&trials, &fit, LAG_SCAN_MAX_S));
+    }
     let [n1, _, n3] = fit.samples_per_mode(&trials);
     for (n, edge, param) in [
         (n1, "upper (S1)", Param::ZmpMax),
         (n3, "lower (S3)", Param::ZmpMin),
     ] {
-        if n < 50 {
+        // None at all is `limit_not_reached`, from the fit.
+        if n > 0 && n < 50 {
             fit.warnings.push(Warning::new(
                 "few_saturated_samples",
                 &[param],

@@ -243,7 +243,17 @@ fn physical_omega_removes_the_process_noise_bias_of_the_fit() {
         ..Effects::default()
     };
     let trials = session(&s, &effects, 11);
-    let fit = identify(&trials, &Options::default()).unwrap();
+    let fit = identify(
+        &trials,
+        &Options {
+            omega: OmegaMode::Fit,
+            ..Options::default()
+        },
+    )
+    .unwrap();
+    // The default takes the physical omega where the samples carry it.
+    let auto = identify(&trials, &Options::default()).unwrap();
+    assert_eq!(auto.omega_mode, OmegaMode::Physical);
     let phys = identify(
         &trials,
         &Options {
@@ -268,6 +278,7 @@ fn physical_omega_removes_the_process_noise_bias_of_the_fit() {
 
 #[test]
 fn robust_finds_a_feedback_delay() {
+    // Noise-free paper-protocol loci with an 80 ms delay: the lag scan has a sharp minimum there.
     let s = Subject::table_iii();
     let effects = Effects {
         delay_s: 0.08,
@@ -282,11 +293,18 @@ fn robust_finds_a_feedback_delay() {
         },
     )
     .unwrap();
-    let st = identify(&trials, &Options::default()).unwrap();
+    let d = diagnose(&trials, &rb);
+    let a = assess(&trials, &rb, &d, &[], 0);
     eprintln!(
-        "P4 80 ms: robust delay {} k1 {:.4} k2 {:.4}; structured k1 {:.4} k2 {:.4}",
-        rb.delay_s, rb.k1, rb.k2, st.k1, st.k2
+        "P4 80 ms: robust delay {} k1 {:.4} k2 {:.4}; delay {:?}, k1 {:?}",
+        rb.delay_s,
+        rb.k1,
+        rb.k2,
+        a.verdict(Param::Delay).status,
+        a.verdict(Param::K1).status
     );
     assert!((rb.delay_s - 0.08).abs() <= 0.011, "delay {}", rb.delay_s);
     assert!(rel(rb.k1, s.gains.k1) < 0.02 && rel(rb.k2, s.gains.k2) < 0.02);
+    assert_eq!(a.verdict(Param::K1).status, Status::Identified);
+    assert_eq!(a.verdict(Param::K2).status, Status::Identified);
 }

@@ -1,0 +1,251 @@
+//! The identification matrix (issue 13): randomised subjects (real, complex and nearly repeated
+//! poles; asymmetric limits; omega 2.2 to 3.4, so falls of different lengths; mass 45 to 110 kg),
+//! effects at realistic strengths (OU disturbance, reference spread, feedback delay with a ZMP lag,
+//! varying height), sensor noise 0.5x to 4x, paper and push protocols, each written as C3D files by
+//! `comzmp simulate` and fitted by `comzmp identify` (default method, 100 bootstrap replicates).
+//!
+//! Per effect it prints the accuracy share (omega 1 %, limits and reference 3 mm, gains 3 %, delay
+//! 20 ms), the interval coverage and the confident-wrong share: the truth outside the interval (or no
+//! interval) while the parameter is `identified`. The assertion: no confident-wrong parameter.
+//! `COMZMP_MATRIX_SESSIONS` sets the number of sessions (default 12, the CI size; the closing note
+//! of issue 13 quotes a bigger run).
+
+use serde_json::Value;
+use std::collections::BTreeMap;
+use std::process::Command;
+
+fn run(args: &[&str]) -> String {
+    let out = Command::new(env!("CARGO_BIN_EXE_comzmp"))
+        .args(args)
+        .output()
+        .expect("run");
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+/// A small deterministic generator (splitmix64), so the matrix is the same on every machine.
+struct Rng(u64);
+impl Rng {
+    fn next(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        (z ^ (z >> 31)) as f64 / u64::MAX as f64
+    }
+    fn in_range(&mut self, a: f64, b: f64) -> f64 {
+        a + (b - a) * self.next()
+    }
+}
+
+/// One randomised subject as the `[controlled]` table of a parameter file.
+fn subject(r: &mut Rng) -> String {
+    let omega = r.in_range(2.2, 3.4);
+    let (q1, q2) = match (r.next() * 3.0) as u32 {
+        0 => (r.in_range(0.5, 0.8), r.in_range(1.2, 1.8)),
+        1 => {
+            let re = r.in_range(0.5, 0.8);
+            let im = r.in_range(0.3, 0.8);
+            // k1 = |q|^2 + 1, k2 = 2 re / omega for the pair re +- i im.
+            return format!(
+                "[controlled]\nmass_kg = {}\nomega = {omega}\nzmp_min_m = {}\nzmp_max_m = {}\nk1 = {}\nk2 = {}\n",
+                r.in_range(45.0, 110.0),
+                -r.in_range(0.12, 0.22),
+                r.in_range(0.12, 0.22),
+                re * re + im * im + 1.0,
+                2.0 * re / omega
+            );
+        }
+        _ => {
+            let q = r.in_range(0.9, 1.1);
+            (q - 0.02, q + 0.02)
+        }
+    };
+    format!(
+        "[controlled]\nmass_kg = {}\nomega = {omega}\nzmp_min_m = {}\nzmp_max_m = {}\nk1 = {}\nk2 = {}\n",
+        r.in_range(45.0, 110.0),
+        -r.in_range(0.12, 0.22),
+        r.in_range(0.12, 0.22),
+        q1 * q2 + 1.0,
+        (q1 + q2) / omega
+    )
+}
+
+const KEYS: [&str; 7] = [
+    "omega",
+    "zmp_min_m",
+    "zmp_max_m",
+    "k1",
+    "k2",
+    "reference_m",
+    "delay_s",
+];
+
+fn accurate(key: &str, v: f64, t: f64) -> bool {
+    match key {
+        "omega" => ((v - t) / t).abs() <= 0.01,
+        "k1" | "k2" => ((v - t) / t).abs() <= 0.03,
+        "delay_s" => (v - t).abs() <= 0.02,
+        _ => (v - t).abs() <= 0.003,
+    }
+}
+
+#[derive(Default)]
+struct Tally {
+    params: usize,
+    accurate: usize,
+    covered: usize,
+    with_ci: usize,
+    identified: usize,
+    accurate_and_identified: usize,
+    confident_wrong: usize,
+}
+
+#[test]
+fn default_method_is_never_confidently_wrong_over_the_matrix() {
+    let n: u64 = std::env::var("COMZMP_MATRIX_SESSIONS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(12);
+    let dir = tempfile::tempdir().expect("tempdir");
+    let mut tallies: BTreeMap<String, Tally> = BTreeMap::new();
+    let mut wrong = Vec::new();
+    let mut r = Rng(2026);
+    for k in 0..n {
+        let effect = ["clean", "p1", "p3", "p4", "p2"][(k % 5) as usize];
+        let push = k % 4 == 3;
+        let mut params = subject(&mut r);
+        let noise = r.in_range(0.5, 4.0);
+        params += &format!(
+            "[sensors]\ncom_noise_m = {}\nforce_noise_n = {}\n",
+            0.001 * noise,
+            2.0 * noise
+        );
+        let mut effects = String::from("[effects]\n");
+        match effect {
+            "p1" => effects += &format!("ou_sd_m_s2 = {}\n", r.in_range(0.02, 0.1)),
+            "p3" => effects += &format!("reference_sd_m = {}\n", r.in_range(0.005, 0.02)),
+            "p4" => {
+                effects += &format!("delay_s = {}\nlag_s = 0.03\n", r.in_range(0.05, 0.2));
+            }
+            _ => {}
+        }
+        params += &effects;
+        let sim = dir.path().join(format!("m{k}"));
+        std::fs::create_dir_all(&sim).expect("dir");
+        let p = sim.join("params.toml");
+        std::fs::write(&p, &params).expect("params");
+        let out = sim.join("session");
+        let (o, ps, seed) = (
+            out.display().to_string(),
+            p.display().to_string(),
+            (100 + k).to_string(),
+        );
+        let mut args = vec![
+            "simulate",
+            "--out",
+            &o,
+            "--params",
+            &ps,
+            "--seed",
+            &seed,
+            "--condition",
+            "controlled",
+            "--trials-per-type",
+            "8",
+        ];
+        let eff_arg = match effect {
+            "clean" => None,
+            "p2" => None,
+            e => Some(e),
+        };
+        if let Some(e) = eff_arg {
+            args.extend(["--effects", e]);
+        }
+        if push {
+            args.extend(["--protocol", "push"]);
+        }
+        run(&args);
+        let truth: Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("truth.json")).expect("truth"))
+                .expect("json");
+        let res: Value = serde_json::from_str(&run(&[
+            "identify",
+            &out.join("session.toml").display().to_string(),
+            "--json",
+            "--no-loto",
+            "--bootstrap",
+            "100",
+            "--seed",
+            &seed,
+        ]))
+        .expect("json");
+        let label = format!("{effect}{}", if push { "/push" } else { "/paper" });
+        let tally = tallies.entry(label.clone()).or_default();
+        for (cond, c) in res["conditions"].as_object().expect("conditions") {
+            let t = &truth["conditions"][cond];
+            for key in KEYS {
+                let status = c[key]["status"].as_str().expect("status");
+                let v = c[key]["value"].as_f64().expect("value");
+                let tv = if key == "delay_s" {
+                    t["effects"]["delay_s"].as_f64().expect("delay")
+                        + t["effects"]["lag_s"].as_f64().expect("lag")
+                } else {
+                    t[key].as_f64().expect("truth")
+                };
+                if key == "delay_s" && c["method"] != "robust" {
+                    continue;
+                }
+                let ci = c[key]["ci95"].as_array().map(|a| {
+                    (
+                        a[0].as_f64().unwrap_or(f64::NAN),
+                        a[1].as_f64().unwrap_or(f64::NAN),
+                    )
+                });
+                let acc = accurate(key, v, tv);
+                let cov = ci.is_some_and(|(lo, hi)| lo <= tv && tv <= hi);
+                tally.params += 1;
+                tally.accurate += usize::from(acc);
+                tally.with_ci += usize::from(ci.is_some());
+                tally.covered += usize::from(cov);
+                tally.identified += usize::from(status == "identified");
+                tally.accurate_and_identified += usize::from(acc && status == "identified");
+                if status == "identified" && !cov {
+                    tally.confident_wrong += 1;
+                    wrong.push(format!(
+                        "session {k} ({label}): {key} = {v:.4}, truth {tv:.4}, ci {ci:?}"
+                    ));
+                }
+            }
+        }
+        std::fs::remove_dir_all(&sim).expect("clean");
+    }
+    eprintln!(
+        "{:<14} {:>6} {:>9} {:>9} {:>11} {:>12} {:>15}",
+        "effect", "params", "accurate", "coverage", "identified", "acc.+ident.", "confident-wrong"
+    );
+    for (label, t) in &tallies {
+        let pc = |a: usize, b: usize| 100.0 * a as f64 / b.max(1) as f64;
+        eprintln!(
+            "{label:<14} {:>6} {:>8.0}% {:>8.0}% {:>10.0}% {:>11.0}% {:>14.1}%",
+            t.params,
+            pc(t.accurate, t.params),
+            pc(t.covered, t.with_ci),
+            pc(t.identified, t.params),
+            pc(t.accurate_and_identified, t.params),
+            pc(t.confident_wrong, t.params)
+        );
+    }
+    for w in &wrong {
+        eprintln!("confident-wrong: {w}");
+    }
+    assert!(
+        wrong.is_empty(),
+        "{} confident-wrong parameters",
+        wrong.len()
+    );
+}
