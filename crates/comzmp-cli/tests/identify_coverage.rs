@@ -1,6 +1,7 @@
 //! Coverage of the bootstrap intervals over 50 simulated paper sessions (both truths, no effects):
 //! the share of the 600 parameter intervals (omega, both limits, k1, k2, reference; two conditions)
-//! that contain the truth must lie in 90 to 99 %. About a minute on 2 cores: its own target, run by
+//! that contain the truth must be at least 90 % for each parameter, with a mean width under twice
+//! the parameter's accuracy target. About a minute on 2 cores: its own target, run by
 //! `.ci/run` with `cargo test --release -p comzmp-cli --test identify_coverage`.
 
 use serde_json::Value;
@@ -24,6 +25,7 @@ fn bootstrap_intervals_cover_the_truth_90_to_99_percent_over_50_seeds() {
     let dir = tempfile::tempdir().expect("tempdir");
     let keys = ["omega", "zmp_min_m", "zmp_max_m", "k1", "k2", "reference_m"];
     let mut hits = [0usize; 6];
+    let mut widths = [0.0f64; 6];
     let mut total = 0usize;
     for seed in 1..=50u64 {
         let sim = dir.path().join(format!("s{seed}"));
@@ -52,6 +54,13 @@ fn bootstrap_intervals_cover_the_truth_90_to_99_percent_over_50_seeds() {
                 if lo <= t && t <= hi {
                     hits[k] += 1;
                 }
+                // Width relative to the accuracy targets (omega 1 %, limits 3 mm, gains 3 %).
+                let target = match *key {
+                    "omega" => 0.01 * t.abs(),
+                    "k1" | "k2" => 0.03 * t.abs(),
+                    _ => 0.003,
+                };
+                widths[k] += (hi - lo) / target;
             }
             total += 1;
         }
@@ -67,5 +76,14 @@ fn bootstrap_intervals_cover_the_truth_90_to_99_percent_over_50_seeds() {
         total * keys.len(),
         100.0 * share
     );
-    assert!((0.90..=0.99).contains(&share), "coverage {share}");
+    // Every parameter covered at least 90 % (the intervals include a systematic allowance, so
+    // they may cover more than their nominal 95 %), and no interval so wide that coverage is free:
+    // the mean width stays under twice the accuracy target.
+    for (k, key) in keys.iter().enumerate() {
+        let w = widths[k] / total as f64;
+        eprintln!("{key}: mean width {w:.2} of its accuracy target");
+        assert!(hits[k] * 10 >= total * 9, "{key}: {} of {total}", hits[k]);
+        assert!(w < 2.0, "{key}: mean width {w:.2} of the accuracy target");
+    }
+    assert!(share >= 0.90, "coverage {share}");
 }
