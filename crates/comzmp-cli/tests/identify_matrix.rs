@@ -45,33 +45,27 @@ impl Rng {
 /// One randomised subject as the `[controlled]` table of a parameter file.
 fn subject(r: &mut Rng) -> String {
     let omega = r.in_range(2.2, 3.4);
-    let (q1, q2) = match (r.next() * 3.0) as u32 {
-        0 => (r.in_range(0.5, 0.8), r.in_range(1.2, 1.8)),
+    // Poles -omega q1, -omega q2: k1 = q1 q2 + 1, k2 = (q1 + q2) / omega (for a complex pair
+    // re +- i im: k1 = re^2 + im^2 + 1, k2 = 2 re / omega).
+    let (k1, k2) = match (r.next() * 3.0) as u32 {
+        0 => {
+            let (q1, q2) = (r.in_range(0.5, 0.8), r.in_range(1.2, 1.8));
+            (q1 * q2 + 1.0, (q1 + q2) / omega)
+        }
         1 => {
-            let re = r.in_range(0.5, 0.8);
-            let im = r.in_range(0.3, 0.8);
-            // k1 = |q|^2 + 1, k2 = 2 re / omega for the pair re +- i im.
-            return format!(
-                "[controlled]\nmass_kg = {}\nomega = {omega}\nzmp_min_m = {}\nzmp_max_m = {}\nk1 = {}\nk2 = {}\n",
-                r.in_range(45.0, 110.0),
-                -r.in_range(0.12, 0.22),
-                r.in_range(0.12, 0.22),
-                re * re + im * im + 1.0,
-                2.0 * re / omega
-            );
+            let (re, im) = (r.in_range(0.5, 0.8), r.in_range(0.3, 0.8));
+            (re * re + im * im + 1.0, 2.0 * re / omega)
         }
         _ => {
             let q = r.in_range(0.9, 1.1);
-            (q - 0.02, q + 0.02)
+            ((q - 0.02) * (q + 0.02) + 1.0, 2.0 * q / omega)
         }
     };
     format!(
-        "[controlled]\nmass_kg = {}\nomega = {omega}\nzmp_min_m = {}\nzmp_max_m = {}\nk1 = {}\nk2 = {}\n",
+        "[controlled]\nmass_kg = {}\nomega = {omega}\nzmp_min_m = {}\nzmp_max_m = {}\nk1 = {k1}\nk2 = {k2}\n",
         r.in_range(45.0, 110.0),
         -r.in_range(0.12, 0.22),
         r.in_range(0.12, 0.22),
-        q1 * q2 + 1.0,
-        (q1 + q2) / omega
     )
 }
 
