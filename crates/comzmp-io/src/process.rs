@@ -683,7 +683,17 @@ fn white_noise_gains(session: &Session, file: &str, rate: f64) -> Result<[f64; 2
 /// largest deviation on, the first sample after which it stays below max(0.5 % of body weight, 5 SD of
 /// its noise after the release) for 0.2 s; `None` when the force never reaches a lean's (2 % of body
 /// weight and twice that threshold).
+///
+/// The first and last [`FILTER_EDGE_S`] are left out: odd padding pins a filtered signal's end to the
+/// raw end sample, so there the force is as noisy as the raw channel (a 7 N noise SD put spurious
+/// releases at a recording's first or last frame).
 fn assist_release(lp: &[f64], mass_kg: f64, analog_rate: f64) -> Option<usize> {
+    let edge = ((FILTER_EDGE_S * analog_rate) as usize).min(lp.len() / 4);
+    let offset = edge;
+    let lp = &lp[edge..lp.len() - edge];
+    if lp.is_empty() {
+        return None;
+    }
     // Noise SD of the last fifth (after the release), by the median absolute deviation.
     let tail = &lp[lp.len() * 4 / 5..];
     let mut med: Vec<f64> = tail.to_vec();
@@ -714,12 +724,15 @@ fn assist_release(lp: &[f64], mass_kg: f64, analog_rate: f64) -> Option<usize> {
         }
         if let Some(q) = quiet_since {
             if i + 1 - q >= hold {
-                return Some(q);
+                return Some(q + offset);
             }
         }
     }
-    Some(quiet_since.unwrap_or(dev.len() - 1))
+    Some(quiet_since.unwrap_or(dev.len() - 1) + offset)
 }
+
+/// How long the 20 Hz low-pass stays pinned to the raw end samples by its odd padding (s).
+pub const FILTER_EDGE_S: f64 = 0.1;
 
 /// Process every trial of a session on all cores; `progress` is called once per finished trial.
 /// Results keep the manifest's order.
