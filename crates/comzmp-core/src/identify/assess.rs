@@ -11,7 +11,7 @@
 use super::{
     Diagnostics, Fit, IdTrial, Interval, Method, OmegaMode, delay_evidence, interval, plant_omega,
 };
-use crate::identify::stratum_size;
+use crate::identify::{stratum_size, student_t_975};
 use crate::protocol::Motion;
 use std::collections::BTreeMap;
 
@@ -275,7 +275,12 @@ pub fn assess(
             ci = None;
         }
         if let Some(c) = ci.as_mut() {
-            let f = systematic_floor(p, value);
+            // Few trials: the bootstrap's percentiles are normal-like tails of a mean over n
+            // trials; Student's t for n - 1 degrees of freedom widens them (1.2x for 8 trials).
+            let t = student_t_975(trials.len().saturating_sub(1)) / student_t_975(usize::MAX / 2);
+            c.lo = value - t * (value - c.lo).max(0.0);
+            c.hi = value + t * (c.hi - value).max(0.0);
+            let f = systematic_floor(p, fit);
             c.lo = c.lo.min(value - f);
             c.hi = c.hi.max(value + f);
         }
@@ -316,6 +321,27 @@ pub fn assess(
             }
         }
     }
+    // The limits are reported relative to the reference: a reference the data do not fix moves
+    // them with it (the lab limits, `zmp_limits_lab_m`, are not affected).
+    let reference = verdicts
+        .iter()
+        .find(|v| v.param == Param::Reference)
+        .cloned();
+    if let Some(reference) = reference.filter(|r| r.status >= Status::PoorlyDetermined) {
+        for v in verdicts
+            .iter_mut()
+            .filter(|v| matches!(v.param, Param::ZmpMin | Param::ZmpMax))
+        {
+            if v.status < Status::PoorlyDetermined {
+                v.status = Status::PoorlyDetermined;
+                v.reason = Some(format!(
+                    "relative to a reference that is {}: {}; the lab limits (zmp_limits_lab_m) do not depend on it",
+                    reference.status.label(),
+                    reference.reason.as_deref().unwrap_or("")
+                ));
+            }
+        }
+    }
     Assessment {
         verdicts,
         warnings: w,
@@ -324,13 +350,19 @@ pub fn assess(
 
 /// The systematic allowance every interval includes (half-width): the trial bootstrap measures
 /// the spread between trials, not the bias that filtering, sampling and the plates' calibration
-/// leave in every trial alike (0.1 to 0.3 % in omega and the gains, up to about a millimetre in the
-/// limits on simulated sessions with a ZMP lag; force-plate COP accuracy is a few millimetres).
-pub fn systematic_floor(p: Param, value: f64) -> f64 {
+/// leave in every trial alike (0.1 to 0.3 % in omega, up to 0.5 % in the gains on push sessions, up to
+/// about a millimetre in the limits with a ZMP lag; force-plate COP accuracy is a few millimetres).
+///
+/// The gains' allowance also covers half of the errors-in-variables correction
+/// ([`Fit::eiv_shift`]): it rests on an estimate of the noise left in the filtered state, which
+/// matters most where the state moves little (the quiet standing between pushes).
+pub fn systematic_floor(p: Param, fit: &Fit) -> f64 {
+    let value = p.value(fit);
     match p {
         Param::Omega => 0.003 * value.abs(),
         Param::ZmpMin | Param::ZmpMax | Param::Reference => 0.002,
-        Param::K1 | Param::K2 => 0.005 * value.abs(),
+        Param::K1 => (0.01 * value.abs()).max(0.5 * fit.eiv_shift[0].abs()),
+        Param::K2 => (0.01 * value.abs()).max(0.5 * fit.eiv_shift[1].abs()),
         Param::Delay => 0.01,
     }
 }
@@ -470,7 +502,7 @@ fn plausibility(trials: &[IdTrial], fit: &Fit, d: &Diagnostics, w: &mut Vec<Warn
     if fit.k1 <= 1.0 || fit.k2 <= 0.0 {
         w.push(Warning::new(
             "gains_implausible",
-            &[Param::K1, Param::K2],
+            &[Param::K1, Param::K2, Param::Reference],
             Status::PoorlyDetermined,
             format!(
                 "k1 = {:.3}, k2 = {:.3}: a standing subject needs k1 > 1 and k2 > 0 (else the reference is not a stable equilibrium); the linear-mode samples do not determine the gains",
@@ -492,7 +524,7 @@ fn plausibility(trials: &[IdTrial], fit: &Fit, d: &Diagnostics, w: &mut Vec<Warn
     if d.excitation_corr.abs() > 0.98 {
         w.push(Warning::new(
             "gains_poorly_excited",
-            &[Param::K1, Param::K2],
+            &[Param::K1, Param::K2, Param::Reference],
             Status::PoorlyDetermined,
             format!(
                 "position and velocity move together in the linear mode (correlation {:.3}): k1 and k2 cannot be told apart; add trials from other states",

@@ -46,7 +46,9 @@ pub mod lsq;
 mod recursive;
 
 pub use assess::{Assessment, Param, Status, Verdict, Warning, assess};
-pub use bootstrap::{Interval, bootstrap, interval, percentile_interval, stratum_size};
+pub use bootstrap::{
+    Interval, bootstrap, interval, percentile_interval, stratum_size, student_t_975,
+};
 pub use diagnostics::{
     DelayEvidence, Diagnostics, LociCrossings, SHARP_MINIMUM, delay_evidence, diagnose, lag_scan,
     leave_one_trial_out, region_of,
@@ -329,6 +331,9 @@ pub struct Fit {
     /// The lag scan's evidence of a feedback delay, on the undelayed fit's labels (the one
     /// [`Method::Robust`] chose its delay by).
     pub delay_evidence: Option<DelayEvidence>,
+    /// How far the errors-in-variables correction moved (k1, k2): the correction rests on the
+    /// estimated noise left in the state, so half of it counts as systematic uncertainty.
+    pub eiv_shift: [f64; 2],
 }
 
 impl Fit {
@@ -503,6 +508,7 @@ struct ControllerFit {
     iterations: usize,
     converged: bool,
     warnings: Vec<Warning>,
+    eiv_shift: [f64; 2],
 }
 
 fn percentile(v: &mut [f64], p: f64) -> f64 {
@@ -518,6 +524,39 @@ enum Labeler {
     Em,
 }
 
+/// The weighted median of (value, weight) pairs; `None` when the weights sum to (nearly) 0. The
+/// limits are medians, not means, of their mode's ZMP: where labels lead the real saturation (a
+/// feedback delay, a ZMP lag) the first samples of a plateau still rise towards it, and a mean
+/// follows them inwards (2.5 mm at 180 ms + 30 ms lag), a median does not.
+fn weighted_median(v: &mut [(f64, f64)]) -> Option<f64> {
+    let total: f64 = v.iter().map(|p| p.1).sum();
+    if total <= 1e-9 {
+        return None;
+    }
+    v.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut acc = 0.0;
+    for p in v.iter() {
+        acc += p.1;
+        if acc >= 0.5 * total {
+            return Some(p.0);
+        }
+    }
+    v.last().map(|p| p.0)
+}
+
+/// The result of one M-step.
+#[derive(Debug, Clone, PartialEq)]
+struct MStep {
+    zmin: f64,
+    zmax: f64,
+    k1: f64,
+    k2: f64,
+    intercepts: Vec<f64>,
+    warnings: Vec<Warning>,
+    /// Gains with the errors-in-variables correction minus without it.
+    eiv_shift: [f64; 2],
+}
+
 /// Weighted M-step: limits as weighted mean ZMPs, gains by weighted least squares with shared or
 /// per-trial intercepts (within-trial transformation). `w[j][i]` are the weights of (S1, S2, S3).
 #[allow(clippy::type_complexity)]
@@ -527,9 +566,10 @@ fn m_step(
     w: &[Vec<[f64; 3]>],
     per_trial: bool,
     prev: Option<(f64, f64)>,
-) -> Result<(f64, f64, f64, f64, Vec<f64>, Vec<Warning>), IdError> {
+) -> Result<MStep, IdError> {
     let mut warnings = Vec::new();
-    let (mut s1, mut w1, mut s3, mut w3) = (0.0, 0.0, 0.0, 0.0);
+    // The saturated modes' ZMP levels with their weights: each limit is their weighted median.
+    let (mut up, mut down): (Vec<(f64, f64)>, Vec<(f64, f64)>) = (Vec::new(), Vec::new());
     let (mut zlo, mut zhi) = (f64::INFINITY, f64::NEG_INFINITY);
     // Per-trial weighted means of (x, xd, zmp) over S2, and the pooled ones.
     let mut means = vec![[0.0; 4]; trials.len()];
@@ -537,10 +577,12 @@ fn m_step(
         for (i, s) in t.samples.iter().enumerate().skip(delay[j]) {
             let ww = w[j][i];
             let p = &t.samples[i - delay[j]];
-            s1 += ww[0] * s.zmp_level_m;
-            w1 += ww[0];
-            s3 += ww[2] * s.zmp_level_m;
-            w3 += ww[2];
+            if ww[0] > 0.0 {
+                up.push((s.zmp_level_m, ww[0]));
+            }
+            if ww[2] > 0.0 {
+                down.push((s.zmp_level_m, ww[2]));
+            }
             zlo = zlo.min(s.zmp_m);
             zhi = zhi.max(s.zmp_m);
             let m = &mut means[j];
@@ -577,6 +619,7 @@ fn m_step(
         centre(&pooled)
     };
     let mut n = Normal::<2>::default();
+    let mut eiv = [0.0; 2];
     for (j, t) in trials.iter().enumerate() {
         let c = if own[j] { centre(&means[j]) } else { pc };
         for (i, s) in t.samples.iter().enumerate().skip(delay[j]) {
@@ -587,9 +630,12 @@ fn m_step(
             }
         }
         // Errors in variables: the noise in the regressors inflates their sums of squares.
-        n.xtx[0][0] -= means[j][3] * t.state_noise_var[0];
-        n.xtx[1][1] -= means[j][3] * t.state_noise_var[1];
+        eiv[0] += means[j][3] * t.state_noise_var[0];
+        eiv[1] += means[j][3] * t.state_noise_var[1];
     }
+    let plain = n.solve();
+    n.xtx[0][0] -= eiv[0];
+    n.xtx[1][1] -= eiv[1];
     let [k1, k2] = n.solve().ok_or_else(|| {
         IdError::Singular(
             "the linear-mode samples do not excite position and velocity independently: k1, k2 cannot be separated".into(),
@@ -608,8 +654,8 @@ fn m_step(
             }
         })
         .collect();
-    let zmax = if w1 > 1e-9 {
-        s1 / w1
+    let zmax = if let Some(v) = weighted_median(&mut up) {
+        v
     } else {
         warnings.push(Warning::new(
             "limit_not_reached",
@@ -621,8 +667,8 @@ fn m_step(
         ));
         prev.map_or(zhi, |p| p.1.max(zhi))
     };
-    let zmin = if w3 > 1e-9 {
-        s3 / w3
+    let zmin = if let Some(v) = weighted_median(&mut down) {
+        v
     } else {
         warnings.push(Warning::new(
             "limit_not_reached",
@@ -634,7 +680,15 @@ fn m_step(
         ));
         prev.map_or(zlo, |p| p.0.min(zlo))
     };
-    Ok((zmin, zmax, k1, k2, intercepts, warnings))
+    Ok(MStep {
+        zmin,
+        zmax,
+        k1,
+        k2,
+        intercepts,
+        warnings,
+        eiv_shift: plain.map_or([0.0; 2], |[a, b]| [k1 - a, k2 - b]),
+    })
 }
 
 /// The longest lag the lag scan tries for a method without a delay (s).
@@ -725,7 +779,18 @@ fn fit_controller(
             st.zmp_max_m - st.zmp_min_m,
         ),
         None => {
+            // The limits start from every sample that may fix one (a short fall's plateau lies in
+            // the level guards only), the gains from the fitted ones.
             let mut zmps: Vec<f64> = trials
+                .iter()
+                .flat_map(|t| {
+                    t.samples
+                        .iter()
+                        .filter(|s| s.fit_weight > 0.0 || s.level_weight > 0.0)
+                        .map(|s| s.zmp_m)
+                })
+                .collect();
+            let mut fitted: Vec<f64> = trials
                 .iter()
                 .flat_map(|t| {
                     t.samples
@@ -748,7 +813,18 @@ fn fit_controller(
                 hi = b + QUIET_ZMP_RANGE_M;
             }
             let r = hi - lo;
-            // Start: the gains from the middle of the ZMP range, all samples there linear.
+            // Start: the gains from the middle of the ZMP range, all samples there linear; where
+            // under a tenth of the fitted samples lie there (the ZMP's range is lopsided), from
+            // its middle half instead.
+            let (mut band_lo, mut band_hi) = (lo + 0.25 * r, hi - 0.25 * r);
+            let inside = fitted
+                .iter()
+                .filter(|z| **z > band_lo && **z < band_hi)
+                .count();
+            if inside * 10 < fitted.len() {
+                band_lo = percentile(&mut fitted, 0.25);
+                band_hi = percentile(&mut fitted, 0.75);
+            }
             let w0: Vec<Vec<[f64; 3]>> = trials
                 .iter()
                 .enumerate()
@@ -757,7 +833,7 @@ fn fit_controller(
                         .iter()
                         .enumerate()
                         .map(|(i, s)| {
-                            let mid = s.zmp_m > lo + 0.25 * r && s.zmp_m < hi - 0.25 * r;
+                            let mid = s.zmp_m >= band_lo && s.zmp_m <= band_hi;
                             [
                                 0.0,
                                 if i >= delay[j] && mid {
@@ -771,13 +847,14 @@ fn fit_controller(
                         .collect()
                 })
                 .collect();
-            let (_, _, k1, k2, intercepts, _) = m_step(trials, &delay, &w0, per_trial, None)?;
-            (lo, hi, k1, k2, intercepts, r)
+            let m = m_step(trials, &delay, &w0, per_trial, None)?;
+            (lo, hi, m.k1, m.k2, m.intercepts, r)
         }
     };
     let mut w: Vec<Vec<[f64; 3]>>;
     let mut labels: Vec<Vec<Option<Mode>>> = Vec::new();
     let mut warnings = Vec::new();
+    let mut eiv_shift = [0.0; 2];
     let mut converged = false;
     let mut iterations = 0;
     // EM state: mixing weights and residual variances of (S1, S2, S3).
@@ -877,13 +954,14 @@ fn fit_controller(
             converged = true;
             break;
         }
-        let (a, b, c, d, e, warn) = m_step(trials, &delay, &w, per_trial, Some((zmin, zmax)))?;
-        zmin = a;
-        zmax = b;
-        k1 = c;
-        k2 = d;
-        intercepts = e;
-        warnings = warn;
+        let m = m_step(trials, &delay, &w, per_trial, Some((zmin, zmax)))?;
+        zmin = m.zmin;
+        zmax = m.zmax;
+        k1 = m.k1;
+        k2 = m.k2;
+        intercepts = m.intercepts;
+        warnings = m.warnings;
+        eiv_shift = m.eiv_shift;
     }
     if !converged {
         warnings.push(Warning::new(
@@ -906,6 +984,7 @@ fn fit_controller(
         iterations,
         converged,
         warnings,
+        eiv_shift,
     })
 }
 
@@ -987,6 +1066,7 @@ fn fit_paper(trials: &[&IdTrial], omega: f64) -> Result<ControllerFit, IdError> 
         iterations: 1,
         converged: true,
         warnings: Vec::new(),
+        eiv_shift: [0.0; 2],
     })
 }
 
@@ -1171,6 +1251,7 @@ pub fn identify<T: Borrow<IdTrial>>(trials: &[T], opts: &Options) -> Result<Fit,
                 .flatten(),
             warnings,
             delay_evidence: evidence,
+            eiv_shift: c.eiv_shift,
         };
         let per: Vec<f64> = if delays.len() > 1 {
             trajectory_errors(&trials, &fit)

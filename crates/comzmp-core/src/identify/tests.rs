@@ -308,3 +308,12 @@ fn robust_finds_a_feedback_delay() {
     assert_eq!(a.verdict(Param::K1).status, Status::Identified);
     assert_eq!(a.verdict(Param::K2).status, Status::Identified);
 }
+
+#[test]
+fn student_t_quantiles_match_the_tables() {
+    // Tables of t(0.975): df 3 -> 3.182, 7 -> 2.365, 31 -> 2.040, large -> 1.960.
+    for (df, t) in [(3, 3.182), (7, 2.365), (31, 2.040), (1_000_000, 1.960)] {
+        let v = student_t_975(df);
+        assert!((v - t).abs() / t < 0.01, "df {df}: {v} against {t}");
+    }
+}
