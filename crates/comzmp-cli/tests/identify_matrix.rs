@@ -8,7 +8,9 @@
 //! 20 ms), the interval coverage and the confident-wrong share: the truth outside the interval (or no
 //! interval) while the parameter is `identified`. The assertion: no confident-wrong parameter.
 //! `COMZMP_MATRIX_SESSIONS` sets the number of sessions (default 12, the CI size; the closing note
-//! of issue 13 quotes a bigger run).
+//! of issue 13 quotes a bigger run); `COMZMP_MATRIX_VERBOSE` lists every inaccurate parameter with
+//! its status and reason; `COMZMP_MATRIX_KEEP` keeps each session in the temporary folder as
+//! `comzmp-matrix-K`.
 
 use serde_json::Value;
 use std::collections::BTreeMap;
@@ -43,7 +45,7 @@ impl Rng {
 }
 
 /// One randomised subject as the `[controlled]` table of a parameter file.
-fn subject(r: &mut Rng) -> String {
+fn subject(r: &mut Rng, condition: &str) -> String {
     let omega = r.in_range(2.2, 3.4);
     // Poles -omega q1, -omega q2: k1 = q1 q2 + 1, k2 = (q1 + q2) / omega (for a complex pair
     // re +- i im: k1 = re^2 + im^2 + 1, k2 = 2 re / omega).
@@ -62,11 +64,22 @@ fn subject(r: &mut Rng) -> String {
         }
     };
     format!(
-        "[controlled]\nmass_kg = {}\nomega = {omega}\nzmp_min_m = {}\nzmp_max_m = {}\nk1 = {k1}\nk2 = {k2}\n",
+        "[{condition}]\nmass_kg = {}\nomega = {omega}\nzmp_min_m = {}\nzmp_max_m = {}\nk1 = {k1}\nk2 = {k2}\n",
         r.in_range(45.0, 110.0),
         -r.in_range(0.12, 0.22),
         r.in_range(0.12, 0.22),
     )
+}
+
+/// Remove a session's folder, or keep it as `comzmp-matrix-K` with `COMZMP_MATRIX_KEEP`.
+fn finish(sim: &std::path::Path, k: u64) {
+    if std::env::var_os("COMZMP_MATRIX_KEEP").is_some() {
+        let keep = std::env::temp_dir().join(format!("comzmp-matrix-{k}"));
+        let _ = std::fs::remove_dir_all(&keep);
+        std::fs::rename(sim, &keep).expect("keep");
+    } else {
+        std::fs::remove_dir_all(sim).expect("clean");
+    }
 }
 
 const KEYS: [&str; 7] = [
@@ -97,6 +110,7 @@ struct Tally {
     identified: usize,
     accurate_and_identified: usize,
     confident_wrong: usize,
+    refused: usize,
 }
 
 #[test]
@@ -108,11 +122,18 @@ fn default_method_is_never_confidently_wrong_over_the_matrix() {
     let dir = tempfile::tempdir().expect("tempdir");
     let mut tallies: BTreeMap<String, Tally> = BTreeMap::new();
     let mut wrong = Vec::new();
+    let mut refusals = Vec::new();
     let mut r = Rng(2026);
     for k in 0..n {
         let effect = ["clean", "p1", "p3", "p4", "p2"][(k % 5) as usize];
         let push = k % 4 == 3;
-        let mut params = subject(&mut r);
+        // P2 (height varying with the lateral position) acts in the uncontrolled condition only.
+        let condition = if effect == "p2" {
+            "uncontrolled"
+        } else {
+            "controlled"
+        };
+        let mut params = subject(&mut r, condition);
         let noise = r.in_range(0.5, 4.0);
         params += &format!(
             "[sensors]\ncom_noise_m = {}\nforce_noise_n = {}\n",
@@ -125,6 +146,10 @@ fn default_method_is_never_confidently_wrong_over_the_matrix() {
             "p3" => effects += &format!("reference_sd_m = {}\n", r.in_range(0.005, 0.02)),
             "p4" => {
                 effects += &format!("delay_s = {}\nlag_s = 0.03\n", r.in_range(0.05, 0.2));
+            }
+            // z = z0 - kappa x^2: a height drop of 1 to 4 cm at 0.2 m from the centre.
+            "p2" => {
+                effects += &format!("height_kappa_per_m = {}\n", r.in_range(0.25, 1.0));
             }
             _ => {}
         }
@@ -148,17 +173,12 @@ fn default_method_is_never_confidently_wrong_over_the_matrix() {
             "--seed",
             &seed,
             "--condition",
-            "controlled",
+            condition,
             "--trials-per-type",
             "8",
         ];
-        let eff_arg = match effect {
-            "clean" => None,
-            "p2" => None,
-            e => Some(e),
-        };
-        if let Some(e) = eff_arg {
-            args.extend(["--effects", e]);
+        if effect != "clean" {
+            args.extend(["--effects", effect]);
         }
         if push {
             args.extend(["--protocol", "push"]);
@@ -167,19 +187,35 @@ fn default_method_is_never_confidently_wrong_over_the_matrix() {
         let truth: Value =
             serde_json::from_str(&std::fs::read_to_string(out.join("truth.json")).expect("truth"))
                 .expect("json");
-        let res: Value = serde_json::from_str(&run(&[
-            "identify",
-            &out.join("session.toml").display().to_string(),
-            "--json",
-            "--no-loto",
-            "--bootstrap",
-            "100",
-            "--seed",
-            &seed,
-        ]))
-        .expect("json");
         let label = format!("{effect}{}", if push { "/push" } else { "/paper" });
         let tally = tallies.entry(label.clone()).or_default();
+        // A refusal (exit 2 with a reason) is an answer too: counted, never a wrong number.
+        let id = Command::new(env!("CARGO_BIN_EXE_comzmp"))
+            .args([
+                "identify",
+                &out.join("session.toml").display().to_string(),
+                "--json",
+                "--no-loto",
+                "--bootstrap",
+                "100",
+                "--seed",
+                &seed,
+            ])
+            .output()
+            .expect("run");
+        let stderr = String::from_utf8_lossy(&id.stderr);
+        if !id.status.success() {
+            assert_eq!(id.status.code(), Some(2), "session {k}: {stderr}");
+            assert!(stderr.contains("comzmp: error:"), "session {k}: {stderr}");
+            tally.refused += 1;
+            refusals.push(format!(
+                "session {k} ({label}): {}",
+                stderr.lines().last().unwrap_or("")
+            ));
+            finish(&sim, k);
+            continue;
+        }
+        let res: Value = serde_json::from_slice(&id.stdout).expect("json");
         for (cond, c) in res["conditions"].as_object().expect("conditions") {
             let t = &truth["conditions"][cond];
             for key in KEYS {
@@ -208,6 +244,12 @@ fn default_method_is_never_confidently_wrong_over_the_matrix() {
                 tally.covered += usize::from(cov);
                 tally.identified += usize::from(status == "identified");
                 tally.accurate_and_identified += usize::from(acc && status == "identified");
+                if !acc && std::env::var_os("COMZMP_MATRIX_VERBOSE").is_some() {
+                    eprintln!(
+                        "session {k} ({label}): {key} = {v:.4}, truth {tv:.4}, {status}: {}",
+                        c[key]["reason"].as_str().unwrap_or("")
+                    );
+                }
                 if status == "identified" && !cov {
                     tally.confident_wrong += 1;
                     wrong.push(format!(
@@ -216,26 +258,37 @@ fn default_method_is_never_confidently_wrong_over_the_matrix() {
                 }
             }
         }
-        std::fs::remove_dir_all(&sim).expect("clean");
+        finish(&sim, k);
     }
     eprintln!(
-        "{:<14} {:>6} {:>9} {:>9} {:>11} {:>12} {:>15}",
-        "effect", "params", "accurate", "coverage", "identified", "acc.+ident.", "confident-wrong"
+        "{:<14} {:>6} {:>9} {:>9} {:>11} {:>12} {:>15} {:>8}",
+        "effect",
+        "params",
+        "accurate",
+        "coverage",
+        "identified",
+        "acc.+ident.",
+        "confident-wrong",
+        "refused"
     );
     for (label, t) in &tallies {
         let pc = |a: usize, b: usize| 100.0 * a as f64 / b.max(1) as f64;
         eprintln!(
-            "{label:<14} {:>6} {:>8.0}% {:>8.0}% {:>10.0}% {:>11.0}% {:>14.1}%",
+            "{label:<14} {:>6} {:>8.0}% {:>8.0}% {:>10.0}% {:>11.0}% {:>14.1}% {:>8}",
             t.params,
             pc(t.accurate, t.params),
             pc(t.covered, t.with_ci),
             pc(t.identified, t.params),
             pc(t.accurate_and_identified, t.params),
-            pc(t.confident_wrong, t.params)
+            pc(t.confident_wrong, t.params),
+            t.refused
         );
     }
     for w in &wrong {
         eprintln!("confident-wrong: {w}");
+    }
+    for r in &refusals {
+        eprintln!("refused: {r}");
     }
     assert!(
         wrong.is_empty(),
