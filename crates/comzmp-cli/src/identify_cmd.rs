@@ -81,8 +81,9 @@ pub struct FitArgs {
     /// bends the derivatives of a fall there. Default 0.5, and 0 with --method paper.
     #[arg(long)]
     pub end_guard_s: Option<f64>,
-    /// Largest feedback delay --method robust tries (s, in steps of 10 ms; 0: no delay).
-    #[arg(long, default_value_t = 0.2)]
+    /// Largest feedback delay --method robust looks for (s; its lag scan runs in steps of 10 ms; 0:
+    /// no delay). Human delays plus the ZMP's lag reach about 0.25 s.
+    #[arg(long, default_value_t = 0.3)]
     pub max_delay_s: f64,
     /// Samples this close to a mode switch are not fitted (s): the filter rounds the corners of the
     /// saturation.

@@ -400,7 +400,7 @@ fn delay_checks(fit: &Fit, d: &Diagnostics, estimates_delay: bool, w: &mut Vec<W
             if (fit.delay_s - ev.lag_s).abs() > 0.03 {
                 w.push(Warning::new(
                     "delay_inconsistent",
-                    &[Param::Delay],
+                    &[Param::Delay, Param::K1, Param::K2],
                     Status::PoorlyDetermined,
                     format!(
                         "the fitted delay {:.3} s differs from the lag scan's sharp minimum at {:.3} s",

@@ -21,15 +21,15 @@
 //!   stable locus starts saturated.
 //! - [`Method::Structured`] (default): the active-set fit. Limits start at the 2nd/98th percentiles of
 //!   the ZMP and the gains from the samples in the middle of its range; then each sample is labelled
-//!   by the partition ($s = c + k_1 x + k_2 \dot x$ against the limits) and each mode refitted (the
-//!   limits as the mean ZMP of their mode (of [`IdSample::zmp_level_m`]), the gains by least squares
-//!   corrected for the noise left in the filtered state, [`IdTrial::state_noise_var`]), until the
-//!   labels stop changing. Samples within a guard interval of a label change are not fitted (the
+//!   by the partition ($s = c_j + k_1 x + k_2 \dot x$ against the limits) and each mode refitted
+//!   (the limits as the median ZMP of their mode (of [`IdSample::zmp_level_m`]), the gains by least
+//!   squares with one intercept per trial where the trial allows it, corrected for the noise left
+//!   in the filtered state, [`IdTrial::state_noise_var`]), until the labels stop changing. Samples within a guard interval of a label change are not fitted (the
 //!   2 Hz filter rounds the corners of the saturation).
-//! - [`Method::Robust`]: the structured fit with one reference per trial (P3) and a feedback delay
-//!   chosen on a grid by the simulated-trajectory error (P4: a delayed linear feedback fits the ZMP
-//!   equation as well as an undelayed one with other gains, so the equation error cannot choose it),
-//!   a delay kept only where it beats none significantly (paired over the trials).
+//! - [`Method::Robust`]: the structured fit with a feedback delay (P4) where the data fix one: the
+//!   sharp minimum of the lag scan ([`lag_scan`], [`DelayEvidence`]). On smooth loci a delayed
+//!   linear feedback fits the ZMP as well as an undelayed one with other gains, and then no delay is
+//!   fitted and [`assess`] labels the gains effective.
 //! - [`Method::KMeans`]: the clustering alternative of the journal successor: each sample goes to the
 //!   mode whose model predicts its ZMP best, then the modes are refitted.
 //! - [`Method::Em`]: a mixture of three regressions with Gaussian residuals fitted by expectation
@@ -236,7 +236,8 @@ pub struct Options {
     pub guard_s: f64,
     /// Iteration limit of the labelling loops.
     pub max_iterations: usize,
-    /// Delays tried by [`Method::Robust`] (s), the first 0.
+    /// Delays of [`Method::Robust`] (s): the largest bounds its lag scan; a single value fixes the
+    /// delay (leave-one-trial-out refits keep the full fit's).
     pub delays_s: Vec<f64>,
     /// Where the labelling loop starts (default: from the ZMP's percentiles).
     pub start: Option<Start>,
@@ -277,7 +278,7 @@ impl Default for Options {
             omega: OmegaMode::Auto,
             guard_s: 0.1,
             max_iterations: 100,
-            delays_s: (0..=20).map(|k| k as f64 * 0.01).collect(),
+            delays_s: (0..=30).map(|k| k as f64 * 0.01).collect(),
             start: None,
         }
     }
@@ -692,7 +693,7 @@ fn m_step(
 }
 
 /// The longest lag the lag scan tries for a method without a delay (s).
-pub const LAG_SCAN_MAX_S: f64 = 0.25;
+pub const LAG_SCAN_MAX_S: f64 = 0.3;
 
 /// A ZMP range (2nd to 98th percentile, m) below this is quiet standing: no saturation to find.
 const QUIET_ZMP_RANGE_M: f64 = 0.04;
@@ -1070,100 +1071,6 @@ fn fit_paper(trials: &[&IdTrial], omega: f64) -> Result<ControllerFit, IdError> 
     })
 }
 
-/// RMS error of the COM position simulated in 1 s windows (restarted from the measured state every
-/// 0.5 s) with the fitted controller and delay: the output error that chooses the delay. Classical
-/// RK4 per sample; the delayed state between samples is interpolated linearly (measured before the
-/// window, simulated inside it).
-pub fn trajectory_error<T: Borrow<IdTrial>>(trials: &[T], fit: &Fit) -> f64 {
-    let per = trajectory_errors(trials, fit);
-    let (s, n) = per
-        .iter()
-        .fold((0.0, 0usize), |(s, n), (e, k)| (s + e * *k as f64, n + k));
-    if n == 0 {
-        f64::NAN
-    } else {
-        (s / n as f64).sqrt()
-    }
-}
-
-/// Per trial: the mean squared simulated-trajectory error (m²) and its number of samples (see
-/// [`trajectory_error`]).
-pub fn trajectory_errors<T: Borrow<IdTrial>>(trials: &[T], fit: &Fit) -> Vec<(f64, usize)> {
-    let trials: Vec<&IdTrial> = trials.iter().map(Borrow::borrow).collect();
-    let mut out = Vec::with_capacity(trials.len());
-    for (j, t) in trials.iter().enumerate() {
-        let (mut sum, mut n) = (0.0, 0usize);
-        let dt = t.dt_s;
-        let len = (1.0 / dt).round() as usize;
-        let step = (len / 2).max(1);
-        let d = fit.delay_s / dt;
-        let first = d.ceil() as usize;
-        let m = t.samples.len();
-        let mut start = first;
-        while start + 1 < m {
-            if t.samples[start].fit_weight <= 0.0 {
-                start += 1;
-                continue;
-            }
-            let end = (start + len).min(m);
-            let mut hist: Vec<(f64, f64)> = Vec::with_capacity(end - start);
-            let (mut x, mut v) = (t.samples[start].x_m, t.samples[start].xd_m_s);
-            // State at fractional sample index `u` (u <= the current one): simulated from the window
-            // start on, measured before it.
-            let state_at = |u: f64, hist: &[(f64, f64)], now: (f64, f64)| -> (f64, f64) {
-                let get = |k: usize| -> (f64, f64) {
-                    if k >= start {
-                        hist.get(k - start).copied().unwrap_or(now)
-                    } else {
-                        (t.samples[k].x_m, t.samples[k].xd_m_s)
-                    }
-                };
-                let u = u.max(0.0);
-                let k = u.floor() as usize;
-                let f = u - k as f64;
-                let a = get(k);
-                if f < 1e-12 {
-                    return a;
-                }
-                let b = get(k + 1);
-                (a.0 + f * (b.0 - a.0), a.1 + f * (b.1 - a.1))
-            };
-            for i in start..end {
-                hist.push((x, v));
-                let e = x - t.samples[i].x_m;
-                sum += e * e;
-                n += 1;
-                if i + 1 == end {
-                    break;
-                }
-                let w2 = omega2_of(fit.omega_mode, fit.omega, &t.samples[i]);
-                let accel = |sx: f64, sv: f64, frac: f64, hist: &[(f64, f64)]| -> f64 {
-                    let (px, pv) = if fit.delay_s > 0.0 {
-                        state_at(i as f64 + frac - d, hist, (sx, sv))
-                    } else {
-                        (sx, sv)
-                    };
-                    let zmp = (fit.intercepts_m[j] + fit.k1 * px + fit.k2 * pv)
-                        .clamp(fit.zmp_min_m, fit.zmp_max_m);
-                    w2 * (sx - zmp)
-                };
-                let k1a = accel(x, v, 0.0, &hist);
-                let (x2, v2) = (x + 0.5 * dt * v, v + 0.5 * dt * k1a);
-                let k2a = accel(x2, v2, 0.5, &hist);
-                let (x3, v3) = (x + 0.5 * dt * v2, v + 0.5 * dt * k2a);
-                let k3a = accel(x3, v3, 0.5, &hist);
-                let (x4, v4) = (x + dt * v3, v + dt * k3a);
-                let k4a = accel(x4, v4, 1.0, &hist);
-                x += dt / 6.0 * (v + 2.0 * v2 + 2.0 * v3 + v4);
-                v += dt / 6.0 * (k1a + 2.0 * k2a + 2.0 * k3a + k4a);
-            }
-            start += step;
-        }
-        out.push((if n == 0 { 0.0 } else { sum / n as f64 }, n));
-    }
-    out
-}
-
 /// Identify the controller of a set of trials (one condition).
 pub fn identify<T: Borrow<IdTrial>>(trials: &[T], opts: &Options) -> Result<Fit, IdError> {
     let trials: Vec<&IdTrial> = trials.iter().map(Borrow::borrow).collect();
@@ -1172,33 +1079,24 @@ pub fn identify<T: Borrow<IdTrial>>(trials: &[T], opts: &Options) -> Result<Fit,
     }
     let omega_mode = opts.omega.resolve(&trials);
     let omega = plant_omega(&trials, omega_mode)?;
-    // Robust: every delay's fit and its per-trial trajectory errors. A delay replaces none only
-    // when it beats no delay on the same trials by more than twice the standard error of the paired
-    // differences: the errors of neighbouring delays differ by little more than noise (a delayed
-    // feedback is nearly an undelayed one with other gains), and noise must not choose a delay.
-    let mut candidates: Vec<(Vec<f64>, Fit)> = Vec::new();
-    let mut delays: Vec<f64> = if opts.method == Method::Robust {
-        opts.delays_s.clone()
-    } else {
-        vec![0.0]
+    // Robust: the delay is the lag scan's sharp minimum on the undelayed fit (up to the largest of
+    // `delays_s`; one value in `delays_s` fixes the delay). Elsewhere none: assess() then labels
+    // the gains effective and the delay not identifiable.
+    let (delay, evidence) = match (opts.method, opts.delays_s.as_slice()) {
+        (Method::Robust, [only]) => (*only, None),
+        (Method::Robust, many) if !many.is_empty() => {
+            let max_lag = many.iter().copied().fold(0.0, f64::max);
+            let o = Options {
+                delays_s: vec![0.0],
+                ..opts.clone()
+            };
+            let f0 = identify(&trials, &o)?;
+            let ev = delay_evidence(&lag_scan(&trials, &f0, max_lag));
+            (ev.filter(|e| e.determined()).map_or(0.0, |e| e.lag_s), ev)
+        }
+        _ => (0.0, None),
     };
-    // Robust: where the lag scan of the undelayed fit has a sharp minimum, that is the delay.
-    let mut evidence = None;
-    if delays.len() > 1 {
-        let max_lag = delays.iter().copied().fold(0.0, f64::max);
-        let mut o = opts.clone();
-        o.delays_s = vec![0.0];
-        let f0 = identify(&trials, &o)?;
-        // Elsewhere no delay: the loci cannot fix one, and the simulated-trajectory error chose
-        // delays the data did not carry (40 ms on a session without any); assess() then labels the
-        // gains effective and the delay not identifiable.
-        evidence = f0.delay_evidence;
-        delays = match evidence {
-            Some(ev) if ev.determined() && ev.lag_s <= max_lag => vec![ev.lag_s],
-            _ => vec![0.0],
-        };
-    }
-    for &delay in &delays {
+    let mut fit = {
         let c = match opts.method {
             Method::Paper => fit_paper(&trials, omega)?,
             Method::Structured => fit_controller(&trials, 0.0, true, Labeler::Partition, opts)?,
@@ -1232,7 +1130,7 @@ pub fn identify<T: Borrow<IdTrial>>(trials: &[T], opts: &Options) -> Result<Fit,
                 "k1 = 1: the reference position is not identifiable",
             ));
         }
-        let fit = Fit {
+        Fit {
             method: opts.method,
             omega_mode,
             omega,
@@ -1252,41 +1150,8 @@ pub fn identify<T: Borrow<IdTrial>>(trials: &[T], opts: &Options) -> Result<Fit,
             warnings,
             delay_evidence: evidence,
             eiv_shift: c.eiv_shift,
-        };
-        let per: Vec<f64> = if delays.len() > 1 {
-            trajectory_errors(&trials, &fit)
-                .iter()
-                .map(|(e, _)| *e)
-                .collect()
-        } else {
-            Vec::new()
-        };
-        candidates.push((per, fit));
-    }
-    let paired = |a: &[f64], b: &[f64]| -> (f64, f64) {
-        let d: Vec<f64> = a.iter().zip(b).map(|(x, y)| x - y).collect();
-        let n = d.len().max(1) as f64;
-        let m = d.iter().sum::<f64>() / n;
-        let var = d.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
-        (m, (var / n).sqrt())
-    };
-    let mut chosen = 0;
-    if candidates.len() > 1 {
-        let base = &candidates[0].0;
-        let mut best = (0.0, 0usize);
-        for (k, (per, _)) in candidates.iter().enumerate().skip(1) {
-            let (m, se) = paired(per, base);
-            if m + 2.0 * se < 0.0 && m < best.0 {
-                best = (m, k);
-            }
         }
-        chosen = best.1;
-    }
-    let mut fit = candidates
-        .into_iter()
-        .nth(chosen)
-        .map(|c| c.1)
-        .ok_or_else(|| IdError::TooLittle("no delay to try".into()))?;
+    };
     if fit.delay_evidence.is_none() {
         fit.delay_evidence = delay_evidence(&lag_scan(&trials, &fit, LAG_SCAN_MAX_S));
     }
