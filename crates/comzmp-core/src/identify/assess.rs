@@ -278,8 +278,13 @@ pub fn assess(
             // Few trials: the bootstrap's percentiles are normal-like tails of a mean over n
             // trials; Student's t for n - 1 degrees of freedom widens them (1.2x for 8 trials).
             let t = student_t_975(trials.len().saturating_sub(1)) / student_t_975(usize::MAX / 2);
-            c.lo = value - t * (value - c.lo).max(0.0);
-            c.hi = value + t * (c.hi - value).max(0.0);
+            let split = match p {
+                Param::K1 => fit.lag_split_spread[0],
+                Param::K2 => fit.lag_split_spread[1],
+                _ => 0.0,
+            };
+            c.lo = value - t * (value - c.lo).max(0.0) - split;
+            c.hi = value + t * (c.hi - value).max(0.0) + split;
             let f = systematic_floor(p, fit);
             c.lo = c.lo.min(value - f);
             c.hi = c.hi.max(value + f);
@@ -355,7 +360,10 @@ pub fn assess(
 ///
 /// The gains' allowance also covers half of the errors-in-variables correction
 /// ([`Fit::eiv_shift`]): it rests on an estimate of the noise left in the filtered state, which
-/// matters most where the state moves little (the quiet standing between pushes).
+/// matters most where the state moves little (the quiet standing between pushes). With a fitted
+/// delay, [`assess`] also adds the spread of the gains over the equally good delay-and-lag splits
+/// ([`Fit::lag_split_spread`]) to both sides of their intervals: a systematic shift on top of the
+/// sampling spread.
 pub fn systematic_floor(p: Param, fit: &Fit) -> f64 {
     let value = p.value(fit);
     match p {

@@ -126,67 +126,125 @@ pub fn delay_evidence(scan: &[(f64, f64)]) -> Option<DelayEvidence> {
 /// section 3): a clear minimum at $L > 0$ is evidence of a delay. Samples within 0.2 s of a mode
 /// switch are left out (the filter mixes the modes there and biases the scan).
 pub fn lag_scan<T: Borrow<IdTrial>>(trials: &[T], fit: &Fit, max_lag_s: f64) -> Vec<(f64, f64)> {
+    lag_grid(max_lag_s)
+        .map_while(|lag_s| lag_regression(trials, fit, lag_s, false).map(|(rms, _)| (lag_s, rms)))
+        .collect()
+}
+
+fn lag_grid(max_lag_s: f64) -> impl Iterator<Item = f64> {
     let steps = (max_lag_s / 0.01).round().max(0.0) as usize;
-    let mut out = Vec::with_capacity(steps + 1);
-    for k in 0..=steps {
-        let lag_s = k as f64 * 0.01;
-        let (mut n, mut sse, mut count) = (super::lsq::Normal::<2>::default(), 0.0, 0usize);
-        let mut per_trial: Vec<Vec<(f64, f64, f64)>> = Vec::with_capacity(trials.len());
-        for (j, t) in trials.iter().enumerate() {
-            let t: &IdTrial = t.borrow();
-            let d = (lag_s / t.dt_s).round() as usize;
-            let guard = (0.2 / t.dt_s).round() as usize;
-            let labels = &fit.labels[j];
-            let m = t.samples.len();
-            // Distance to the nearest label change.
-            let mut near = vec![false; m];
-            for i in 1..m {
-                if labels[i] != labels[i - 1] {
-                    for v in near
-                        .iter_mut()
-                        .take((i + guard).min(m))
-                        .skip(i.saturating_sub(guard))
-                    {
-                        *v = true;
-                    }
+    (0..=steps).map(|k| k as f64 * 0.01)
+}
+
+/// Relative rise of the RMS residual within which delay-plus-lag splits count as equally good.
+pub const SPLIT_TOLERANCE: f64 = 0.05;
+
+/// How much the gains depend on how a found delay splits into a pure delay and a first-order ZMP
+/// lag $T$: the controller $x_Z + T \dot x_Z = c_j + k_1 x(t - L) + k_2 \dot x(t - L)$ fitted for
+/// each $L$ up to `max_lag_s` (with $T$ free), and over the fits whose RMS residual lies within
+/// [`SPLIT_TOLERANCE`] of the best, the largest distance of (k1, k2) from `gains`. The total
+/// ($L + T$) is well fixed by a sharp lag scan, the split is not (a lag of 30 ms after a delay of
+/// 100 ms fits nearly as well as a delay of 130 ms), and the gains move with it by 1 to 3 %.
+pub fn lag_split_spread<T: Borrow<IdTrial>>(
+    trials: &[T],
+    fit: &Fit,
+    max_lag_s: f64,
+    gains: [f64; 2],
+) -> Option<[f64; 2]> {
+    let fits: Vec<(f64, [f64; 3])> = lag_grid(max_lag_s)
+        .filter_map(|l| lag_regression(trials, fit, l, true))
+        .collect();
+    let best = fits.iter().map(|f| f.0).fold(f64::INFINITY, f64::min);
+    if !best.is_finite() {
+        return None;
+    }
+    let mut spread = [0.0f64; 2];
+    for (rms, b) in &fits {
+        if *rms <= (1.0 + SPLIT_TOLERANCE) * best.max(SCAN_FLOOR_M) && b[2] >= 0.0 {
+            spread[0] = spread[0].max((b[0] - gains[0]).abs());
+            spread[1] = spread[1].max((b[1] - gains[1]).abs());
+        }
+    }
+    Some(spread)
+}
+
+/// The regression of the linear-mode ZMP on the state `lag_s` earlier (and, `with_rate`, on
+/// $-\dot x_Z$), one intercept per trial: the RMS residual (m) and (k1, k2, T).
+fn lag_regression<T: Borrow<IdTrial>>(
+    trials: &[T],
+    fit: &Fit,
+    lag_s: f64,
+    with_rate: bool,
+) -> Option<(f64, [f64; 3])> {
+    let mut per_trial: Vec<Vec<[f64; 4]>> = Vec::with_capacity(trials.len());
+    for (j, t) in trials.iter().enumerate() {
+        let t: &IdTrial = t.borrow();
+        let d = (lag_s / t.dt_s).round() as usize;
+        let guard = (0.2 / t.dt_s).round() as usize;
+        let labels = &fit.labels[j];
+        let m = t.samples.len();
+        // Samples near a label change.
+        let mut near = vec![false; m];
+        for i in 1..m {
+            if labels[i] != labels[i - 1] {
+                for v in near
+                    .iter_mut()
+                    .take((i + guard).min(m))
+                    .skip(i.saturating_sub(guard))
+                {
+                    *v = true;
                 }
             }
-            let rows: Vec<(f64, f64, f64)> = (d..m)
-                .filter(|&i| {
-                    t.samples[i].fit_weight > 0.0 && labels[i] == Some(Mode::S2) && !near[i]
-                })
-                .map(|i| {
-                    let p = &t.samples[i - d];
-                    (p.x_m, p.xd_m_s, t.samples[i].zmp_m)
-                })
-                .collect();
-            per_trial.push(rows);
         }
-        let centred: Vec<Vec<[f64; 3]>> = per_trial
-            .iter()
-            .map(|rows| {
-                let c = rows.len().max(1) as f64;
-                let mx = rows.iter().map(|r| r.0).sum::<f64>() / c;
-                let mv = rows.iter().map(|r| r.1).sum::<f64>() / c;
-                let mz = rows.iter().map(|r| r.2).sum::<f64>() / c;
-                rows.iter()
-                    .map(|r| [r.0 - mx, r.1 - mv, r.2 - mz])
-                    .collect()
+        let rows: Vec<[f64; 4]> = (d.max(1)..m.saturating_sub(1))
+            .filter(|&i| t.samples[i].fit_weight > 0.0 && labels[i] == Some(Mode::S2) && !near[i])
+            .map(|i| {
+                let p = &t.samples[i - d];
+                let rate = (t.samples[i + 1].zmp_m - t.samples[i - 1].zmp_m) / (2.0 * t.dt_s);
+                [p.x_m, p.xd_m_s, -rate, t.samples[i].zmp_m]
             })
             .collect();
-        for r in centred.iter().flatten() {
-            n.add([r[0], r[1]], r[2], 1.0);
-        }
-        let Some([a, b]) = n.solve() else {
-            break;
-        };
-        for r in centred.iter().flatten() {
-            sse += (r[2] - a * r[0] - b * r[1]).powi(2);
-            count += 1;
-        }
-        out.push((lag_s, (sse / count.max(1) as f64).sqrt()));
+        per_trial.push(rows);
     }
-    out
+    let centred: Vec<[f64; 4]> = per_trial
+        .iter()
+        .flat_map(|rows| {
+            let c = rows.len().max(1) as f64;
+            let mut mean = [0.0; 4];
+            for r in rows {
+                for k in 0..4 {
+                    mean[k] += r[k] / c;
+                }
+            }
+            rows.iter().map(move |r| {
+                [
+                    r[0] - mean[0],
+                    r[1] - mean[1],
+                    r[2] - mean[2],
+                    r[3] - mean[3],
+                ]
+            })
+        })
+        .collect();
+    let b = if with_rate {
+        let mut n = super::lsq::Normal::<3>::default();
+        for r in &centred {
+            n.add([r[0], r[1], r[2]], r[3], 1.0);
+        }
+        n.solve()?
+    } else {
+        let mut n = super::lsq::Normal::<2>::default();
+        for r in &centred {
+            n.add([r[0], r[1]], r[3], 1.0);
+        }
+        let [a, b] = n.solve()?;
+        [a, b, 0.0]
+    };
+    let sse: f64 = centred
+        .iter()
+        .map(|r| (r[3] - b[0] * r[0] - b[1] * r[1] - b[2] * r[2]).powi(2))
+        .sum();
+    Some(((sse / centred.len().max(1) as f64).sqrt(), b))
 }
 
 fn corr(a: &[f64], b: &[f64]) -> f64 {

@@ -50,8 +50,8 @@ pub use bootstrap::{
     Interval, bootstrap, interval, percentile_interval, stratum_size, student_t_975,
 };
 pub use diagnostics::{
-    DelayEvidence, Diagnostics, LociCrossings, SHARP_MINIMUM, delay_evidence, diagnose, lag_scan,
-    leave_one_trial_out, region_of,
+    DelayEvidence, Diagnostics, LociCrossings, SHARP_MINIMUM, SPLIT_TOLERANCE, delay_evidence,
+    diagnose, lag_scan, lag_split_spread, leave_one_trial_out, region_of,
 };
 pub use recursive::{RecursiveEstimate, RecursiveEstimator};
 
@@ -335,6 +335,9 @@ pub struct Fit {
     /// How far the errors-in-variables correction moved (k1, k2): the correction rests on the
     /// estimated noise left in the state, so half of it counts as systematic uncertainty.
     pub eiv_shift: [f64; 2],
+    /// With a fitted delay: how far (k1, k2) move over the equally good splits of that delay into
+    /// a pure delay and a first-order ZMP lag ([`lag_split_spread`]); zero without a delay.
+    pub lag_split_spread: [f64; 2],
 }
 
 impl Fit {
@@ -1150,8 +1153,14 @@ pub fn identify<T: Borrow<IdTrial>>(trials: &[T], opts: &Options) -> Result<Fit,
             warnings,
             delay_evidence: evidence,
             eiv_shift: c.eiv_shift,
+            lag_split_spread: [0.0; 2],
         }
     };
+    if fit.delay_s > 0.0 {
+        let max_lag = opts.delays_s.iter().copied().fold(fit.delay_s, f64::max);
+        fit.lag_split_spread =
+            lag_split_spread(&trials, &fit, max_lag, [fit.k1, fit.k2]).unwrap_or([0.0; 2]);
+    }
     if fit.delay_evidence.is_none() {
         fit.delay_evidence = delay_evidence(&lag_scan(&trials, &fit, LAG_SCAN_MAX_S));
     }
