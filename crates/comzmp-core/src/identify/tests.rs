@@ -317,3 +317,62 @@ fn student_t_quantiles_match_the_tables() {
         assert!((v - t).abs() / t < 0.01, "df {df}: {v} against {t}");
     }
 }
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(48))]
+    /// k-means and EM on random subjects, effects, noise and trial subsets: an answer or an error
+    /// with a reason, never a panic; an answer has ordered limits and finite gains.
+    #[test]
+    fn kmeans_and_em_never_panic(
+        omega in 2.2f64..3.4,
+        k1 in 1.3f64..2.6,
+        k2_w in 0.8f64..2.8,
+        zmin in 0.1f64..0.22,
+        zmax in 0.1f64..0.22,
+        delay in 0.0f64..0.2,
+        ref_sd in 0.0f64..0.02,
+        noise_m in 0.0f64..0.004,
+        keep in 1usize..4,
+        seed in 0u64..1000,
+    ) {
+        let subject = Subject {
+            mass_kg: 70.0,
+            omega,
+            zmp_min_m: -zmin,
+            zmp_max_m: zmax,
+            gains: crate::model::Gains { k1, k2: k2_w / omega },
+            centre_m: 0.0,
+        };
+        let effects = Effects { delay_s: delay, reference_sd_m: ref_sd, ..Effects::default() };
+        let Ok(sim) = simulate_paper_session(&subject, &effects, 2, &SimSettings { rate_hz: 100.0 }, seed) else {
+            return Ok(());
+        };
+        use rand::SeedableRng;
+        use rand_distr::Distribution;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let normal = rand_distr::Normal::new(0.0, 1.0).unwrap();
+        let trials: Vec<IdTrial> = sim
+            .iter()
+            .enumerate()
+            .filter(|(k, _)| k % keep == 0)
+            .map(|(k, s)| {
+                let mut t = id_trial(&s.truth, &format!("t{k}"));
+                for p in &mut t.samples {
+                    p.x_m += noise_m * normal.sample(&mut rng);
+                    p.zmp_m += noise_m * normal.sample(&mut rng);
+                }
+                t
+            })
+            .collect();
+        for method in [Method::KMeans, Method::Em] {
+            let o = Options { method, ..Options::default() };
+            if let Ok(f) = identify(&trials, &o) {
+                proptest::prop_assert!(f.zmp_min_m < f.zmp_max_m);
+                proptest::prop_assert!(f.k1.is_finite() && f.k2.is_finite());
+                let d = diagnose(&trials, &f);
+                let _ = assess(&trials, &f, &d, &[], 0);
+                let _ = leave_one_trial_out(&trials, &o, &f);
+            }
+        }
+    }
+}
