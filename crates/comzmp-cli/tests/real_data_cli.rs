@@ -84,17 +84,65 @@ fn opensim_and_text_recordings_pass_inspect() {
 
 /// `comzmp process` with the segmental COM on the Plug-in Gait standing trial: the processed lateral
 /// COM (lab X) stays within 2 cm of the processed ZMP on average, at an adult COM height.
-#[test]
-fn process_with_segments_on_pig_standing() {
-    let Some(d) = data_dir() else { return };
-    let dir = tempfile::tempdir().expect("tempdir");
+/// A session of the PiG static trial (3 s of standing) with the segmental COM.
+fn pig_session(d: &Path, dir: &Path) -> PathBuf {
     let file = d.join("c3d/btk/PiG_Calibration-FlatFoot-Hole.c3d");
     let manifest = format!(
         "[subject]\nmass_kg = 64.0\nsex = \"male\"\n[lab]\nlateral_axis = \"x\"\n[com]\nsource = \"segments\"\n[plates]\nfeet = [1, 2]\n\n[[trial]]\nfile = {:?}\nmotion = \"quiet\"\n",
         file.display().to_string()
     );
-    let session = dir.path().join("session.toml");
+    let session = dir.join("session.toml");
     std::fs::write(&session, manifest).expect("manifest");
+    session
+}
+
+/// Identification of 3 s of quiet standing: an answer (exit 0) in which nothing is `identified`
+/// (one trial gives no interval; the limits are never reached; the gains are implausible), and
+/// `--strict` exits 3. (It used to print omega 5.306 [5.306, 5.306].)
+#[test]
+fn identify_flags_everything_on_pig_standing() {
+    let Some(d) = data_dir() else { return };
+    let dir = tempfile::tempdir().expect("tempdir");
+    let session = pig_session(&d, dir.path());
+    let s = session.display().to_string();
+    let run = Command::new(env!("CARGO_BIN_EXE_comzmp"))
+        .args(["identify", &s, "--json", "--no-loto", "--bootstrap", "50"])
+        .output()
+        .expect("run");
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let r: serde_json::Value = serde_json::from_slice(&run.stdout).expect("json");
+    let c = &r["conditions"]["default"];
+    for key in [
+        "omega",
+        "zmp_min_m",
+        "zmp_max_m",
+        "k1",
+        "k2",
+        "reference_m",
+        "delay_s",
+    ] {
+        assert_ne!(c[key]["status"], "identified", "{key}: {}", c[key]);
+        assert!(c[key]["ci95"].is_null(), "{key}: {}", c[key]);
+    }
+    for key in ["zmp_min_m", "zmp_max_m"] {
+        assert_eq!(c[key]["status"], "not_identifiable", "{key}: {}", c[key]);
+    }
+    let strict = Command::new(env!("CARGO_BIN_EXE_comzmp"))
+        .args(["identify", &s, "--no-loto", "--bootstrap", "0", "--strict"])
+        .output()
+        .expect("run");
+    assert_eq!(strict.status.code(), Some(3));
+}
+
+#[test]
+fn process_with_segments_on_pig_standing() {
+    let Some(d) = data_dir() else { return };
+    let dir = tempfile::tempdir().expect("tempdir");
+    let session = pig_session(&d, dir.path());
     let out = dir.path().join("out");
     let run = Command::new(env!("CARGO_BIN_EXE_comzmp"))
         .args(["process", &session.display().to_string(), "--out"])

@@ -666,7 +666,7 @@ fn m_step(
             &[Param::ZmpMax],
             Status::NotIdentifiable,
             format!(
-                "no fitted sample is saturated at the upper limit: the ZMP reached [{zlo:.4}, {zhi:.4}] m (lab), the limit lies at or beyond {zhi:.4} m and the value given is only that bound"
+                "no fitted sample is saturated at the upper limit: the ZMP reached [{zlo:.4}, {zhi:.4}] m (lab), the limit lies at or beyond {zhi:.4} m; the value given only keeps the labelling consistent, it is no measurement"
             ),
         ));
         prev.map_or(zhi, |p| p.1.max(zhi))
@@ -679,7 +679,7 @@ fn m_step(
             &[Param::ZmpMin],
             Status::NotIdentifiable,
             format!(
-                "no fitted sample is saturated at the lower limit: the ZMP reached [{zlo:.4}, {zhi:.4}] m (lab), the limit lies at or below {zlo:.4} m and the value given is only that bound"
+                "no fitted sample is saturated at the lower limit: the ZMP reached [{zlo:.4}, {zhi:.4}] m (lab), the limit lies at or below {zlo:.4} m; the value given only keeps the labelling consistent, it is no measurement"
             ),
         ));
         prev.map_or(zlo, |p| p.0.min(zlo))
