@@ -145,7 +145,12 @@ fn write_report(
                 || "-".into(),
                 |a| format!("[{}, {}]", fmt(&a[0], d), fmt(&a[1], d)),
             );
-            let mut row = vec![name.to_string(), fmt(&c[key]["value"], d), ci];
+            let mut row = vec![
+                name.to_string(),
+                fmt(&c[key]["value"], d),
+                ci,
+                c[key]["status"].as_str().unwrap_or("-").replace('_', " "),
+            ];
             if let Some(t) = t {
                 row.push(fmt(&t[key], d));
             }
@@ -155,6 +160,7 @@ fn write_report(
             "Parameter".to_string(),
             "Identified".into(),
             "95 % interval".into(),
+            "Status".into(),
         ];
         if t.is_some() {
             header.push("Truth".into());
@@ -280,7 +286,7 @@ fn write_report(
             ..Section::default()
         });
     }
-    let mut csv = String::from("condition,parameter,value,ci95_lo,ci95_hi\n");
+    let mut csv = String::from("condition,parameter,value,ci95_lo,ci95_hi,status\n");
     if let Some(conds) = value["conditions"].as_object() {
         for (label, c) in conds {
             for key in [
@@ -295,10 +301,11 @@ fn write_report(
                 let ci = c[key]["ci95"].as_array();
                 let _ = writeln!(
                     csv,
-                    "{label},{key},{},{},{}",
+                    "{label},{key},{},{},{},{}",
                     c[key]["value"],
                     ci.map_or(Value::Null, |a| a[0].clone()),
-                    ci.map_or(Value::Null, |a| a[1].clone())
+                    ci.map_or(Value::Null, |a| a[1].clone()),
+                    c[key]["status"].as_str().unwrap_or("")
                 );
             }
         }
@@ -587,7 +594,7 @@ pub fn demo(a: &DemoArgs) -> Result<()> {
         "comzmp demo: the paper's second experiment, simulated (128 trials), processed and identified\n"
     );
     println!(
-        "{:<22} {:<12} {:>10} {:>10}  {:<22}",
+        "{:<22} {:<12} {:>10} {:>10}  {:<22} status",
         "condition", "parameter", "truth", "identified", "95 % interval"
     );
     if let Some(conds) = value["conditions"].as_object() {
@@ -604,12 +611,13 @@ pub fn demo(a: &DemoArgs) -> Result<()> {
                     |x| format!("[{}, {}]", fmt(&x[0], d), fmt(&x[1], d)),
                 );
                 println!(
-                    "{:<22} {:<12} {:>10} {:>10}  {:<22}",
+                    "{:<22} {:<12} {:>10} {:>10}  {:<22} {}",
                     label,
                     key,
                     fmt(&truth["conditions"][label][key], d),
                     fmt(&c[key]["value"], d),
-                    ci
+                    ci,
+                    c[key]["status"].as_str().unwrap_or("-")
                 );
             }
         }
