@@ -480,6 +480,7 @@ pub fn condition_json(r: &ConditionResult) -> Value {
             "loto_rms_zmp_mm": r.loto_m.map(|v| v * 1e3),
         },
         "excitation_corr_x_xd": d.excitation_corr,
+        "delay_lag_split_gain_spread": f.lag_split_spread,
         "lag_scan_rms_zmp_mm": d.lag_scan.iter().map(|(l, e)| json!([l, e * 1e3])).collect::<Vec<_>>(),
         "bootstrap": {"replicates": b.len(), "failed": r.failed_replicates},
         "iterations": f.iterations,

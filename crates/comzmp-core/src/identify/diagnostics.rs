@@ -137,7 +137,7 @@ fn lag_grid(max_lag_s: f64) -> impl Iterator<Item = f64> {
 }
 
 /// Relative rise of the RMS residual within which delay-plus-lag splits count as equally good.
-pub const SPLIT_TOLERANCE: f64 = 0.05;
+pub const SPLIT_TOLERANCE: f64 = 0.1;
 
 /// How much the gains depend on how a found delay splits into a pure delay and a first-order ZMP
 /// lag $T$: the controller $x_Z + T \dot x_Z = c_j + k_1 x(t - L) + k_2 \dot x(t - L)$ fitted for
