@@ -21,7 +21,7 @@ fn run(args: &[&str]) -> String {
 }
 
 #[test]
-fn bootstrap_intervals_cover_the_truth_90_to_99_percent_over_50_seeds() {
+fn bootstrap_intervals_cover_the_truth_90_percent_per_parameter_over_50_seeds() {
     let dir = tempfile::tempdir().expect("tempdir");
     let keys = ["omega", "zmp_min_m", "zmp_max_m", "k1", "k2", "reference_m"];
     let mut hits = [0usize; 6];

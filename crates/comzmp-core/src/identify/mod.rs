@@ -50,8 +50,8 @@ pub use bootstrap::{
     Interval, bootstrap, interval, percentile_interval, stratum_size, student_t_975,
 };
 pub use diagnostics::{
-    DelayEvidence, Diagnostics, LociCrossings, SHARP_MINIMUM, SPLIT_TOLERANCE, delay_evidence,
-    diagnose, lag_scan, lag_split_spread, leave_one_trial_out, region_of,
+    DelayEvidence, Diagnostics, LociCrossings, SCAN_FLOOR_M, SHARP_MINIMUM, SPLIT_TOLERANCE,
+    delay_evidence, diagnose, lag_scan, lag_split_spread, leave_one_trial_out, region_of,
 };
 pub use recursive::{RecursiveEstimate, RecursiveEstimator};
 
