@@ -11,7 +11,7 @@
 use super::{
     Diagnostics, Fit, IdTrial, Interval, Method, OmegaMode, delay_evidence, interval, plant_omega,
 };
-use crate::identify::{stratum_size, student_t_975};
+use crate::identify::{Z_975, stratum_size, student_t_975};
 use crate::protocol::Motion;
 use std::collections::BTreeMap;
 
@@ -251,55 +251,12 @@ pub fn assess(
     let mut verdicts = Vec::with_capacity(Param::ALL.len());
     for p in Param::ALL {
         let value = p.value(fit);
-        let mut ci = if honest {
-            interval(replicates, value, n_strat, |g| p.value(g))
+        let estimated = estimates_delay || p != Param::Delay;
+        let ci = if honest && estimated {
+            honest_interval(p, fit, replicates, trials, &mut w)
         } else {
             None
         };
-        if let Some(c) = ci {
-            let scale = value.abs().max(1e-3);
-            if (estimates_delay || p != Param::Delay) && (c.hi - c.lo) <= 1e-9 * scale {
-                ci = None;
-                w.push(Warning::new(
-                    "zero_width_interval",
-                    &[p],
-                    Status::PoorlyDetermined,
-                    format!(
-                        "every bootstrap replicate gives {} = {value:.4}: the data do not vary it, which is no evidence of precision",
-                        p.key()
-                    ),
-                ));
-            }
-        }
-        if !estimates_delay && p == Param::Delay {
-            ci = None;
-        }
-        if let Some(c) = ci.as_mut() {
-            // Few trials: the bootstrap's percentiles are normal-like tails of a mean over n
-            // trials; Student's t for n - 1 degrees of freedom widens them (1.2x for 8 trials).
-            let t = student_t_975(trials.len().saturating_sub(1)) / student_t_975(usize::MAX / 2);
-            let split = match p {
-                Param::K1 => fit.lag_split_spread[0],
-                Param::K2 => fit.lag_split_spread[1],
-                _ => 0.0,
-            };
-            c.lo = value - t * (value - c.lo).max(0.0) - split;
-            c.hi = value + t * (c.hi - value).max(0.0) + split;
-            let f = systematic_floor(p, fit);
-            c.lo = c.lo.min(value - f);
-            c.hi = c.hi.max(value + f);
-        }
-        if let Some(c) = ci {
-            if let Some(msg) = too_wide(p, value, c) {
-                w.push(Warning::new(
-                    "wide_interval",
-                    &[p],
-                    Status::PoorlyDetermined,
-                    msg,
-                ));
-            }
-        }
-        let estimated = estimates_delay || p != Param::Delay;
         verdicts.push(Verdict {
             param: p,
             value,
@@ -351,6 +308,55 @@ pub fn assess(
         verdicts,
         warnings: w,
     }
+}
+
+/// The interval of `p`: the bootstrap's (about the estimate, widened for small strata), widened by
+/// Student's t for the number of trials, plus the delay/lag split spread for the gains, at least
+/// the systematic allowance; `None` (with a warning) when every replicate agrees. A `wide_interval`
+/// warning where it is wider than the value can bear.
+fn honest_interval(
+    p: Param,
+    fit: &Fit,
+    replicates: &[Fit],
+    trials: &[IdTrial],
+    w: &mut Vec<Warning>,
+) -> Option<Interval> {
+    let value = p.value(fit);
+    let c = interval(replicates, value, stratum_size(trials), |g| p.value(g))?;
+    if c.hi - c.lo <= 1e-9 * value.abs().max(1e-3) {
+        w.push(Warning::new(
+            "zero_width_interval",
+            &[p],
+            Status::PoorlyDetermined,
+            format!(
+                "every bootstrap replicate gives {} = {value:.4}: the data do not vary it, which is no evidence of precision",
+                p.key()
+            ),
+        ));
+        return None;
+    }
+    // Few trials: the bootstrap's percentiles are normal-like tails of a mean over n trials;
+    // Student's t for n - 1 degrees of freedom widens them (1.2x for 8 trials).
+    let t = student_t_975(trials.len().saturating_sub(1)) / Z_975;
+    let split = match p {
+        Param::K1 => fit.lag_split_spread[0],
+        Param::K2 => fit.lag_split_spread[1],
+        _ => 0.0,
+    };
+    let f = systematic_floor(p, fit);
+    let c = Interval {
+        lo: (value - t * (value - c.lo).max(0.0) - split).min(value - f),
+        hi: (value + t * (c.hi - value).max(0.0) + split).max(value + f),
+    };
+    if let Some(msg) = too_wide(p, value, c) {
+        w.push(Warning::new(
+            "wide_interval",
+            &[p],
+            Status::PoorlyDetermined,
+            msg,
+        ));
+    }
+    Some(c)
 }
 
 /// The systematic allowance every interval includes (half-width): the trial bootstrap measures

@@ -62,10 +62,13 @@ pub fn interval(
     })
 }
 
+/// The normal's 97.5th percentile.
+pub const Z_975: f64 = 1.959_964;
+
 /// The 97.5th percentile of Student's t with `df` degrees of freedom (Cornish-Fisher expansion
 /// about the normal's 1.96; within 0.3 % for `df` >= 3, exact as `df` grows; `df` < 3 is taken as 3).
 pub fn student_t_975(df: usize) -> f64 {
-    let z: f64 = 1.959_964;
+    let z = Z_975;
     let n = df.max(3) as f64;
     let (z3, z5, z7) = (z.powi(3), z.powi(5), z.powi(7));
     z + (z3 + z) / (4.0 * n)

@@ -47,7 +47,7 @@ mod recursive;
 
 pub use assess::{Assessment, Param, Status, Verdict, Warning, assess};
 pub use bootstrap::{
-    Interval, bootstrap, interval, percentile_interval, stratum_size, student_t_975,
+    Interval, Z_975, bootstrap, interval, percentile_interval, stratum_size, student_t_975,
 };
 pub use diagnostics::{
     DelayEvidence, Diagnostics, LociCrossings, SCAN_FLOOR_M, SHARP_MINIMUM, SPLIT_TOLERANCE,
