@@ -329,8 +329,9 @@ pub struct Fit {
     pub omega_by_direction: Option<(f64, f64)>,
     /// What the fit found about its own parameters (see [`assess`]).
     pub warnings: Vec<Warning>,
-    /// The lag scan's evidence of a feedback delay, on the undelayed fit's labels (the one
-    /// [`Method::Robust`] chose its delay by).
+    /// [`Method::Robust`]: the lag scan's evidence of a feedback delay on the undelayed fit's
+    /// labels, by which it chose its delay. `None` for the other methods (their scan is the
+    /// diagnostics', [`Diagnostics::lag_scan`]; replicates need none).
     pub delay_evidence: Option<DelayEvidence>,
     /// How far the errors-in-variables correction moved (k1, k2): the correction rests on the
     /// estimated noise left in the state, so half of it counts as systematic uncertainty.
@@ -1160,9 +1161,6 @@ pub fn identify<T: Borrow<IdTrial>>(trials: &[T], opts: &Options) -> Result<Fit,
         let max_lag = opts.delays_s.iter().copied().fold(fit.delay_s, f64::max);
         fit.lag_split_spread =
             lag_split_spread(&trials, &fit, max_lag, [fit.k1, fit.k2]).unwrap_or([0.0; 2]);
-    }
-    if fit.delay_evidence.is_none() {
-        fit.delay_evidence = delay_evidence(&lag_scan(&trials, &fit, LAG_SCAN_MAX_S));
     }
     let [n1, _, n3] = fit.samples_per_mode(&trials);
     for (n, edge, param) in [
