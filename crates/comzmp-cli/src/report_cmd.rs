@@ -11,7 +11,7 @@ use crate::simulate_cmd::{ConditionArg, ProtocolArg, SimulateArgs};
 use anyhow::{Context, Result};
 use clap::Args;
 use comzmp_core::geometry::Point;
-use comzmp_core::identify::region_of;
+use comzmp_core::identify::{Param, region_of};
 use comzmp_io::atomic::write_atomic;
 use comzmp_io::phase_csv::Locus;
 use comzmp_io::process::ProcessedTrial;
@@ -289,15 +289,7 @@ fn write_report(
     let mut csv = String::from("condition,parameter,value,ci95_lo,ci95_hi,status\n");
     if let Some(conds) = value["conditions"].as_object() {
         for (label, c) in conds {
-            for key in [
-                "omega",
-                "zmp_min_m",
-                "zmp_max_m",
-                "k1",
-                "k2",
-                "reference_m",
-                "delay_s",
-            ] {
+            for key in Param::ALL.map(Param::key) {
                 let ci = c[key]["ci95"].as_array();
                 let _ = writeln!(
                     csv,
