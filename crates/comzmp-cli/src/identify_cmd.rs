@@ -91,6 +91,9 @@ pub struct FitArgs {
     pub switch_guard_s: f64,
 }
 
+/// The most bootstrap replicates accepted (each keeps a fit in memory).
+pub const MAX_BOOTSTRAP: usize = 100_000;
+
 /// Validated identification settings.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Settings {
@@ -122,6 +125,12 @@ impl FitArgs {
             jump_s: self.jump_guard_s.unwrap_or(d.jump_s),
             end_s: self.end_guard_s.unwrap_or(d.end_s),
         };
+        if self.bootstrap > MAX_BOOTSTRAP {
+            bail!(
+                "--bootstrap {}: give at most {MAX_BOOTSTRAP} replicates (1000 already fix a 95 % interval to a few percent of its width)",
+                self.bootstrap
+            );
+        }
         for (name, v) in [
             ("--start-guard-s", guards.start_s),
             ("--jump-guard-s", guards.jump_s),

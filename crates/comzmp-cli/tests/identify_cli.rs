@@ -234,3 +234,40 @@ fn the_table_and_the_output_folder() {
     let sw = std::fs::read_to_string(out.join("switches.csv")).expect("switches");
     assert!(sw.starts_with("condition,file,motion,t_s,from,to\n") && sw.lines().count() > 1);
 }
+
+/// Settings that would run away (a cutoff far below a trial's time scale, a hundred million
+/// bootstrap replicates) are refused with the item and the fix, exit 2.
+#[test]
+fn runaway_settings_are_refused() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let sim = dir.path().join("s");
+    simulate(
+        &sim,
+        3,
+        &["--trials-per-type", "2", "--condition", "controlled"],
+    );
+    let manifest = sim.join("session.toml");
+    let text = std::fs::read_to_string(&manifest).expect("manifest");
+    let low = sim.join("low.toml");
+    std::fs::write(&low, text.replace("cutoff_hz = 2.0", "cutoff_hz = 1e-4")).expect("write");
+    for (session, extra, needle) in [
+        (&low, "0", "cutoff_hz"),
+        (&manifest, "100000000", "--bootstrap 100000000"),
+    ] {
+        let out = Command::new(env!("CARGO_BIN_EXE_comzmp"))
+            .args([
+                "identify",
+                &session.display().to_string(),
+                "--bootstrap",
+                extra,
+            ])
+            .output()
+            .expect("run");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{err}");
+        assert!(
+            err.contains(needle) && (err.contains("at least") || err.contains("at most")),
+            "{err}"
+        );
+    }
+}

@@ -29,6 +29,10 @@
 //! Kaneta, Murai, Sugihara, section III (the protocol and its measurements).
 
 pub use comzmp_core::segments::Sex;
+
+/// The lowest `[filter] cutoff_hz` accepted (Hz): its time scale, 10 s, already exceeds a trial;
+/// lower ones only cost time and memory (the filter's response length grows as 1/cutoff).
+pub const MIN_CUTOFF_HZ: f64 = 0.1;
 use comzmp_core::signal::Padding;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
@@ -468,13 +472,13 @@ impl Session {
             ));
         }
         let cutoff_hz = filter.and_then(|f| f.cutoff_hz).unwrap_or(2.0);
-        if !(cutoff_hz.is_finite() && cutoff_hz > 0.0) {
+        if !(cutoff_hz.is_finite() && cutoff_hz >= MIN_CUTOFF_HZ) {
             return Err(value(
                 "filter",
                 "cutoff_hz",
                 0,
                 format!(
-                    "cutoff_hz = {cutoff_hz}: give a positive frequency in Hz (the paper uses 2.0)"
+                    "cutoff_hz = {cutoff_hz}: give a frequency of at least {MIN_CUTOFF_HZ} Hz (the paper uses 2.0; a lower cutoff smooths over more than a trial lasts)"
                 ),
             ));
         }

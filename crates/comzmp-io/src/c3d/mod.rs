@@ -399,6 +399,35 @@ mod tests {
     }
 
     #[test]
+    fn a_damaged_point_rate_falls_back_to_the_header_or_is_refused() {
+        // Both the header and POINT:RATE damaged: a clear error, no allocation by the rate.
+        for rate in [f64::INFINITY, 1e30, 1e9, 1e6] {
+            let mut w = sample();
+            w.point_rate_hz = rate;
+            let bytes = w.to_bytes().unwrap();
+            let e = read_c3d(&bytes, "rate.c3d").unwrap_err().to_string();
+            assert!(
+                e.contains("rate.c3d") && e.contains("POINT:RATE"),
+                "{rate}: {e}"
+            );
+        }
+        // POINT:RATE alone damaged (the header says 100 Hz): the header's rate, with a warning.
+        let mut bytes = sample().to_bytes().unwrap();
+        let hundred = 100.0f32.to_le_bytes();
+        let at = (512..bytes.len() - 4)
+            .find(|&i| bytes[i..i + 4] == hundred)
+            .expect("POINT:RATE in the parameters");
+        bytes[at..at + 4].copy_from_slice(&f32::INFINITY.to_le_bytes());
+        let c = read_c3d(&bytes, "rate.c3d").unwrap();
+        assert!((c.points.rate_hz - 100.0).abs() < 1e-9);
+        assert!(
+            c.warnings.iter().any(|w| w.contains("POINT:RATE")),
+            "{:?}",
+            c.warnings
+        );
+    }
+
+    #[test]
     fn refuses_truncated_and_oversized_headers() {
         let bytes = sample().to_bytes().unwrap();
         let cut = &bytes[..bytes.len() - 512];

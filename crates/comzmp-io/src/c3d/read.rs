@@ -6,6 +6,43 @@ use super::{
     length_unit,
 };
 
+/// Largest point (frame) rate taken from a file (Hz): motion capture runs at up to a few kHz; a
+/// larger value is a damaged parameter (it once sized buffers by the exabyte).
+pub const MAX_POINT_RATE_HZ: f64 = 1e5;
+/// Largest analog rate taken from a file (Hz).
+pub const MAX_ANALOG_RATE_HZ: f64 = 1e6;
+
+/// A rate from the parameter section, or the fallback (with a warning) where the parameter is not a
+/// finite rate in (0, `max`]; an error naming both when neither is.
+fn checked_rate(
+    path: &str,
+    name: &str,
+    given: Option<f64>,
+    fallback: f64,
+    fallback_name: &str,
+    max: f64,
+    warnings: &mut Vec<String>,
+) -> Result<f64, C3dError> {
+    let ok = |r: f64| r.is_finite() && r > 0.0 && r <= max;
+    match given {
+        Some(r) if ok(r) => Ok(r),
+        Some(r) if ok(fallback) => {
+            warnings.push(format!(
+                "{name} = {r} is not a rate between 0 and {max} Hz; using {fallback_name}, {fallback} Hz"
+            ));
+            Ok(fallback)
+        }
+        None if ok(fallback) => Ok(fallback),
+        _ => Err(malformed(
+            path,
+            format!(
+                "{name} = {} and {fallback_name} = {fallback}: no rate between 0 and {max} Hz; fix {name} in the file",
+                given.map_or("(missing)".to_string(), |r| r.to_string())
+            ),
+        )),
+    }
+}
+
 fn malformed(path: &str, problem: impl Into<String>) -> C3dError {
     C3dError::Malformed {
         path: path.to_string(),
@@ -94,10 +131,15 @@ pub fn read_c3d(bytes: &[u8], path: &str) -> Result<C3d, C3dError> {
     let scale = prm.float("POINT", "SCALE").unwrap_or(header_scale);
     let float_storage = scale < 0.0;
     let scale_abs = if scale == 0.0 { 1.0 } else { scale.abs() };
-    let point_rate = prm
-        .float("POINT", "RATE")
-        .filter(|r| *r > 0.0)
-        .unwrap_or(header_rate);
+    let point_rate = checked_rate(
+        path,
+        "POINT:RATE",
+        prm.float("POINT", "RATE"),
+        header_rate,
+        "the header's frame rate",
+        MAX_POINT_RATE_HZ,
+        &mut warnings,
+    )?;
     let mut n_frames = if last_frame >= first_frame && first_frame > 0 {
         (last_frame - first_frame + 1) as usize
     } else {
@@ -143,10 +185,21 @@ pub fn read_c3d(bytes: &[u8], path: &str) -> Result<C3d, C3dError> {
             ));
         }
     }
-    let analog_rate = prm
-        .float("ANALOG", "RATE")
-        .filter(|r| *r > 0.0)
-        .unwrap_or(point_rate * spf as f64);
+    let analog_rate = if n_channels > 0 {
+        checked_rate(
+            path,
+            "ANALOG:RATE",
+            prm.float("ANALOG", "RATE"),
+            point_rate * spf as f64,
+            "the frame rate times the analog samples per frame",
+            MAX_ANALOG_RATE_HZ,
+            &mut warnings,
+        )?
+    } else {
+        prm.float("ANALOG", "RATE")
+            .filter(|r| r.is_finite() && *r > 0.0 && *r <= MAX_ANALOG_RATE_HZ)
+            .unwrap_or(point_rate * spf as f64)
+    };
 
     let data_block = if header_data_start > 0 {
         header_data_start
