@@ -216,6 +216,24 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
         force_noise_n: s.and_then(|s| s.force_noise_n).unwrap_or(2.0),
         axis,
     };
+    for (name, v, max) in [
+        ("point_rate_hz", sensors.point_rate_hz, 2000.0),
+        ("analog_rate_hz", sensors.analog_rate_hz, 20000.0),
+    ] {
+        if !(10.0..=max).contains(&v) {
+            bail!(
+                "[sensors] {name} = {v}: give a rate from 10 to {max} Hz (labs record 100-500 Hz points, 1-2 kHz plates)"
+            );
+        }
+    }
+    for (name, v) in [
+        ("com_noise_m", sensors.com_noise_m),
+        ("force_noise_n", sensors.force_noise_n),
+    ] {
+        if !(v.is_finite() && v >= 0.0) {
+            bail!("[sensors] {name} = {v}: give a noise SD of 0 or more");
+        }
+    }
     let layout = layout_from(params.plates.as_ref());
     let [lower, upper] = layout.foot_centres_m;
     if lower.is_nan() || upper.is_nan() || lower >= upper {

@@ -163,6 +163,24 @@ fn bad_parameter_files_are_refused() {
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("p.toml") && err.contains("com_noise"), "{err}");
+    // Rates that would run away, and a negative noise, are refused before any work.
+    for (text, item) in [
+        ("[sensors]\nanalog_rate_hz = 1e7\n", "analog_rate_hz"),
+        ("[sensors]\npoint_rate_hz = inf\n", "point_rate_hz"),
+        ("[sensors]\nforce_noise_n = -1.0\n", "force_noise_n"),
+    ] {
+        std::fs::write(&params, text).expect("write");
+        let out = Command::new(env!("CARGO_BIN_EXE_comzmp"))
+            .args(["simulate", "--out"])
+            .arg(dir.path().join("s"))
+            .arg("--params")
+            .arg(&params)
+            .output()
+            .expect("run");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{text}: {err}");
+        assert!(err.contains(item), "{err}");
+    }
 }
 
 #[test]
