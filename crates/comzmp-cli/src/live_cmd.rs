@@ -50,7 +50,8 @@ pub struct LiveArgs {
     #[arg(long, default_value = "127.0.0.1:8080")]
     pub bind: SocketAddr,
     /// A controller to show the stable region of: results.json of `comzmp identify --out` or
-    /// `comzmp run` (or a flat JSON object of omega, zmp_min_m, zmp_max_m, k1, k2, reference_m).
+    /// `comzmp run` (its lab limits `zmp_limits_lab_m`), or a flat JSON object of omega, zmp_min_m,
+    /// zmp_max_m (lab), k1, k2, reference_m.
     #[arg(long)]
     pub params: Option<PathBuf>,
     /// The condition of --params to use, when it has several.

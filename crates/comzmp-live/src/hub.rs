@@ -47,8 +47,9 @@ pub struct Params {
 
 impl Params {
     /// The controller of one condition of a `results.json` (from `comzmp identify --out` or
-    /// `comzmp run`), or of a flat object with the keys `omega`, `zmp_min_m`, `zmp_max_m`, `k1`,
-    /// `k2`, `reference_m` (numbers, or objects with a `value`). `condition` picks one of several.
+    /// `comzmp run`; its lab limits `zmp_limits_lab_m`, not the limits relative to the reference),
+    /// or of a flat object with the keys `omega`, `zmp_min_m`, `zmp_max_m` (lab), `k1`, `k2`,
+    /// `reference_m` (numbers, or objects with a `value`). `condition` picks one of several.
     pub fn from_json(v: &Value, condition: Option<&str>) -> Result<Self, String> {
         let c = match v.get("conditions").and_then(Value::as_object) {
             Some(conds) => {
@@ -78,10 +79,19 @@ impl Params {
                     format!("no number {k:?} (a results.json of comzmp identify has it)")
                 })
         };
+        // A results.json gives the limits relative to the reference, and in the lab as
+        // `zmp_limits_lab_m`: the display needs the lab's (a flat object's are taken as lab).
+        let lab = c["zmp_limits_lab_m"]
+            .as_array()
+            .and_then(|a| Some((a.first()?.as_f64()?, a.get(1)?.as_f64()?)));
+        let (zmp_min_m, zmp_max_m) = match lab {
+            Some(l) => l,
+            None => (get("zmp_min_m")?, get("zmp_max_m")?),
+        };
         let p = Self {
             omega: get("omega")?,
-            zmp_min_m: get("zmp_min_m")?,
-            zmp_max_m: get("zmp_max_m")?,
+            zmp_min_m,
+            zmp_max_m,
             k1: get("k1")?,
             k2: get("k2")?,
             reference_m: get("reference_m")?,
@@ -876,6 +886,14 @@ mod tests {
         assert!((b.reference_m - 0.01).abs() < 1e-12);
         let bad = json!({"omega": 2.0, "zmp_min_m": 0.2, "zmp_max_m": 0.1, "k1": 2.0, "k2": 0.5, "reference_m": 0.0});
         assert!(Params::from_json(&bad, None).is_err());
+        // A results.json whose reference is not 0: the support band is the lab limits, not the
+        // limits relative to the reference.
+        let shifted = json!({"conditions": {"a": {
+            "omega": {"value": 2.7}, "zmp_min_m": {"value": -0.2}, "zmp_max_m": {"value": 0.18},
+            "k1": {"value": 1.94}, "k2": {"value": 0.45}, "reference_m": {"value": 0.031},
+            "zmp_limits_lab_m": [-0.169, 0.211]}}});
+        let p = Params::from_json(&shifted, None).unwrap();
+        assert!((p.zmp_min_m + 0.169).abs() < 1e-12 && (p.zmp_max_m - 0.211).abs() < 1e-12);
     }
 
     #[test]
