@@ -10,7 +10,7 @@ centres +-0.10 m, plates +-0.27 m, ladder plate at 0.9 m, ORIGIN 35 mm deep); th
 by ezc3d. A session.toml in the documented schema and a truth.json in the shape of `comzmp
 simulate`'s go beside the trials.
 
-Usage: python3 scripts/independent_session.py OUT_DIR [--seed S] [--protocol paper|push]
+Usage: python3 scripts/independent_session.py OUT_DIR [--seed S] [--protocol paper|push|full]
          [--trials-per-type N] [--delay-s D] [--lag-s L] [--ou-sd A] [--reference-sd S] [--noise X]
        python3 scripts/independent_session.py check OUT_DIR RESULTS.json
          (for each parameter `identified` in the results: the truth inside its interval; prints the
@@ -268,7 +268,7 @@ def generate(a):
     loop = Loop(s, a.delay_s, a.lag_s)
     out = Path(a.out)
     (out / "trials").mkdir(parents=True, exist_ok=True)
-    motions = ["a", "c", "d", "e"] if a.protocol == "paper" else ["push"]
+    motions = {"paper": ["a", "c", "d", "e"], "push": ["push"], "full": ["a", "c", "d", "e", "push"]}[a.protocol]
     manifest = [
         "# Written by scripts/independent_session.py (not by comzmp).", "",
         "[subject]", f"mass_kg = {s['mass_kg']}", "height_m = 1.75", "",
@@ -326,7 +326,7 @@ if __name__ == "__main__":
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("out")
     p.add_argument("--seed", type=int, default=1)
-    p.add_argument("--protocol", choices=["paper", "push"], default="paper")
+    p.add_argument("--protocol", choices=["paper", "push", "full"], default="paper")
     p.add_argument("--trials-per-type", type=int, default=8)
     p.add_argument("--delay-s", type=float, default=0.0)
     p.add_argument("--lag-s", type=float, default=0.0)

@@ -430,6 +430,7 @@ pub fn condition_json(r: &ConditionResult) -> Value {
                 "motion": t.motion.label(),
                 "samples": t.samples.len(),
                 "samples_fitted": fitted(t),
+                "reference_m": f.trial_reference_m(j),
                 "region": d.trial_region.get(j).copied().unwrap_or("none"),
                 "switches": sw.iter().map(|(time, a, b)| json!({"t_s": time, "from": a.label(), "to": b.label()})).collect::<Vec<_>>(),
             })

@@ -33,6 +33,9 @@ pub enum ProtocolArg {
     Paper,
     /// Push-back trials while standing (unmeasured pushes).
     Push,
+    /// The paper's redesigned protocol: (a), (c), (d), (e) and the push-back test of Fig. 7B. The
+    /// motions fix the support limits, the pushes the feedback delay.
+    Full,
     /// Quiet standing.
     Quiet,
 }
@@ -257,6 +260,7 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
     let motions: &[Motion] = match a.protocol {
         ProtocolArg::Paper => &[Motion::A, Motion::C, Motion::D, Motion::E],
         ProtocolArg::Push => &[Motion::Push],
+        ProtocolArg::Full => &[Motion::A, Motion::C, Motion::D, Motion::E, Motion::Push],
         ProtocolArg::Quiet => &[Motion::Quiet],
     };
     std::fs::create_dir_all(a.out.join("trials"))

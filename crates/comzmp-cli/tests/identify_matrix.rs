@@ -1,15 +1,21 @@
 //! The identification matrix (issue 13): randomised subjects (real, complex and nearly repeated
 //! poles; asymmetric limits; omega 2.2 to 3.4, so falls of different lengths; mass 45 to 110 kg),
 //! effects at realistic strengths (OU disturbance, reference spread, feedback delay with a ZMP lag,
-//! varying height), sensor noise 0.5x to 4x, paper and push protocols, each written as C3D files by
-//! `comzmp simulate` and fitted by `comzmp identify` (default method, 100 bootstrap replicates).
+//! varying height), sensor noise 0.5x to 4x, three protocols (paper: (a), (c), (d), (e); push: the
+//! push-back test alone; full: both, as in the paper's redesigned protocol), each written as C3D
+//! files by `comzmp simulate` and fitted by `comzmp identify` (100 bootstrap replicates).
 //!
-//! Per effect it prints the accuracy share (omega 1 %, limits and reference 3 mm, gains 3 %, delay
-//! 20 ms), the interval coverage and the confident-wrong share: the truth outside the interval (or no
-//! interval) while the parameter is `identified`. The assertion: no confident-wrong parameter.
-//! `COMZMP_MATRIX_SESSIONS` sets the number of sessions (default 12, the CI size; the closing note
-//! of issue 13 quotes a bigger run); `COMZMP_MATRIX_VERBOSE` lists every inaccurate parameter with
-//! its status and reason; `COMZMP_MATRIX_KEEP` keeps each session in the temporary folder as
+//! Per method, effect and protocol it prints the accuracy share (omega 1 %, limits and reference
+//! 3 mm, gains 3 %, delay 20 ms), the interval coverage and the confident-wrong share: the truth
+//! outside the interval (or no interval) while the parameter is `identified`; and per method and
+//! parameter the coverage on the clean sessions. The assertions: no confident-wrong parameter, and
+//! for the default method on the clean sessions of the full protocol (the one whose data determine
+//! every parameter) at least 90 % of the parameters accurate and `identified`.
+//!
+//! `COMZMP_MATRIX_SESSIONS` sets the number of sessions (default 15, the CI size: every effect
+//! with every protocol once); `COMZMP_MATRIX_METHODS` a comma-separated list of methods (default
+//! the default method); `COMZMP_MATRIX_VERBOSE` lists every inaccurate parameter with its status
+//! and reason; `COMZMP_MATRIX_KEEP` keeps each session in the temporary folder as
 //! `comzmp-matrix-K`.
 
 use serde_json::Value;
@@ -118,15 +124,20 @@ fn default_method_is_never_confidently_wrong_over_the_matrix() {
     let n: u64 = std::env::var("COMZMP_MATRIX_SESSIONS")
         .ok()
         .and_then(|v| v.parse().ok())
-        .unwrap_or(12);
+        .unwrap_or(15);
+    let methods: Vec<String> = std::env::var("COMZMP_MATRIX_METHODS")
+        .map(|v| v.split(',').map(|m| m.trim().to_string()).collect())
+        .unwrap_or_else(|_| vec![String::new()]);
     let dir = tempfile::tempdir().expect("tempdir");
     let mut tallies: BTreeMap<String, Tally> = BTreeMap::new();
+    // Coverage per method and parameter on the clean sessions: (covered, with an interval).
+    let mut clean_coverage: BTreeMap<(String, &str), (usize, usize)> = BTreeMap::new();
     let mut wrong = Vec::new();
     let mut refusals = Vec::new();
     let mut r = Rng(2026);
     for k in 0..n {
         let effect = ["clean", "p1", "p3", "p4", "p2"][(k % 5) as usize];
-        let push = k % 4 == 3;
+        let protocol = ["paper", "full", "push"][(k % 3) as usize];
         // P2 (height varying with the lateral position) acts in the uncontrolled condition only.
         let condition = if effect == "p2" {
             "uncontrolled"
@@ -180,81 +191,94 @@ fn default_method_is_never_confidently_wrong_over_the_matrix() {
         if effect != "clean" {
             args.extend(["--effects", effect]);
         }
-        if push {
-            args.extend(["--protocol", "push"]);
-        }
+        args.extend(["--protocol", protocol]);
         run(&args);
         let truth: Value =
             serde_json::from_str(&std::fs::read_to_string(out.join("truth.json")).expect("truth"))
                 .expect("json");
-        let label = format!("{effect}{}", if push { "/push" } else { "/paper" });
-        let tally = tallies.entry(label.clone()).or_default();
-        // A refusal (exit 2 with a reason) is an answer too: counted, never a wrong number.
-        let id = Command::new(env!("CARGO_BIN_EXE_comzmp"))
-            .args([
+        for method in &methods {
+            let label = if method.is_empty() {
+                format!("{effect}/{protocol}")
+            } else {
+                format!("{method}/{effect}/{protocol}")
+            };
+            let tally = tallies.entry(label.clone()).or_default();
+            let session = out.join("session.toml").display().to_string();
+            let mut id_args = vec![
                 "identify",
-                &out.join("session.toml").display().to_string(),
+                &session,
                 "--json",
                 "--no-loto",
                 "--bootstrap",
                 "100",
                 "--seed",
                 &seed,
-            ])
-            .output()
-            .expect("run");
-        let stderr = String::from_utf8_lossy(&id.stderr);
-        if !id.status.success() {
-            assert_eq!(id.status.code(), Some(2), "session {k}: {stderr}");
-            assert!(stderr.contains("comzmp: error:"), "session {k}: {stderr}");
-            tally.refused += 1;
-            refusals.push(format!(
-                "session {k} ({label}): {}",
-                stderr.lines().last().unwrap_or("")
-            ));
-            finish(&sim, k);
-            continue;
-        }
-        let res: Value = serde_json::from_slice(&id.stdout).expect("json");
-        for (cond, c) in res["conditions"].as_object().expect("conditions") {
-            let t = &truth["conditions"][cond];
-            for key in KEYS {
-                let status = c[key]["status"].as_str().expect("status");
-                let v = c[key]["value"].as_f64().expect("value");
-                let tv = if key == "delay_s" {
-                    t["effects"]["delay_s"].as_f64().expect("delay")
-                        + t["effects"]["lag_s"].as_f64().expect("lag")
-                } else {
-                    t[key].as_f64().expect("truth")
-                };
-                if key == "delay_s" && c["method"] != "robust" {
-                    continue;
-                }
-                let ci = c[key]["ci95"].as_array().map(|a| {
-                    (
-                        a[0].as_f64().unwrap_or(f64::NAN),
-                        a[1].as_f64().unwrap_or(f64::NAN),
-                    )
-                });
-                let acc = accurate(key, v, tv);
-                let cov = ci.is_some_and(|(lo, hi)| lo <= tv && tv <= hi);
-                tally.params += 1;
-                tally.accurate += usize::from(acc);
-                tally.with_ci += usize::from(ci.is_some());
-                tally.covered += usize::from(cov);
-                tally.identified += usize::from(status == "identified");
-                tally.accurate_and_identified += usize::from(acc && status == "identified");
-                if !acc && std::env::var_os("COMZMP_MATRIX_VERBOSE").is_some() {
-                    eprintln!(
-                        "session {k} ({label}): {key} = {v:.4}, truth {tv:.4}, {status}: {}",
-                        c[key]["reason"].as_str().unwrap_or("")
-                    );
-                }
-                if status == "identified" && !cov {
-                    tally.confident_wrong += 1;
-                    wrong.push(format!(
-                        "session {k} ({label}): {key} = {v:.4}, truth {tv:.4}, ci {ci:?}"
-                    ));
+            ];
+            if !method.is_empty() {
+                id_args.extend(["--method", method]);
+            }
+            // A refusal (exit 2 with a reason) is an answer too: counted, never a wrong number.
+            let id = Command::new(env!("CARGO_BIN_EXE_comzmp"))
+                .args(&id_args)
+                .output()
+                .expect("run");
+            let stderr = String::from_utf8_lossy(&id.stderr);
+            if !id.status.success() {
+                assert_eq!(id.status.code(), Some(2), "session {k}: {stderr}");
+                assert!(stderr.contains("comzmp: error:"), "session {k}: {stderr}");
+                tally.refused += 1;
+                refusals.push(format!(
+                    "session {k} ({label}): {}",
+                    stderr.lines().last().unwrap_or("")
+                ));
+                continue;
+            }
+            let res: Value = serde_json::from_slice(&id.stdout).expect("json");
+            for (cond, c) in res["conditions"].as_object().expect("conditions") {
+                let t = &truth["conditions"][cond];
+                for key in KEYS {
+                    let status = c[key]["status"].as_str().expect("status");
+                    let v = c[key]["value"].as_f64().expect("value");
+                    let tv = if key == "delay_s" {
+                        t["effects"]["delay_s"].as_f64().expect("delay")
+                            + t["effects"]["lag_s"].as_f64().expect("lag")
+                    } else {
+                        t[key].as_f64().expect("truth")
+                    };
+                    if key == "delay_s" && c["method"] != "robust" {
+                        continue;
+                    }
+                    let ci = c[key]["ci95"].as_array().map(|a| {
+                        (
+                            a[0].as_f64().unwrap_or(f64::NAN),
+                            a[1].as_f64().unwrap_or(f64::NAN),
+                        )
+                    });
+                    let acc = accurate(key, v, tv);
+                    let cov = ci.is_some_and(|(lo, hi)| lo <= tv && tv <= hi);
+                    tally.params += 1;
+                    tally.accurate += usize::from(acc);
+                    tally.with_ci += usize::from(ci.is_some());
+                    tally.covered += usize::from(cov);
+                    tally.identified += usize::from(status == "identified");
+                    tally.accurate_and_identified += usize::from(acc && status == "identified");
+                    if effect == "clean" {
+                        let e = clean_coverage.entry((method.clone(), key)).or_default();
+                        e.0 += usize::from(cov);
+                        e.1 += usize::from(ci.is_some());
+                    }
+                    if !acc && std::env::var_os("COMZMP_MATRIX_VERBOSE").is_some() {
+                        eprintln!(
+                            "session {k} ({label}): {key} = {v:.4}, truth {tv:.4}, {status}: {}",
+                            c[key]["reason"].as_str().unwrap_or("")
+                        );
+                    }
+                    if status == "identified" && !cov {
+                        tally.confident_wrong += 1;
+                        wrong.push(format!(
+                            "session {k} ({label}): {key} = {v:.4}, truth {tv:.4}, ci {ci:?}"
+                        ));
+                    }
                 }
             }
         }
@@ -284,6 +308,13 @@ fn default_method_is_never_confidently_wrong_over_the_matrix() {
             t.refused
         );
     }
+    for ((method, key), (covered, with_ci)) in &clean_coverage {
+        let m = if method.is_empty() { "default" } else { method };
+        eprintln!(
+            "clean-coverage {m}/{key}: {covered}/{with_ci} intervals hold the truth ({:.0} %)",
+            100.0 * *covered as f64 / (*with_ci).max(1) as f64
+        );
+    }
     for w in &wrong {
         eprintln!("confident-wrong: {w}");
     }
@@ -295,4 +326,17 @@ fn default_method_is_never_confidently_wrong_over_the_matrix() {
         "{} confident-wrong parameters",
         wrong.len()
     );
+    // The full protocol's data determine every parameter: flagging them does not pass (for the
+    // default method; the others' shares are printed).
+    for (label, t) in &tallies {
+        let default = label.starts_with("clean/") || label.starts_with("structured/");
+        if default && label.ends_with("clean/full") && t.params > 0 {
+            let share = t.accurate_and_identified as f64 / t.params as f64;
+            assert!(
+                share >= 0.9,
+                "{label}: only {:.0} % of the parameters accurate and identified",
+                100.0 * share
+            );
+        }
+    }
 }

@@ -8,9 +8,7 @@
 //!
 //! The warning codes are documented in `docs/identification.md`.
 
-use super::{
-    Diagnostics, Fit, IdTrial, Interval, Method, OmegaMode, delay_evidence, interval, plant_omega,
-};
+use super::{Diagnostics, Fit, IdTrial, Interval, Method, OmegaMode, interval, plant_omega};
 use crate::identify::{Z_975, stratum_size, student_t_975};
 use crate::protocol::Motion;
 use std::collections::BTreeMap;
@@ -229,6 +227,12 @@ pub fn assess(
     }
     let estimates_delay = fit.method == Method::Robust;
     delay_checks(fit, diagnostics, estimates_delay, &mut w);
+    // A method without a delay whose scan fixes the delay near 0: the gains' intervals also span
+    // the no-delay gains of every lag the scan admits (the bootstrap does not re-scan).
+    let delay_spread = match diagnostics.delay_evidence {
+        Some(ev) if !estimates_delay && ev.determined() => ev.gain_spread,
+        _ => [0.0; 2],
+    };
     if let (Some((o, i)), true) = (fit.omega_by_direction, honest) {
         let diff = |g: &Fit| g.omega_by_direction.map_or(f64::NAN, |(a, b)| a - b);
         let biased = w.iter().any(|x| x.code == "omega_fit_vs_physical");
@@ -253,7 +257,7 @@ pub fn assess(
         let value = p.value(fit);
         let estimated = estimates_delay || p != Param::Delay;
         let ci = if honest && estimated {
-            honest_interval(p, fit, replicates, trials, &mut w)
+            honest_interval(p, fit, replicates, trials, delay_spread, &mut w)
         } else {
             None
         };
@@ -311,7 +315,8 @@ pub fn assess(
 }
 
 /// The interval of `p`: the bootstrap's (about the estimate, widened for small strata), widened by
-/// Student's t for the number of trials, plus the delay/lag split spread for the gains, at least
+/// Student's t for the number of trials, plus the delay/lag split spread and `delay_spread` (the
+/// gains' change over the lags the scan admits) for the gains, at least
 /// the systematic allowance; `None` (with a warning) when every replicate agrees. A `wide_interval`
 /// warning where it is wider than the value can bear.
 fn honest_interval(
@@ -319,10 +324,18 @@ fn honest_interval(
     fit: &Fit,
     replicates: &[Fit],
     trials: &[IdTrial],
+    delay_spread: [f64; 2],
     w: &mut Vec<Warning>,
 ) -> Option<Interval> {
     let value = p.value(fit);
-    let c = interval(replicates, value, stratum_size(trials), |g| p.value(g))?;
+    let mut c = interval(replicates, value, stratum_size(trials), |g| p.value(g))?;
+    // A delay the lag scan fixes lies among the lags it admits, give or take its 10 ms grid, also
+    // where every replicate finds the same grid point (a delay fixed at 0 is a finding, with the
+    // admitted lags as its interval).
+    if let (Param::Delay, Some(ev)) = (p, fit.delay_evidence.filter(|e| e.determined())) {
+        c.lo = c.lo.min(ev.admissible_s[0] - 0.01).max(0.0);
+        c.hi = c.hi.max(ev.admissible_s[1] + 0.01);
+    }
     if c.hi - c.lo <= 1e-9 * value.abs().max(1e-3) {
         w.push(Warning::new(
             "zero_width_interval",
@@ -339,15 +352,21 @@ fn honest_interval(
     // Student's t for n - 1 degrees of freedom widens them (1.2x for 8 trials).
     let t = student_t_975(trials.len().saturating_sub(1)) / Z_975;
     let split = match p {
-        Param::K1 => fit.lag_split_spread[0],
-        Param::K2 => fit.lag_split_spread[1],
+        Param::K1 => fit.lag_split_spread[0] + delay_spread[0],
+        Param::K2 => fit.lag_split_spread[1] + delay_spread[1],
+        Param::Reference | Param::ZmpMin | Param::ZmpMax => {
+            reference_widening(fit, replicates, trials)
+        }
         _ => 0.0,
     };
     let f = systematic_floor(p, fit);
-    let c = Interval {
+    let mut c = Interval {
         lo: (value - t * (value - c.lo).max(0.0) - split).min(value - f),
         hi: (value + t * (c.hi - value).max(0.0) + split).max(value + f),
     };
+    if p == Param::Delay {
+        c.lo = c.lo.max(0.0);
+    }
     if let Some(msg) = too_wide(p, value, c) {
         w.push(Warning::new(
             "wide_interval",
@@ -357,6 +376,25 @@ fn honest_interval(
         ));
     }
     Some(c)
+}
+
+/// How much wider than the bootstrap's the reference's interval must be (m, each side): the
+/// bootstrap resamples trials within (motion type, side) strata, which holds each stratum's mean
+/// reference fixed; references that vary from trial to trial (P3) vary those means too. The mean of
+/// the trials' own references has the standard error SD / sqrt(n) whatever the strata, so the
+/// interval is at least Student's t(n - 1) times that. The limits, given relative to the reference,
+/// move with it and are widened alike. (In the identification matrix a stratified interval of
+/// +-2 mm missed a 2.4 mm mean of 24 references with an SD of 8 mm.)
+fn reference_widening(fit: &Fit, replicates: &[Fit], trials: &[IdTrial]) -> f64 {
+    let Some((sd, n)) = fit.trial_reference_spread() else {
+        return 0.0;
+    };
+    let analytic = student_t_975(n - 1) * sd / (n as f64).sqrt();
+    let value = fit.reference_m;
+    let boot = interval(replicates, value, stratum_size(trials), |g| g.reference_m)
+        .map_or(0.0, |c| (value - c.lo).min(c.hi - value).max(0.0));
+    let t = student_t_975(trials.len().saturating_sub(1)) / Z_975;
+    (analytic - t * boot).max(0.0)
 }
 
 /// The systematic allowance every interval includes (half-width): the trial bootstrap measures
@@ -404,7 +442,7 @@ fn too_wide(p: Param, value: f64, c: Interval) -> Option<String> {
 /// What the lag scan says about the delay and so about the gains (docs/identification.md, "The
 /// feedback delay").
 fn delay_checks(fit: &Fit, d: &Diagnostics, estimates_delay: bool, w: &mut Vec<Warning>) {
-    let Some(ev) = fit.delay_evidence.or_else(|| delay_evidence(&d.lag_scan)) else {
+    let Some(ev) = fit.delay_evidence.or(d.delay_evidence) else {
         return;
     };
     let max_lag = d.lag_scan.last().map_or(super::LAG_SCAN_MAX_S, |l| l.0);
@@ -441,9 +479,11 @@ fn delay_checks(fit: &Fit, d: &Diagnostics, estimates_delay: bool, w: &mut Vec<W
         format!("the lag scan's minimum sits on its bound {max_lag:.2} s (the delay may be longer)")
     } else {
         format!(
-            "the ZMP residual of the linear mode changes by under {:.0} % over lags of 0 to {max_lag:.2} s (smallest rise {:.0} %): these loci do not fix a feedback delay",
+            "the ZMP residual of the linear mode changes by under {:.0} % over lags of 0 to {max_lag:.2} s (smallest rise {:.0} %, and the trials agree on it only to a paired t of {:.1}, under {:.1}): these loci do not fix a feedback delay",
             100.0 * super::SHARP_MINIMUM,
-            100.0 * ev.sharpness
+            100.0 * ev.sharpness,
+            ev.trials_t,
+            super::EXCLUDE_T
         )
     };
     w.push(Warning::new(

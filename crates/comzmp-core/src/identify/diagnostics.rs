@@ -4,6 +4,7 @@
 
 use super::{Fit, IdError, IdTrial, Method, Options, Start, Status, Warning, identify, omega2_of};
 use crate::model::{ClosedLoop, Controller, Gains, Mode, State, Support};
+use crate::protocol::Motion;
 use crate::region::StableRegion;
 use std::borrow::Borrow;
 
@@ -47,6 +48,8 @@ pub struct Diagnostics {
     pub switches: Vec<Vec<(f64, Mode, Mode)>>,
     /// The lag scan of [`lag_scan`]: (lag s, RMS ZMP residual m).
     pub lag_scan: Vec<(f64, f64)>,
+    /// What that scan says about a feedback delay.
+    pub delay_evidence: Option<DelayEvidence>,
     /// Warnings from these checks.
     pub warnings: Vec<Warning>,
 }
@@ -55,9 +58,34 @@ pub struct Diagnostics {
 /// minimum: a delay the data fix.
 pub const SHARP_MINIMUM: f64 = 0.2;
 
+/// Paired t statistic (over the push-back trials) of the rise of the mean squared residual from the lag scan's
+/// minimum to another lag, at and above which that lag is excluded. Where sensor noise dominates the
+/// residual the relative rise ([`SHARP_MINIMUM`]) stays small although every push-back trial fits
+/// its own delay much better: the trials' agreement is the evidence then. 3.5 rather than 2: every
+/// lag 50 ms or more away must be excluded, and the trials are few.
+pub const EXCLUDE_T: f64 = 3.5;
+
 /// Residuals below this (m) are taken as exact: on noise-free linear-mode loci every lag fits
 /// (the lagged state is a linear map of the current one), and rounding must not make a minimum.
 pub const SCAN_FLOOR_M: f64 = 1e-4;
+
+/// One lag of the lag scan ([`lag_scan`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct LagPoint {
+    /// The lag (s).
+    pub lag_s: f64,
+    /// RMS ZMP residual over all trials (m).
+    pub rms_m: f64,
+    /// (k1, k2) of the regression at this lag.
+    pub gains: [f64; 2],
+    /// Each trial's mean squared residual (m^2), number of samples (0: none) and motion type.
+    pub trial_mse: Vec<(f64, usize, Motion)>,
+}
+
+/// The (lag s, RMS m) pairs of a lag scan.
+pub fn lag_scan_rms(scan: &[LagPoint]) -> Vec<(f64, f64)> {
+    scan.iter().map(|p| (p.lag_s, p.rms_m)).collect()
+}
 
 /// What the lag scan says about a feedback delay.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -71,63 +99,120 @@ pub struct DelayEvidence {
     /// The smallest rise of the RMS at lags 50 ms or more from the minimum, relative to the
     /// minimum (or to [`SCAN_FLOOR_M`] where the minimum is smaller).
     pub sharpness: f64,
+    /// The smallest paired t (over the push-back trials) of the rise at lags 50 ms or more from
+    /// the minimum (0 with fewer than 3 push-back trials).
+    pub trials_t: f64,
+    /// The lags not excluded (s): neither [`SHARP_MINIMUM`] higher than the minimum nor
+    /// [`EXCLUDE_T`] from it by the trials' paired t.
+    pub admissible_s: [f64; 2],
+    /// The largest change of (k1, k2) between the minimum and the admissible lags: what an
+    /// undetected delay within them would move the no-delay gains by.
+    pub gain_spread: [f64; 2],
     /// The minimum sits on the last lag scanned.
     pub at_bound: bool,
 }
 
 impl DelayEvidence {
-    /// True when the minimum is sharp and inside the scanned range.
+    /// True when every lag 50 ms or more from the minimum is excluded and the minimum lies inside
+    /// the scanned range.
     pub fn determined(&self) -> bool {
-        self.sharpness >= SHARP_MINIMUM && !self.at_bound
+        (self.sharpness >= SHARP_MINIMUM || self.trials_t >= EXCLUDE_T) && !self.at_bound
     }
 }
 
+/// Paired t over the push-back trials of the rise of the mean squared residual from `best` to
+/// `other`: each trial's rise weighted by its samples at the minimum. Push-back trials only: they
+/// answer unmeasured pushes, the excitation that fixes a delay, and pooled with the smooth loci of
+/// (a) to (e) their agreement would drown in the others' noise. The smooth loci's own agreement is
+/// no evidence: their scan differences are the filter's and the sample selection's, alike in every
+/// trial (in the identification matrix a group of (a) to (e) trials agreed on no delay in a session
+/// with a 150 ms one).
+fn paired_t(best: &LagPoint, other: &LagPoint) -> f64 {
+    let d: Vec<f64> = best
+        .trial_mse
+        .iter()
+        .zip(&other.trial_mse)
+        .filter(|(a, b)| a.1 > 0 && b.1 > 0 && a.2 == Motion::Push)
+        .map(|(a, b)| a.1 as f64 * (b.0 - a.0))
+        .collect();
+    let n = d.len();
+    if n < 3 {
+        return 0.0;
+    }
+    let mean = d.iter().sum::<f64>() / n as f64;
+    let var = d.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
+    if var <= 0.0 {
+        return if mean > 0.0 { f64::INFINITY } else { 0.0 };
+    }
+    mean / (var / n as f64).sqrt()
+}
+
 /// The evidence of a lag scan ([`lag_scan`]); `None` for fewer than two lags.
-pub fn delay_evidence(scan: &[(f64, f64)]) -> Option<DelayEvidence> {
+pub fn delay_evidence(scan: &[LagPoint]) -> Option<DelayEvidence> {
     if scan.len() < 2 {
         return None;
     }
-    let (k, &(lag, best)) = scan
+    let (k, bp) = scan
         .iter()
         .enumerate()
-        .min_by(|a, b| a.1.1.total_cmp(&b.1.1))?;
+        .min_by(|a, b| a.1.rms_m.total_cmp(&b.1.rms_m))?;
+    let (lag, best) = (bp.lag_s, bp.rms_m);
     let at_bound = k + 1 == scan.len();
     let mut lag_s = lag;
     if k > 0 && k + 1 < scan.len() {
-        let (a, b, c) = (scan[k - 1].1, best, scan[k + 1].1);
+        let (a, b, c) = (scan[k - 1].rms_m, best, scan[k + 1].rms_m);
         let den = a - 2.0 * b + c;
         if den > 0.0 {
-            let h = scan[k + 1].0 - lag;
+            let h = scan[k + 1].lag_s - lag;
             lag_s = lag + 0.5 * h * (a - c) / den;
         }
     }
-    let sharpness = scan
-        .iter()
-        .filter(|(l, _)| (l - lag).abs() >= 0.05 - 1e-9)
-        .map(|(_, e)| (e - best) / best.max(SCAN_FLOOR_M))
-        .fold(f64::INFINITY, f64::min);
+    let rise = |p: &LagPoint| (p.rms_m - best) / best.max(SCAN_FLOOR_M);
+    let far = || scan.iter().filter(|p| (p.lag_s - lag).abs() >= 0.05 - 1e-9);
+    let sharpness = far().map(rise).fold(f64::INFINITY, f64::min);
+    let trials_t = far().map(|p| paired_t(bp, p)).fold(f64::INFINITY, f64::min);
+    let trials_t = if trials_t.is_finite() { trials_t } else { 0.0 };
+    let excluded_by_trials = |p: &LagPoint| paired_t(bp, p) >= EXCLUDE_T;
+    let mut admissible_s = [lag, lag];
+    let mut gain_spread = [0.0f64; 2];
+    for p in scan {
+        if rise(p) < SHARP_MINIMUM && !excluded_by_trials(p) {
+            admissible_s = [admissible_s[0].min(p.lag_s), admissible_s[1].max(p.lag_s)];
+            for ((s, g), b) in gain_spread.iter_mut().zip(p.gains).zip(bp.gains) {
+                *s = s.max((g - b).abs());
+            }
+        }
+    }
+    let finite_or_zero = |v: f64| if v.is_finite() { v } else { 0.0 };
     Some(DelayEvidence {
         lag_s: lag_s.max(0.0),
         rms_at_lag_m: best,
-        rms_no_lag_m: scan[0].1,
-        sharpness: if sharpness.is_finite() {
-            sharpness
-        } else {
-            0.0
-        },
+        rms_no_lag_m: scan[0].rms_m,
+        sharpness: finite_or_zero(sharpness),
+        trials_t,
+        admissible_s,
+        gain_spread,
         at_bound,
     })
 }
 
 /// The equation error of the linear controller against a feedback lag: for each lag $L$ (0 to
 /// `max_lag_s` in 10 ms steps) the ZMP of the fit's linear-mode samples regressed on
-/// $x(t - L)$, $\dot x(t - L)$ with one intercept per trial, and the RMS residual (m). A delayed
-/// feedback fitted without its delay leaves residuals of second order in $\tau\omega$ (science.md
-/// section 3): a clear minimum at $L > 0$ is evidence of a delay. Samples within 0.2 s of a mode
-/// switch are left out (the filter mixes the modes there and biases the scan).
-pub fn lag_scan<T: Borrow<IdTrial>>(trials: &[T], fit: &Fit, max_lag_s: f64) -> Vec<(f64, f64)> {
+/// $x(t - L)$, $\dot x(t - L)$ with one intercept per trial, and the RMS residual (m), the gains
+/// and each trial's mean squared residual. A delayed feedback fitted without its delay leaves
+/// residuals of second order in $\tau\omega$ (science.md section 3): a clear minimum at $L > 0$
+/// is evidence of a delay. Samples within 0.2 s of a mode switch are left out (the filter mixes
+/// the modes there and biases the scan).
+pub fn lag_scan<T: Borrow<IdTrial>>(trials: &[T], fit: &Fit, max_lag_s: f64) -> Vec<LagPoint> {
     lag_grid(max_lag_s)
-        .map_while(|lag_s| lag_regression(trials, fit, lag_s, false).map(|(rms, _)| (lag_s, rms)))
+        .map_while(|lag_s| {
+            lag_regression(trials, fit, lag_s, false).map(|r| LagPoint {
+                lag_s,
+                rms_m: r.rms_m,
+                gains: [r.coef[0], r.coef[1]],
+                trial_mse: r.trial_mse,
+            })
+        })
         .collect()
 }
 
@@ -152,7 +237,7 @@ pub fn lag_split_spread<T: Borrow<IdTrial>>(
     gains: [f64; 2],
 ) -> Option<[f64; 2]> {
     let fits: Vec<(f64, [f64; 3])> = lag_grid(max_lag_s)
-        .filter_map(|l| lag_regression(trials, fit, l, true))
+        .filter_map(|l| lag_regression(trials, fit, l, true).map(|r| (r.rms_m, r.coef)))
         .collect();
     let best = fits.iter().map(|f| f.0).fold(f64::INFINITY, f64::min);
     if !best.is_finite() {
@@ -168,14 +253,22 @@ pub fn lag_split_spread<T: Borrow<IdTrial>>(
     Some(spread)
 }
 
+/// A regression of [`lag_regression`].
+struct LagFit {
+    rms_m: f64,
+    coef: [f64; 3],
+    trial_mse: Vec<(f64, usize, Motion)>,
+}
+
 /// The regression of the linear-mode ZMP on the state `lag_s` earlier (and, `with_rate`, on
-/// $-\dot x_Z$), one intercept per trial: the RMS residual (m) and (k1, k2, T).
+/// $-\dot x_Z$), one intercept per trial: the RMS residual (m), (k1, k2, T) and each trial's mean
+/// squared residual.
 fn lag_regression<T: Borrow<IdTrial>>(
     trials: &[T],
     fit: &Fit,
     lag_s: f64,
     with_rate: bool,
-) -> Option<(f64, [f64; 3])> {
+) -> Option<LagFit> {
     let mut per_trial: Vec<Vec<[f64; 4]>> = Vec::with_capacity(trials.len());
     for (j, t) in trials.iter().enumerate() {
         let t: &IdTrial = t.borrow();
@@ -240,11 +333,22 @@ fn lag_regression<T: Borrow<IdTrial>>(
         let [a, b] = n.solve()?;
         [a, b, 0.0]
     };
-    let sse: f64 = centred
-        .iter()
-        .map(|r| (r[3] - b[0] * r[0] - b[1] * r[1] - b[2] * r[2]).powi(2))
-        .sum();
-    Some(((sse / centred.len().max(1) as f64).sqrt(), b))
+    let sq = |r: &[f64; 4]| (r[3] - b[0] * r[0] - b[1] * r[1] - b[2] * r[2]).powi(2);
+    let sse: f64 = centred.iter().map(sq).sum();
+    let mut trial_mse = Vec::with_capacity(per_trial.len());
+    let mut at = 0;
+    for (rows, t) in per_trial.iter().zip(trials) {
+        let n = rows.len();
+        let s: f64 = centred[at..at + n].iter().map(sq).sum();
+        let motion = t.borrow().motion;
+        trial_mse.push((if n > 0 { s / n as f64 } else { 0.0 }, n, motion));
+        at += n;
+    }
+    Some(LagFit {
+        rms_m: (sse / centred.len().max(1) as f64).sqrt(),
+        coef: b,
+        trial_mse,
+    })
 }
 
 fn corr(a: &[f64], b: &[f64]) -> f64 {
@@ -282,6 +386,7 @@ pub fn region_of(fit: &Fit) -> Option<StableRegion> {
 
 /// Residuals and checks of `fit` on `trials`.
 pub fn diagnose(trials: &[IdTrial], fit: &Fit) -> Diagnostics {
+    let scan = lag_scan(trials, fit, super::LAG_SCAN_MAX_S);
     let mut eps = Vec::new();
     let mut plant = Vec::new();
     let (mut zres2, mut zs, mut zs2, mut nz) = (0.0, 0.0, 0.0, 0usize);
@@ -423,7 +528,8 @@ pub fn diagnose(trials: &[IdTrial], fit: &Fit) -> Diagnostics {
         crossings,
         trial_region,
         switches,
-        lag_scan: lag_scan(trials, fit, super::LAG_SCAN_MAX_S),
+        lag_scan: lag_scan_rms(&scan),
+        delay_evidence: delay_evidence(&scan),
         warnings,
     }
 }

@@ -50,8 +50,9 @@ pub use bootstrap::{
     Interval, Z_975, bootstrap, interval, percentile_interval, stratum_size, student_t_975,
 };
 pub use diagnostics::{
-    DelayEvidence, Diagnostics, LociCrossings, SCAN_FLOOR_M, SHARP_MINIMUM, SPLIT_TOLERANCE,
-    delay_evidence, diagnose, lag_scan, lag_split_spread, leave_one_trial_out, region_of,
+    DelayEvidence, Diagnostics, EXCLUDE_T, LagPoint, LociCrossings, SCAN_FLOOR_M, SHARP_MINIMUM,
+    SPLIT_TOLERANCE, delay_evidence, diagnose, lag_scan, lag_scan_rms, lag_split_spread,
+    leave_one_trial_out, region_of,
 };
 pub use recursive::{RecursiveEstimate, RecursiveEstimator};
 
@@ -316,6 +317,10 @@ pub struct Fit {
     pub reference_m: f64,
     /// Controller intercept $c_j = (1 - k_1)\,{}^d x_j$ per trial (m).
     pub intercepts_m: Vec<f64>,
+    /// Which trials' intercepts the mean reference rests on: 1 for a trial with an intercept of its
+    /// own, 0 for the trials too short for one (they share an intercept); all 1 where none has its
+    /// own.
+    pub reference_weights: Vec<f64>,
     /// Feedback delay (s).
     pub delay_s: f64,
     /// Mode of each sample of each trial (`None` where a delay leaves no earlier state).
@@ -349,6 +354,22 @@ impl Fit {
         } else {
             self.intercepts_m[j] / (1.0 - self.k1)
         }
+    }
+    /// The spread of the trials' own references: (sample SD m, number of trials with their own
+    /// intercept); `None` with fewer than 3 such trials.
+    pub fn trial_reference_spread(&self) -> Option<(f64, usize)> {
+        let refs: Vec<f64> = (0..self.intercepts_m.len())
+            .filter(|&j| self.reference_weights.get(j).copied().unwrap_or(0.0) > 0.0)
+            .map(|j| self.trial_reference_m(j))
+            .filter(|r| r.is_finite())
+            .collect();
+        let n = refs.len();
+        if n < 3 {
+            return None;
+        }
+        let mean = refs.iter().sum::<f64>() / n as f64;
+        let var = refs.iter().map(|r| (r - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
+        Some((var.sqrt(), n))
     }
     /// Lower limit relative to the reference (the paper's $x_{Z\min}$ with ${}^d x = 0$).
     pub fn zmp_min_rel_m(&self) -> f64 {
@@ -509,6 +530,9 @@ struct ControllerFit {
     k1: f64,
     k2: f64,
     intercepts: Vec<f64>,
+    /// Which intercepts speak for the subject's reference: 1 for a trial's own, 0 for the shared
+    /// one of trials too short for their own (all 1 where every trial shares it).
+    reference_weights: Vec<f64>,
     labels: Vec<Vec<Option<Mode>>>,
     iterations: usize,
     converged: bool,
@@ -557,6 +581,8 @@ struct MStep {
     k1: f64,
     k2: f64,
     intercepts: Vec<f64>,
+    /// As [`ControllerFit`]'s.
+    reference_weights: Vec<f64>,
     warnings: Vec<Warning>,
     /// Gains with the errors-in-variables correction minus without it.
     eiv_shift: [f64; 2],
@@ -685,12 +711,21 @@ fn m_step(
         ));
         prev.map_or(zlo, |p| p.0.min(zlo))
     };
+    // The shared intercept rests on the few linear-mode samples of the short trials; counted once
+    // per trial in the mean reference it outweighed the trials' own (2.3 mm off over 40 trials with
+    // a 8 mm reference spread, 16 of them sharing).
+    let reference_weights: Vec<f64> = if own.iter().any(|o| *o) {
+        own.iter().map(|o| f64::from(u8::from(*o))).collect()
+    } else {
+        vec![1.0; trials.len()]
+    };
     Ok(MStep {
         zmin,
         zmax,
         k1,
         k2,
         intercepts,
+        reference_weights,
         warnings,
         eiv_shift: plain.map_or([0.0; 2], |[a, b]| [k1 - a, k2 - b]),
     })
@@ -859,6 +894,7 @@ fn fit_controller(
     let mut w: Vec<Vec<[f64; 3]>>;
     let mut labels: Vec<Vec<Option<Mode>>> = Vec::new();
     let mut warnings = Vec::new();
+    let mut reference_weights = vec![1.0; trials.len()];
     let mut eiv_shift = [0.0; 2];
     let mut converged = false;
     let mut iterations = 0;
@@ -965,6 +1001,7 @@ fn fit_controller(
         k1 = m.k1;
         k2 = m.k2;
         intercepts = m.intercepts;
+        reference_weights = m.reference_weights;
         warnings = m.warnings;
         eiv_shift = m.eiv_shift;
     }
@@ -985,6 +1022,7 @@ fn fit_controller(
         k1,
         k2,
         intercepts,
+        reference_weights,
         labels,
         iterations,
         converged,
@@ -1067,6 +1105,7 @@ fn fit_paper(trials: &[&IdTrial], omega: f64) -> Result<ControllerFit, IdError> 
         k1,
         k2,
         intercepts: vec![(1.0 - k1) * dx; trials.len()],
+        reference_weights: vec![1.0; trials.len()],
         labels,
         iterations: 1,
         converged: true,
@@ -1118,8 +1157,14 @@ pub fn identify<T: Borrow<IdTrial>>(trials: &[T], opts: &Options) -> Result<Fit,
                 c.k2
             )));
         }
-        let n_trials = trials.len() as f64;
-        let mean_c = c.intercepts.iter().sum::<f64>() / n_trials;
+        let weight: f64 = c.reference_weights.iter().sum();
+        let mean_c = c
+            .intercepts
+            .iter()
+            .zip(&c.reference_weights)
+            .map(|(c, w)| c * w)
+            .sum::<f64>()
+            / weight.max(1e-12);
         let reference_m = if (1.0 - c.k1).abs() > 1e-9 {
             mean_c / (1.0 - c.k1)
         } else {
@@ -1144,6 +1189,7 @@ pub fn identify<T: Borrow<IdTrial>>(trials: &[T], opts: &Options) -> Result<Fit,
             k2: c.k2,
             reference_m,
             intercepts_m: c.intercepts,
+            reference_weights: c.reference_weights,
             delay_s: delay,
             labels: c.labels,
             iterations: c.iterations,

@@ -376,3 +376,66 @@ proptest::proptest! {
         }
     }
 }
+
+/// A lag scan of `n_a` (a) trials that fit every lag alike, with noise of their own, and `n_push`
+/// push-back trials whose residual grows `rise_push` (m^2) per 10 ms away from 0.1 s.
+fn scan_of(n_a: usize, n_push: usize, rise_push: f64) -> Vec<LagPoint> {
+    scan_with(n_a, n_push, rise_push, Motion::Push)
+}
+
+/// [`scan_of`] with the agreeing trials of motion type `agreeing`.
+fn scan_with(n_a: usize, n_push: usize, rise_push: f64, agreeing: Motion) -> Vec<LagPoint> {
+    (0..=30)
+        .map(|k| {
+            let lag_s = k as f64 * 0.01;
+            let mut trial_mse = Vec::new();
+            for j in 0..n_a {
+                // Noise-like differences between lags, the same size as the push trials' rise.
+                let wobble = 2e-8 * (((j * 7 + k * 13) % 11) as f64 / 10.0 - 0.5);
+                trial_mse.push((6.0e-6 + wobble, 500, Motion::A));
+            }
+            for j in 0..n_push {
+                let own = 1e-7 * (j % 3) as f64;
+                let d = (lag_s - 0.1).abs() / 0.01;
+                trial_mse.push((6.0e-6 + own + rise_push * d, 500, agreeing));
+            }
+            let total: f64 = trial_mse.iter().map(|t| t.0).sum::<f64>() / trial_mse.len() as f64;
+            LagPoint {
+                lag_s,
+                rms_m: total.sqrt(),
+                gains: [2.0 + lag_s, 0.5 - lag_s],
+                trial_mse,
+            }
+        })
+        .collect()
+}
+
+#[test]
+fn push_back_trials_that_agree_fix_a_delay_that_noise_hides_from_the_pooled_residual() {
+    let ev = delay_evidence(&scan_of(32, 8, 2e-8)).expect("evidence");
+    assert!((ev.lag_s - 0.1).abs() < 0.006, "{ev:?}");
+    // The pooled RMS barely rises (a few %): the relative test alone would not fix it.
+    assert!(ev.sharpness < SHARP_MINIMUM, "{ev:?}");
+    assert!(ev.trials_t >= EXCLUDE_T && ev.determined(), "{ev:?}");
+    // The admitted lags are the close ones, and the gains' spread is theirs.
+    assert!(
+        ev.admissible_s[0] >= 0.05 && ev.admissible_s[1] <= 0.15,
+        "{ev:?}"
+    );
+    let width = ev.admissible_s[1] - ev.admissible_s[0];
+    assert!((ev.gain_spread[0] - 0.5 * width).abs() < 0.011, "{ev:?}");
+}
+
+#[test]
+fn a_lag_scan_without_agreeing_trials_fixes_no_delay() {
+    // No push-back trials: the (a) trials' differences are noise, in no direction.
+    let ev = delay_evidence(&scan_of(32, 0, 0.0)).expect("evidence");
+    assert!(!ev.determined(), "{ev:?}");
+    // Two push-back trials are too few to agree on anything.
+    let ev = delay_evidence(&scan_of(32, 2, 2e-8)).expect("evidence");
+    assert!(ev.trials_t == 0.0 && !ev.determined(), "{ev:?}");
+    // Smooth loci that agree are no evidence: their scan differences are the filter's, alike in
+    // every trial.
+    let ev = delay_evidence(&scan_with(32, 8, 2e-8, Motion::C)).expect("evidence");
+    assert!(ev.trials_t == 0.0 && !ev.determined(), "{ev:?}");
+}
