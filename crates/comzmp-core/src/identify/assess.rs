@@ -308,6 +308,14 @@ pub fn assess(
             }
         }
     }
+    // A parameter the data do not identify has no interval: a limit never reached would otherwise
+    // carry the bootstrap's spread of "the largest ZMP seen", an interval about something else.
+    for v in verdicts
+        .iter_mut()
+        .filter(|v| v.status == Status::NotIdentifiable)
+    {
+        v.ci95 = None;
+    }
     Assessment {
         verdicts,
         warnings: w,
@@ -512,6 +520,12 @@ fn delay_checks(fit: &Fit, d: &Diagnostics, estimates_delay: bool, w: &mut Vec<W
     }
 }
 
+/// How far beyond a limit (m) a linear-mode ZMP sample counts as outside it: several times the
+/// filtered ZMP noise at 4x the default sensor noise.
+const BEYOND_LIMIT_M: f64 = 0.003;
+/// The share of linear-mode samples beyond a limit that refutes it.
+const BEYOND_LIMIT_SHARE: f64 = 0.02;
+
 /// Each saturated mode must show a plateau: over its samples the ZMP must sit closer to the limit
 /// than the linear model's command puts it (else the labelling loop settled on a spurious level,
 /// e.g. the tops of pushes that never reach the support's edge).
@@ -534,6 +548,35 @@ fn plateau_checks(trials: &[IdTrial], fit: &Fit, w: &mut Vec<Warning>) {
                     n += 1;
                 }
             }
+        }
+        // The linear mode lies between the limits: linear-mode samples well beyond a limit say it
+        // is no support edge (a residual labeller can put one inside the pushes' range).
+        let (mut beyond, mut n2) = (0usize, 0usize);
+        for (j, t) in trials.iter().enumerate() {
+            for (i, s) in t.samples.iter().enumerate() {
+                if fit.labels[j].get(i).copied().flatten() == Some(Mode::S2)
+                    && s.weight_in(Mode::S2) > 0.0
+                {
+                    n2 += 1;
+                    let out = match mode {
+                        Mode::S1 => s.zmp_m - limit,
+                        _ => limit - s.zmp_m,
+                    };
+                    beyond += usize::from(out > BEYOND_LIMIT_M);
+                }
+            }
+        }
+        if beyond >= 20 && beyond as f64 > BEYOND_LIMIT_SHARE * n2 as f64 {
+            w.push(Warning::new(
+                "limit_inside_linear_mode",
+                &[param],
+                Status::PoorlyDetermined,
+                format!(
+                    "{beyond} of the {n2} linear-mode samples have their ZMP more than {:.0} mm beyond {} = {limit:.4} m (lab): a support limit bounds the linear mode, so this one is no edge of the support",
+                    1e3 * BEYOND_LIMIT_M,
+                    param.key()
+                ),
+            ));
         }
         if n > 0 && lin < 4.0 * flat {
             w.push(Warning::new(

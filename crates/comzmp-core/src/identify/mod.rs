@@ -731,6 +731,30 @@ fn m_step(
     })
 }
 
+/// Flag each controller parameter of the paper's method that differs from the structured fit's by
+/// more than 2 mm (limits) or 2 % (gains).
+fn paper_vs_structured(paper: &ControllerFit, st: &ControllerFit, w: &mut Vec<Warning>) {
+    let pairs = [
+        (Param::ZmpMin, paper.zmin, st.zmin, (paper.zmin - st.zmin).abs() > 0.002),
+        (Param::ZmpMax, paper.zmax, st.zmax, (paper.zmax - st.zmax).abs() > 0.002),
+        (Param::K1, paper.k1, st.k1, (paper.k1 - st.k1).abs() > 0.02 * st.k1.abs()),
+        (Param::K2, paper.k2, st.k2, (paper.k2 - st.k2).abs() > 0.02 * st.k2.abs()),
+    ];
+    for (p, a, b, off) in pairs {
+        if off {
+            w.push(Warning::new(
+                "paper_labels_biased",
+                &[p],
+                Status::PoorlyDetermined,
+                format!(
+                    "the paper's method (labels by trial type) gives {} = {a:.4}, the structured fit of the same trials {b:.4} (limits in the lab frame): labelling by trial type mixes the modes where a stable locus starts saturated or a fall is still reaching its plateau; use --method structured for the subject's value",
+                    p.key()
+                ),
+            ));
+        }
+    }
+}
+
 /// The longest lag the lag scan tries for a method without a delay (s).
 pub const LAG_SCAN_MAX_S: f64 = 0.3;
 
@@ -1170,7 +1194,16 @@ pub fn identify<T: Borrow<IdTrial>>(trials: &[T], opts: &Options) -> Result<Fit,
         } else {
             f64::NAN
         };
-        let mut warnings = c.warnings;
+        let mut warnings = c.warnings.clone();
+        // The paper's method labels samples by trial type and averages each mode: it reproduces the
+        // paper's tables, and it is biased wherever a stable locus starts saturated or a fall is
+        // still reaching its plateau. Checked against the structured fit of the same trials (not
+        // in the bootstrap's replicates, whose warnings are not used).
+        if opts.method == Method::Paper && opts.start.is_none() {
+            if let Ok(st) = fit_controller(&trials, 0.0, true, Labeler::Partition, opts) {
+                paper_vs_structured(&c, &st, &mut warnings);
+            }
+        }
         if !reference_m.is_finite() {
             warnings.push(Warning::new(
                 "reference_not_identifiable",
@@ -1213,7 +1246,23 @@ pub fn identify<T: Borrow<IdTrial>>(trials: &[T], opts: &Options) -> Result<Fit,
         (n1, "upper (S1)", Param::ZmpMax),
         (n3, "lower (S3)", Param::ZmpMin),
     ] {
-        // None at all is `limit_not_reached`, from the fit.
+        // None at all is `limit_not_reached`: from the M-step where no sample weighs on the limit,
+        // here where soft weights (EM) gave it a level but no sample is labelled saturated.
+        let flagged = fit
+            .warnings
+            .iter()
+            .any(|w| w.code == "limit_not_reached" && w.parameters.contains(&param));
+        if n == 0 && !flagged {
+            fit.warnings.push(Warning::new(
+                "limit_not_reached",
+                &[param],
+                Status::NotIdentifiable,
+                format!(
+                    "no sample is labelled saturated at the {edge} limit: the value given comes from the {} method's soft weights alone, it is no measurement",
+                    fit.method.label()
+                ),
+            ));
+        }
         if n > 0 && n < 50 {
             fit.warnings.push(Warning::new(
                 "few_saturated_samples",
