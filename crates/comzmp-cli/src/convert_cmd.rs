@@ -81,7 +81,8 @@ pub fn convert(a: &ConvertArgs) -> Result<()> {
 fn points_csv(c: &C3d) -> Result<String> {
     let mut o = String::from("time_s");
     for p in &c.points.info {
-        write!(o, ",{0}_x_m,{0}_y_m,{0}_z_m", p.label.replace(',', "_"))?;
+        let label = comzmp_io::printable(&p.label).replace(',', "_");
+        write!(o, ",{label}_x_m,{label}_y_m,{label}_z_m")?;
     }
     o.push('\n');
     let np = c.points.info.len();
@@ -116,7 +117,7 @@ fn trc(c: &C3d, path: &Path) -> Result<String> {
     )?;
     o.push_str("Frame#\tTime");
     for p in &c.points.info {
-        write!(o, "\t{}\t\t", p.label)?;
+        write!(o, "\t{}\t\t", comzmp_io::printable(&p.label))?;
     }
     o.push_str("\n\t");
     for k in 1..=np {
@@ -140,7 +141,7 @@ fn trc(c: &C3d, path: &Path) -> Result<String> {
 fn mot(c: &C3d, name: &str, min_fz_n: f64) -> Result<String> {
     let opts = PlateOptions {
         min_fz_n,
-        zero: ZeroPolicy::AsSpecified,
+        zero: ZeroPolicy::Auto,
     };
     let sig = signals_of(c, name, &[], &opts)?;
     let n = sig.first().map(|s| s.1.force_n.len()).unwrap_or(0);

@@ -27,7 +27,7 @@ pub struct CopArgs {
     #[arg(long, default_value_t = 20.0)]
     pub min_fz_n: f64,
     /// Baseline (FORCE_PLATFORM:ZERO) handling.
-    #[arg(long, value_enum, default_value_t = ZeroArg::AsSpecified)]
+    #[arg(long, value_enum, default_value_t = ZeroArg::Auto)]
     pub zero: ZeroArg,
     /// Output CSV (time_s, per plate fx_n,fy_n,fz_n,cop_x_m,cop_y_m, then net_cop_x_m,net_cop_y_m).
     #[arg(short, long)]

@@ -506,7 +506,12 @@ pub fn condition_json(r: &ConditionResult) -> Value {
 }
 
 /// The whole result object.
-pub fn results_json(session: &Path, results: &[ConditionResult], st: &Settings) -> Value {
+pub fn results_json(
+    session: &Path,
+    results: &[ConditionResult],
+    st: &Settings,
+    processing_warnings: Value,
+) -> Value {
     let guards = &st.guards;
     let mut conditions = serde_json::Map::new();
     for r in results {
@@ -519,6 +524,7 @@ pub fn results_json(session: &Path, results: &[ConditionResult], st: &Settings) 
         "seed": st.seed,
         "guards_s": {"start": guards.start_s, "jump": guards.jump_s, "end": guards.end_s},
         "conditions": conditions,
+        "processing_warnings": processing_warnings,
     })
 }
 
@@ -726,9 +732,15 @@ pub fn write_results(
 pub fn run(a: &IdentifyArgs) -> Result<()> {
     let st = a.fit.settings()?;
     let session = Session::from_path(&a.session)?;
-    let groups = session_trials(&session, &processed_trials(&session)?, &st.guards);
+    let processed = processed_trials(&session)?;
+    let groups = session_trials(&session, &processed, &st.guards);
     let results = identify_conditions(groups, &st, !a.no_loto)?;
-    let value = results_json(&a.session, &results, &st);
+    let value = results_json(
+        &a.session,
+        &results,
+        &st,
+        crate::process_cmd::processing_warnings_json(&session, &processed),
+    );
     let table = results_table(&value);
     if let Some(dir) = &a.out {
         std::fs::create_dir_all(dir)

@@ -98,15 +98,15 @@ pub fn inspect(a: &InspectArgs) -> Result<()> {
     }
     let np = plate_count(&c);
     writeln!(o, "force plates  {np}")?;
-    if let Some((lo, hi)) = zero_window(&c, ZeroPolicy::AsSpecified) {
+    if let Some((lo, hi)) = zero_window(&c, ZeroPolicy::Auto) {
         writeln!(
             o,
-            "  baseline    FORCE_PLATFORM:ZERO: analog samples {lo}..{hi} are subtracted (cop --zero never to keep them)"
+            "  baseline    FORCE_PLATFORM:ZERO: the mean of analog samples {lo}..{hi} is subtracted where that window is unloaded (cop --zero never keeps it, --zero as-specified always subtracts it)"
         )?;
     }
     let opts = PlateOptions {
         min_fz_n: a.min_fz_n,
-        zero: ZeroPolicy::AsSpecified,
+        zero: ZeroPolicy::Auto,
     };
     for k in 1..=np {
         let info = match plate_info(&c, k, &name) {

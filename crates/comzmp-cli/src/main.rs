@@ -100,11 +100,11 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) if is_broken_pipe(&e) => ExitCode::SUCCESS,
         Err(e) if e.downcast_ref::<identify_cmd::StrictFailure>().is_some() => {
-            eprintln!("comzmp: {e:#}");
+            eprintln!("comzmp: {}", comzmp_io::printable(&format!("{e:#}")));
             ExitCode::from(3)
         }
         Err(e) => {
-            eprintln!("comzmp: error: {e:#}");
+            eprintln!("comzmp: error: {}", comzmp_io::printable(&format!("{e:#}")));
             ExitCode::from(2)
         }
     }

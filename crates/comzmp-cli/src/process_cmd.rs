@@ -40,14 +40,39 @@ pub fn processed_trials(session: &Session) -> Result<Vec<ProcessedTrial>> {
     let bar = progress_bar(session.trials.len(), "processing");
     let results = process_session(session, &|| bar.inc(1));
     bar.finish_and_clear();
-    session
+    let trials: Vec<ProcessedTrial> = session
         .trials
         .iter()
         .zip(results)
         .map(|(trial, r)| {
             r.with_context(|| format!("{} (line {})", session.path.display(), trial.line))
         })
-        .collect()
+        .collect::<Result<_>>()?;
+    // Processing warnings go to stderr as well as to summary.csv and results.json.
+    for (trial, t) in session.trials.iter().zip(&trials) {
+        for w in &t.warnings {
+            eprintln!(
+                "comzmp: warning: {}: {}",
+                trial.file_text,
+                comzmp_io::printable(w)
+            );
+        }
+    }
+    Ok(trials)
+}
+
+/// The processing warnings of a session's trials as JSON: `[{file, warnings: [...]}]` for the
+/// trials that have any.
+pub fn processing_warnings_json(session: &Session, trials: &[ProcessedTrial]) -> serde_json::Value {
+    serde_json::Value::Array(
+        session
+            .trials
+            .iter()
+            .zip(trials)
+            .filter(|(_, t)| !t.warnings.is_empty())
+            .map(|(trial, t)| serde_json::json!({"file": trial.file_text, "condition": trial.condition, "warnings": t.warnings}))
+            .collect(),
+    )
 }
 
 /// Write one CSV per processed trial and summary.csv into `out`.
@@ -64,12 +89,7 @@ pub fn write_processed(session: &Session, trials: &[ProcessedTrial], out: &Path)
         trials.par_iter().map(trial_csv).collect()
     };
     for ((trial, t), text) in session.trials.iter().zip(trials).zip(texts) {
-        let stem = trial
-            .file
-            .file_stem()
-            .map(|s| s.to_string_lossy().to_string())
-            .unwrap_or_else(|| "trial".into());
-        let name = format!("{stem}.csv");
+        let name = format!("{}.csv", trial.output_stem);
         write_atomic(&out.join(&name), text.as_bytes(), &inputs)?;
         let samples = t.valid_end.saturating_sub(t.valid_start);
         writeln!(

@@ -14,6 +14,9 @@ use std::path::Path;
 /// How to treat the `FORCE_PLATFORM:ZERO` baseline.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum ZeroArg {
+    /// As as-specified, but skip a baseline whose frames carry a load (the subject stood on the
+    /// plate while it was taken), with a note.
+    Auto,
     /// Subtract the mean over the ZERO frames when the file gives a valid range.
     AsSpecified,
     /// Never subtract a baseline (as ezc3d does).
@@ -23,9 +26,20 @@ pub enum ZeroArg {
 impl From<ZeroArg> for ZeroPolicy {
     fn from(z: ZeroArg) -> Self {
         match z {
+            ZeroArg::Auto => ZeroPolicy::Auto,
             ZeroArg::AsSpecified => ZeroPolicy::AsSpecified,
             ZeroArg::Never => ZeroPolicy::Never,
         }
+    }
+}
+
+/// A note for a plate whose loaded `FORCE_PLATFORM:ZERO` window was not subtracted.
+pub fn baseline_note(name: &str, plate: usize, s: &PlateSignals) -> Option<String> {
+    match s.baseline {
+        comzmp_io::forceplate::Baseline::SkippedLoaded { window_fz_n } => Some(format!(
+            "{name}: plate {plate}: the FORCE_PLATFORM:ZERO frames carry {window_fz_n:.0} N (the subject stood on the plate): that baseline is not subtracted (--zero as-specified subtracts it anyway)"
+        )),
+        _ => None,
     }
 }
 
@@ -159,7 +173,17 @@ pub(crate) fn signals_of(
     list.iter()
         .map(|&k| {
             let info = plate_info(c, k, name)?;
-            Ok((k, plate_signals(c, &info, opts)))
+            let s = plate_signals(c, &info, opts);
+            if let Some(note) = baseline_note(name, k, &s) {
+                eprintln!("comzmp: note: {note}");
+            }
+            if !s.cop_m.iter().any(|p| p[0].is_finite()) {
+                eprintln!(
+                    "comzmp: warning: {name}: plate {k} never carries {} N or more: its COP is NaN throughout (check --plates, or lower --min-fz-n)",
+                    opts.min_fz_n
+                );
+            }
+            Ok((k, s))
         })
         .collect()
 }
@@ -175,6 +199,8 @@ pub(crate) fn print_report(mut o: String, warnings: &[String]) -> Result<()> {
         }
     }
     use std::io::Write;
-    std::io::stdout().lock().write_all(o.as_bytes())?;
+    std::io::stdout()
+        .lock()
+        .write_all(comzmp_io::printable(&o).as_bytes())?;
     Ok(())
 }

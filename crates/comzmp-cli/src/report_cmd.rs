@@ -105,7 +105,12 @@ fn write_report(
     let (opts, guards, n_boot, seed) = (&st.opts, &st.guards, st.bootstrap, st.seed);
     let groups = session_trials(session, processed, guards);
     let results = identify_conditions(groups, st, true)?;
-    let value = results_json(session_path, &results, st);
+    let value = results_json(
+        session_path,
+        &results,
+        st,
+        crate::process_cmd::processing_warnings_json(session, processed),
+    );
     let table = results_table(&value);
     let dir = html_path
         .parent()
@@ -205,7 +210,7 @@ fn write_report(
                 ],
             ],
         };
-        let mut figs = condition_figures(r, t, &figures, &inputs)?;
+        let mut figs = condition_figures(r, t, &figures, &inputs, session)?;
         sections.push(Section {
             title: format!("Condition {}", r.label),
             paragraphs: vec![format!(
@@ -235,8 +240,22 @@ fn write_report(
             figures: figs.drain(..1.min(figs.len())).collect(),
             warnings: c["warnings"]
                 .as_array()
-                .map(|w| w.iter().map(crate::identify_cmd::warning_line).collect())
-                .unwrap_or_default(),
+                .map(|w| w.iter().map(crate::identify_cmd::warning_line).collect::<Vec<_>>())
+                .unwrap_or_default()
+                .into_iter()
+                .chain(
+                    session
+                        .trials
+                        .iter()
+                        .zip(processed)
+                        .filter(|(t, _)| t.condition == r.label)
+                        .flat_map(|(t, p)| {
+                            p.warnings
+                                .iter()
+                                .map(move |w| format!("processing {}: {w}", t.file_text))
+                        }),
+                )
+                .collect(),
         });
         sections.push(Section {
             title: format!("Condition {}: residuals and trials", r.label),
@@ -336,6 +355,7 @@ fn condition_figures(
     t: Option<&Value>,
     figures: &Path,
     inputs: &[&Path],
+    session: &Session,
 ) -> Result<Vec<(String, String)>> {
     let mut figs = Vec::new();
     if let Some(region) = region_of(&r.fit) {
@@ -371,11 +391,14 @@ fn condition_figures(
             .into_par_iter()
             .filter_map(|j| series_of(r, j).map(|s| (j, s)))
             .map(|(j, s)| {
-                let stem = Path::new(&r.trials[j].name)
-                    .file_stem()
-                    .map_or_else(|| format!("trial_{j}"), |x| x.to_string_lossy().to_string());
+                // The session's unique output name of the trial (its figures never collide).
+                let stem = session
+                    .trials
+                    .iter()
+                    .find(|t| t.file_text == r.trials[j].name)
+                    .map_or_else(|| format!("trial_{j}"), |t| t.output_stem.clone());
                 Ok((
-                    format!("{}_{}.png", sanitize(&r.label), sanitize(&stem)),
+                    format!("{}_{stem}.png", sanitize(&r.label)),
                     series_png(&s, 900, 460)?,
                 ))
             })
@@ -547,10 +570,10 @@ fn pole(q: &Value) -> String {
     }
 }
 
+/// A condition label as a file name: the session's rule, under which no two conditions of a
+/// session collide (Session::parse refuses them).
 fn sanitize(s: &str) -> String {
-    s.chars()
-        .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
-        .collect()
+    comzmp_io::session::condition_stem(s)
 }
 
 fn command_line() -> String {
@@ -567,6 +590,7 @@ pub fn demo(a: &DemoArgs) -> Result<()> {
         trials_per_type: 16,
         condition: ConditionArg::Both,
         effects: Vec::new(),
+        force: false,
     })?;
     let manifest = session_dir.join("session.toml");
     let truth: Value = serde_json::from_str(

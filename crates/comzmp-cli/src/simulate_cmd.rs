@@ -70,7 +70,7 @@ pub struct SimulateArgs {
     /// Protocol.
     #[arg(long, value_enum, default_value_t = ProtocolArg::Paper)]
     pub protocol: ProtocolArg,
-    /// Output folder (created; existing files of the same names are replaced).
+    /// Output folder (created; it must be empty, new, or an earlier simulation's, unless --force).
     #[arg(long)]
     pub out: PathBuf,
     /// Random seed (the same seed gives the same files).
@@ -89,6 +89,38 @@ pub struct SimulateArgs {
     /// Effects to switch on, comma-separated.
     #[arg(long, value_enum, value_delimiter = ',')]
     pub effects: Vec<EffectArg>,
+    /// Write into a folder that holds other files than an earlier simulation's (its session.toml,
+    /// truth.json, truth_loci.csv and trials/ are replaced).
+    #[arg(long)]
+    pub force: bool,
+}
+
+/// Refuse an output folder that holds files simulate did not write, unless `force`: its
+/// session.toml, truth.json and trials would replace the user's own. A folder is simulate's when
+/// its truth.json names comzmp simulate as the generator.
+fn check_out_folder(out: &Path, force: bool) -> Result<()> {
+    let Ok(mut entries) = std::fs::read_dir(out) else {
+        return Ok(());
+    };
+    if force || entries.next().is_none() {
+        return Ok(());
+    }
+    let ours = std::fs::read_to_string(out.join("truth.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str::<Value>(&t).ok())
+        .and_then(|v| {
+            v["generator"]
+                .as_str()
+                .map(|g| g.starts_with("comzmp ") && g.ends_with(" simulate"))
+        })
+        .unwrap_or(false);
+    if !ours {
+        bail!(
+            "{}: the folder holds files that comzmp simulate did not write (its session.toml, truth.json and trials/ would replace any of the same names): give an empty or new folder, or add --force",
+            out.display()
+        );
+    }
+    Ok(())
 }
 
 /// The subject of one condition in the parameter file.
@@ -198,6 +230,7 @@ fn side_name(side: f64) -> &'static str {
 }
 
 pub fn run(a: &SimulateArgs) -> Result<()> {
+    check_out_folder(&a.out, a.force)?;
     let params: ParamsToml = match &a.params {
         Some(p) => {
             let text = std::fs::read_to_string(p)

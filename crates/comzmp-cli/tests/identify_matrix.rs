@@ -14,8 +14,8 @@
 //!
 //! `COMZMP_MATRIX_SESSIONS` sets the number of sessions (default 15, the CI size: every effect
 //! with every protocol once); `COMZMP_MATRIX_METHODS` a comma-separated list of methods (default
-//! the default method); `COMZMP_MATRIX_VERBOSE` lists every inaccurate parameter with its status
-//! and reason; `COMZMP_MATRIX_KEEP` keeps each session in the temporary folder as
+//! the default method); `COMZMP_MATRIX_VERBOSE` lists every parameter that is inaccurate, flagged
+//! or outside its interval, with its status and reason; `COMZMP_MATRIX_KEEP` keeps each session in the temporary folder as
 //! `comzmp-matrix-K`.
 
 use serde_json::Value;
@@ -267,9 +267,13 @@ fn default_method_is_never_confidently_wrong_over_the_matrix() {
                         e.0 += usize::from(cov);
                         e.1 += usize::from(ci.is_some());
                     }
-                    if !acc && std::env::var_os("COMZMP_MATRIX_VERBOSE").is_some() {
+                    let flagged = status != "identified";
+                    if (!acc || flagged || (ci.is_some() && !cov))
+                        && std::env::var_os("COMZMP_MATRIX_VERBOSE").is_some()
+                    {
                         eprintln!(
-                            "session {k} ({label}): {key} = {v:.4}, truth {tv:.4}, {status}: {}",
+                            "session {k} ({label}): {key} = {v:.4}, truth {tv:.4}, ci {ci:?}, {status}{}: {}",
+                            if acc { "" } else { ", inaccurate" },
                             c[key]["reason"].as_str().unwrap_or("")
                         );
                     }

@@ -422,3 +422,126 @@ fn a_mostly_missing_com_is_refused() {
         "{err}"
     );
 }
+
+/// Run `comzmp` and return (exit code, stderr).
+fn run_status(args: &[&str]) -> (Option<i32>, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_comzmp"))
+        .args(args)
+        .output()
+        .expect("run");
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn outputs_are_named_from_the_path_and_never_overwrite_each_other() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let sim = dir.path().join("sim");
+    run(&[
+        "simulate",
+        "--out",
+        &sim.display().to_string(),
+        "--trials-per-type",
+        "2",
+        "--condition",
+        "controlled",
+        "--protocol",
+        "push",
+    ]);
+    // Two trials called trial.c3d in two folders, and one called summary.c3d.
+    for (from, to) in [
+        ("controlled_push_left_01.c3d", "s1/trial.c3d"),
+        ("controlled_push_right_02.c3d", "s2/trial.c3d"),
+    ] {
+        std::fs::create_dir_all(sim.join(to).parent().unwrap()).unwrap();
+        std::fs::copy(sim.join("trials").join(from), sim.join(to)).unwrap();
+    }
+    std::fs::copy(
+        sim.join("trials/controlled_push_left_01.c3d"),
+        sim.join("summary.c3d"),
+    )
+    .unwrap();
+    let text = std::fs::read_to_string(sim.join("session.toml")).unwrap();
+    let head = &text[..text.find("[[trial]]").unwrap()];
+    let mut manifest = head.to_string();
+    for f in ["s1/trial.c3d", "s2/trial.c3d", "summary.c3d"] {
+        manifest += &format!("[[trial]]\nfile = \"{f}\"\nmotion = \"push\"\n\n");
+    }
+    let m = sim.join("renamed.toml");
+    std::fs::write(&m, &manifest).unwrap();
+    let out = dir.path().join("out");
+    run(&[
+        "process",
+        &m.display().to_string(),
+        "--out",
+        &out.display().to_string(),
+    ]);
+    for f in [
+        "s1_trial.csv",
+        "s2_trial.csv",
+        "summary_2.csv",
+        "summary.csv",
+    ] {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
+    let summary = csv(&out.join("summary.csv"));
+    let outputs: Vec<&str> = summary.iter().map(|r| r["output"].as_str()).collect();
+    assert_eq!(outputs, ["s1_trial.csv", "s2_trial.csv", "summary_2.csv"]);
+    // A trial listed twice, and two conditions that map to one file name: exit 2, line and fix.
+    let twice = manifest.clone() + "[[trial]]\nfile = \"./s1/trial.c3d\"\nmotion = \"push\"\n";
+    std::fs::write(&m, &twice).unwrap();
+    let (code, err) = run_status(&[
+        "process",
+        &m.display().to_string(),
+        "--out",
+        &out.display().to_string(),
+    ]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("listed already") && err.contains("line"),
+        "{err}"
+    );
+    let clash = head.to_string()
+        + "[[trial]]\nfile = \"s1/trial.c3d\"\nmotion = \"push\"\ncondition = \"height ctl\"\n\n[[trial]]\nfile = \"s2/trial.c3d\"\nmotion = \"push\"\ncondition = \"height-ctl\"\n";
+    std::fs::write(&m, &clash).unwrap();
+    let (code, err) = run_status(&[
+        "process",
+        &m.display().to_string(),
+        "--out",
+        &out.display().to_string(),
+    ]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("would share their output files") && err.contains("rename one"),
+        "{err}"
+    );
+}
+
+#[test]
+fn simulate_refuses_a_folder_it_did_not_write() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let own = dir.path().join("own");
+    std::fs::create_dir_all(&own).unwrap();
+    std::fs::write(own.join("session.toml"), "my own manifest").unwrap();
+    let o = own.display().to_string();
+    let (code, err) = run_status(&["simulate", "--out", &o, "--trials-per-type", "1"]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("--force"), "{err}");
+    assert_eq!(
+        std::fs::read_to_string(own.join("session.toml")).unwrap(),
+        "my own manifest"
+    );
+    // An earlier simulation's folder is simulate's own: rewritten; --force writes anywhere.
+    let sim = dir.path().join("sim").display().to_string();
+    for _ in 0..2 {
+        run(&["simulate", "--out", &sim, "--trials-per-type", "1"]);
+    }
+    run(&["simulate", "--out", &o, "--trials-per-type", "1", "--force"]);
+    assert!(
+        std::fs::read_to_string(own.join("session.toml"))
+            .unwrap()
+            .contains("[[trial]]")
+    );
+}

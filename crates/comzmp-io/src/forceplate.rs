@@ -112,6 +112,8 @@ pub struct PlateSignals {
     pub centre_m: [f64; 3],
     /// +1 when the file stores the reaction, -1 when it stores the action on the plate.
     pub sign: f64,
+    /// What became of the `FORCE_PLATFORM:ZERO` baseline.
+    pub baseline: Baseline,
 }
 
 fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
@@ -341,12 +343,38 @@ fn moment_factor(c3d: &C3d, ch: usize) -> f64 {
 /// Whether to subtract the `FORCE_PLATFORM:ZERO` baseline.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum ZeroPolicy {
+    /// As [`ZeroPolicy::AsSpecified`], except where the plate carries a load during the baseline
+    /// frames (a mean vertical force of [`LOADED_ZERO_N`] or more): then the baseline would
+    /// subtract the subject, and it is skipped (see [`Baseline::SkippedLoaded`]). An amplifier
+    /// offset (tens of newtons on the files here) is still removed.
+    #[default]
+    Auto,
     /// As the C3D specification says: subtract the mean over frames `ZERO[0]..=ZERO[1]` when that is
     /// a valid range (`1 <= first <= last`); `0` or `last < first` means no baseline.
-    #[default]
     AsSpecified,
     /// Never subtract a baseline.
     Never,
+}
+
+/// A mean vertical force over the `ZERO` frames at or above this (N) is a load, not an amplifier
+/// offset: a standing adult puts 150 N or more on a plate, the offsets of the files in
+/// `../shared/data` are 8 to 46 N.
+pub const LOADED_ZERO_N: f64 = 100.0;
+
+/// What became of a plate's `FORCE_PLATFORM:ZERO` baseline.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum Baseline {
+    /// No baseline applies (none in the file, an empty range, or [`ZeroPolicy::Never`]).
+    #[default]
+    None,
+    /// The mean over the window was subtracted.
+    Subtracted,
+    /// The window carries a load (its mean vertical force, N): not subtracted
+    /// ([`ZeroPolicy::Auto`]).
+    SkippedLoaded {
+        /// Mean vertical force over the window (N, magnitude).
+        window_fz_n: f64,
+    },
 }
 
 /// Options of the plate computations.
@@ -362,7 +390,7 @@ impl Default for PlateOptions {
     fn default() -> Self {
         Self {
             min_fz_n: 20.0,
-            zero: ZeroPolicy::AsSpecified,
+            zero: ZeroPolicy::Auto,
         }
     }
 }
@@ -390,15 +418,13 @@ pub fn plate_signals(c3d: &C3d, info: &PlateInfo, opts: &PlateOptions) -> PlateS
     let a = &c3d.analog;
     let nch = a.channels.len();
     let n = a.n_samples();
-    // Baseline of each plate channel (SI values), subtracted before any formula (all are linear).
-    let baseline: Vec<f64> = match zero_window(c3d, opts.zero) {
-        Some((lo, hi)) => info
-            .channels
+    // Baseline of each plate channel (file values), subtracted before any formula (all are linear).
+    let window_mean: Option<Vec<f64>> = zero_window(c3d, opts.zero).map(|(lo, hi)| {
+        info.channels
             .iter()
             .map(|&c| (lo..hi).map(|i| a.values[i * nch + c]).sum::<f64>() / (hi - lo) as f64)
-            .collect(),
-        None => vec![0.0; info.channels.len()],
-    };
+            .collect()
+    });
     let ch = &info.channels;
     let r = &info.lab_from_plate;
     let o = info.origin_used_m;
@@ -433,21 +459,9 @@ pub fn plate_signals(c3d: &C3d, info: &PlateInfo, opts: &PlateOptions) -> PlateS
             .collect(),
         _ => vec![1.0; ch.len()],
     };
-    let mut out = PlateSignals {
-        force_n: Vec::with_capacity(n),
-        moment_n_m: Vec::with_capacity(n),
-        cop_m: Vec::with_capacity(n),
-        free_moment_n_m: Vec::with_capacity(n),
-        load_moment_n_m: Vec::with_capacity(n),
-        centre_m: info.centre_m,
-        sign: 1.0,
-    };
-    let mut raw_f = Vec::with_capacity(n);
-    let mut raw_m = Vec::with_capacity(n);
-    for i in 0..n {
-        let s = &a.values[i * nch..(i + 1) * nch];
-        let v = |k: usize| (s[ch[k]] - baseline[k]) * fac[k];
-        let (f, m) = match info.kind {
+    // The plate-frame wrench at the surface centre of one sample's channel values (N, N m).
+    let wrench = |v: &dyn Fn(usize) -> f64| -> ([f64; 3], [f64; 3]) {
+        match info.kind {
             3 => {
                 let (a_, b_) = (o[0], o[1]);
                 let f = [v(0) + v(1), v(2) + v(3), v(4) + v(5) + v(6) + v(7)];
@@ -484,7 +498,37 @@ pub fn plate_signals(c3d: &C3d, info: &PlateInfo, opts: &PlateOptions) -> PlateS
                 let d = cross(f, o);
                 (f, [x[3] + d[0], x[4] + d[1], x[5] + d[2]])
             }
-        };
+        }
+    };
+    // The window's mean wrench is the wrench of its mean sample (the formulas are linear): a
+    // vertical load there is the subject, not an offset.
+    let (baseline, baseline_state) = match window_mean {
+        None => (vec![0.0; ch.len()], Baseline::None),
+        Some(mean) => {
+            let window_fz_n = rotate(r, wrench(&|k| mean[k] * fac[k]).0)[2].abs();
+            if opts.zero == ZeroPolicy::Auto && window_fz_n >= LOADED_ZERO_N {
+                (vec![0.0; ch.len()], Baseline::SkippedLoaded { window_fz_n })
+            } else {
+                (mean, Baseline::Subtracted)
+            }
+        }
+    };
+    let mut out = PlateSignals {
+        force_n: Vec::with_capacity(n),
+        moment_n_m: Vec::with_capacity(n),
+        cop_m: Vec::with_capacity(n),
+        free_moment_n_m: Vec::with_capacity(n),
+        load_moment_n_m: Vec::with_capacity(n),
+        centre_m: info.centre_m,
+        sign: 1.0,
+        baseline: baseline_state,
+    };
+    let mut raw_f = Vec::with_capacity(n);
+    let mut raw_m = Vec::with_capacity(n);
+    for i in 0..n {
+        let s = &a.values[i * nch..(i + 1) * nch];
+        let v = |k: usize| (s[ch[k]] - baseline[k]) * fac[k];
+        let (f, m) = wrench(&v);
         raw_f.push(f);
         raw_m.push(m);
     }

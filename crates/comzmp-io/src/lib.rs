@@ -14,6 +14,7 @@
 //!   valid start).
 //! - [`session`]: the session manifest (subject, lab axes, COM source, plates, filter, trials).
 //! - [`simulated`]: simulated trials (from `comzmp_core::protocol`) as C3D files with sensor noise.
+//! - [`printable`]: text from files made safe for a terminal.
 //! - [`atomic`]: outputs written atomically (temporary file in the target folder, then rename), never
 //!   over an input.
 //!
@@ -28,3 +29,23 @@ pub mod process;
 pub mod session;
 pub mod simulated;
 pub mod table;
+
+/// `s` with every control character other than newline written as an escape (`\u{1b}` for ESC):
+/// labels, units and parameter names come from files, and an escape sequence in one must not
+/// reach a terminal or a CSV header raw.
+pub fn printable(s: &str) -> std::borrow::Cow<'_, str> {
+    if !s.chars().any(|c| c.is_control() && c != '\n') {
+        return std::borrow::Cow::Borrowed(s);
+    }
+    std::borrow::Cow::Owned(
+        s.chars()
+            .map(|c| {
+                if c.is_control() && c != '\n' {
+                    c.escape_unicode().to_string()
+                } else {
+                    c.to_string()
+                }
+            })
+            .collect(),
+    )
+}

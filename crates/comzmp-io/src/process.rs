@@ -37,7 +37,7 @@
 //! Kaneta, Murai, Sugihara, section III; `../shared/notes/science.md` section 4.
 
 use crate::c3d::C3d;
-use crate::forceplate::{PlateOptions, net_cop_wrench, plate_info, plate_signals};
+use crate::forceplate::{Baseline, PlateOptions, net_cop_wrench, plate_info, plate_signals};
 use crate::session::{Axis, ComSource, MotionType, Session, Sex, Trial};
 use crate::table::read_storage;
 use comzmp_core::com::com_from_force;
@@ -230,9 +230,6 @@ fn session_filter(
     })
 }
 
-/// The label of a C3D event that marks the valid start where the assist plate shows no release.
-pub const VALID_START_EVENT: &str = "Valid start";
-
 /// Force integration is refused where the horizontal force keeps its sign this long (s): in quiet
 /// standing it crosses zero every second or two; in a long lean or fall it does not.
 pub const FORCE_INTEGRATION_MAX_GAP_S: f64 = 3.0;
@@ -303,12 +300,22 @@ pub fn read_raw_trial(session: &Session, trial: &Trial) -> Result<RawTrial, Proc
     let spf = c.analog.samples_per_frame.max(1);
     let lat = session.lateral;
     let mut warnings = Vec::new();
-    let opts = PlateOptions::default();
+    let opts = PlateOptions {
+        zero: session.zero,
+        ..PlateOptions::default()
+    };
     let feet: Vec<_> = session
         .feet
         .iter()
         .map(|&k| Ok(plate_signals(&c, &plate_info(&c, k, &file)?, &opts)))
         .collect::<Result<_, ProcessError>>()?;
+    for (k, s) in session.feet.iter().zip(&feet) {
+        if let Baseline::SkippedLoaded { window_fz_n } = s.baseline {
+            warnings.push(format!(
+                "plate {k}: the FORCE_PLATFORM:ZERO frames carry {window_fz_n:.0} N (the subject stood on the plate): that baseline is not subtracted ([plates] zero = \"as-specified\" subtracts it anyway)"
+            ));
+        }
+    }
     let refs: Vec<_> = feet.iter().collect();
     let mut zmp_a: Vec<f64> = net_cop_wrench(&refs, opts.min_fz_n)
         .iter()
@@ -488,7 +495,7 @@ pub fn read_raw_trial(session: &Session, trial: &Trial) -> Result<RawTrial, Proc
     let valid_start_event_s = c
         .events
         .iter()
-        .find(|e| e.label.trim().eq_ignore_ascii_case(VALID_START_EVENT))
+        .find(|e| session.valid_start_event.matches(&e.label, &e.context))
         .map(|e| e.time_s);
     Ok(RawTrial {
         file,
@@ -594,7 +601,13 @@ pub fn process_raw(session: &Session, raw: RawTrial) -> Result<ProcessedTrial, P
     let valid_start = from_plate.or(from_event).unwrap_or(0);
     if from_plate.is_none() && from_event.is_none() {
         warnings.push(format!(
-            "no valid start found (no assist-plate release, no {VALID_START_EVENT:?} event): the whole recording is used"
+            "no valid start found (no assist-plate release, no {:?} event{}): the whole recording is used; set [events] valid_start to the label your system writes",
+            session.valid_start_event.label,
+            session
+                .valid_start_event
+                .context
+                .as_ref()
+                .map_or(String::new(), |c| format!(" in context {c:?}"))
         ));
     }
     // Trimming: the trial ends where the feet stop carrying the body (caught by a spotter or a

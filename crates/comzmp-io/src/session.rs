@@ -14,9 +14,13 @@
 //! [plates]
 //! feet = [1, 2]             # 1-based force-platform numbers
 //! assist = 3                # optional: the plate the subject leans on before a valid start
+//! zero = "auto"             # FORCE_PLATFORM:ZERO: "auto" | "as-specified" | "never"
 //! [filter]
 //! order = 2
 //! cutoff_hz = 2.0
+//! [events]                      # optional
+//! valid_start = "Valid start"     # the C3D event label of a valid start (default)
+//! # valid_start_context = "General"
 //! [[trial]]
 //! file = "trials/d_left_03.c3d"   # relative to the manifest
 //! motion = "d"                    # a | c | d | e | push | quiet
@@ -33,6 +37,7 @@ pub use comzmp_core::segments::Sex;
 /// The lowest `[filter] cutoff_hz` accepted (Hz): its time scale, 10 s, already exceeds a trial;
 /// lower ones only cost time and memory (the filter's response length grows as 1/cutoff).
 pub const MIN_CUTOFF_HZ: f64 = 0.1;
+use crate::forceplate::ZeroPolicy;
 use comzmp_core::signal::Padding;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
@@ -132,6 +137,81 @@ pub struct Trial {
     pub line: usize,
     /// OpenSim `.sto` with the COM, resolved against the manifest's folder (`com_file`).
     pub com_file: Option<PathBuf>,
+    /// The name of this trial's outputs (CSV, figures), unique in the session ([`trial_stems`]).
+    pub output_stem: String,
+}
+
+/// A condition label as the stem of its figures: ASCII letters and digits kept, anything else `_`
+/// (`controlled-height` gives `controlled_height`). Two conditions of a session may not share one.
+pub fn condition_stem(s: &str) -> String {
+    s.chars()
+        .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+        .collect()
+}
+
+/// A file or folder name as part of an output name: ASCII letters, digits, `-` and `.` kept,
+/// anything else `_`.
+pub fn output_stem(s: &str) -> String {
+    s.chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' || c == '.' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect()
+}
+
+/// The output stems of trial files as written in the manifest: each path without its extension
+/// and without the leading folders all of them share, its parts joined by `_` ([`output_stem`]
+/// each); then `_2`, `_3`, ... for a stem taken already (case-insensitively) or equal to
+/// `summary`. So `trials/d_left_03.c3d` gives `d_left_03`, and `s1/trial.c3d` beside
+/// `s2/trial.c3d` gives `s1_trial` and `s2_trial`.
+pub fn trial_stems(files: &[&str]) -> Vec<String> {
+    let parts: Vec<Vec<String>> = files
+        .iter()
+        .map(|f| {
+            Path::new(f)
+                .with_extension("")
+                .components()
+                .filter_map(|c| match c {
+                    std::path::Component::Normal(x) => Some(output_stem(&x.to_string_lossy())),
+                    std::path::Component::ParentDir => Some("up".into()),
+                    _ => None,
+                })
+                .collect()
+        })
+        .collect();
+    // Folders shared by every trial (never the file name itself).
+    let mut common = parts
+        .iter()
+        .map(|p| p.len().saturating_sub(1))
+        .min()
+        .unwrap_or(0);
+    if let Some(first) = parts.first() {
+        for p in &parts[1..] {
+            common = common.min(first.iter().zip(p).take_while(|(a, b)| a == b).count());
+        }
+    }
+    let mut out: Vec<String> = Vec::with_capacity(files.len());
+    for p in &parts {
+        let base = if p.len() > common {
+            p[common..].join("_")
+        } else {
+            "trial".into()
+        };
+        let mut stem = base.clone();
+        let mut k = 1;
+        while stem.eq_ignore_ascii_case("summary")
+            || out.iter().any(|u| u.eq_ignore_ascii_case(&stem))
+        {
+            k += 1;
+            stem = format!("{base}_{k}");
+        }
+        out.push(stem);
+    }
+    out
 }
 
 /// A validated session manifest.
@@ -161,9 +241,37 @@ pub struct Session {
     pub cutoff_hz: f64,
     /// Padding of the zero-phase filter.
     pub padding: Padding,
+    /// The C3D event that marks a valid start where the assist plate shows no release.
+    pub valid_start_event: EventName,
+    /// What to do with the plates' `FORCE_PLATFORM:ZERO` baseline (`[plates] zero`).
+    pub zero: ZeroPolicy,
     /// Trials.
     pub trials: Vec<Trial>,
 }
+
+/// A C3D event by label and, optionally, context (`EVENT:LABELS`, `EVENT:CONTEXTS`; Nexus writes
+/// contexts `Left`, `Right` and `General`). Both compare without case and surrounding spaces.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct EventName {
+    /// The label, e.g. `Valid start`.
+    pub label: String,
+    /// The context the event must have, if any.
+    pub context: Option<String>,
+}
+
+impl EventName {
+    /// True when an event with `label` and `context` is this one.
+    pub fn matches(&self, label: &str, context: &str) -> bool {
+        label.trim().eq_ignore_ascii_case(self.label.trim())
+            && self
+                .context
+                .as_ref()
+                .is_none_or(|c| context.trim().eq_ignore_ascii_case(c.trim()))
+    }
+}
+
+/// The default valid-start event label (what `comzmp simulate` writes).
+pub const DEFAULT_VALID_START_EVENT: &str = "Valid start";
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -173,8 +281,16 @@ struct Raw {
     com: Option<RawCom>,
     plates: RawPlates,
     filter: Option<RawFilter>,
+    events: Option<RawEvents>,
     #[serde(default)]
     trial: Vec<RawTrial>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawEvents {
+    valid_start: Option<String>,
+    valid_start_context: Option<String>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -206,6 +322,7 @@ struct RawCom {
 struct RawPlates {
     feet: Vec<i64>,
     assist: Option<i64>,
+    zero: Option<String>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -230,6 +347,28 @@ fn com_needs_sex(raw: &Raw) -> bool {
         .as_ref()
         .and_then(|c| c.source.as_deref())
         .is_some_and(|s| s == "segments")
+}
+
+/// Two trial paths name the same file: equal after `.` and `..` are resolved, or (where both
+/// exist) the same file on disk.
+fn same_file(a: &Path, b: &Path) -> bool {
+    fn normal(p: &Path) -> PathBuf {
+        let mut out = PathBuf::new();
+        for c in p.components() {
+            match c {
+                std::path::Component::CurDir => {}
+                std::path::Component::ParentDir if out.file_name().is_some() => {
+                    out.pop();
+                }
+                other => out.push(other),
+            }
+        }
+        out
+    }
+    if normal(a) == normal(b) {
+        return true;
+    }
+    matches!((a.canonicalize(), b.canonicalize()), (Ok(x), Ok(y)) if x == y)
 }
 
 /// The 1-based line of byte offset `at`.
@@ -496,6 +635,36 @@ impl Session {
                 ));
             }
         };
+        let zero = match raw.plates.zero.as_deref() {
+            None | Some("auto") => ZeroPolicy::Auto,
+            Some("as-specified") => ZeroPolicy::AsSpecified,
+            Some("never") => ZeroPolicy::Never,
+            Some(other) => {
+                return Err(value(
+                    "plates",
+                    "zero",
+                    0,
+                    format!(
+                        "zero = {other:?}: use \"auto\" (default: subtract the FORCE_PLATFORM:ZERO baseline unless the subject stood on the plate then), \"as-specified\" or \"never\""
+                    ),
+                ));
+            }
+        };
+        let events = raw.events.as_ref();
+        let valid_start_event = EventName {
+            label: events
+                .and_then(|e| e.valid_start.clone())
+                .unwrap_or_else(|| DEFAULT_VALID_START_EVENT.into()),
+            context: events.and_then(|e| e.valid_start_context.clone()),
+        };
+        if valid_start_event.label.trim().is_empty() {
+            return Err(value(
+                "events",
+                "valid_start",
+                0,
+                "valid_start = \"\": give the label of the C3D event that marks a valid start (default \"Valid start\")".into(),
+            ));
+        }
         let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
         let mut trials = Vec::with_capacity(raw.trial.len());
         for (i, t) in raw.trial.iter().enumerate() {
@@ -517,6 +686,25 @@ impl Session {
                     ));
                 }
             };
+            // A trial listed twice would count twice (and write one output over the other).
+            let file = dir.join(&t.file);
+            if let Some((k, _)) = raw.trial[..i]
+                .iter()
+                .enumerate()
+                .find(|(_, u)| same_file(&dir.join(&u.file), &file))
+            {
+                return Err(value(
+                    "trial",
+                    "file",
+                    i,
+                    format!(
+                        "file = {:?} is listed already (trial {} of the manifest, file = {:?}): list each recording once",
+                        t.file,
+                        k + 1,
+                        raw.trial[k].file
+                    ),
+                ));
+            }
             let com_file = t.com_file.as_ref().map(|f| dir.join(f));
             if matches!(com, ComSource::OpenSim { .. }) && com_file.is_none() {
                 return Err(value(
@@ -531,12 +719,39 @@ impl Session {
             }
             trials.push(Trial {
                 com_file,
-                file: dir.join(&t.file),
+                output_stem: String::new(),
+                file,
                 file_text: t.file.clone(),
                 motion,
                 condition: t.condition.clone().unwrap_or_else(|| "default".into()),
                 line: key_line(text, "trial", "file", i),
             });
+        }
+        // Output names: the paths without the folders every trial shares, made unique.
+        let texts: Vec<&str> = raw.trial.iter().map(|t| t.file.as_str()).collect();
+        for (t, stem) in trials.iter_mut().zip(trial_stems(&texts)) {
+            t.output_stem = stem;
+        }
+        // Conditions name their figures: two that map to one file name would share them.
+        for (i, t) in trials.iter().enumerate() {
+            if let Some(u) = trials[..i].iter().find(|u| {
+                u.condition != t.condition
+                    && condition_stem(&u.condition)
+                        .eq_ignore_ascii_case(&condition_stem(&t.condition))
+            }) {
+                return Err(value(
+                    "trial",
+                    "condition",
+                    i,
+                    format!(
+                        "condition = {:?} and {:?} (line {}) would share their output files ({}): rename one",
+                        t.condition,
+                        u.condition,
+                        u.line,
+                        condition_stem(&t.condition)
+                    ),
+                ));
+            }
         }
         if trials.is_empty() {
             return Err(SessionError::Value {
@@ -558,6 +773,8 @@ impl Session {
             filter_order: order as usize,
             cutoff_hz,
             padding,
+            valid_start_event,
+            zero,
             trials,
         })
     }
@@ -565,6 +782,24 @@ impl Session {
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn output_stems_drop_the_shared_folders_and_never_collide() {
+        assert_eq!(
+            trial_stems(&["trials/a_left_01.c3d", "trials/push_02.c3d"]),
+            ["a_left_01", "push_02"]
+        );
+        assert_eq!(
+            trial_stems(&[
+                "s1/trial.c3d",
+                "s2/trial.c3d",
+                "summary.c3d",
+                "S1_Trial.c3d"
+            ]),
+            ["s1_trial", "s2_trial", "summary_2", "S1_Trial_2"]
+        );
+        assert_eq!(trial_stems(&["../up/x y.c3d"]), ["x_y"]);
+    }
     use super::*;
 
     const GOOD: &str = r#"

@@ -6,7 +6,7 @@
 //! Kaneta, Murai, Sugihara, section III (the measurement set-up).
 
 use crate::c3d::{C3dWriter, Event, WriteAnalog, WritePlate};
-use crate::process::VALID_START_EVENT;
+use crate::session::DEFAULT_VALID_START_EVENT;
 use comzmp_core::protocol::{Subject, TrialTruth};
 use comzmp_core::sensors::{LateralAxis, PlateLayout, sample_channels};
 use rand_chacha::ChaCha8Rng;
@@ -163,7 +163,7 @@ pub fn trial_writer(
         // The valid start as an experimenter would mark it: (a)/(c) trials have no assist-plate
         // signal to find it from.
         events: vec![Event {
-            label: VALID_START_EVENT.into(),
+            label: DEFAULT_VALID_START_EVENT.into(),
             context: "General".into(),
             time_s: truth.release_s,
         }],

@@ -141,8 +141,15 @@ pub struct IdTrial {
 }
 
 impl IdTrial {
-    /// The side: +1 when the trial starts above where it ends (along the lateral axis), else -1.
+    /// The side: +1 when the trial starts above where it ends (along the lateral axis), else -1;
+    /// 0 for push-back and quiet-standing trials.
     pub fn side(&self) -> i8 {
+        // Push-back and quiet-standing trials start and end at the reference: no side (their
+        // first and last samples differ by noise, and a 7-to-1 split of 8 trials left a stratum of
+        // one, so no interval at all).
+        if matches!(self.motion, Motion::Push | Motion::Quiet) {
+            return 0;
+        }
         match (self.samples.first(), self.samples.last()) {
             (Some(a), Some(b)) if a.x_m >= b.x_m => 1,
             _ => -1,
@@ -735,10 +742,30 @@ fn m_step(
 /// more than 2 mm (limits) or 2 % (gains).
 fn paper_vs_structured(paper: &ControllerFit, st: &ControllerFit, w: &mut Vec<Warning>) {
     let pairs = [
-        (Param::ZmpMin, paper.zmin, st.zmin, (paper.zmin - st.zmin).abs() > 0.002),
-        (Param::ZmpMax, paper.zmax, st.zmax, (paper.zmax - st.zmax).abs() > 0.002),
-        (Param::K1, paper.k1, st.k1, (paper.k1 - st.k1).abs() > 0.02 * st.k1.abs()),
-        (Param::K2, paper.k2, st.k2, (paper.k2 - st.k2).abs() > 0.02 * st.k2.abs()),
+        (
+            Param::ZmpMin,
+            paper.zmin,
+            st.zmin,
+            (paper.zmin - st.zmin).abs() > 0.002,
+        ),
+        (
+            Param::ZmpMax,
+            paper.zmax,
+            st.zmax,
+            (paper.zmax - st.zmax).abs() > 0.002,
+        ),
+        (
+            Param::K1,
+            paper.k1,
+            st.k1,
+            (paper.k1 - st.k1).abs() > 0.02 * st.k1.abs(),
+        ),
+        (
+            Param::K2,
+            paper.k2,
+            st.k2,
+            (paper.k2 - st.k2).abs() > 0.02 * st.k2.abs(),
+        ),
     ];
     for (p, a, b, off) in pairs {
         if off {

@@ -399,6 +399,49 @@ mod tests {
     }
 
     #[test]
+    fn a_zero_baseline_taken_under_load_is_skipped_and_an_offset_is_removed() {
+        use crate::forceplate::{Baseline, ZeroPolicy};
+        let read = |w: &C3dWriter, zero: ZeroPolicy| {
+            let c = read_c3d(&w.to_bytes().unwrap(), "zero.c3d").unwrap();
+            let info = plate_info(&c, 1, "zero.c3d").unwrap();
+            plate_signals(
+                &c,
+                &info,
+                &PlateOptions {
+                    min_fz_n: 20.0,
+                    zero,
+                },
+            )
+        };
+        // The subject stands on the plate from frame 1 (700 N and more) and ZERO = [1, 2].
+        let mut w = sample();
+        w.zero_frames = [1, 2];
+        let s = read(&w, ZeroPolicy::Auto);
+        assert!(
+            matches!(s.baseline, Baseline::SkippedLoaded { window_fz_n } if (window_fz_n - 695.5).abs() < 1e-6),
+            "{:?}",
+            s.baseline
+        );
+        assert!((s.force_n[0][2] - 700.0).abs() < 1e-6, "{:?}", s.force_n[0]);
+        assert!(s.cop_m[0][0].is_finite());
+        // As specified, the subject is subtracted: the plate reads about 0 N, never loaded.
+        let s = read(&w, ZeroPolicy::AsSpecified);
+        assert_eq!(s.baseline, Baseline::Subtracted);
+        assert!(s.force_n[0][2].abs() < 10.0, "{:?}", s.force_n[0]);
+        // An amplifier offset of -30 N in an unloaded window is still removed.
+        let n = w.analog[2].values.len();
+        w.analog[2].values = (0..n).map(|i| if i < 10 { 30.0 } else { -670.0 }).collect();
+        let s = read(&w, ZeroPolicy::Auto);
+        assert_eq!(s.baseline, Baseline::Subtracted);
+        assert!(
+            (s.force_n[n - 1][2] - 700.0).abs() < 1e-6,
+            "{:?}",
+            s.force_n[n - 1]
+        );
+        assert!((read(&w, ZeroPolicy::Never).force_n[n - 1][2] - 670.0).abs() < 1e-6);
+    }
+
+    #[test]
     fn a_damaged_point_rate_falls_back_to_the_header_or_is_refused() {
         // Both the header and POINT:RATE damaged: a clear error, no allocation by the rate.
         for rate in [f64::INFINITY, 1e30, 1e9, 1e6] {
