@@ -2,11 +2,14 @@
 // sim` on a free loopback port, open the subject view and check that the COM marker moves, set a
 // new reference from the experimenter view and check that the subject view shows it and the
 // simulated subject goes there, push the subject and check that the estimate gets samples, and save
-// a screenshot of each view. Fails on console errors, page errors or requests to other hosts.
+// a screenshot of each view; then open a page served from another origin (another port) that tries
+// the live WebSocket and check that it is refused while the views (same origin) stay connected.
+// Fails on console errors, page errors or requests to other hosts.
 // Usage: node check_live.mjs path/to/comzmp OUT_DIR
 import { chromium } from "playwright-core";
 import { spawn } from "node:child_process";
 import path from "node:path";
+import http from "node:http";
 
 const [bin, outDir] = process.argv.slice(2);
 if (!bin || !outDir) {
@@ -95,7 +98,31 @@ try {
   await exp.waitForTimeout(1500);
   await subject.screenshot({ path: path.join(outDir, "live-subject.png") });
   await exp.screenshot({ path: path.join(outDir, "live-experimenter.png"), fullPage: true });
+  // A page from another origin (a second server on another port, as another site would be) must
+  // not open the WebSocket: it would move the reference the subject follows and read the COM.
+  const wsUrl = `${base.replace(/^http/, "ws")}ws`;
+  const foreign = http.createServer((_req, res) => {
+    res.writeHead(200, { "content-type": "text/html" });
+    res.end(`<!doctype html><title>foreign</title><script>
+      window.result = "pending";
+      const ws = new WebSocket(${JSON.stringify(wsUrl)});
+      ws.onopen = () => { window.result = "open"; ws.send(JSON.stringify({ cmd: "reference", x_m: -0.1 })); };
+      ws.onclose = () => { if (window.result === "pending") window.result = "refused"; };
+    </script>`);
+  });
+  await new Promise((r) => foreign.listen(0, "127.0.0.1", r));
+  const foreignPage = await browser.newPage();
+  await foreignPage.goto(`http://127.0.0.1:${foreign.address().port}/`, { waitUntil: "load" });
+  await foreignPage.waitForFunction(() => window.result !== "pending", null, { timeout: 10000 });
+  const verdict = await foreignPage.evaluate(() => window.result);
+  foreign.close();
+  console.log(`a page from another origin opening the WebSocket: ${verdict}`);
+  if (verdict !== "refused") fail("a page from another origin opened the live WebSocket");
+  const still = await subject.evaluate(() => window.comzmpLive.frames);
+  await subject.waitForFunction((n) => window.comzmpLive.frames > n + 5, still, { timeout: 5000 });
+  console.log("the same-origin views kept receiving frames");
   const stats = await (await fetch(`${base}api/stats`)).json();
+  if (!(stats.ws_refused_origin >= 1)) fail(`the server counted ${stats.ws_refused_origin} refused origins`);
   console.log(`server: ${stats.clients} clients, ${stats.frames_sent} frames sent, ${stats.frames_skipped} skipped, ${stats.ws_commands} commands, oldest frame at sending ${(stats.max_send_age_us / 1000).toFixed(1)} ms`);
   console.log(`${problems.length} problems`);
   for (const p of problems) console.log(`  ${p}`);

@@ -109,11 +109,37 @@ pub struct LiveArgs {
     /// Stop after this many seconds (default: run until Ctrl-C).
     #[arg(long)]
     pub duration_s: Option<f64>,
+    /// Allow a --bind or udp: address other than loopback. The views and their commands (the
+    /// reference the subject follows, trial start and stop) and the UDP input have no
+    /// authentication: anyone who can reach the address can use them.
+    #[arg(long)]
+    pub allow_network: bool,
 }
 
 /// Run `comzmp live`.
 pub fn run(a: &LiveArgs) -> Result<()> {
     let spec = parse_source(&a.source).map_err(anyhow::Error::msg)?;
+    let udp_ip = match &spec {
+        SourceSpec::Udp(u) => Some(u.ip()),
+        _ => None,
+    };
+    for (what, ip) in [("--bind", Some(a.bind.ip())), ("--source udp:", udp_ip)] {
+        if let Some(ip) = ip.filter(|ip| !ip.is_loopback()) {
+            if !a.allow_network {
+                bail!(
+                    "{what} {ip} is not loopback: anyone on the network could {} (no authentication); use a loopback address, or add --allow-network on a network you trust",
+                    if what == "--bind" {
+                        "open the views, move the reference and start or stop trials"
+                    } else {
+                        "send samples as the subject's COM"
+                    }
+                );
+            }
+            eprintln!(
+                "comzmp live: warning: {what} {ip} (not loopback, --allow-network): anyone on the network can reach it, without authentication"
+            );
+        }
+    }
     for (name, v, ok) in [
         ("--cutoff-hz", a.cutoff_hz, a.cutoff_hz > 0.0),
         (
@@ -261,6 +287,7 @@ pub fn run(a: &LiveArgs) -> Result<()> {
             x: view_m,
             xd: (-xd, xd),
         },
+        header_timeout: comzmp_live::server::HEADER_TIMEOUT,
     };
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
@@ -269,12 +296,6 @@ pub fn run(a: &LiveArgs) -> Result<()> {
         .context("cannot start the async runtime")?;
     rt.block_on(async {
         let running = start(opts, cfg, source).await?;
-        if !running.addr.ip().is_loopback() {
-            eprintln!(
-                "comzmp live: warning: serving on {} (not loopback): anyone on the network can open the views and send commands",
-                running.addr
-            );
-        }
         let url = format!("http://{}/", running.addr);
         let mut out = std::io::stdout().lock();
         writeln!(out, "comzmp live: {name}, serving {url}")?;

@@ -107,6 +107,15 @@ fn a_c3d_trial_replays_every_frame_through_the_session_settings() {
 fn bad_sources_params_and_addresses_are_refused_with_the_fix() {
     fails_with(&["live", "--source", "camera"], "use sim, replay:FILE");
     fails_with(&["live", "--source", "udp:abc"], "not a port or HOST:PORT");
+    // Off loopback only on request: the views and the UDP input have no authentication.
+    fails_with(
+        &["live", "--source", "sim", "--bind", "0.0.0.0:0"],
+        "add --allow-network",
+    );
+    fails_with(
+        &["live", "--source", "udp:0.0.0.0:9000"],
+        "add --allow-network",
+    );
     fails_with(
         &["live", "--source", "replay:nothere.c3d"],
         "needs --session SESSION.toml",

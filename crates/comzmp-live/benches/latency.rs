@@ -56,6 +56,7 @@ fn main() {
                     x: (-0.3, 0.3),
                     xd: (-0.8, 0.8),
                 },
+                header_timeout: comzmp_live::server::HEADER_TIMEOUT,
             },
             cfg,
             LiveSource::Udp("127.0.0.1:0".parse().expect("addr")),

@@ -245,6 +245,8 @@ pub struct Stats {
     pub ws_commands: u64,
     /// WebSocket messages that were not commands (counted by the server, ignored).
     pub ws_malformed: u64,
+    /// WebSocket requests refused because their page came from another origin.
+    pub ws_refused_origin: u64,
     /// Commands that do not apply to this source (a push without `sim`).
     pub ws_ignored: u64,
     /// Clients connected now.

@@ -28,7 +28,6 @@ use axum::extract::ws::{Message, Utf8Bytes, WebSocket, WebSocketUpgrade};
 use axum::http::header;
 use axum::response::{Html, IntoResponse, Json, Response};
 use axum::routing::get;
-use axum::serve::ListenerExt as _;
 use comzmp_core::geometry::PhaseBox;
 use futures_util::{SinkExt, StreamExt};
 use std::net::SocketAddr;
@@ -111,7 +110,12 @@ pub struct ServeOptions {
     pub display_hz: f64,
     /// The phase-plane view (x m, xd m/s).
     pub phase_view: PhaseBox,
+    /// Time a connection has to send its request header ([`HEADER_TIMEOUT`] by default).
+    pub header_timeout: Duration,
 }
+
+/// Default time a connection has to send a request header.
+pub const HEADER_TIMEOUT: Duration = Duration::from_secs(10);
 
 #[derive(Debug, Default)]
 struct SendStats {
@@ -119,6 +123,7 @@ struct SendStats {
     skipped: AtomicU64,
     max_age_us: AtomicU64,
     malformed: AtomicU64,
+    refused_origin: AtomicU64,
     latency: LatencyHistogram,
 }
 
@@ -255,6 +260,7 @@ fn merge_send_stats(s: &mut crate::hub::Stats, send: &SendStats) {
     s.frames_skipped = send.skipped.load(Ordering::Relaxed);
     s.max_send_age_us = send.max_age_us.load(Ordering::Relaxed);
     s.ws_malformed = send.malformed.load(Ordering::Relaxed);
+    s.ws_refused_origin = send.refused_origin.load(Ordering::Relaxed);
     let (n, p50, p99) = send.latency.percentiles();
     s.latency_frames = n;
     s.latency_p50_us = p50;
@@ -327,20 +333,12 @@ pub async fn start(
         .route("/ws", get(ws_handler))
         .route("/api/stats", get(stats_handler))
         .with_state(app.clone());
-    let mut stop = stop_rx;
-    // Small frames must leave at once: without TCP_NODELAY a frame can wait for the client's
-    // delayed acknowledgement of the previous one (up to 40 ms).
-    let listener = listener.tap_io(|tcp| {
-        let _ = tcp.set_nodelay(true);
-    });
-    let task = tokio::spawn(async move {
-        axum::serve(listener, router)
-            .with_graceful_shutdown(async move {
-                let _ = stop.wait_for(|s| *s).await;
-            })
-            .await
-            .map_err(LiveError::Serve)
-    });
+    let task = tokio::spawn(serve_connections(
+        listener,
+        router,
+        stop_rx,
+        opts.header_timeout,
+    ));
     Ok(Running {
         addr,
         udp_addr,
@@ -348,6 +346,70 @@ pub async fn start(
         stop: stop_tx,
         task,
     })
+}
+
+/// Most connections served at once; more are closed as they arrive (each holds a file descriptor:
+/// without a cap, a flood of idle connections locks every new client out).
+pub const MAX_CONNECTIONS: usize = 256;
+
+/// The accept loop (axum::serve has no timeout for a request's header): each connection gets
+/// `header_timeout` to send its request header, so connections that trickle bytes (slowloris)
+/// are closed, and at most [`MAX_CONNECTIONS`] are open at once. WebSocket upgrades pass through.
+async fn serve_connections(
+    listener: TcpListener,
+    router: Router,
+    mut stop: watch::Receiver<bool>,
+    header_timeout: Duration,
+) -> Result<(), LiveError> {
+    use hyper_util::rt::{TokioIo, TokioTimer};
+    use hyper_util::service::TowerToHyperService;
+    let slots = Arc::new(tokio::sync::Semaphore::new(MAX_CONNECTIONS));
+    loop {
+        let accepted = tokio::select! {
+            a = listener.accept() => a,
+            () = stopped(&mut stop) => return Ok(()),
+        };
+        let tcp = match accepted {
+            Ok((tcp, _)) => tcp,
+            // Out of descriptors or a connection reset before accept: wait a little, go on.
+            Err(_) => {
+                tokio::time::sleep(Duration::from_millis(20)).await;
+                continue;
+            }
+        };
+        let Ok(slot) = slots.clone().try_acquire_owned() else {
+            drop(tcp);
+            continue;
+        };
+        // Small frames must leave at once: without TCP_NODELAY a frame can wait for the client's
+        // delayed acknowledgement of the previous one (up to 40 ms).
+        let _ = tcp.set_nodelay(true);
+        let service = TowerToHyperService::new(router.clone());
+        let mut stop = stop.clone();
+        tokio::spawn(async move {
+            let mut builder = hyper::server::conn::http1::Builder::new();
+            builder
+                .timer(TokioTimer::new())
+                .header_read_timeout(header_timeout);
+            let conn = builder
+                .serve_connection(TokioIo::new(tcp), service)
+                .with_upgrades();
+            let mut conn = std::pin::pin!(conn);
+            tokio::select! {
+                _ = conn.as_mut() => {}
+                () = stopped(&mut stop) => {
+                    conn.as_mut().graceful_shutdown();
+                    let _ = conn.await;
+                }
+            }
+            drop(slot);
+        });
+    }
+}
+
+/// Resolves once the stop flag is set (the flag's guard is not held across an await).
+async fn stopped(stop: &mut watch::Receiver<bool>) {
+    let _ = stop.wait_for(|s| *s).await;
 }
 
 fn asset(mime: &'static str, body: &'static str) -> Response {
@@ -360,7 +422,39 @@ async fn stats_handler(State(app): State<Arc<App>>) -> Json<crate::hub::Stats> {
     Json(s)
 }
 
-async fn ws_handler(ws: WebSocketUpgrade, State(app): State<Arc<App>>) -> Response {
+/// True when a WebSocket request may open: no `Origin` header (not a browser: a script, a test,
+/// a bridge), or an `Origin` whose host and port equal the request's `Host`. A browser always
+/// sends `Origin`, so a page served from another site (another port on this machine included)
+/// cannot move the reference, start trials or read the COM stream.
+pub fn same_origin(headers: &axum::http::HeaderMap) -> bool {
+    let Some(origin) = headers.get(header::ORIGIN) else {
+        return true;
+    };
+    let (Ok(origin), Some(Ok(host))) = (
+        origin.to_str(),
+        headers.get(header::HOST).map(|h| h.to_str()),
+    ) else {
+        return false;
+    };
+    let authority = origin
+        .strip_prefix("http://")
+        .or_else(|| origin.strip_prefix("https://"));
+    authority.is_some_and(|a| a.trim_end_matches('/').eq_ignore_ascii_case(host.trim()))
+}
+
+async fn ws_handler(
+    ws: WebSocketUpgrade,
+    headers: axum::http::HeaderMap,
+    State(app): State<Arc<App>>,
+) -> Response {
+    if !same_origin(&headers) {
+        app.send.refused_origin.fetch_add(1, Ordering::Relaxed);
+        return (
+            axum::http::StatusCode::FORBIDDEN,
+            "comzmp live: WebSocket refused: the page comes from another origin",
+        )
+            .into_response();
+    }
     ws.max_message_size(MAX_CLIENT_MESSAGE)
         .max_frame_size(MAX_CLIENT_MESSAGE)
         .on_upgrade(move |socket| client(socket, app))

@@ -23,6 +23,10 @@ fn config(params: Option<Params>) -> HubConfig {
 }
 
 async fn udp_server(params: Option<Params>) -> Running {
+    udp_server_with(params, comzmp_live::server::HEADER_TIMEOUT).await
+}
+
+async fn udp_server_with(params: Option<Params>, header_timeout: Duration) -> Running {
     start(
         ServeOptions {
             bind: "127.0.0.1:0".parse().unwrap(),
@@ -31,6 +35,7 @@ async fn udp_server(params: Option<Params>) -> Running {
                 x: (-0.3, 0.3),
                 xd: (-0.8, 0.8),
             },
+            header_timeout,
         },
         config(params),
         LiveSource::Udp("127.0.0.1:0".parse().unwrap()),
@@ -256,6 +261,7 @@ async fn a_replay_runs_one_trial_from_its_valid_start_to_its_end() {
                 x: (-0.3, 0.3),
                 xd: (-0.8, 0.8),
             },
+            header_timeout: comzmp_live::server::HEADER_TIMEOUT,
         },
         config(None),
         LiveSource::Replay {
@@ -291,4 +297,97 @@ async fn a_replay_runs_one_trial_from_its_valid_start_to_its_end() {
     assert!((399..=402).contains(&n), "{n}");
     assert!(f["trial"]["valid_state"].is_array());
     server.stop().await.unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_websocket_from_another_origin_is_refused_and_the_same_origin_opens() {
+    use tokio_tungstenite::tungstenite::client::IntoClientRequest;
+    let server = udp_server(None).await;
+    let url = format!("ws://{}/ws", server.addr);
+    let with_origin = |origin: &str| {
+        let mut req = url.as_str().into_client_request().unwrap();
+        req.headers_mut().insert("Origin", origin.parse().unwrap());
+        req
+    };
+    // A page from another port of this machine, and one from another site.
+    for other in [
+        format!("http://127.0.0.1:{}", server.addr.port() + 1),
+        "http://evil.example".to_string(),
+        "null".to_string(),
+    ] {
+        let e = connect_async(with_origin(&other)).await.unwrap_err();
+        assert!(e.to_string().contains("403"), "{other}: {e}");
+    }
+    // The live page's own origin opens.
+    let (mut ws, _) = connect_async(with_origin(&format!("http://{}", server.addr)))
+        .await
+        .unwrap();
+    next_json(&mut ws, "hello").await;
+    let stats: Value = reqwest_like_get(server.addr, "/api/stats").await;
+    assert_eq!(stats["ws_refused_origin"], 3, "{stats}");
+}
+
+/// GET `path` over a plain TCP connection; the JSON body.
+async fn reqwest_like_get(addr: std::net::SocketAddr, path: &str) -> Value {
+    let body = try_http_get(addr, path).await.expect("response");
+    let at = body.find("\r\n\r\n").expect("header end");
+    serde_json::from_str(&body[at + 4..]).unwrap()
+}
+
+/// GET `path`: the whole response, or None when the server closes without one within 3 s.
+async fn try_http_get(addr: std::net::SocketAddr, path: &str) -> Option<String> {
+    use tokio::io::{AsyncReadExt, AsyncWriteExt};
+    let mut s = tokio::net::TcpStream::connect(addr).await.ok()?;
+    s.write_all(
+        format!("GET {path} HTTP/1.1\r\nHost: {addr}\r\nConnection: close\r\n\r\n").as_bytes(),
+    )
+    .await
+    .ok()?;
+    let mut out = Vec::new();
+    tokio::time::timeout(Duration::from_secs(3), s.read_to_end(&mut out))
+        .await
+        .ok()?
+        .ok()?;
+    let text = String::from_utf8_lossy(&out).into_owned();
+    text.starts_with("HTTP/1.1 200").then_some(text)
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn connections_that_trickle_their_header_are_closed_and_new_clients_get_in() {
+    use tokio::io::{AsyncReadExt, AsyncWriteExt};
+    let server = udp_server_with(None, Duration::from_millis(800)).await;
+    // More trickling connections than the server holds at once (slowloris): each sends one
+    // header byte at a time and never finishes.
+    let n = comzmp_live::server::MAX_CONNECTIONS + 64;
+    let mut slow = Vec::with_capacity(n);
+    for _ in 0..n {
+        let mut s = tokio::net::TcpStream::connect(server.addr).await.unwrap();
+        s.write_all(b"G").await.unwrap();
+        slow.push(s);
+    }
+    tokio::time::sleep(Duration::from_millis(200)).await;
+    for s in &mut slow {
+        let _ = s.write_all(b"E").await;
+    }
+    // After the header timeout every trickling connection is closed by the server ...
+    tokio::time::sleep(Duration::from_millis(1500)).await;
+    let mut closed = 0;
+    for s in &mut slow {
+        let mut buf = [0u8; 256];
+        match tokio::time::timeout(Duration::from_millis(200), s.read(&mut buf)).await {
+            Ok(Ok(_)) | Ok(Err(_)) => closed += 1,
+            Err(_) => {}
+        }
+    }
+    assert!(
+        closed >= comzmp_live::server::MAX_CONNECTIONS,
+        "{closed} of {n} closed"
+    );
+    // ... and a new client gets the page, while the trickling sockets are still open on our side.
+    let page = try_http_get(server.addr, "/").await;
+    assert!(
+        page.is_some_and(|p| p.contains("<html")),
+        "no page for a new client"
+    );
+    drop(slow);
 }
