@@ -51,6 +51,7 @@ pub struct ConvertArgs {
 }
 
 pub fn convert(a: &ConvertArgs) -> Result<()> {
+    crate::recordings::check_input(&a.file)?;
     let name = a.file.display().to_string();
     let kind = kind_of(&a.file);
     if kind != Kind::C3d {

@@ -38,6 +38,7 @@ pub struct CopArgs {
 }
 
 pub fn cop(a: &CopArgs) -> Result<()> {
+    crate::recordings::check_input(&a.file)?;
     match kind_of(&a.file) {
         Kind::C3d => {}
         Kind::Storage => return cop_from_mot(a),

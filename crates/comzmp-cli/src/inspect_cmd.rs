@@ -29,6 +29,7 @@ pub struct InspectArgs {
 }
 
 pub fn inspect(a: &InspectArgs) -> Result<()> {
+    crate::recordings::check_input(&a.file)?;
     let kind = kind_of(&a.file);
     if kind != Kind::C3d {
         return inspect_table(&a.file, kind, &a.text.spec()?);

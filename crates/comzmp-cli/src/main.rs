@@ -80,8 +80,32 @@ fn is_broken_pipe(e: &anyhow::Error) -> bool {
     })
 }
 
+/// The error and its causes, each cause once: a message that already quotes its cause (`cannot
+/// read: No such file or directory`) is not followed by it again.
+fn error_text(e: &anyhow::Error) -> String {
+    let mut text = String::new();
+    for cause in e.chain() {
+        let c = cause.to_string();
+        if text.is_empty() {
+            text = c;
+        } else if !text.contains(&c) {
+            text.push_str(": ");
+            text.push_str(&c);
+        }
+    }
+    comzmp_io::printable(&text).into_owned()
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    // An interrupt ends the process before destructors run: remove the outputs' temporary files
+    // first (the live server handles Ctrl-C itself and writes nothing).
+    if !matches!(cli.command, Command::Live(_)) {
+        let _ = ctrlc::set_handler(|| {
+            comzmp_io::atomic::remove_in_flight();
+            std::process::exit(130);
+        });
+    }
     let result = match cli.command {
         Command::Region(a) => region_cmd::run(&a),
         Command::Portrait(a) => portrait_cmd::run(&a),
@@ -100,11 +124,11 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) if is_broken_pipe(&e) => ExitCode::SUCCESS,
         Err(e) if e.downcast_ref::<identify_cmd::StrictFailure>().is_some() => {
-            eprintln!("comzmp: {}", comzmp_io::printable(&format!("{e:#}")));
+            eprintln!("comzmp: {}", error_text(&e));
             ExitCode::from(3)
         }
         Err(e) => {
-            eprintln!("comzmp: error: {}", comzmp_io::printable(&format!("{e:#}")));
+            eprintln!("comzmp: error: {}", error_text(&e));
             ExitCode::from(2)
         }
     }

@@ -122,6 +122,24 @@ pub(crate) enum Kind {
     Text,
 }
 
+/// Refuse at once what cannot be a recording: a missing path, a folder, a device or a FIFO.
+pub(crate) fn check_input(path: &Path) -> Result<()> {
+    let name = path.display();
+    match std::fs::metadata(path) {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            bail!("{name}: no such file; check the path")
+        }
+        Err(e) => bail!("{name}: cannot read: {e}"),
+        Ok(m) if m.is_dir() => bail!(
+            "{name}: it is a folder, not a file: give one recording (.c3d, .trc, .mot, .sto or text)"
+        ),
+        Ok(m) if !m.is_file() => bail!(
+            "{name}: not a regular file (a device or a FIFO): copy the recording to a file first"
+        ),
+        Ok(_) => Ok(()),
+    }
+}
+
 pub(crate) fn kind_of(path: &Path) -> Kind {
     match path
         .extension()
@@ -139,7 +157,7 @@ pub(crate) fn kind_of(path: &Path) -> Kind {
 /// Read a table file (.trc, .mot, .sto or delimited text).
 pub(crate) fn load_table(path: &Path, kind: Kind, spec: &TextSpec) -> Result<Table> {
     let name = path.display().to_string();
-    let text = std::fs::read_to_string(path)
+    let text = comzmp_io::read_input_text(path)
         .with_context(|| format!("{name}: cannot read; check the path"))?;
     Ok(match kind {
         Kind::Trc => read_trc(&text, &name)?,

@@ -296,3 +296,122 @@ fn help_has_examples() {
         assert!(String::from_utf8_lossy(&out.stdout).contains("Examples:"));
     }
 }
+
+#[test]
+fn devices_fifos_and_folders_are_refused_at_once_and_errors_say_their_cause_once() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let folder = dir.path().display().to_string();
+    let mut inputs = vec![
+        ("/dev/zero".to_string(), "not a regular file"),
+        (folder, "it is a folder"),
+    ];
+    #[cfg(unix)]
+    {
+        let fifo = dir.path().join("trial.c3d");
+        let made = Command::new("mkfifo").arg(&fifo).status();
+        if made.is_ok_and(|s| s.success()) {
+            inputs.push((fifo.display().to_string(), "not a regular file"));
+        }
+    }
+    for (input, why) in &inputs {
+        for cmd in ["inspect", "cop"] {
+            let mut args = vec![cmd, input.as_str()];
+            if cmd == "cop" {
+                args.extend(["-o", "/dev/null"]);
+            }
+            let out = comzmp(&args);
+            let err = String::from_utf8_lossy(&out.stderr);
+            assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+            assert!(err.contains(why), "{args:?}: {err}");
+        }
+    }
+    let out = comzmp(&["inspect", "/nonexistent/trial.c3d"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("no such file; check the path"), "{err}");
+    // The OS's cause once, not twice.
+    let out = comzmp(&["identify", "/nonexistent/session.toml"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.matches("os error 2").count(), 1, "{err}");
+}
+
+#[test]
+fn control_characters_from_a_file_never_reach_the_terminal() {
+    use comzmp_io::c3d::{C3d, C3dWriter};
+    let dir = tempfile::tempdir().expect("tempdir");
+    let sim = dir.path().join("sim");
+    assert!(
+        comzmp(&[
+            "simulate",
+            "--out",
+            &sim.display().to_string(),
+            "--trials-per-type",
+            "1",
+            "--condition",
+            "controlled"
+        ])
+        .status
+        .success()
+    );
+    let trial = sim.join("trials/controlled_a_left_01.c3d");
+    let c = C3d::from_path(&trial).expect("read");
+    let mut w = C3dWriter::from_c3d(&c, "trial").expect("writer");
+    // An ESC sequence that clears the screen, in a point label.
+    w.points[0].0 = "\u{1b}[2J\u{1b}[HCoM".into();
+    let evil = dir.path().join("evil.c3d");
+    std::fs::write(&evil, w.to_bytes().expect("bytes")).expect("write");
+    let out = comzmp(&["inspect", &evil.display().to_string()]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success());
+    assert!(!text.contains('\u{1b}'), "{text}");
+    assert!(text.contains("\\u{1b}[2J"), "{text}");
+    let csv = dir.path().join("points.csv");
+    let out = comzmp(&[
+        "convert",
+        &evil.display().to_string(),
+        "--to",
+        "csv",
+        "-o",
+        &csv.display().to_string(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let head = std::fs::read_to_string(&csv).expect("csv");
+    assert!(!head.lines().next().unwrap_or("").contains('\u{1b}'));
+}
+
+#[cfg(unix)]
+#[test]
+fn an_interrupted_run_leaves_no_temporary_file() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    for k in 0..8u64 {
+        let out = dir.path().join(format!("s{k}"));
+        let mut child = Command::new(env!("CARGO_BIN_EXE_comzmp"))
+            .args([
+                "simulate",
+                "--out",
+                &out.display().to_string(),
+                "--trials-per-type",
+                "100",
+            ])
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("spawn");
+        std::thread::sleep(std::time::Duration::from_millis(150 + 40 * k));
+        let _ = Command::new("kill")
+            .args(["-INT", &child.id().to_string()])
+            .status();
+        let _ = child.wait();
+        let left: Vec<String> = std::fs::read_dir(out.join("trials"))
+            .into_iter()
+            .flatten()
+            .chain(std::fs::read_dir(&out).into_iter().flatten())
+            .flatten()
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .filter(|n| n.starts_with(".comzmp-"))
+            .collect();
+        assert!(left.is_empty(), "run {k} left {left:?}");
+    }
+}

@@ -63,16 +63,41 @@ pub fn write_atomic(path: &Path, bytes: &[u8], inputs: &[&Path]) -> Result<(), W
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => PathBuf::from("."),
     };
+    // The tempfile crate names its temporary file in its errors: report the cause alone (the
+    // user asked for `path`, not for ".comzmp-xyz.tmp").
+    let plain = |e: std::io::Error| io(std::io::Error::from(e.kind()));
     let mut tmp = tempfile::Builder::new()
         .prefix(".comzmp-")
         .suffix(".tmp")
         .tempfile_in(&dir)
-        .map_err(io)?;
-    tmp.write_all(bytes).map_err(io)?;
-    tmp.as_file().sync_all().map_err(io)?;
-    set_output_permissions(tmp.as_file(), path).map_err(io)?;
-    tmp.persist(path).map_err(|e| io(e.error))?;
-    Ok(())
+        .map_err(plain)?;
+    let tmp_path = tmp.path().to_path_buf();
+    in_flight().push(tmp_path.clone());
+    let result = (|| {
+        tmp.write_all(bytes).map_err(io)?;
+        tmp.as_file().sync_all().map_err(io)?;
+        set_output_permissions(tmp.as_file(), path).map_err(io)?;
+        tmp.persist(path).map_err(|e| io(e.error))?;
+        Ok(())
+    })();
+    in_flight().retain(|p| *p != tmp_path);
+    result
+}
+
+/// The temporary files being written now (removed when a write ends either way).
+fn in_flight() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
+    static FILES: std::sync::Mutex<Vec<PathBuf>> = std::sync::Mutex::new(Vec::new());
+    FILES
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
+/// Remove the temporary files of writes still under way: for an interrupt handler, which ends
+/// the process before their destructors run (an interrupted run left `.comzmp-*.tmp` files).
+pub fn remove_in_flight() {
+    for p in in_flight().drain(..) {
+        let _ = std::fs::remove_file(p);
+    }
 }
 
 #[cfg(test)]

@@ -14,7 +14,8 @@
 //!   valid start).
 //! - [`session`]: the session manifest (subject, lab axes, COM source, plates, filter, trials).
 //! - [`simulated`]: simulated trials (from `comzmp_core::protocol`) as C3D files with sensor noise.
-//! - [`printable`]: text from files made safe for a terminal.
+//! - [`printable`]: text from files made safe for a terminal; [`read_input`]: input files read
+//!   whole, never a device, a FIFO or a file over 4 GiB.
 //! - [`atomic`]: outputs written atomically (temporary file in the target folder, then rename), never
 //!   over an input.
 //!
@@ -29,6 +30,55 @@ pub mod process;
 pub mod session;
 pub mod simulated;
 pub mod table;
+
+/// The largest input file read (bytes): a C3D file of an hour at 2 kHz with 64 analog channels is
+/// under 2 GiB; anything larger is a mistake (a disk image, a device) that would exhaust memory.
+pub const MAX_INPUT_BYTES: u64 = 4 << 30;
+
+/// Read an input file whole, refusing what is not a regular file (a device such as `/dev/zero`
+/// would grow without end, a FIFO would block until a writer appears) and files over
+/// [`MAX_INPUT_BYTES`].
+pub fn read_input(path: &std::path::Path) -> std::io::Result<Vec<u8>> {
+    use std::io::{Error, ErrorKind, Read};
+    let meta = std::fs::metadata(path)?;
+    if meta.is_dir() {
+        return Err(Error::new(
+            ErrorKind::InvalidInput,
+            "it is a folder, not a file",
+        ));
+    }
+    if !meta.is_file() {
+        return Err(Error::new(
+            ErrorKind::InvalidInput,
+            "not a regular file (a device or a FIFO): copy the recording to a file first",
+        ));
+    }
+    if meta.len() > MAX_INPUT_BYTES {
+        return Err(Error::new(
+            ErrorKind::InvalidInput,
+            format!(
+                "{} bytes, over the {} GiB comzmp reads",
+                meta.len(),
+                MAX_INPUT_BYTES >> 30
+            ),
+        ));
+    }
+    let mut bytes = Vec::with_capacity(meta.len() as usize);
+    std::fs::File::open(path)?
+        .take(MAX_INPUT_BYTES + 1)
+        .read_to_end(&mut bytes)?;
+    Ok(bytes)
+}
+
+/// [`read_input`] as UTF-8 text.
+pub fn read_input_text(path: &std::path::Path) -> std::io::Result<String> {
+    String::from_utf8(read_input(path)?).map_err(|e| {
+        std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!("not UTF-8 text (byte {})", e.utf8_error().valid_up_to()),
+        )
+    })
+}
 
 /// `s` with every control character other than newline written as an escape (`\u{1b}` for ESC):
 /// labels, units and parameter names come from files, and an escape sequence in one must not

@@ -381,7 +381,7 @@ pub fn read_raw_trial(session: &Session, trial: &Trial) -> Result<RawTrial, Proc
                 data("[com] source = \"opensim\": add com_file to this [[trial]]".into())
             })?;
             let name = path.display().to_string();
-            let text = std::fs::read_to_string(path).map_err(|e| {
+            let text = crate::read_input_text(path).map_err(|e| {
                 data(format!(
                     "{name}: cannot read the COM file ({e}); check com_file"
                 ))

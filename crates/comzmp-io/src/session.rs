@@ -415,7 +415,7 @@ fn parse_axis(s: &str) -> Option<Axis> {
 impl Session {
     /// Read and validate a manifest.
     pub fn from_path(path: &Path) -> Result<Self, SessionError> {
-        let text = std::fs::read_to_string(path).map_err(|e| SessionError::Read {
+        let text = crate::read_input_text(path).map_err(|e| SessionError::Read {
             path: path.display().to_string(),
             message: e.to_string(),
         })?;

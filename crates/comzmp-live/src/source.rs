@@ -120,7 +120,7 @@ pub fn load_recording(path: &Path, session: Option<&Session>) -> Result<Recordin
             valid_end_s: Some(processed.valid_end as f64 * dt),
         });
     }
-    let text = std::fs::read_to_string(path)
+    let text = comzmp_io::read_input_text(path)
         .map_err(|e| format!("{name}: cannot read it ({e}); check the path after replay:"))?;
     let t = read_text(&text, &name, &TextSpec::default()).map_err(|e| e.to_string())?;
     let col = |k: &str| t.column(k).map(|c| c.values.clone());

@@ -284,7 +284,7 @@ pub fn analog_unit(u: &str) -> Option<(f64, &'static str)> {
 impl C3d {
     /// Read a file.
     pub fn from_path(path: &std::path::Path) -> Result<Self, C3dError> {
-        let bytes = std::fs::read(path).map_err(|source| C3dError::Io {
+        let bytes = crate::read_input(path).map_err(|source| C3dError::Io {
             path: path.display().to_string(),
             source,
         })?;
