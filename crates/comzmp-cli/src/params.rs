@@ -8,15 +8,16 @@ use num_complex::Complex64;
 
 /// The closed loop on the command line (paper eqs. 3-8).
 #[derive(Debug, Args, Clone)]
+#[command(group(clap::ArgGroup::new("controller").required(true).args(["poles", "gains"])))]
 pub struct LoopArgs {
     /// ω = sqrt((z̈ + g)/z) in 1/s (rad/s), > 0; e.g. 3.13 for a COM height of 1 m.
-    #[arg(long, value_name = "W", allow_negative_numbers = true)]
+    #[arg(long, value_name = "W", allow_hyphen_values = true)]
     pub omega: f64,
     /// Position of the lower support edge x_Zmin (m), same frame as x.
-    #[arg(long, value_name = "A", allow_negative_numbers = true)]
+    #[arg(long, value_name = "A", allow_hyphen_values = true)]
     pub zmp_min: f64,
     /// Position of the upper support edge x_Zmax (m), same frame as x.
-    #[arg(long, value_name = "B", allow_negative_numbers = true)]
+    #[arg(long, value_name = "B", allow_hyphen_values = true)]
     pub zmp_max: f64,
     /// Pole factors "Q1,Q2": the S2 poles are -ω q1, -ω q2. Complex as "0.76+0.67i,0.76-0.67i" or
     /// the pair shorthand "0.76+-0.67i".
@@ -24,8 +25,7 @@ pub struct LoopArgs {
         long,
         value_name = "Q1,Q2",
         allow_hyphen_values = true,
-        conflicts_with = "gains",
-        required_unless_present = "gains"
+        conflicts_with = "gains"
     )]
     pub poles: Option<String>,
     /// Feedback gains "K1,K2" (k1 dimensionless, k2 in s).
@@ -36,7 +36,7 @@ pub struct LoopArgs {
         long,
         value_name = "D",
         default_value_t = 0.0,
-        allow_negative_numbers = true
+        allow_hyphen_values = true
     )]
     pub reference: f64,
 }

@@ -62,6 +62,7 @@ fn write_trial(dir: &Path) -> PathBuf {
         events: vec![],
         software: String::new(),
         zero_frames: [0, 0],
+        first_frame: 1,
     };
     let p = dir.join("trial.c3d");
     std::fs::write(&p, w.to_bytes().expect("bytes")).expect("write");

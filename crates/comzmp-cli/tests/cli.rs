@@ -415,3 +415,35 @@ fn an_interrupted_run_leaves_no_temporary_file() {
         assert!(left.is_empty(), "run {k} left {left:?}");
     }
 }
+
+#[test]
+fn numbers_in_any_float_syntax_and_either_controller_form() {
+    let out = comzmp(&[
+        "region",
+        "--omega",
+        "3",
+        "--zmp-min",
+        "-1e-1",
+        "--zmp-max",
+        "2e-1",
+        "--gains",
+        "2,0.5",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let out = comzmp(&[
+        "region",
+        "--omega",
+        "3",
+        "--zmp-min",
+        "-0.1",
+        "--zmp-max",
+        "0.2",
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(err.contains("--poles") && err.contains("--gains"), "{err}");
+}

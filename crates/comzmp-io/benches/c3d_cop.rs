@@ -64,6 +64,7 @@ fn synthetic() -> Vec<u8> {
         events: vec![],
         software: String::new(),
         zero_frames: [0, 0],
+        first_frame: 1,
     }
     .to_bytes()
     .expect("bytes")

@@ -286,12 +286,21 @@ pub struct RawTrial {
 
 /// Read one trial's raw signals (see [`RawTrial`]); the same checks as [`process_trial`].
 pub fn read_raw_trial(session: &Session, trial: &Trial) -> Result<RawTrial, ProcessError> {
+    let c = C3d::from_path(&trial.file)?;
+    raw_trial_from_c3d(session, trial, &c)
+}
+
+/// [`read_raw_trial`] of a C3D file already read (`trial` names it and gives its COM file).
+pub fn raw_trial_from_c3d(
+    session: &Session,
+    trial: &Trial,
+    c: &C3d,
+) -> Result<RawTrial, ProcessError> {
     let file = trial.file.display().to_string();
     let data = |problem: String| ProcessError::Data {
         file: file.clone(),
         problem,
     };
-    let c = C3d::from_path(&trial.file)?;
     if session.vertical.index != 2 {
         return Err(data(
             "force plates need a Z-up lab: set [lab] vertical_axis = \"z\"".into(),

@@ -169,5 +169,6 @@ pub fn trial_writer(
         }],
         software: format!("comzmp {} simulate", env!("CARGO_PKG_VERSION")),
         zero_frames: [0, 0],
+        first_frame: 1,
     })
 }

@@ -79,15 +79,23 @@ impl Table {
                 .find(|c| c.name.eq_ignore_ascii_case(name))
         })
     }
-    /// Sample rate (Hz) from the median time step, if the table has two rows or more.
+    /// Sample rate (Hz), if the table has two rows or more: from the whole time span where the
+    /// steps are even (times written with few decimals make single steps uneven: a 600 Hz file
+    /// with millisecond times has steps of 1 and 2 ms, and its median step read 588 Hz), else
+    /// from the median step (a table with gaps).
     pub fn rate_hz(&self) -> Option<f64> {
         let mut d: Vec<f64> = self.time_s.windows(2).map(|w| w[1] - w[0]).collect();
         if d.is_empty() {
             return None;
         }
         d.sort_by(f64::total_cmp);
-        let m = d[d.len() / 2];
-        (m > 0.0).then(|| 1.0 / m)
+        let median = d[d.len() / 2];
+        let span = self.time_s[self.time_s.len() - 1] - self.time_s[0];
+        let mean = span / d.len() as f64;
+        if mean > 0.0 && (median - mean).abs() <= 0.5 * mean {
+            return Some(1.0 / mean);
+        }
+        (median > 0.0).then(|| 1.0 / median)
     }
     /// A header value by key (case-insensitive).
     pub fn header_value(&self, key: &str) -> Option<&str> {
@@ -586,6 +594,20 @@ mod tests {
         assert!((c.values[0] + 0.075).abs() < 1e-12);
         assert!((t.column("Mz").unwrap().values[1] - 2.0).abs() < 1e-12);
         assert!((t.rate_hz().unwrap() - 100.0).abs() < 1e-9);
+        // 600 Hz with times in whole milliseconds: 600 Hz, not the 588 Hz of a 1.7 ms median step.
+        let times: Vec<f64> = (0..601)
+            .map(|i| (i as f64 / 600.0 * 1e3).round() / 1e3)
+            .collect();
+        let text = format!(
+            "time,fx\n{}",
+            times.iter().map(|t| format!("{t},1\n")).collect::<String>()
+        );
+        let t600 = read_text(&text, "600.csv", &TextSpec::default()).unwrap();
+        assert!(
+            (t600.rate_hz().unwrap() - 600.0).abs() < 1e-6,
+            "{:?}",
+            t600.rate_hz()
+        );
         let t = read_text("Time (s),x (mm)\n0,5\n", "b.csv", &TextSpec::default()).unwrap();
         assert!((t.column("x").unwrap().values[0] - 0.005).abs() < 1e-15);
     }

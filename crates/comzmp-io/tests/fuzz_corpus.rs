@@ -89,6 +89,7 @@ fn seed() -> Vec<u8> {
         }],
         software: String::new(),
         zero_frames: [1, 2],
+        first_frame: 1,
     }
     .to_bytes()
     .expect("seed")

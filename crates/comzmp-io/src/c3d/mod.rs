@@ -261,7 +261,8 @@ pub fn analog_unit(u: &str) -> Option<(f64, &'static str)> {
         .collect::<String>()
         .to_ascii_lowercase();
     Some(match t.as_str() {
-        "n" => (1.0, "N"),
+        // "Nt" is the unit string of older Vicon and Motion Analysis files.
+        "n" | "nt" | "newton" | "newtons" => (1.0, "N"),
         "kn" => (1e3, "N"),
         "nm" => (1.0, "N m"),
         "nmm" => (1e-3, "N m"),
@@ -361,6 +362,7 @@ mod tests {
             }],
             software: String::new(),
             zero_frames: [0, 0],
+            first_frame: 1,
         }
     }
 
@@ -439,6 +441,70 @@ mod tests {
             s.force_n[n - 1]
         );
         assert!((read(&w, ZeroPolicy::Never).force_n[n - 1][2] - 670.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn a_written_file_keeps_its_first_frame_and_nt_is_newton() {
+        let mut w = sample();
+        w.first_frame = 16;
+        let c = read_c3d(&w.to_bytes().unwrap(), "ff.c3d").unwrap();
+        assert_eq!(c.first_frame, 16);
+        let again = C3dWriter::from_c3d(&c, "ff").unwrap();
+        let c2 = read_c3d(&again.to_bytes().unwrap(), "ff.c3d").unwrap();
+        assert_eq!(c2.first_frame, 16);
+        assert_eq!(analog_unit("Nt"), Some((1.0, "N")));
+    }
+
+    #[test]
+    fn the_parameter_walk_ends_at_the_declared_blocks() {
+        let w = sample();
+        let mut bytes = w.to_bytes().unwrap();
+        let good = read_c3d(&bytes, "walk.c3d").unwrap();
+        // The last record's next-pointer (0) made to point past the parameter blocks, into the
+        // data, as a byte-swapped pointer does.
+        let mut p = 512 + 4;
+        let last = loop {
+            let len = (bytes[p] as i8).unsigned_abs() as usize;
+            let off_at = p + 2 + len;
+            let next = u16::from_le_bytes([bytes[off_at], bytes[off_at + 1]]) as usize;
+            if next == 0 {
+                break off_at;
+            }
+            p = off_at + next;
+        };
+        // Just past the declared blocks, a record whose data would run past the end of the file.
+        let end = 512 + bytes[512 + 2] as usize * 512;
+        let junk: [u8; 13] = [5, 1, b'J', b'U', b'N', b'K', b'S', 0, 0, 4, 2, 255, 255];
+        bytes[end + 4..end + 4 + junk.len()].copy_from_slice(&junk);
+        let next = (end + 4 - last) as u16;
+        bytes[last..last + 2].copy_from_slice(&next.to_le_bytes());
+        let c = read_c3d(&bytes, "walk.c3d").unwrap();
+        assert_eq!(c.points.info.len(), good.points.info.len());
+        assert_eq!(c.parameters, good.parameters);
+    }
+
+    #[test]
+    fn a_point_scale_that_is_not_a_number_falls_back_to_the_header_with_a_warning() {
+        let mut bytes = sample().to_bytes().unwrap();
+        // POINT:SCALE, a scalar float: name, next-pointer (2 bytes), type 4, no dimensions, value.
+        let at = (512..bytes.len() - 16)
+            .find(|&i| &bytes[i..i + 5] == b"SCALE" && bytes[i + 7] == 4 && bytes[i + 8] == 0)
+            .expect("POINT:SCALE")
+            + 9;
+        let stored = f32::from_le_bytes(bytes[at..at + 4].try_into().unwrap());
+        assert!(stored < 0.0, "float storage: {stored}");
+        bytes[at..at + 4].copy_from_slice(&f32::NAN.to_le_bytes());
+        let c = read_c3d(&bytes, "scale.c3d").unwrap();
+        assert!(c.float_storage);
+        assert!(
+            c.warnings.iter().any(|w| w.contains("POINT:SCALE")),
+            "{:?}",
+            c.warnings
+        );
+        // Both the parameter and the header damaged: the storage is unknown, a clear error.
+        bytes[12..16].copy_from_slice(&f32::NAN.to_le_bytes());
+        let e = read_c3d(&bytes, "scale.c3d").unwrap_err().to_string();
+        assert!(e.contains("POINT:SCALE") && e.contains("scale.c3d"), "{e}");
     }
 
     #[test]

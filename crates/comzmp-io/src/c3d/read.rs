@@ -114,8 +114,20 @@ pub fn read_c3d(bytes: &[u8], path: &str) -> Result<C3d, C3dError> {
     let header_spf = w(9) as usize;
     let header_rate = processor.f32([bytes[20], bytes[21], bytes[22], bytes[23]]) as f64;
 
-    let (parameters, mut warnings) =
-        params::parse(&bytes[param_off + 4..], processor).map_err(|p| malformed(path, p))?;
+    // The walk ends at the declared parameter blocks (byte 3 of the section's header): a
+    // next-pointer stored wrongly (byte-swapped on some big-endian writers) must not lead it into
+    // the data. No count declared (0): the rest of the file.
+    let declared = phead[2] as usize;
+    let param_end = if declared > 0 {
+        (param_off + declared * 512).min(bytes.len())
+    } else {
+        bytes.len()
+    };
+    let (parameters, mut warnings) = params::parse(
+        &bytes[param_off + 4..param_end.max(param_off + 4)],
+        processor,
+    )
+    .map_err(|p| malformed(path, p))?;
     let prm = &parameters;
 
     // Points.
@@ -128,7 +140,28 @@ pub fn read_c3d(bytes: &[u8], path: &str) -> Result<C3d, C3dError> {
             "POINT:USED = {n_points} but the header says {header_points} points; using POINT:USED"
         ));
     }
-    let scale = prm.float("POINT", "SCALE").unwrap_or(header_scale);
+    // The sign of the scale says the storage (negative: floats); a scale that is not a finite
+    // number says nothing, so the header's (if finite) decides, with a warning.
+    let scale = match prm.float("POINT", "SCALE") {
+        Some(v) if v.is_finite() => v,
+        Some(v) if header_scale.is_finite() => {
+            warnings.push(format!(
+                "POINT:SCALE = {v} is not a number; using the header's scale, {header_scale} ({} storage)",
+                if header_scale < 0.0 { "float" } else { "integer" }
+            ));
+            header_scale
+        }
+        None if header_scale.is_finite() => header_scale,
+        v => {
+            return Err(malformed(
+                path,
+                format!(
+                    "POINT:SCALE = {} and the header's scale = {header_scale}: neither is a number, so the storage (integer or float) is unknown; fix POINT:SCALE in the file",
+                    v.map_or("(missing)".to_string(), |v| v.to_string())
+                ),
+            ));
+        }
+    };
     let float_storage = scale < 0.0;
     let scale_abs = if scale == 0.0 { 1.0 } else { scale.abs() };
     let point_rate = checked_rate(

@@ -58,6 +58,9 @@ pub struct C3dWriter {
     pub software: String,
     /// `FORCE_PLATFORM:ZERO` (first and last baseline frames; `[0, 0]` or last < first: none).
     pub zero_frames: [i64; 2],
+    /// Number of the first frame (1 for a new recording; a converted file keeps its own, so that
+    /// its times and events stay where they were).
+    pub first_frame: u32,
 }
 
 enum Val {
@@ -238,6 +241,7 @@ impl C3dWriter {
                 z.first().copied().unwrap_or(0),
                 z.get(1).copied().unwrap_or(0),
             ],
+            first_frame: c.first_frame.max(1),
         })
     }
 
@@ -373,8 +377,14 @@ impl C3dWriter {
                 .collect();
             p.floats("FORCE_PLATFORM", "FPCOPPOLY", poly, vec![12, np]);
         }
-        p.ints("TRIAL", "ACTUAL_START_FIELD", vec![1, 0], vec![2]);
-        let end = frames as i64;
+        let first = i64::from(self.first_frame.max(1));
+        p.ints(
+            "TRIAL",
+            "ACTUAL_START_FIELD",
+            vec![first & 0xffff, first >> 16],
+            vec![2],
+        );
+        let end = first + frames as i64 - 1;
         p.ints(
             "TRIAL",
             "ACTUAL_END_FIELD",
@@ -419,8 +429,8 @@ impl C3dWriter {
             |o: &mut Vec<u8>, at: usize, v: u16| o[at..at + 2].copy_from_slice(&v.to_le_bytes());
         put16(&mut out, 2, n_points as u16);
         put16(&mut out, 4, (n_ch * spf) as u16);
-        put16(&mut out, 6, 1);
-        put16(&mut out, 8, frames.min(65535) as u16);
+        put16(&mut out, 6, first.min(65535) as u16);
+        put16(&mut out, 8, end.clamp(0, 65535) as u16);
         put16(&mut out, 10, 10);
         out[12..16].copy_from_slice(&(-0.01f32).to_le_bytes());
         put16(&mut out, 16, data_start as u16);
