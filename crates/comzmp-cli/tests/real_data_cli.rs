@@ -168,3 +168,29 @@ fn process_with_segments_on_pig_standing() {
     assert!((x - zmp).abs() < 0.02, "COM {x} m vs ZMP {zmp} m");
     assert!((0.8..1.1).contains(&z), "height {z} m");
 }
+
+/// The upper-body markers of this static trial are stored as (0, 0, 0) with a valid residual: they
+/// count as missing, so the segmental COM is refused with the cause (it read 0.42 m high, 22 cm
+/// from the COP, with no warning).
+#[test]
+fn zero_markers_are_missing_not_a_com_at_the_floor() {
+    let Some(d) = data_dir() else { return };
+    let dir = tempfile::tempdir().expect("tempdir");
+    let manifest = format!(
+        "[subject]\nmass_kg = 70.0\nheight_m = 1.75\nsex = \"male\"\n[lab]\nlateral_axis = \"x\"\n[com]\nsource = \"segments\"\n[plates]\nfeet = [1, 2]\n\n[[trial]]\nfile = {:?}\nmotion = \"quiet\"\n",
+        d.join("c3d/btk/FunctionalStatic.c3d").display().to_string()
+    );
+    let session = dir.path().join("session.toml");
+    std::fs::write(&session, manifest).expect("manifest");
+    let run = Command::new(env!("CARGO_BIN_EXE_comzmp"))
+        .args(["process", &session.display().to_string(), "--out"])
+        .arg(dir.path().join("out"))
+        .output()
+        .expect("run");
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert_eq!(run.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("the COM is missing") && err.contains("(0, 0, 0)"),
+        "{err}"
+    );
+}

@@ -194,7 +194,9 @@ fn pig_markers(c: &C3d) -> Result<Vec<usize>, String> {
 }
 
 /// Whole-body COM (m, lab frame) per frame from the Plug-in Gait markers (de Leva 1996); NaN where a
-/// marker is missing.
+/// marker is missing. A marker stored at exactly (0, 0, 0) counts as missing: some systems write
+/// unlabelled or gap frames so, with a valid residual (the upper body of a real static trial read
+/// so put the COM 0.42 m high).
 pub fn segmental_com(c: &C3d, sex: Sex) -> Result<Vec<[f64; 3]>, String> {
     let idx = pig_markers(c)?;
     let table = DeLeva::for_sex(sex);
@@ -203,11 +205,75 @@ pub fn segmental_com(c: &C3d, sex: Sex) -> Result<Vec<[f64; 3]>, String> {
         .map(|f| {
             let mut m = [[0.0; 3]; PIG_MARKERS.len()];
             for (slot, &p) in m.iter_mut().zip(&idx) {
-                *slot = c.points.positions_m[f * np + p];
+                let q = c.points.positions_m[f * np + p];
+                *slot = if q.iter().all(|v| *v == 0.0) {
+                    [f64::NAN; 3]
+                } else {
+                    q
+                };
             }
             pig_com(&m, &table)
         })
         .collect())
+}
+
+/// A standing adult's COM sits at 0.50 to 0.60 of the body height; a COM outside this band of
+/// the body height is flagged. The band is wide on purpose: it catches markers stored as zeros
+/// (0.23 on a real static trial), a wrong vertical axis or a model output in other units, and
+/// lets through the paper's own omega (2.27 1/s is a COM at 1.9 m, 1.05 of the subject's 1.81 m,
+/// which `comzmp simulate` reproduces).
+pub const COM_HEIGHT_BAND: (f64, f64) = (0.3, 1.1);
+
+/// The median distance (m) between the lateral COM and the feet's COP above which the COM is
+/// flagged: the subject stands on the plates, so over a trial the two stay within centimetres
+/// (leans and falls are a part of a trial, not its median).
+pub const COM_COP_MEDIAN_MAX_M: f64 = 0.15;
+
+/// Checks of a COM against the body and the plates, as warnings: its median height against the
+/// body height (or 0.4 to 2 m without one), and its median lateral distance from the COP.
+fn com_plausibility(
+    session: &Session,
+    x: &[f64],
+    z: &[f64],
+    zmp_a: &[f64],
+    spf: usize,
+    warnings: &mut Vec<String>,
+) {
+    let median = |mut v: Vec<f64>| -> Option<f64> {
+        v.retain(|a| a.is_finite());
+        if v.is_empty() {
+            return None;
+        }
+        v.sort_by(f64::total_cmp);
+        Some(v[v.len() / 2])
+    };
+    if let Some(h) = median(z.to_vec()) {
+        match session.height_m {
+            Some(body) if !(COM_HEIGHT_BAND.0 * body..=COM_HEIGHT_BAND.1 * body).contains(&h) => {
+                warnings.push(format!(
+                    "the COM's median height is {h:.2} m, {:.2} of the body height {body:.2} m (a standing adult's is about 0.55): check the COM source, the markers (zeros?) and [lab] vertical_axis",
+                    h / body
+                ));
+            }
+            None if !(0.4..=2.0).contains(&h) => {
+                warnings.push(format!(
+                    "the COM's median height is {h:.2} m (a standing adult's is 0.8 to 1.1 m): check the COM source, the markers (zeros?) and [lab] vertical_axis"
+                ));
+            }
+            _ => {}
+        }
+    }
+    let d: Vec<f64> = x
+        .iter()
+        .enumerate()
+        .filter_map(|(f, xv)| zmp_a.get(f * spf.max(1)).map(|zv| (xv - zv).abs()))
+        .collect();
+    if let Some(m) = median(d).filter(|m| *m > COM_COP_MEDIAN_MAX_M) {
+        warnings.push(format!(
+            "the COM lies a median {:.0} mm from the feet's COP along the lateral axis (a standing subject's stay within centimetres): check the COM source, the markers and [lab] lateral_axis",
+            1e3 * m
+        ));
+    }
 }
 
 /// The session's zero-phase filter of one signal at `fs` Hz.
@@ -316,7 +382,7 @@ pub fn raw_trial_from_c3d(
     let feet: Vec<_> = session
         .feet
         .iter()
-        .map(|&k| Ok(plate_signals(&c, &plate_info(&c, k, &file)?, &opts)))
+        .map(|&k| Ok(plate_signals(c, &plate_info(c, k, &file)?, &opts)))
         .collect::<Result<_, ProcessError>>()?;
     for (k, s) in session.feet.iter().zip(&feet) {
         if let Baseline::SkippedLoaded { window_fz_n } = s.baseline {
@@ -342,7 +408,7 @@ pub fn raw_trial_from_c3d(
         .collect();
     let assist_a: Vec<f64> = match session.assist {
         Some(k) => {
-            let s = plate_signals(&c, &plate_info(&c, k, &file)?, &opts);
+            let s = plate_signals(c, &plate_info(c, k, &file)?, &opts);
             s.force_n.iter().map(|f| lat.sign * f[lat.index]).collect()
         }
         None => vec![0.0; n_analog],
@@ -375,7 +441,7 @@ pub fn raw_trial_from_c3d(
             let sex = session.sex.ok_or_else(|| {
                 data("segments need [subject] sex = \"male\" or \"female\"".into())
             })?;
-            segmental_com(&c, sex)
+            segmental_com(c, sex)
                 .map_err(data)?
                 .iter()
                 .map(|q| (lat.sign * q[lat.index], session.vertical.sign * q[2]))
@@ -483,11 +549,12 @@ pub fn raw_trial_from_c3d(
     let valid_x = x.iter().filter(|v| v.is_finite()).count();
     if valid_x * 2 < x.len() {
         return Err(data(format!(
-            "the COM is missing in {} of {} frames: check the COM source ([com]) and the markers",
+            "the COM is missing in {} of {} frames: check the COM source ([com]) and the markers (missing, or stored as (0, 0, 0), which counts as missing)",
             x.len() - valid_x,
             x.len()
         )));
     }
+    com_plausibility(session, &x, &z, &zmp_a, spf, &mut warnings);
     let gaps = fill_gaps(&mut x) + fill_gaps(&mut z);
     if gaps > 0 {
         warnings.push(format!(
@@ -882,5 +949,49 @@ impl ProcessedTrial {
                 })
                 .collect(),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn session(height: &str) -> Session {
+        let text = format!(
+            "[subject]\nmass_kg = 70.0\n{height}\n[plates]\nfeet = [1, 2]\n[[trial]]\nfile = \"t.c3d\"\nmotion = \"quiet\"\n"
+        );
+        Session::parse(&text, std::path::Path::new("/nonexistent/session.toml")).expect("session")
+    }
+
+    #[test]
+    fn a_com_at_the_floor_or_away_from_the_feet_is_flagged() {
+        let n = 100;
+        let zmp = vec![0.0; n * 10];
+        let mut w = Vec::new();
+        // Standing: 1.0 m high (0.55 of 1.81 m), 5 mm from the COP.
+        com_plausibility(
+            &session("height_m = 1.81"),
+            &vec![0.005; n],
+            &vec![1.0; n],
+            &zmp,
+            10,
+            &mut w,
+        );
+        assert!(w.is_empty(), "{w:?}");
+        // The trial: 0.42 m high and 22 cm from the COP.
+        com_plausibility(
+            &session("height_m = 1.81"),
+            &vec![0.22; n],
+            &vec![0.42; n],
+            &zmp,
+            10,
+            &mut w,
+        );
+        assert_eq!(w.len(), 2, "{w:?}");
+        assert!(w[0].contains("0.42 m") && w[1].contains("220 mm"), "{w:?}");
+        // Without a body height, only a gross error is flagged.
+        let mut w = Vec::new();
+        com_plausibility(&session(""), &vec![0.0; n], &vec![0.3; n], &zmp, 10, &mut w);
+        assert_eq!(w.len(), 1, "{w:?}");
     }
 }
