@@ -304,16 +304,20 @@ pub fn identify_conditions(
     let (opts, n_boot, seed) = (&st.opts, st.bootstrap, st.seed);
     let mut out = Vec::new();
     for (k, (label, trials)) in groups.into_iter().enumerate() {
-        let short: Vec<&IdTrial> = trials
-            .iter()
-            .filter(|t| t.samples.iter().filter(|s| s.fit_weight > 0.0).count() < 20)
-            .collect();
-        if let Some(t) = short.first() {
-            eprintln!(
-                "comzmp identify: note: {} trial(s) of {label} keep under 20 samples after the guard intervals (e.g. {}); they still count in the labels",
-                short.len(),
-                t.name
-            );
+        // Short trials (falls) matter only where a whole motion type is short: then that type
+        // adds nothing but labels to the fit.
+        let is_short = |t: &IdTrial| t.samples.iter().filter(|s| s.fit_weight > 0.0).count() < 20;
+        let mut types: Vec<&str> = trials.iter().map(|t| t.motion.label()).collect();
+        types.sort_unstable();
+        types.dedup();
+        for m in types {
+            let of: Vec<&IdTrial> = trials.iter().filter(|t| t.motion.label() == m).collect();
+            if of.iter().all(|t| is_short(t)) {
+                eprintln!(
+                    "comzmp identify: note: every ({m}) trial of {label} keeps under 20 samples after the guard intervals (e.g. {}): that type adds only labels to the fit; shorter guards (--start-guard-s, --end-guard-s) keep more",
+                    of[0].name
+                );
+            }
         }
         let fit = identify(&trials, opts).map_err(|e| anyhow::anyhow!("{label}: {e}"))?;
         let diagnostics = diagnose(&trials, &fit);

@@ -56,7 +56,8 @@ pub struct DemoArgs {
 pub struct ReportArgs {
     /// The session manifest (docs/session.md).
     pub session: PathBuf,
-    /// The HTML report to write (figures go to a `figures` folder beside it).
+    /// The HTML report to write. Beside it go results.json, results.csv, table.txt,
+    /// switches.csv and a figures/ folder (existing files of those names are replaced).
     #[arg(short, long)]
     pub output: PathBuf,
     #[command(flatten)]
@@ -326,7 +327,15 @@ fn write_report(
         title: "comzmp: identification of the lateral standing controller".into(),
         provenance: vec![
             format!("command: {command}"),
-            format!("comzmp {}", env!("CARGO_PKG_VERSION")),
+            format!(
+                "comzmp {}{}, written {}",
+                env!("CARGO_PKG_VERSION"),
+                match env!("COMZMP_GIT_COMMIT") {
+                    "" => String::new(),
+                    c => format!(" (git {c})"),
+                },
+                utc_now()
+            ),
             format!(
                 "settings: method {}, omega {}, bootstrap {n_boot}, seed {seed}, guards start {} s, jump {} s, end {} s, switch guard {} s",
                 opts.method.label(),
@@ -576,6 +585,29 @@ fn sanitize(s: &str) -> String {
     comzmp_io::session::condition_stem(s)
 }
 
+/// The current time as `YYYY-MM-DD HH:MM UTC` (days from the epoch to a civil date by Howard
+/// Hinnant's algorithm; std has no calendar and a crate for one line of provenance is not worth it).
+fn utc_now() -> String {
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs()) as i64;
+    let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    format!(
+        "{year:04}-{month:02}-{day:02} {:02}:{:02} UTC",
+        rem / 3600,
+        rem % 3600 / 60
+    )
+}
+
 fn command_line() -> String {
     std::env::args().collect::<Vec<_>>().join(" ")
 }
@@ -685,6 +717,15 @@ pub fn report(a: &ReportArgs) -> Result<()> {
         &command_line(),
         &a.output,
     )?;
-    eprintln!("comzmp report: {}", a.output.display());
+    let dir = a
+        .output
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    eprintln!(
+        "comzmp report: {} (and results.json, results.csv, table.txt, switches.csv, figures/ in {})",
+        a.output.display(),
+        dir.display()
+    );
     Ok(())
 }

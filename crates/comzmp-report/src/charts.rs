@@ -80,15 +80,21 @@ pub fn histograms_svg(
             let mut chart = ChartBuilder::on(area)
                 .caption(&p.name, ("sans-serif", 14))
                 .margin(6)
+                .margin_right(24)
                 .x_label_area_size(24)
                 .y_label_area_size(36)
                 .build_cartesian_2d(lo..hi, 0.0..top)
                 .map_err(err)?;
+            let fmt = tick_format(hi - lo, 4);
             chart
                 .configure_mesh()
                 .x_labels(4)
                 .y_labels(4)
+                .x_label_formatter(&fmt)
+                .y_label_formatter(&|v: &f64| format!("{v:.0}"))
+                .y_desc("replicates")
                 .label_style(("sans-serif", 10))
+                .axis_desc_style(("sans-serif", 10))
                 .draw()
                 .map_err(err)?;
             let w = (hi - lo) / bins as f64;
@@ -112,6 +118,28 @@ pub fn histograms_svg(
         root.present().map_err(err)?;
     }
     Ok(out)
+}
+
+/// A tick formatter for a range of `span` with about `ticks` ticks: enough decimals that
+/// neighbouring ticks differ (narrow ranges printed 2.0, 2.0, 2.0), and never "-0.0".
+pub fn tick_format(span: f64, ticks: usize) -> impl Fn(&f64) -> String {
+    let step = (span / ticks.max(1) as f64).abs();
+    let digits = if step > 0.0 && step.is_finite() {
+        (-step.log10()).ceil().clamp(0.0, 8.0) as usize
+    } else {
+        2
+    };
+    move |v: &f64| {
+        let t = format!("{v:.digits$}");
+        if t.trim_start_matches('-')
+            .chars()
+            .all(|c| c == '0' || c == '.')
+        {
+            t.trim_start_matches('-').to_string()
+        } else {
+            t
+        }
+    }
 }
 
 /// Loci of several groups (conditions) in one phase plane, one colour per group.
@@ -138,10 +166,16 @@ pub fn overlay_svg(
             .y_label_area_size(50)
             .build_cartesian_2d(x0 - px..x1 + px, v0 - pv..v1 + pv)
             .map_err(err)?;
+        let (fx, fv) = (
+            tick_format(x1 - x0 + 2.0 * px, 10),
+            tick_format(v1 - v0 + 2.0 * pv, 10),
+        );
         chart
             .configure_mesh()
             .x_desc("x - reference [m]")
             .y_desc("xd [m/s]")
+            .x_label_formatter(&fx)
+            .y_label_formatter(&fv)
             .draw()
             .map_err(err)?;
         for (k, (label, loci)) in groups.iter().enumerate() {
@@ -195,20 +229,61 @@ pub fn heatmap_svg(
         let root = SVGBackend::with_string(&mut out, (width_px.max(300), height_px.max(240)))
             .into_drawing_area();
         root.fill(&WHITE).map_err(err)?;
-        let mut chart = ChartBuilder::on(&root)
-            .caption(
-                format!("{title} (darkest: {max:.3} {value_name}; blank: no samples)"),
-                ("sans-serif", 16),
+        let w = width_px.max(300);
+        let (plot, bar) = root.split_horizontally(w - 90);
+        let shade = |f: f64| {
+            RGBColor(
+                255 - (f * 100.0) as u8,
+                255 - (f * 225.0) as u8,
+                255 - (f * 225.0) as u8,
             )
+        };
+        // The colour scale: 0 at the bottom, the largest cell at the top.
+        let mut scale = ChartBuilder::on(&bar)
+            .margin_top(40)
+            .margin_bottom(46)
+            .margin_right(8)
+            .y_label_area_size(52)
+            .build_cartesian_2d(0.0..1.0, 0.0..max)
+            .map_err(err)?;
+        let fmt = tick_format(max, 5);
+        scale
+            .configure_mesh()
+            .disable_x_mesh()
+            .disable_x_axis()
+            .y_labels(5)
+            .y_label_formatter(&fmt)
+            .y_desc(value_name)
+            .label_style(("sans-serif", 10))
+            .draw()
+            .map_err(err)?;
+        let steps = 50;
+        scale
+            .draw_series((0..steps).map(|k| {
+                let (a, b) = (k as f64 / steps as f64, (k + 1) as f64 / steps as f64);
+                Rectangle::new(
+                    [(0.0, a * max), (1.0, b * max)],
+                    shade(0.5 * (a + b)).filled(),
+                )
+            }))
+            .map_err(err)?;
+        let mut chart = ChartBuilder::on(&plot)
+            .caption(format!("{title} (blank: no samples)"), ("sans-serif", 16))
             .margin(10)
             .x_label_area_size(36)
             .y_label_area_size(50)
             .build_cartesian_2d(x_range.0..x_range.1, xd_range.0..xd_range.1)
             .map_err(err)?;
+        let (fx, fv) = (
+            tick_format(x_range.1 - x_range.0, 10),
+            tick_format(xd_range.1 - xd_range.0, 10),
+        );
         chart
             .configure_mesh()
             .x_desc("x - reference [m]")
             .y_desc("xd [m/s]")
+            .x_label_formatter(&fx)
+            .y_label_formatter(&fv)
             .draw()
             .map_err(err)?;
         let (dx, dv) = (
@@ -219,12 +294,7 @@ pub fn heatmap_svg(
             .draw_series(cells.iter().enumerate().flat_map(|(i, col)| {
                 col.iter().enumerate().filter_map(move |(j, v)| {
                     v.map(|v| {
-                        let f = (v / max).clamp(0.0, 1.0);
-                        let c = RGBColor(
-                            255 - (f * 100.0) as u8,
-                            255 - (f * 225.0) as u8,
-                            255 - (f * 225.0) as u8,
-                        );
+                        let c = shade((v / max).clamp(0.0, 1.0));
                         let (x, y) = (x_range.0 + i as f64 * dx, xd_range.0 + j as f64 * dv);
                         Rectangle::new([(x, y), (x + dx, y + dv)], c.filled())
                     })
@@ -275,6 +345,15 @@ mod tests {
             600,
         )
         .unwrap();
-        assert!(m.contains("<svg") && m.contains("2.000 mm"));
+        // The colour scale is labelled with the value's unit and reaches the largest cell.
+        assert!(
+            m.contains("<svg") && m.contains("\nmm\n") && m.contains("\n2.0\n"),
+            "{m}"
+        );
+        let f = tick_format(0.004, 4);
+        assert_eq!(
+            (f(&2.001), f(&2.002), f(&-0.0001)),
+            ("2.001".into(), "2.002".into(), "0.000".into())
+        );
     }
 }
