@@ -304,9 +304,15 @@ pub fn identify_conditions(
     let (opts, n_boot, seed) = (&st.opts, st.bootstrap, st.seed);
     let mut out = Vec::new();
     for (k, (label, trials)) in groups.into_iter().enumerate() {
-        // Short trials (falls) matter only where a whole motion type is short: then that type
-        // adds nothing but labels to the fit.
-        let is_short = |t: &IdTrial| t.samples.iter().filter(|s| s.fit_weight > 0.0).count() < 20;
+        // Short trials (falls) matter only where a whole motion type is short, for the gains and
+        // for the limits' plateaus alike: then that type adds nothing but labels to the fit.
+        let is_short = |t: &IdTrial| {
+            t.samples
+                .iter()
+                .filter(|s| s.fit_weight > 0.0 || s.level_weight > 0.0)
+                .count()
+                < 20
+        };
         let mut types: Vec<&str> = trials.iter().map(|t| t.motion.label()).collect();
         types.sort_unstable();
         types.dedup();

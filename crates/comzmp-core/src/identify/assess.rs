@@ -486,12 +486,19 @@ fn delay_checks(fit: &Fit, d: &Diagnostics, estimates_delay: bool, w: &mut Vec<W
     let why = if ev.at_bound {
         format!("the lag scan's minimum sits on its bound {max_lag:.2} s (the delay may be longer)")
     } else {
+        let agreement = if ev.trials_t != 0.0 {
+            format!(
+                "and the push-back trials agree on it only to a paired t of {:.1}, under {:.1}",
+                ev.trials_t,
+                super::EXCLUDE_T
+            )
+        } else {
+            "and there are not 3 push-back trials to agree on one".to_string()
+        };
         format!(
-            "the ZMP residual of the linear mode changes by under {:.0} % over lags of 0 to {max_lag:.2} s (smallest rise {:.0} %, and the trials agree on it only to a paired t of {:.1}, under {:.1}): these loci do not fix a feedback delay",
+            "the ZMP residual of the linear mode changes by under {:.0} % over lags of 0 to {max_lag:.2} s (smallest rise {:.0} %, {agreement}): these loci do not fix a feedback delay",
             100.0 * super::SHARP_MINIMUM,
             100.0 * ev.sharpness,
-            ev.trials_t,
-            super::EXCLUDE_T
         )
     };
     w.push(Warning::new(
