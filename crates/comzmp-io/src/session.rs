@@ -349,26 +349,23 @@ fn com_needs_sex(raw: &Raw) -> bool {
         .is_some_and(|s| s == "segments")
 }
 
-/// Two trial paths name the same file: equal after `.` and `..` are resolved, or (where both
-/// exist) the same file on disk.
-fn same_file(a: &Path, b: &Path) -> bool {
-    fn normal(p: &Path) -> PathBuf {
-        let mut out = PathBuf::new();
-        for c in p.components() {
-            match c {
-                std::path::Component::CurDir => {}
-                std::path::Component::ParentDir if out.file_name().is_some() => {
-                    out.pop();
-                }
-                other => out.push(other),
+/// The identity of a trial file for finding duplicates: its canonical path where it exists, else
+/// the path with `.` and `..` resolved. Computed once per trial (a session may list thousands).
+fn file_key(p: &Path) -> PathBuf {
+    if let Ok(c) = p.canonicalize() {
+        return c;
+    }
+    let mut out = PathBuf::new();
+    for c in p.components() {
+        match c {
+            std::path::Component::CurDir => {}
+            std::path::Component::ParentDir if out.file_name().is_some() => {
+                out.pop();
             }
+            other => out.push(other),
         }
-        out
     }
-    if normal(a) == normal(b) {
-        return true;
-    }
-    matches!((a.canonicalize(), b.canonicalize()), (Ok(x), Ok(y)) if x == y)
+    out
 }
 
 /// The 1-based line of byte offset `at`.
@@ -667,6 +664,8 @@ impl Session {
         }
         let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
         let mut trials = Vec::with_capacity(raw.trial.len());
+        let mut seen: std::collections::HashMap<PathBuf, usize> =
+            std::collections::HashMap::with_capacity(raw.trial.len());
         for (i, t) in raw.trial.iter().enumerate() {
             let motion = match t.motion.as_str() {
                 "a" => MotionType::A,
@@ -688,11 +687,7 @@ impl Session {
             };
             // A trial listed twice would count twice (and write one output over the other).
             let file = dir.join(&t.file);
-            if let Some((k, _)) = raw.trial[..i]
-                .iter()
-                .enumerate()
-                .find(|(_, u)| same_file(&dir.join(&u.file), &file))
-            {
+            if let Some(&k) = seen.get(&file_key(&file)) {
                 return Err(value(
                     "trial",
                     "file",
@@ -705,6 +700,7 @@ impl Session {
                     ),
                 ));
             }
+            seen.insert(file_key(&file), i);
             let com_file = t.com_file.as_ref().map(|f| dir.join(f));
             if matches!(com, ComSource::OpenSim { .. }) && com_file.is_none() {
                 return Err(value(
@@ -733,12 +729,11 @@ impl Session {
             t.output_stem = stem;
         }
         // Conditions name their figures: two that map to one file name would share them.
+        let mut stems: std::collections::HashMap<String, usize> = std::collections::HashMap::new();
         for (i, t) in trials.iter().enumerate() {
-            if let Some(u) = trials[..i].iter().find(|u| {
-                u.condition != t.condition
-                    && condition_stem(&u.condition)
-                        .eq_ignore_ascii_case(&condition_stem(&t.condition))
-            }) {
+            let key = condition_stem(&t.condition).to_ascii_lowercase();
+            let first = *stems.entry(key).or_insert(i);
+            if let Some(u) = Some(&trials[first]).filter(|u| u.condition != t.condition) {
                 return Err(value(
                     "trial",
                     "condition",
