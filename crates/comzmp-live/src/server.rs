@@ -13,6 +13,10 @@
 //!   ignored when they are not commands).
 //! - The page (HTML, JavaScript, CSS) is compiled into the binary; nothing is fetched from
 //!   elsewhere.
+//! - Connections are accepted by a loop of its own on hyper (axum::serve sets no header
+//!   timeout): each must send its request header within `ServeOptions::header_timeout`, at most
+//!   [`MAX_CONNECTIONS`] are open at once, and a WebSocket opens only for a page of the same
+//!   origin ([`same_origin`]): no page from another site can move the reference or read the COM.
 //!
 //! Latency: each client task records, for the first frame it sends that carries a new newest
 //! sample, the time from that sample's arrival to the frame's leaving for the socket
