@@ -319,15 +319,13 @@ fn devices_fifos_and_folders_are_refused_at_once_and_errors_say_their_cause_once
             if cmd == "cop" {
                 args.extend(["-o", "/dev/null"]);
             }
-            let out = comzmp(&args);
-            let err = String::from_utf8_lossy(&out.stderr);
-            assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
-            assert!(err.contains(why), "{args:?}: {err}");
+            assert_bad_input(&args, why);
         }
     }
-    let out = comzmp(&["inspect", "/nonexistent/trial.c3d"]);
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("no such file; check the path"), "{err}");
+    assert_bad_input(
+        &["inspect", "/nonexistent/trial.c3d"],
+        "no such file; check the path",
+    );
     // The OS's cause once, not twice.
     let out = comzmp(&["identify", "/nonexistent/session.toml"]);
     let err = String::from_utf8_lossy(&out.stderr);
@@ -434,16 +432,17 @@ fn numbers_in_any_float_syntax_and_either_controller_form() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let out = comzmp(&[
-        "region",
-        "--omega",
-        "3",
-        "--zmp-min",
-        "-0.1",
-        "--zmp-max",
-        "0.2",
-    ]);
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2));
-    assert!(err.contains("--poles") && err.contains("--gains"), "{err}");
+    // Either controller form satisfies the requirement, and the message names both.
+    assert_bad_input(
+        &[
+            "region",
+            "--omega",
+            "3",
+            "--zmp-min",
+            "-0.1",
+            "--zmp-max",
+            "0.2",
+        ],
+        "<--poles <Q1,Q2>|--gains <K1,K2>>",
+    );
 }

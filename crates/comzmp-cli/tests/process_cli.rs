@@ -490,32 +490,25 @@ fn outputs_are_named_from_the_path_and_never_overwrite_each_other() {
     let outputs: Vec<&str> = summary.iter().map(|r| r["output"].as_str()).collect();
     assert_eq!(outputs, ["s1_trial.csv", "s2_trial.csv", "summary_2.csv"]);
     // A trial listed twice, and two conditions that map to one file name: exit 2, line and fix.
-    let twice = manifest.clone() + "[[trial]]\nfile = \"./s1/trial.c3d\"\nmotion = \"push\"\n";
-    std::fs::write(&m, &twice).unwrap();
-    let (code, err) = run_status(&[
-        "process",
-        &m.display().to_string(),
-        "--out",
-        &out.display().to_string(),
-    ]);
-    assert_eq!(code, Some(2), "{err}");
-    assert!(
-        err.contains("listed already") && err.contains("line"),
-        "{err}"
+    let refused = |text: &str, needles: &[&str]| {
+        std::fs::write(&m, text).unwrap();
+        let (code, err) = run_status(&[
+            "process",
+            &m.display().to_string(),
+            "--out",
+            &out.display().to_string(),
+        ]);
+        assert_eq!(code, Some(2), "{err}");
+        assert!(needles.iter().all(|n| err.contains(n)), "{err}");
+    };
+    refused(
+        &(manifest.clone() + "[[trial]]\nfile = \"./s1/trial.c3d\"\nmotion = \"push\"\n"),
+        &["listed already", "line"],
     );
-    let clash = head.to_string()
-        + "[[trial]]\nfile = \"s1/trial.c3d\"\nmotion = \"push\"\ncondition = \"height ctl\"\n\n[[trial]]\nfile = \"s2/trial.c3d\"\nmotion = \"push\"\ncondition = \"height-ctl\"\n";
-    std::fs::write(&m, &clash).unwrap();
-    let (code, err) = run_status(&[
-        "process",
-        &m.display().to_string(),
-        "--out",
-        &out.display().to_string(),
-    ]);
-    assert_eq!(code, Some(2), "{err}");
-    assert!(
-        err.contains("would share their output files") && err.contains("rename one"),
-        "{err}"
+    refused(
+        &(head.to_string()
+            + "[[trial]]\nfile = \"s1/trial.c3d\"\nmotion = \"push\"\ncondition = \"height ctl\"\n\n[[trial]]\nfile = \"s2/trial.c3d\"\nmotion = \"push\"\ncondition = \"height-ctl\"\n"),
+        &["would share their output files", "rename one"],
     );
 }
 
