@@ -122,21 +122,17 @@ pub(crate) enum Kind {
     Text,
 }
 
-/// Refuse at once what cannot be a recording: a missing path, a folder, a device or a FIFO.
+/// Refuse at once what cannot be a recording: a missing path, a folder, a device, a FIFO or a file
+/// too large ([`comzmp_io::check_input`], the readers' own check).
 pub(crate) fn check_input(path: &Path) -> Result<()> {
     let name = path.display();
-    match std::fs::metadata(path) {
+    match comzmp_io::check_input(path) {
+        Ok(_) => Ok(()),
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
             bail!("{name}: no such file; check the path")
         }
+        Err(e) if e.kind() == std::io::ErrorKind::InvalidInput => bail!("{name}: {e}"),
         Err(e) => bail!("{name}: cannot read: {e}"),
-        Ok(m) if m.is_dir() => bail!(
-            "{name}: it is a folder, not a file: give one recording (.c3d, .trc, .mot, .sto or text)"
-        ),
-        Ok(m) if !m.is_file() => bail!(
-            "{name}: not a regular file (a device or a FIFO): copy the recording to a file first"
-        ),
-        Ok(_) => Ok(()),
     }
 }
 

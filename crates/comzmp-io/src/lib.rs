@@ -39,12 +39,24 @@ pub const MAX_INPUT_BYTES: u64 = 4 << 30;
 /// would grow without end, a FIFO would block until a writer appears) and files over
 /// [`MAX_INPUT_BYTES`].
 pub fn read_input(path: &std::path::Path) -> std::io::Result<Vec<u8>> {
-    use std::io::{Error, ErrorKind, Read};
+    use std::io::Read;
+    let len = check_input(path)?;
+    let mut bytes = Vec::with_capacity(len as usize);
+    std::fs::File::open(path)?
+        .take(MAX_INPUT_BYTES + 1)
+        .read_to_end(&mut bytes)?;
+    Ok(bytes)
+}
+
+/// What [`read_input`] checks before reading: the path is a regular file of at most
+/// [`MAX_INPUT_BYTES`]; its length in bytes.
+pub fn check_input(path: &std::path::Path) -> std::io::Result<u64> {
+    use std::io::{Error, ErrorKind};
     let meta = std::fs::metadata(path)?;
     if meta.is_dir() {
         return Err(Error::new(
             ErrorKind::InvalidInput,
-            "it is a folder, not a file",
+            "it is a folder, not a file: give one file",
         ));
     }
     if !meta.is_file() {
@@ -63,11 +75,7 @@ pub fn read_input(path: &std::path::Path) -> std::io::Result<Vec<u8>> {
             ),
         ));
     }
-    let mut bytes = Vec::with_capacity(meta.len() as usize);
-    std::fs::File::open(path)?
-        .take(MAX_INPUT_BYTES + 1)
-        .read_to_end(&mut bytes)?;
-    Ok(bytes)
+    Ok(meta.len())
 }
 
 /// [`read_input`] as UTF-8 text.
