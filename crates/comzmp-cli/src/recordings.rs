@@ -33,16 +33,6 @@ impl From<ZeroArg> for ZeroPolicy {
     }
 }
 
-/// A note for a plate whose loaded `FORCE_PLATFORM:ZERO` window was not subtracted.
-pub fn baseline_note(name: &str, plate: usize, s: &PlateSignals) -> Option<String> {
-    match s.baseline {
-        comzmp_io::forceplate::Baseline::SkippedLoaded { window_fz_n } => Some(format!(
-            "{name}: plate {plate}: the FORCE_PLATFORM:ZERO frames carry {window_fz_n:.0} N (the subject stood on the plate): that baseline is not subtracted (--zero as-specified subtracts it anyway)"
-        )),
-        _ => None,
-    }
-}
-
 /// How to read delimited text (CSV, TSV, white space) files.
 #[derive(Debug, Args, Clone, Default)]
 pub struct TextArgs {
@@ -188,8 +178,8 @@ pub(crate) fn signals_of(
         .map(|&k| {
             let info = plate_info(c, k, name)?;
             let s = plate_signals(c, &info, opts);
-            if let Some(note) = baseline_note(name, k, &s) {
-                eprintln!("comzmp: note: {note}");
+            if let Some(note) = s.baseline.skipped_note(k, "--zero as-specified") {
+                eprintln!("comzmp: note: {name}: {note}");
             }
             if !s.cop_m.iter().any(|p| p[0].is_finite()) {
                 eprintln!(

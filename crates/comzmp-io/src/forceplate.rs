@@ -377,6 +377,19 @@ pub enum Baseline {
     },
 }
 
+impl Baseline {
+    /// The note for a skipped baseline of plate `plate` (`override_with` names the setting that
+    /// subtracts it anyway); `None` for the others.
+    pub fn skipped_note(&self, plate: usize, override_with: &str) -> Option<String> {
+        match self {
+            Baseline::SkippedLoaded { window_fz_n } => Some(format!(
+                "plate {plate}: the FORCE_PLATFORM:ZERO frames carry {window_fz_n:.0} N (the subject stood on the plate): that baseline is not subtracted ({override_with} subtracts it anyway)"
+            )),
+            _ => None,
+        }
+    }
+}
+
 /// Options of the plate computations.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PlateOptions {

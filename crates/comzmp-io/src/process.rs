@@ -37,7 +37,7 @@
 //! Kaneta, Murai, Sugihara, section III; `../shared/notes/science.md` section 4.
 
 use crate::c3d::C3d;
-use crate::forceplate::{Baseline, PlateOptions, net_cop_wrench, plate_info, plate_signals};
+use crate::forceplate::{PlateOptions, net_cop_wrench, plate_info, plate_signals};
 use crate::session::{Axis, ComSource, MotionType, Session, Sex, Trial};
 use crate::table::read_storage;
 use comzmp_core::com::com_from_force;
@@ -385,11 +385,10 @@ pub fn raw_trial_from_c3d(
         .map(|&k| Ok(plate_signals(c, &plate_info(c, k, &file)?, &opts)))
         .collect::<Result<_, ProcessError>>()?;
     for (k, s) in session.feet.iter().zip(&feet) {
-        if let Baseline::SkippedLoaded { window_fz_n } = s.baseline {
-            warnings.push(format!(
-                "plate {k}: the FORCE_PLATFORM:ZERO frames carry {window_fz_n:.0} N (the subject stood on the plate): that baseline is not subtracted ([plates] zero = \"as-specified\" subtracts it anyway)"
-            ));
-        }
+        warnings.extend(
+            s.baseline
+                .skipped_note(*k, "[plates] zero = \"as-specified\""),
+        );
     }
     let refs: Vec<_> = feet.iter().collect();
     let mut zmp_a: Vec<f64> = net_cop_wrench(&refs, opts.min_fz_n)
