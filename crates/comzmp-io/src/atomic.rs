@@ -23,14 +23,6 @@ pub enum WriteError {
     },
 }
 
-/// True when two paths name the same existing file (or the same path text).
-fn same_file(a: &Path, b: &Path) -> bool {
-    match (a.canonicalize(), b.canonicalize()) {
-        (Ok(x), Ok(y)) => x == y,
-        _ => a == b,
-    }
-}
-
 /// Temporary files are created private (0600): give the output the usual 0644, or keep the
 /// permissions of the file it replaces.
 #[cfg(unix)]
@@ -50,7 +42,7 @@ fn set_output_permissions(_file: &std::fs::File, _path: &Path) -> std::io::Resul
 
 /// Write `bytes` to `path` atomically, refusing when `path` is one of `inputs`.
 pub fn write_atomic(path: &Path, bytes: &[u8], inputs: &[&Path]) -> Result<(), WriteError> {
-    if inputs.iter().any(|i| same_file(path, i)) {
+    if inputs.iter().any(|i| crate::same_file(path, i)) {
         return Err(WriteError::WouldOverwriteInput {
             path: path.to_path_buf(),
         });

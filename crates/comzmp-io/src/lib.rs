@@ -15,7 +15,8 @@
 //! - [`session`]: the session manifest (subject, lab axes, COM source, plates, filter, trials).
 //! - [`simulated`]: simulated trials (from `comzmp_core::protocol`) as C3D files with sensor noise.
 //! - [`printable`]: text from files made safe for a terminal; [`read_input`]: input files read
-//!   whole, never a device, a FIFO or a file over 4 GiB.
+//!   whole, never a device, a FIFO or a file over 4 GiB; [`same_file`] and [`file_identity`]: one
+//!   notion of "the same file" for inputs, outputs and manifests.
 //! - [`atomic`]: outputs written atomically (temporary file in the target folder, then rename), never
 //!   over an input.
 //!
@@ -46,6 +47,30 @@ pub fn read_input(path: &std::path::Path) -> std::io::Result<Vec<u8>> {
         .take(MAX_INPUT_BYTES + 1)
         .read_to_end(&mut bytes)?;
     Ok(bytes)
+}
+
+/// The identity of a file path: its canonical path where it exists, else the path with `.` and
+/// `..` resolved. Computed once per path, it finds duplicates in linear time.
+pub fn file_identity(p: &std::path::Path) -> std::path::PathBuf {
+    if let Ok(c) = p.canonicalize() {
+        return c;
+    }
+    let mut out = std::path::PathBuf::new();
+    for c in p.components() {
+        match c {
+            std::path::Component::CurDir => {}
+            std::path::Component::ParentDir if out.file_name().is_some() => {
+                out.pop();
+            }
+            other => out.push(other),
+        }
+    }
+    out
+}
+
+/// True when two paths name the same file ([`file_identity`]).
+pub fn same_file(a: &std::path::Path, b: &std::path::Path) -> bool {
+    file_identity(a) == file_identity(b)
 }
 
 /// What [`read_input`] checks before reading: the path is a regular file of at most

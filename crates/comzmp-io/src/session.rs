@@ -349,25 +349,6 @@ fn com_needs_sex(raw: &Raw) -> bool {
         .is_some_and(|s| s == "segments")
 }
 
-/// The identity of a trial file for finding duplicates: its canonical path where it exists, else
-/// the path with `.` and `..` resolved. Computed once per trial (a session may list thousands).
-fn file_key(p: &Path) -> PathBuf {
-    if let Ok(c) = p.canonicalize() {
-        return c;
-    }
-    let mut out = PathBuf::new();
-    for c in p.components() {
-        match c {
-            std::path::Component::CurDir => {}
-            std::path::Component::ParentDir if out.file_name().is_some() => {
-                out.pop();
-            }
-            other => out.push(other),
-        }
-    }
-    out
-}
-
 /// The 1-based line of byte offset `at`.
 fn line_of(text: &str, at: usize) -> usize {
     text[..at.min(text.len())].matches('\n').count() + 1
@@ -687,7 +668,7 @@ impl Session {
             };
             // A trial listed twice would count twice (and write one output over the other).
             let file = dir.join(&t.file);
-            if let Some(&k) = seen.get(&file_key(&file)) {
+            if let Some(&k) = seen.get(&crate::file_identity(&file)) {
                 return Err(value(
                     "trial",
                     "file",
@@ -700,7 +681,7 @@ impl Session {
                     ),
                 ));
             }
-            seen.insert(file_key(&file), i);
+            seen.insert(crate::file_identity(&file), i);
             let com_file = t.com_file.as_ref().map(|f| dir.join(f));
             if matches!(com, ComSource::OpenSim { .. }) && com_file.is_none() {
                 return Err(value(

@@ -79,7 +79,7 @@ pub fn load_recording(path: &Path, session: Option<&Session>) -> Result<Recordin
         let trial = session
             .trials
             .iter()
-            .find(|t| same_file(&t.file, path))
+            .find(|t| comzmp_io::same_file(&t.file, path))
             .cloned()
             .unwrap_or_else(|| Trial {
                 file: path.to_path_buf(),
@@ -172,13 +172,6 @@ pub fn load_recording(path: &Path, session: Option<&Session>) -> Result<Recordin
         valid_start_s: valid_start_s.map(|v| v - t0),
         valid_end_s: valid_end_s.map(|v| v - t0),
     })
-}
-
-fn same_file(a: &Path, b: &Path) -> bool {
-    match (a.canonicalize(), b.canonicalize()) {
-        (Ok(x), Ok(y)) => x == y,
-        _ => a == b,
-    }
 }
 
 #[cfg(test)]
