@@ -171,16 +171,21 @@ fn mot(c: &C3d, name: &str, min_fz_n: f64) -> Result<String> {
             } else {
                 ([0.0; 3], 0.0)
             };
+            // The free moment acts about the lab's vertical (the plate's normal).
+            let mut torque = [0.0; 3];
+            torque[s.vertical_axis] = t;
             write!(
                 o,
-                "\t{}\t{}\t{}\t{}\t{}\t{}\t0\t0\t{}",
+                "\t{}\t{}\t{}\t{}\t{}\t{}\t{}\t{}\t{}",
                 num(f[0]),
                 num(f[1]),
                 num(f[2]),
                 num(p[0]),
                 num(p[1]),
                 num(p[2]),
-                num(t)
+                num(torque[0]),
+                num(torque[1]),
+                num(torque[2])
             )?;
         }
         o.push('\n');

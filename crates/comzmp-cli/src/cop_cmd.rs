@@ -5,7 +5,7 @@ use crate::recordings::*;
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use comzmp_io::atomic::write_atomic;
-use comzmp_io::forceplate::{PlateOptions, PlateSignals, net_cop};
+use comzmp_io::forceplate::{AXIS_NAMES, PlateOptions, PlateSignals, horizontal_axes, net_cop};
 use comzmp_io::table::{TextSpec, ground_reactions, net_cop_of};
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -29,7 +29,9 @@ pub struct CopArgs {
     /// Baseline (FORCE_PLATFORM:ZERO) handling.
     #[arg(long, value_enum, default_value_t = ZeroArg::Auto)]
     pub zero: ZeroArg,
-    /// Output CSV (time_s, per plate fx_n,fy_n,fz_n,cop_x_m,cop_y_m, then net_cop_x_m,net_cop_y_m).
+    /// Output CSV (time_s, per plate fx_n,fy_n,fz_n,cop_x_m,cop_y_m, then net_cop_x_m,net_cop_y_m;
+    /// forces along the lab axes, the COP columns named by the two lab axes across the plates' normal:
+    /// cop_x_m,cop_z_m in a Y-up lab).
     #[arg(short, long)]
     pub output: PathBuf,
     /// Vertical axis of an OpenSim .mot file's ground reactions (OpenSim's is y).
@@ -55,6 +57,25 @@ pub fn cop(a: &CopArgs) -> Result<()> {
     };
     let sig = signals_of(&c, &name, &a.plates, &opts)?;
     let refs: Vec<&PlateSignals> = sig.iter().map(|(_, s)| s).collect();
+    if let Some(w) = refs
+        .windows(2)
+        .find(|w| w[0].vertical_axis != w[1].vertical_axis)
+    {
+        bail!(
+            "{name}: the plates lie in different planes (normals along lab {} and {}); check FORCE_PLATFORM:CORNERS or choose --plates of one floor",
+            AXIS_NAMES[w[0].vertical_axis],
+            AXIS_NAMES[w[1].vertical_axis]
+        );
+    }
+    let vertical = refs.first().map_or(2, |s| s.vertical_axis);
+    if vertical != 2 {
+        eprintln!(
+            "comzmp: note: {name}: the plates' normals lie along lab {}: the COP columns are named by the lab axes across it",
+            AXIS_NAMES[vertical]
+        );
+    }
+    let [ha, hb] = horizontal_axes(vertical);
+    let (la, lb) = (AXIS_NAMES[ha], AXIS_NAMES[hb]);
     let net = net_cop(&refs);
     let rate = c.analog.rate_hz;
     let mut out = String::with_capacity(net.len() * 64 * (sig.len() + 1));
@@ -62,10 +83,10 @@ pub fn cop(a: &CopArgs) -> Result<()> {
     for (k, _) in &sig {
         write!(
             out,
-            ",p{k}_fx_n,p{k}_fy_n,p{k}_fz_n,p{k}_cop_x_m,p{k}_cop_y_m"
+            ",p{k}_fx_n,p{k}_fy_n,p{k}_fz_n,p{k}_cop_{la}_m,p{k}_cop_{lb}_m"
         )?;
     }
-    out.push_str(",net_cop_x_m,net_cop_y_m\n");
+    writeln!(out, ",net_cop_{la}_m,net_cop_{lb}_m")?;
     for (i, n) in net.iter().enumerate() {
         out.push_str(&num(i as f64 / rate));
         for (_, s) in &sig {
@@ -77,11 +98,11 @@ pub fn cop(a: &CopArgs) -> Result<()> {
                 num(f[0]),
                 num(f[1]),
                 num(f[2]),
-                num(p[0]),
-                num(p[1])
+                num(p[ha]),
+                num(p[hb])
             )?;
         }
-        writeln!(out, ",{},{}", num(n[0]), num(n[1]))?;
+        writeln!(out, ",{},{}", num(n[ha]), num(n[hb]))?;
     }
     write_atomic(&a.output, out.as_bytes(), &[a.file.as_path()])?;
     Ok(())
@@ -117,12 +138,8 @@ fn cop_from_mot(a: &CopArgs) -> Result<()> {
         Axis::Y => 1,
         Axis::Z => 2,
     };
-    let letters = ["x", "y", "z"];
-    let (ha, hb) = match v {
-        0 => (1, 2),
-        1 => (0, 2),
-        _ => (0, 1),
-    };
+    let letters = AXIS_NAMES;
+    let [ha, hb] = horizontal_axes(v);
     let net = net_cop_of(&t, &grf, v, a.min_fz_n);
     let mut out = String::from("time_s");
     for k in 1..=grf.len() {

@@ -119,7 +119,7 @@ pub fn inspect(a: &InspectArgs) -> Result<()> {
             }
         };
         let s = plate_signals(&c, &info, &opts);
-        let fz: Vec<f64> = s.force_n.iter().map(|f| f[2]).collect();
+        let fz: Vec<f64> = (0..s.force_n.len()).map(|i| s.vertical_n(i)).collect();
         let max = fz.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         let mean = fz.iter().sum::<f64>() / fz.len().max(1) as f64;
         let loaded = s.cop_m.iter().filter(|c| c[0].is_finite()).count();
@@ -149,6 +149,11 @@ pub fn inspect(a: &InspectArgs) -> Result<()> {
             info.origin_used_m[0],
             info.origin_used_m[1],
             info.origin_used_m[2]
+        )?;
+        writeln!(
+            o,
+            "    vertical  lab {} (the axis closest to the plate's normal)",
+            comzmp_io::forceplate::AXIS_NAMES[info.vertical_axis]
         )?;
         writeln!(
             o,

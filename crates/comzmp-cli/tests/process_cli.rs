@@ -538,3 +538,135 @@ fn simulate_refuses_a_folder_it_did_not_write() {
             .contains("[[trial]]")
     );
 }
+
+/// The lab turned so that y is up and the old lateral x is z: (x, y, z) -> (y, z, x), a rotation.
+fn to_y_up(p: [f64; 3]) -> [f64; 3] {
+    [p[1], p[2], p[0]]
+}
+
+#[test]
+fn a_y_up_lab_gives_the_same_trials_as_the_z_up_lab_it_turns() {
+    use comzmp_io::c3d::{C3d, C3dWriter};
+    let dir = tempfile::tempdir().expect("tempdir");
+    let sim = dir.path().join("sim");
+    let yup = dir.path().join("yup");
+    run(&[
+        "simulate",
+        "--out",
+        &sim.display().to_string(),
+        "--trials-per-type",
+        "2",
+        "--seed",
+        "5",
+    ]);
+    std::fs::create_dir_all(yup.join("trials")).expect("mkdir");
+    let mut one = None;
+    for e in std::fs::read_dir(sim.join("trials")).expect("trials") {
+        let path = e.expect("entry").path();
+        let c = C3d::from_path(&path).expect("read");
+        let mut w = C3dWriter::from_c3d(&c, "sim").expect("writer");
+        for p in &mut w.positions_m {
+            *p = to_y_up(*p);
+        }
+        for plate in &mut w.plates {
+            for corner in &mut plate.corners_m {
+                *corner = to_y_up(*corner);
+            }
+        }
+        let out = yup.join("trials").join(path.file_name().expect("name"));
+        std::fs::write(&out, w.to_bytes().expect("bytes")).expect("write");
+        one.get_or_insert((path, out));
+    }
+    let manifest = std::fs::read_to_string(sim.join("session.toml")).expect("manifest");
+    assert!(manifest.contains("lateral_axis = \"x\"\nvertical_axis = \"z\""));
+    let turned = manifest.replace(
+        "lateral_axis = \"x\"\nvertical_axis = \"z\"",
+        "lateral_axis = \"z\"\nvertical_axis = \"y\"",
+    );
+    std::fs::write(yup.join("session.toml"), &turned).expect("manifest");
+    let process = |folder: &Path| {
+        run(&[
+            "process",
+            &folder.join("session.toml").display().to_string(),
+            "--out",
+            &folder.join("out").display().to_string(),
+        ]);
+    };
+    process(&sim);
+    process(&yup);
+    let mut compared = 0;
+    for e in std::fs::read_dir(sim.join("out")).expect("out") {
+        let name = e.expect("entry").file_name();
+        let (a, b) = (
+            csv(&sim.join("out").join(&name)),
+            csv(&yup.join("out").join(&name)),
+        );
+        assert_eq!(a.len(), b.len(), "{name:?}");
+        for (ra, rb) in a.iter().zip(&b) {
+            for (key, va) in ra {
+                let vb = &rb[key];
+                match (va.parse::<f64>(), vb.parse::<f64>()) {
+                    (Ok(x), Ok(y)) => assert!(
+                        (x - y).abs() <= 1e-9 * (1.0 + x.abs()) || (x.is_nan() && y.is_nan()),
+                        "{name:?} {key}: {x} against {y}"
+                    ),
+                    _ => assert_eq!(va, vb, "{name:?} {key}"),
+                }
+            }
+        }
+        compared += 1;
+    }
+    assert!(compared >= 17, "{compared} files compared");
+    // `cop` on a turned file names its COP columns by the lab axes across y, and they are the
+    // z-up lab's (y, x) COP.
+    let (z_file, y_file) = one.expect("a trial");
+    let cop = |file: &Path, out: &str| {
+        let o = dir.path().join(out);
+        run(&[
+            "cop",
+            &file.display().to_string(),
+            "--plates",
+            "1,2",
+            "-o",
+            &o.display().to_string(),
+        ]);
+        csv(&o)
+    };
+    let (za, ya) = (cop(&z_file, "z.csv"), cop(&y_file, "y.csv"));
+    assert!(ya[0].contains_key("net_cop_x_m") && ya[0].contains_key("net_cop_z_m"));
+    assert!(ya[0].contains_key("p1_cop_z_m") && !ya[0].contains_key("p1_cop_y_m"));
+    let mut loaded = 0;
+    for (rz, ry) in za.iter().zip(&ya) {
+        for (zk, yk) in [
+            ("net_cop_x_m", "net_cop_z_m"),
+            ("net_cop_y_m", "net_cop_x_m"),
+            ("p1_fz_n", "p1_fy_n"),
+        ] {
+            let (x, y): (f64, f64) = (rz[zk].parse().expect("num"), ry[yk].parse().expect("num"));
+            assert!(
+                (x - y).abs() <= 1e-9 * (1.0 + x.abs()) || (x.is_nan() && y.is_nan()),
+                "{zk} {x} against {yk} {y}"
+            );
+        }
+        loaded += usize::from(rz["p1_fz_n"].parse::<f64>().expect("num") > 100.0);
+    }
+    assert!(loaded > 100, "{loaded} loaded samples");
+    // The manifest's vertical must agree with the plates': a Z-up manifest on the turned files is
+    // refused with the fix.
+    std::fs::write(
+        yup.join("session.toml"),
+        turned.replace(
+            "lateral_axis = \"z\"\nvertical_axis = \"y\"",
+            "lateral_axis = \"x\"\nvertical_axis = \"z\"",
+        ),
+    )
+    .expect("manifest");
+    let (code, err) = run_status(&[
+        "process",
+        &yup.join("session.toml").display().to_string(),
+        "--out",
+        &yup.join("out2").display().to_string(),
+    ]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("vertical_axis = \"y\""), "{err}");
+}

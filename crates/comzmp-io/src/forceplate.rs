@@ -19,13 +19,20 @@
 //!   `FPCOPPOLY` corrections are applied where present, to the COP in the file's length unit.
 //! - TYPE 1 (Fx Fy Fz COPx COPy Tz in the plate frame).
 //!
+//! The lab's vertical is read from the plate, not assumed: it is the lab axis closest to the plate's
+//! normal $Z$ ([`PlateInfo::vertical_axis`]: z in most labs, y in the Y-up labs of some BTS and
+//! OpenSim-oriented set-ups). "Vertical" below ($F_v$) means the force along that axis, and the COP
+//! and net COP are reported in the lab frame, their coordinates across it being the useful ones
+//! ([`horizontal_axes`]).
+//!
 //! The reported force is the ground reaction on the subject, lab frame, positive up when loaded
 //! (plates cannot pull, so the sign of each plate's largest vertical load fixes its convention). The COP
-//! is independent of that sign. Samples with $|F_z|$ below a threshold have NaN COP: an unloaded plate's
+//! is independent of that sign. Samples with $|F_v|$ below a threshold have NaN COP: an unloaded plate's
 //! COP is noise divided by noise.
 //!
-//! Net COP of coplanar plates: $\sum_i F_{z,i}\, \text{COP}_i / \sum_i F_{z,i}$ over the loaded plates,
-//! identical to the COP of the summed wrench; NaN where no plate is loaded.
+//! Net COP of coplanar plates: $\sum_i F_{v,i}\, \text{COP}_i / \sum_i F_{v,i}$ over the loaded plates,
+//! identical to the COP of the summed wrench; NaN where no plate is loaded. Plates that disagree on
+//! the vertical are not coplanar: [`common_vertical_axis`] names them.
 //!
 //! ## Reference
 //! C3D user guide, force platform section; Kistler 9281/9287 manual (force plate formulae);
@@ -89,6 +96,10 @@ pub struct PlateInfo {
     pub lab_from_plate: [[f64; 3]; 3],
     /// Surface centre (m, lab): the mean of the corners.
     pub centre_m: [f64; 3],
+    /// The lab axis (0 = x, 1 = y, 2 = z) closest to the plate's normal: the lab's vertical as the
+    /// plate sees it (z in most labs, y in Y-up labs). Loads, COP validity and the free moment are
+    /// taken along it, the COP and net COP across it.
+    pub vertical_axis: usize,
     /// Notes on how the plate was interpreted (e.g. a flipped ORIGIN).
     pub notes: Vec<String>,
 }
@@ -104,17 +115,56 @@ pub struct PlateSignals {
     pub cop_m: Vec<[f64; 3]>,
     /// Free moment about the vertical at the COP (N m); NaN where unloaded.
     pub free_moment_n_m: Vec<f64>,
-    /// $F_z (p - c)$ along the lab's horizontal axes (N m): the vertical load times the COP's offset
-    /// from the surface centre, linear in the wrench and so defined (and continuous) at any load
-    /// (horizontal plates; no COP polynomial correction).
-    pub load_moment_n_m: Vec<[f64; 2]>,
+    /// $F_v (p - c)$ in the lab frame (N m): the vertical load times the COP's offset from the
+    /// surface centre, linear in the wrench and so defined (and continuous) at any load (horizontal
+    /// plates; no COP polynomial correction). Its vertical component is zero for a level plate.
+    pub load_moment_n_m: Vec<[f64; 3]>,
     /// Surface centre (m, lab frame).
     pub centre_m: [f64; 3],
+    /// The lab's vertical axis for this plate ([`PlateInfo::vertical_axis`]).
+    pub vertical_axis: usize,
     /// +1 when the file stores the reaction, -1 when it stores the action on the plate.
     pub sign: f64,
     /// What became of the `FORCE_PLATFORM:ZERO` baseline.
     pub baseline: Baseline,
 }
+
+impl PlateSignals {
+    /// The vertical reaction at sample `i` (N, positive up when loaded).
+    pub fn vertical_n(&self, i: usize) -> f64 {
+        self.force_n[i][self.vertical_axis]
+    }
+}
+
+/// The two lab axes across vertical axis `vertical`, in lab order (`[0, 1]` for a Z-up lab, `[0, 2]`
+/// for a Y-up one).
+pub fn horizontal_axes(vertical: usize) -> [usize; 2] {
+    match vertical {
+        0 => [1, 2],
+        1 => [0, 2],
+        _ => [0, 1],
+    }
+}
+
+/// The vertical axis the plates share, or an error naming the plates that disagree (a lab's plates
+/// lie in one floor).
+pub fn common_vertical_axis(plates: &[(usize, &PlateInfo)]) -> Result<usize, String> {
+    let Some((_, first)) = plates.first() else {
+        return Ok(2);
+    };
+    for (k, p) in plates {
+        if p.vertical_axis != first.vertical_axis {
+            return Err(format!(
+                "plates {} and {k} lie in different planes (normals along lab {} and {}): their COPs cannot be combined; check FORCE_PLATFORM:CORNERS",
+                first.number, AXIS_NAMES[first.vertical_axis], AXIS_NAMES[p.vertical_axis]
+            ));
+        }
+    }
+    Ok(first.vertical_axis)
+}
+
+/// Lab axis names by index.
+pub const AXIS_NAMES: [&str; 3] = ["x", "y", "z"];
 
 fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
@@ -308,6 +358,14 @@ pub fn plate_info(c3d: &C3d, number: usize, path: &str) -> Result<PlateInfo, Pla
     let y = cross(z, x);
     let (x, y, z) = (unit(x), unit(y), unit(z));
     let lab_from_plate = [[x[0], y[0], z[0]], [x[1], y[1], z[1]], [x[2], y[2], z[2]]];
+    if !z.iter().all(|v| v.is_finite()) || z.iter().all(|v| *v == 0.0) {
+        return Err(bad(
+            "FORCE_PLATFORM:CORNERS do not span a plane (repeated or collinear corners)".into(),
+        ));
+    }
+    let vertical_axis = (0..3)
+        .max_by(|&i, &j| z[i].abs().total_cmp(&z[j].abs()))
+        .unwrap_or(2);
     let mut centre_m = [0.0; 3];
     for c in &corners_m {
         for j in 0..3 {
@@ -325,6 +383,7 @@ pub fn plate_info(c3d: &C3d, number: usize, path: &str) -> Result<PlateInfo, Pla
         cop_poly,
         lab_from_plate,
         centre_m,
+        vertical_axis,
         notes,
     })
 }
@@ -441,6 +500,7 @@ pub fn plate_signals(c3d: &C3d, info: &PlateInfo, opts: &PlateOptions) -> PlateS
     let ch = &info.channels;
     let r = &info.lab_from_plate;
     let o = info.origin_used_m;
+    let v_ax = info.vertical_axis;
     // File-unit values of the plate channels, converted to N and N m.
     let fac: Vec<f64> = match info.kind {
         2 => (0..6)
@@ -518,7 +578,7 @@ pub fn plate_signals(c3d: &C3d, info: &PlateInfo, opts: &PlateOptions) -> PlateS
     let (baseline, baseline_state) = match window_mean {
         None => (vec![0.0; ch.len()], Baseline::None),
         Some(mean) => {
-            let window_fz_n = rotate(r, wrench(&|k| mean[k] * fac[k]).0)[2].abs();
+            let window_fz_n = rotate(r, wrench(&|k| mean[k] * fac[k]).0)[v_ax].abs();
             if opts.zero == ZeroPolicy::Auto && window_fz_n >= LOADED_ZERO_N {
                 (vec![0.0; ch.len()], Baseline::SkippedLoaded { window_fz_n })
             } else {
@@ -533,6 +593,7 @@ pub fn plate_signals(c3d: &C3d, info: &PlateInfo, opts: &PlateOptions) -> PlateS
         free_moment_n_m: Vec::with_capacity(n),
         load_moment_n_m: Vec::with_capacity(n),
         centre_m: info.centre_m,
+        vertical_axis: v_ax,
         sign: 1.0,
         baseline: baseline_state,
     };
@@ -548,7 +609,7 @@ pub fn plate_signals(c3d: &C3d, info: &PlateInfo, opts: &PlateOptions) -> PlateS
     // Convention: the largest vertical load must be an upward reaction in the lab.
     let mut peak = 0.0f64;
     for f in &raw_f {
-        let fz_lab = rotate(r, *f)[2];
+        let fz_lab = rotate(r, *f)[v_ax];
         if fz_lab.abs() > peak.abs() {
             peak = fz_lab;
         }
@@ -562,12 +623,12 @@ pub fn plate_signals(c3d: &C3d, info: &PlateInfo, opts: &PlateOptions) -> PlateS
             .push([out.sign * fl[0], out.sign * fl[1], out.sign * fl[2]]);
         out.moment_n_m
             .push([out.sign * ml[0], out.sign * ml[1], out.sign * ml[2]]);
-        // Fz_lab (p - c)_lab = sign fz_lab R (-m_y, m_x, 0) / f_z, with fz_lab / f_z = R[2][2] for a
+        // Fv_lab (p - c)_lab = sign fv_lab R (-m_y, m_x, 0) / f_z, with fv_lab / f_z = R[v][2] for a
         // horizontal plate.
         let lm = rotate(r, [-m[1], m[0], 0.0]);
-        let k = out.sign * r[2][2];
-        out.load_moment_n_m.push([k * lm[0], k * lm[1]]);
-        if fl[2].abs() < min_fz_n || f[2] == 0.0 {
+        let k = out.sign * r[v_ax][2];
+        out.load_moment_n_m.push([k * lm[0], k * lm[1], k * lm[2]]);
+        if fl[v_ax].abs() < min_fz_n || f[2] == 0.0 {
             out.cop_m.push([f64::NAN; 3]);
             out.free_moment_n_m.push(f64::NAN);
             continue;
@@ -591,56 +652,74 @@ pub fn plate_signals(c3d: &C3d, info: &PlateInfo, opts: &PlateOptions) -> PlateS
             cl[1] + info.centre_m[1],
             cl[2] + info.centre_m[2],
         ]);
-        out.free_moment_n_m.push(out.sign * rotate(r, t)[2]);
+        out.free_moment_n_m.push(out.sign * rotate(r, t)[v_ax]);
     }
     out
 }
 
 /// Net COP (m, lab frame) of several coplanar plates from their summed wrench:
-/// $\sum F_{z,i} (c_i + (p_i - c_i)) / \sum F_{z,i}$ with $F_{z,i} (p_i - c_i)$ from the moments
-/// ([`PlateSignals::load_moment_n_m`]). It is the Fz-weighted mean of the plate COPs, but it stays continuous as a
-/// foot unloads (a plate carrying a few newtons still counts, with its small weight, where
-/// [`net_cop`] drops it and jumps); NaN where the plates together carry under `min_total_fz_n`.
-pub fn net_cop_wrench(plates: &[&PlateSignals], min_total_fz_n: f64) -> Vec<[f64; 2]> {
+/// $\sum F_{v,i} (c_i + (p_i - c_i)) / \sum F_{v,i}$ with $F_{v,i} (p_i - c_i)$ from the moments
+/// ([`PlateSignals::load_moment_n_m`]), $F_v$ along the plates' vertical axis (its component of the
+/// result is the floor's height). It is the load-weighted mean of the plate COPs, but it stays
+/// continuous as a foot unloads (a plate carrying a few newtons still counts, with its small weight,
+/// where [`net_cop`] drops it and jumps); NaN where the plates together carry under
+/// `min_total_fz_n`, and throughout when the plates disagree on the vertical
+/// ([`common_vertical_axis`] says which).
+pub fn net_cop_wrench(plates: &[&PlateSignals], min_total_fz_n: f64) -> Vec<[f64; 3]> {
     let n = plates.iter().map(|p| p.force_n.len()).min().unwrap_or(0);
+    if !same_vertical(plates) {
+        return vec![[f64::NAN; 3]; n];
+    }
     (0..n)
         .map(|i| {
-            let (mut sx, mut sy, mut sw) = (0.0, 0.0, 0.0);
+            let (mut s, mut sw) = ([0.0; 3], 0.0);
             for p in plates {
-                let fz = p.force_n[i][2];
+                let fv = p.vertical_n(i);
                 let lm = p.load_moment_n_m[i];
-                sx += fz * p.centre_m[0] + lm[0];
-                sy += fz * p.centre_m[1] + lm[1];
-                sw += fz;
+                for j in 0..3 {
+                    s[j] += fv * p.centre_m[j] + lm[j];
+                }
+                sw += fv;
             }
             if sw >= min_total_fz_n && sw.is_finite() {
-                [sx / sw, sy / sw]
+                [s[0] / sw, s[1] / sw, s[2] / sw]
             } else {
-                [f64::NAN, f64::NAN]
+                [f64::NAN; 3]
             }
         })
         .collect()
 }
 
-/// Net COP (m, lab frame) of several plates: Fz-weighted over the plates whose COP is defined.
-pub fn net_cop(plates: &[&PlateSignals]) -> Vec<[f64; 2]> {
+fn same_vertical(plates: &[&PlateSignals]) -> bool {
+    plates
+        .windows(2)
+        .all(|w| w[0].vertical_axis == w[1].vertical_axis)
+}
+
+/// Net COP (m, lab frame) of several plates: weighted by the vertical load over the plates whose
+/// COP is defined; NaN throughout when the plates disagree on the vertical.
+pub fn net_cop(plates: &[&PlateSignals]) -> Vec<[f64; 3]> {
     let n = plates.iter().map(|p| p.cop_m.len()).min().unwrap_or(0);
+    if !same_vertical(plates) {
+        return vec![[f64::NAN; 3]; n];
+    }
     (0..n)
         .map(|i| {
-            let (mut sx, mut sy, mut sw) = (0.0, 0.0, 0.0);
+            let (mut s, mut sw) = ([0.0; 3], 0.0);
             for p in plates {
                 let c = p.cop_m[i];
-                if c[0].is_finite() && c[1].is_finite() {
-                    let w = p.force_n[i][2];
-                    sx += w * c[0];
-                    sy += w * c[1];
+                if c.iter().all(|v| v.is_finite()) {
+                    let w = p.vertical_n(i);
+                    for j in 0..3 {
+                        s[j] += w * c[j];
+                    }
                     sw += w;
                 }
             }
             if sw != 0.0 {
-                [sx / sw, sy / sw]
+                [s[0] / sw, s[1] / sw, s[2] / sw]
             } else {
-                [f64::NAN, f64::NAN]
+                [f64::NAN; 3]
             }
         })
         .collect()

@@ -37,7 +37,9 @@
 //! Kaneta, Murai, Sugihara, section III; `../shared/notes/science.md` section 4.
 
 use crate::c3d::C3d;
-use crate::forceplate::{PlateOptions, net_cop_wrench, plate_info, plate_signals};
+use crate::forceplate::{
+    AXIS_NAMES, PlateOptions, common_vertical_axis, net_cop_wrench, plate_info, plate_signals,
+};
 use crate::session::{Axis, ComSource, MotionType, Session, Sex, Trial};
 use crate::table::read_storage;
 use comzmp_core::com::com_from_force;
@@ -367,11 +369,6 @@ pub fn raw_trial_from_c3d(
         file: file.clone(),
         problem,
     };
-    if session.vertical.index != 2 {
-        return Err(data(
-            "force plates need a Z-up lab: set [lab] vertical_axis = \"z\"".into(),
-        ));
-    }
     let spf = c.analog.samples_per_frame.max(1);
     let lat = session.lateral;
     let mut warnings = Vec::new();
@@ -379,11 +376,26 @@ pub fn raw_trial_from_c3d(
         zero: session.zero,
         ..PlateOptions::default()
     };
-    let feet: Vec<_> = session
+    let feet_info: Vec<_> = session
         .feet
         .iter()
-        .map(|&k| Ok(plate_signals(c, &plate_info(c, k, &file)?, &opts)))
+        .chain(session.assist.iter())
+        .map(|&k| Ok((k, plate_info(c, k, &file)?)))
         .collect::<Result<_, ProcessError>>()?;
+    let pairs: Vec<(usize, &_)> = feet_info.iter().map(|(k, p)| (*k, p)).collect();
+    let plate_vertical = common_vertical_axis(&pairs).map_err(data)?;
+    if plate_vertical != session.vertical.index {
+        return Err(data(format!(
+            "the force plates' normals lie along lab {} but [lab] vertical_axis is {:?}: set vertical_axis = \"{}\" (the plates' FORCE_PLATFORM:CORNERS fix the lab's vertical)",
+            AXIS_NAMES[plate_vertical],
+            AXIS_NAMES[session.vertical.index],
+            AXIS_NAMES[plate_vertical]
+        )));
+    }
+    let feet: Vec<_> = feet_info[..session.feet.len()]
+        .iter()
+        .map(|(_, info)| plate_signals(c, info, &opts))
+        .collect();
     for (k, s) in session.feet.iter().zip(&feet) {
         warnings.extend(
             s.baseline
@@ -403,11 +415,11 @@ pub fn raw_trial_from_c3d(
     }
     let n_analog = zmp_a.len();
     let fz_a: Vec<f64> = (0..n_analog)
-        .map(|i| feet.iter().map(|s| s.force_n[i][2]).sum())
+        .map(|i| feet.iter().map(|s| s.vertical_n(i)).sum())
         .collect();
     let assist_a: Vec<f64> = match session.assist {
-        Some(k) => {
-            let s = plate_signals(c, &plate_info(c, k, &file)?, &opts);
+        Some(_) => {
+            let s = plate_signals(c, &feet_info[session.feet.len()].1, &opts);
             s.force_n.iter().map(|f| lat.sign * f[lat.index]).collect()
         }
         None => vec![0.0; n_analog],
@@ -433,7 +445,12 @@ pub fn raw_trial_from_c3d(
             c.points
                 .trajectory(p)
                 .iter()
-                .map(|q| (lat.sign * q[lat.index], session.vertical.sign * q[2]))
+                .map(|q| {
+                    (
+                        lat.sign * q[lat.index],
+                        session.vertical.sign * q[session.vertical.index],
+                    )
+                })
                 .unzip()
         }
         ComSource::Segments => {
@@ -443,7 +460,12 @@ pub fn raw_trial_from_c3d(
             segmental_com(c, sex)
                 .map_err(data)?
                 .iter()
-                .map(|q| (lat.sign * q[lat.index], session.vertical.sign * q[2]))
+                .map(|q| {
+                    (
+                        lat.sign * q[lat.index],
+                        session.vertical.sign * q[session.vertical.index],
+                    )
+                })
                 .unzip()
         }
         ComSource::OpenSim {

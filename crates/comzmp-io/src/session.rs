@@ -463,16 +463,14 @@ impl Session {
         let lat_text = lab
             .and_then(|l| l.lateral_axis.clone())
             .unwrap_or_else(|| "x".into());
-        let lateral = parse_axis(&lat_text)
-            .filter(|a| a.index < 2)
-            .ok_or_else(|| {
-                value(
-                    "lab",
-                    "lateral_axis",
-                    0,
-                    format!("lateral_axis = {lat_text:?}: use \"x\", \"-x\", \"y\" or \"-y\" (a horizontal lab axis)"),
-                )
-            })?;
+        let lateral = parse_axis(&lat_text).ok_or_else(|| {
+            value(
+                "lab",
+                "lateral_axis",
+                0,
+                format!("lateral_axis = {lat_text:?}: use \"x\", \"y\" or \"z\" (a horizontal lab axis), with \"-\" to flip"),
+            )
+        })?;
         let ver_text = lab
             .and_then(|l| l.vertical_axis.clone())
             .unwrap_or_else(|| "z".into());
@@ -884,7 +882,20 @@ condition = "controlled-height"
         )
         .unwrap_err()
         .to_string();
-        assert!(e.contains("line 6") && e.contains("horizontal"), "{e}");
+        // A lateral z in a Z-up lab is the vertical: refused at vertical_axis (line 7).
+        assert!(
+            e.contains("line 7") && e.contains("not the lateral axis"),
+            "{e}"
+        );
+        let y_up = Session::parse(
+            &GOOD.replace(
+                "lateral_axis = \"-y\"\nvertical_axis = \"z\"",
+                "lateral_axis = \"z\"\nvertical_axis = \"y\"",
+            ),
+            Path::new("s.toml"),
+        )
+        .expect("a Y-up lab with z lateral");
+        assert_eq!((y_up.lateral.index, y_up.vertical.index), (2, 1));
         let e = Session::parse(
             &GOOD.replace("assist = 3", "assist = 2"),
             Path::new("s.toml"),

@@ -680,7 +680,7 @@ fn segmental_com_of_pig_standing_sits_over_the_cop() {
     let s = signals(&c, &PlateOptions::default());
     let refs: Vec<_> = s.iter().collect();
     let cop = net_cop(&refs);
-    let loaded: Vec<&[f64; 2]> = cop.iter().filter(|p| p[0].is_finite()).collect();
+    let loaded: Vec<&[f64; 3]> = cop.iter().filter(|p| p[0].is_finite()).collect();
     let mean_cop = [0, 1].map(|k| loaded.iter().map(|p| p[k]).sum::<f64>() / loaded.len() as f64);
     for sex in [Sex::Male, Sex::Female] {
         let com = segmental_com(&c, sex).expect("markers");
