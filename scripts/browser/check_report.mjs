@@ -1,5 +1,6 @@
 // Open a comzmp HTML report in headless Chromium (Debian's /usr/bin/chromium) and fail on console
-// errors, page errors or any request other than the file itself; save a screenshot.
+// errors, page errors, any request other than the file itself, or text of a figure (legends, labels,
+// ticks) that the figure's own bounds clip; save a screenshot.
 // Usage: node check_report.mjs REPORT.html SCREENSHOT.png (SHOT_HEIGHT=px sets the viewport height)
 import { chromium } from "playwright-core";
 import { pathToFileURL } from "node:url";
@@ -27,6 +28,23 @@ page.on("request", (r) => {
 });
 await page.goto(url, { waitUntil: "load" });
 const svgs = await page.locator("svg").count();
+// Every text element of every figure must lie inside its SVG's drawing area (1 px of slack).
+const clipped = await page.evaluate(() => {
+  const out = [];
+  document.querySelectorAll("svg").forEach((svg, k) => {
+    const box = svg.getBoundingClientRect();
+    const title = svg.closest("figure")?.querySelector("figcaption")?.textContent?.slice(0, 60) ?? `figure ${k + 1}`;
+    svg.querySelectorAll("text").forEach((t) => {
+      const r = t.getBoundingClientRect();
+      if (r.width === 0 && r.height === 0) return;
+      if (r.left < box.left - 1 || r.right > box.right + 1 || r.top < box.top - 1 || r.bottom > box.bottom + 1) {
+        out.push(`${title}: text "${t.textContent.slice(0, 40)}" clipped (${r.left.toFixed(0)}..${r.right.toFixed(0)} x ${r.top.toFixed(0)}..${r.bottom.toFixed(0)} outside ${box.left.toFixed(0)}..${box.right.toFixed(0)} x ${box.top.toFixed(0)}..${box.bottom.toFixed(0)})`);
+      }
+    });
+  });
+  return out;
+});
+problems.push(...clipped);
 const title = await page.title();
 await page.screenshot({ path: shot, fullPage: false });
 await browser.close();
