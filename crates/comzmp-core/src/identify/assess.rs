@@ -501,9 +501,11 @@ fn delay_checks(fit: &Fit, d: &Diagnostics, estimates_delay: bool, w: &mut Vec<W
             100.0 * ev.sharpness,
         )
     };
+    // The reference is not among them: at the equilibrium the ZMP equals the reference whatever
+    // the delay, and the no-delay fit's intercept and gains keep that equilibrium.
     w.push(Warning::new(
         "delay_undetermined",
-        &[Param::K1, Param::K2, Param::Reference],
+        &[Param::K1, Param::K2],
         Status::Effective,
         format!(
             "{why}; k1 and k2 are the no-delay equivalent, the subject's own gains only if there is no delay (push-back trials fix the delay)"
