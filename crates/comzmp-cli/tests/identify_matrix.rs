@@ -14,7 +14,9 @@
 //!
 //! `COMZMP_MATRIX_SESSIONS` sets the number of sessions (default 15, the CI size: every effect
 //! with every protocol once); `COMZMP_MATRIX_METHODS` a comma-separated list of methods (default
-//! the default method); `COMZMP_MATRIX_VERBOSE` lists every parameter that is inaccurate, flagged
+//! the default method); `COMZMP_MATRIX_EFFECTS` a comma-separated list of effects to cycle through
+//! (default `clean,p1,p3,p4,p2`; `clean` alone measures the clean sessions' coverage on many
+//! sessions); `COMZMP_MATRIX_VERBOSE` lists every parameter that is inaccurate, flagged
 //! or outside its interval, with its status and reason; `COMZMP_MATRIX_KEEP` keeps each session in the temporary folder as
 //! `comzmp-matrix-K`.
 
@@ -134,9 +136,16 @@ fn default_method_is_never_confidently_wrong_over_the_matrix() {
     let mut clean_coverage: BTreeMap<(String, &str), (usize, usize)> = BTreeMap::new();
     let mut wrong = Vec::new();
     let mut refusals = Vec::new();
+    let effects: Vec<String> = std::env::var("COMZMP_MATRIX_EFFECTS")
+        .map(|v| v.split(',').map(|m| m.trim().to_string()).collect())
+        .unwrap_or_else(|_| ["clean", "p1", "p3", "p4", "p2"].map(String::from).to_vec());
     let mut r = Rng(2026);
     for k in 0..n {
-        let effect = ["clean", "p1", "p3", "p4", "p2"][(k % 5) as usize];
+        let effect = effects[(k as usize) % effects.len()].as_str();
+        assert!(
+            ["clean", "p1", "p2", "p3", "p4"].contains(&effect),
+            "COMZMP_MATRIX_EFFECTS: {effect:?} is not one of clean, p1, p2, p3, p4"
+        );
         let protocol = ["paper", "full", "push"][(k % 3) as usize];
         // P2 (height varying with the lateral position) acts in the uncontrolled condition only.
         let condition = if effect == "p2" {
