@@ -3,7 +3,8 @@
 use anyhow::{Context, Result};
 use clap::Args;
 use comzmp_io::atomic::write_atomic;
-use comzmp_io::process::{ProcessedTrial, core_motion, process_session, trial_csv};
+use comzmp_io::pipeline::{Progress, process_trials};
+use comzmp_io::process::{ProcessedTrial, core_motion, trial_csv};
 use comzmp_io::session::Session;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -34,21 +35,37 @@ pub fn progress_bar(len: usize, what: &str) -> indicatif::ProgressBar {
     bar
 }
 
-/// Process every trial of a session on all cores, with a progress bar; the first failing trial is
+/// Progress bars on stderr for the pipeline's stages (hidden when stderr is not a terminal).
+#[derive(Default)]
+pub struct Bars(std::sync::Mutex<Option<indicatif::ProgressBar>>);
+
+impl Progress for Bars {
+    fn begin(&self, what: &str, len: usize) {
+        if let Ok(mut b) = self.0.lock() {
+            *b = Some(progress_bar(len, what));
+        }
+    }
+    fn step(&self) {
+        if let Ok(b) = self.0.lock() {
+            if let Some(b) = b.as_ref() {
+                b.inc(1);
+            }
+        }
+    }
+    fn end(&self) {
+        if let Ok(mut b) = self.0.lock() {
+            if let Some(b) = b.take() {
+                b.finish_and_clear();
+            }
+        }
+    }
+}
+
+/// Process every trial of a session on all cores, with a progress bar, and print the processing
+/// warnings on stderr (they also go to summary.csv and results.json); the first failing trial is
 /// the error, naming the manifest line.
 pub fn processed_trials(session: &Session) -> Result<Vec<ProcessedTrial>> {
-    let bar = progress_bar(session.trials.len(), "processing");
-    let results = process_session(session, &|| bar.inc(1));
-    bar.finish_and_clear();
-    let trials: Vec<ProcessedTrial> = session
-        .trials
-        .iter()
-        .zip(results)
-        .map(|(trial, r)| {
-            r.with_context(|| format!("{} (line {})", session.path.display(), trial.line))
-        })
-        .collect::<Result<_>>()?;
-    // Processing warnings go to stderr as well as to summary.csv and results.json.
+    let trials = process_trials(session, &Bars::default())?;
     for (trial, t) in session.trials.iter().zip(&trials) {
         for w in &t.warnings {
             eprintln!(
@@ -59,20 +76,6 @@ pub fn processed_trials(session: &Session) -> Result<Vec<ProcessedTrial>> {
         }
     }
     Ok(trials)
-}
-
-/// The processing warnings of a session's trials as JSON: `[{file, warnings: [...]}]` for the
-/// trials that have any.
-pub fn processing_warnings_json(session: &Session, trials: &[ProcessedTrial]) -> serde_json::Value {
-    serde_json::Value::Array(
-        session
-            .trials
-            .iter()
-            .zip(trials)
-            .filter(|(_, t)| !t.warnings.is_empty())
-            .map(|(trial, t)| serde_json::json!({"file": trial.file_text, "condition": trial.condition, "warnings": t.warnings}))
-            .collect(),
-    )
 }
 
 /// Write one CSV per processed trial and summary.csv into `out`.

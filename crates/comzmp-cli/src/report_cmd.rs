@@ -2,11 +2,8 @@
 //! an HTML report with the identified controllers, their stable regions with the measured loci,
 //! per-trial time series, and the tables.
 
-use crate::identify_cmd::{
-    ConditionResult, FitArgs, Settings, identify_conditions, results_json, results_table,
-    session_trials, write_results,
-};
-use crate::process_cmd::{processed_trials, write_processed};
+use crate::identify_cmd::{FitArgs, Settings, print_conditions};
+use crate::process_cmd::{Bars, processed_trials, write_processed};
 use crate::simulate_cmd::{ConditionArg, ProtocolArg, SimulateArgs};
 use anyhow::{Context, Result};
 use clap::Args;
@@ -14,6 +11,7 @@ use comzmp_core::geometry::Point;
 use comzmp_core::identify::{Param, region_of};
 use comzmp_io::atomic::write_atomic;
 use comzmp_io::phase_csv::Locus;
+use comzmp_io::pipeline::{ConditionResult, identify_processed, warning_line};
 use comzmp_io::process::ProcessedTrial;
 use comzmp_io::session::Session;
 use comzmp_report::charts::{Histogram, heatmap_svg, histograms_svg, overlay_svg};
@@ -104,15 +102,11 @@ fn write_report(
 ) -> Result<(Value, String)> {
     let session_path = session.path.as_path();
     let (opts, guards, n_boot, seed) = (&st.opts, &st.guards, st.bootstrap, st.seed);
-    let groups = session_trials(session, processed, guards);
-    let results = identify_conditions(groups, st, true)?;
-    let value = results_json(
-        session_path,
-        &results,
-        st,
-        crate::process_cmd::processing_warnings_json(session, processed),
-    );
-    let table = results_table(&value);
+    let identified = identify_processed(session, processed, st, &Bars::default())?;
+    print_conditions(&identified);
+    let value = identified.to_json();
+    let table = identified.table();
+    let results = &identified.conditions;
     let dir = html_path
         .parent()
         .map(Path::to_path_buf)
@@ -134,7 +128,7 @@ fn write_report(
         )],
         ..Section::default()
     }];
-    for r in &results {
+    for r in results {
         let c = &value["conditions"][&r.label];
         let t = truth.map(|t| &t["conditions"][&r.label]);
         let mut rows = Vec::new();
@@ -241,7 +235,7 @@ fn write_report(
             figures: figs.drain(..1.min(figs.len())).collect(),
             warnings: c["warnings"]
                 .as_array()
-                .map(|w| w.iter().map(crate::identify_cmd::warning_line).collect::<Vec<_>>())
+                .map(|w| w.iter().map(warning_line).collect::<Vec<_>>())
                 .unwrap_or_default()
                 .into_iter()
                 .chain(
@@ -352,7 +346,7 @@ fn write_report(
     let mut all = inputs.clone();
     all.push(session_path);
     write_atomic(html_path, render(&report).as_bytes(), &all)?;
-    write_results(&dir, &value, &table, &results, &all)?;
+    identified.write(&dir, &all)?;
     Ok((value, table))
 }
 

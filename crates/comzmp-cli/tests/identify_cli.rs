@@ -271,3 +271,60 @@ fn runaway_settings_are_refused() {
         );
     }
 }
+
+/// The example `identify_session` (the pipeline as library calls), built beside the binary.
+fn example_binary() -> std::path::PathBuf {
+    let bin = Path::new(env!("CARGO_BIN_EXE_comzmp"));
+    let exe = bin
+        .parent()
+        .expect("target folder")
+        .join("examples")
+        .join(format!("identify_session{}", std::env::consts::EXE_SUFFIX));
+    if !exe.exists() {
+        // `cargo test` builds the examples; a run of this test target alone may not have.
+        let mut args = vec!["build", "-p", "comzmp-cli", "--example", "identify_session"];
+        if bin.components().any(|c| c.as_os_str() == "release") {
+            args.push("--release");
+        }
+        let st = Command::new(env!("CARGO"))
+            .args(&args)
+            .status()
+            .expect("cargo");
+        assert!(st.success(), "cargo {args:?}");
+    }
+    exe
+}
+
+#[test]
+fn the_library_example_prints_what_identify_prints_on_the_demo_session() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let demo = dir.path().join("demo");
+    run(&[
+        "demo",
+        "--out",
+        &demo.display().to_string(),
+        "--bootstrap",
+        "10",
+    ]);
+    let manifest = demo.join("session").join("session.toml");
+    let m = manifest.display().to_string();
+    let cli: Value = serde_json::from_str(&run(&["identify", &m, "--json"])).expect("json");
+    let out = Command::new(example_binary())
+        .arg(&manifest)
+        .output()
+        .expect("example");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let lib: Value = serde_json::from_slice(&out.stdout).expect("json");
+    assert_eq!(lib, cli);
+    // Not vacuous: two conditions with their bootstrap intervals.
+    let conditions = cli["conditions"].as_object().expect("conditions");
+    assert_eq!(conditions.len(), 2);
+    for c in conditions.values() {
+        assert_eq!(c["bootstrap"]["replicates"], 200);
+        assert!(c["k1"]["ci95"].is_array(), "{}", c["k1"]);
+    }
+}

@@ -1,52 +1,40 @@
 //! Identification of the paper's 128-trial simulated session (both conditions, processed from C3D
-//! files once in the setup): the structured fit of both conditions, and the fit with 1000
-//! trial-level bootstrap replicates per condition (all cores), as `comzmp identify --bootstrap 1000`
-//! runs it after processing.
+//! files once in the setup) through the library pipeline that `comzmp identify` runs: the point fit
+//! of both conditions (`--bootstrap 0 --no-loto`), and the fit with 1000 trial-level bootstrap
+//! replicates per condition (all cores, `--bootstrap 1000 --no-loto`).
 #![allow(missing_docs)]
 
 mod common;
 
-use comzmp_core::identify::{IdTrial, Options, bootstrap, identify};
-use comzmp_io::process::process_session;
+use comzmp_io::pipeline::{Settings, Silent, identify_conditions, process_trials, session_trials};
 use criterion::{Criterion, criterion_group, criterion_main};
 
-fn conditions() -> Vec<Vec<IdTrial>> {
+fn bench(c: &mut Criterion) {
     let dir = tempfile::tempdir().expect("tempdir");
     let session = common::write_paper_session(dir.path());
-    let processed = process_session(&session, &|| {});
-    let mut out: Vec<Vec<IdTrial>> = vec![Vec::new(), Vec::new()];
-    for (p, t) in processed.into_iter().zip(&session.trials) {
-        let k = usize::from(t.condition == "c1");
-        out[k].push(p.expect("processed").to_id_trial(
-            &t.file_text,
-            t.motion,
-            session.mass_kg,
-            0.5,
-            0.3,
-            0.5,
-        ));
-    }
-    out
-}
-
-fn bench(c: &mut Criterion) {
-    let conds = conditions();
-    let opts = Options::default();
+    let processed = process_trials(&session, &Silent).expect("processed");
+    let settings = |bootstrap| Settings {
+        loto: false,
+        ..Settings::defaults(bootstrap, 1)
+    };
+    let (point, boot) = (settings(0), settings(1000));
+    let groups = session_trials(&session, &processed, &point.guards);
+    assert_eq!(groups.len(), 2);
     let mut g = c.benchmark_group("identify_session");
     g.sample_size(10);
     g.bench_function("structured_both_conditions", |b| {
         b.iter(|| {
-            conds
-                .iter()
-                .map(|t| identify(t, &opts).expect("fit").k1)
-                .sum::<f64>()
+            identify_conditions(groups.clone(), &point, &Silent)
+                .expect("fit")
+                .len()
         })
     });
     g.bench_function("bootstrap_1000_both_conditions", |b| {
         b.iter(|| {
-            conds
+            identify_conditions(groups.clone(), &boot, &Silent)
+                .expect("boot")
                 .iter()
-                .map(|t| bootstrap(t, &opts, 1000, 1, &|| {}).expect("boot").0.len())
+                .map(|r| r.replicates.len())
                 .sum::<usize>()
         })
     });

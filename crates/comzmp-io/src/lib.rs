@@ -13,6 +13,8 @@
 //! - [`process`]: a trial's recording to the COM/ZMP state trajectory (filtered, differentiated,
 //!   valid start).
 //! - [`session`]: the session manifest (subject, lab axes, COM source, plates, filter, trials).
+//! - [`pipeline`]: the session pipeline of `comzmp identify` as library calls (process, group by
+//!   condition, identify, diagnose, bootstrap, assess) and its result files.
 //! - [`simulated`]: simulated trials (from `comzmp_core::protocol`) as C3D files with sensor noise.
 //! - [`printable`]: text from files made safe for a terminal; [`read_input`]: input files read
 //!   whole, never a device, a FIFO or a file over 4 GiB; [`same_file`] and [`file_identity`]: one
@@ -27,6 +29,7 @@ pub mod atomic;
 pub mod c3d;
 pub mod forceplate;
 pub mod phase_csv;
+pub mod pipeline;
 pub mod process;
 pub mod session;
 pub mod simulated;

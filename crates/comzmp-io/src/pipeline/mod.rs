@@ -1,0 +1,406 @@
+//! The session pipeline as library calls: a session's trials processed, grouped by condition,
+//! identified with diagnostics, bootstrap intervals and statuses, and written as `results.json`,
+//! `table.txt` and `switches.csv`. `comzmp identify`, `report`, `run` and `demo`, the benchmarks and
+//! the examples all call these functions; nothing here prints (warnings and notes are returned,
+//! progress goes to a [`Progress`]).
+//!
+//! ```no_run
+//! use comzmp_io::pipeline::{Settings, Silent, identify_session};
+//! use comzmp_io::session::Session;
+//! let session = Session::from_path("session.toml".as_ref())?;
+//! let results = identify_session(&session, &Settings::defaults(200, 1), &Silent)?;
+//! println!("{}", results.to_json_string());
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+
+mod results;
+
+pub use results::{switches_csv, warning_line};
+
+use crate::process::{ProcessError, ProcessedTrial, process_session};
+use crate::session::Session;
+use comzmp_core::identify::{
+    Assessment, Diagnostics, Fit, IdError, IdTrial, Method, Options, assess, bootstrap, diagnose,
+    identify, leave_one_trial_out,
+};
+use std::path::{Path, PathBuf};
+
+/// The most bootstrap replicates accepted (each keeps a fit in memory).
+pub const MAX_BOOTSTRAP: usize = 100_000;
+
+/// Errors of the pipeline; each names the manifest line or the condition.
+#[derive(Debug, thiserror::Error)]
+pub enum PipelineError {
+    /// A trial could not be processed.
+    #[error("{} (line {line})", manifest.display())]
+    Trial {
+        /// The session manifest.
+        manifest: PathBuf,
+        /// The `[[trial]]` line.
+        line: usize,
+        /// What went wrong.
+        #[source]
+        source: ProcessError,
+    },
+    /// A condition could not be identified.
+    #[error("{condition}: {source}")]
+    Identify {
+        /// The condition.
+        condition: String,
+        /// What went wrong.
+        source: IdError,
+    },
+    /// A setting is out of its range.
+    #[error("{0}")]
+    Setting(String),
+}
+
+/// Progress of the long stages (processing, each condition's bootstrap); every method has a
+/// default that does nothing.
+pub trait Progress: Sync {
+    /// A stage of `len` steps begins; `what` names it ("processing", "bootstrap CONDITION").
+    fn begin(&self, what: &str, len: usize) {
+        let _ = (what, len);
+    }
+    /// One step is done (called from any thread).
+    fn step(&self) {}
+    /// The stage has ended.
+    fn end(&self) {}
+}
+
+/// No progress reports.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Silent;
+
+impl Progress for Silent {}
+
+/// The guard intervals of [`ProcessedTrial::to_id_trial`] (s).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Guards {
+    /// Left out after each valid start.
+    pub start_s: f64,
+    /// Left out in addition after a valid start where the ZMP jumps by over 2 cm.
+    pub jump_s: f64,
+    /// Left out before each trial's end or trim.
+    pub end_s: f64,
+}
+
+impl Guards {
+    /// The defaults of a method: none for the paper's (its pipeline uses the whole locus from the
+    /// valid start), else 0.5 s, 0.3 s more after a ZMP jump, and 0.5 s before the end.
+    pub fn for_method(method: Method) -> Self {
+        if method == Method::Paper {
+            Self {
+                start_s: 0.0,
+                jump_s: 0.0,
+                end_s: 0.0,
+            }
+        } else {
+            Self {
+                start_s: 0.5,
+                jump_s: 0.3,
+                end_s: 0.5,
+            }
+        }
+    }
+}
+
+/// The identification settings of a session.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Settings {
+    /// The fit's options (method, omega, switch guard, delays).
+    pub opts: Options,
+    /// The guard intervals.
+    pub guards: Guards,
+    /// Bootstrap replicates (0: no intervals).
+    pub bootstrap: usize,
+    /// Seed of the bootstrap (condition k uses `seed + k`).
+    pub seed: u64,
+    /// Compute the leave-one-trial-out prediction error (one refit per trial).
+    pub loto: bool,
+}
+
+impl Settings {
+    /// The defaults (the structured method, leave-one-trial-out on) with `bootstrap` replicates and
+    /// `seed`.
+    pub fn defaults(bootstrap: usize, seed: u64) -> Self {
+        Self {
+            opts: Options::default(),
+            guards: Guards::for_method(Method::Structured),
+            bootstrap,
+            seed,
+            loto: true,
+        }
+    }
+
+    /// Check every setting's range; the error names the setting (as the CLI spells it) and the fix.
+    pub fn validate(&self) -> Result<(), PipelineError> {
+        if self.bootstrap > MAX_BOOTSTRAP {
+            return Err(PipelineError::Setting(format!(
+                "--bootstrap {}: give at most {MAX_BOOTSTRAP} replicates (1000 already fix a 95 % interval to a few percent of its width)",
+                self.bootstrap
+            )));
+        }
+        let max_delay = self.opts.delays_s.last().copied().unwrap_or(0.0);
+        for (name, v) in [
+            ("--start-guard-s", self.guards.start_s),
+            ("--jump-guard-s", self.guards.jump_s),
+            ("--end-guard-s", self.guards.end_s),
+            ("--switch-guard-s", self.opts.guard_s),
+            ("--max-delay-s", max_delay),
+        ] {
+            if !(v.is_finite() && (0.0..=2.0).contains(&v)) {
+                return Err(PipelineError::Setting(format!(
+                    "{name} {v}: give seconds between 0 and 2"
+                )));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The delays `--method robust` tries: 0 to `max_delay_s` in steps of 10 ms.
+pub fn delay_grid(max_delay_s: f64) -> Vec<f64> {
+    let steps = if max_delay_s.is_finite() {
+        (max_delay_s.max(0.0) / 0.01).round() as usize
+    } else {
+        0
+    };
+    (0..=steps.min(1000)).map(|k| k as f64 * 0.01).collect()
+}
+
+/// Process every trial of a session on all cores; the first failing trial is the error, naming
+/// its manifest line.
+pub fn process_trials(
+    session: &Session,
+    progress: &dyn Progress,
+) -> Result<Vec<ProcessedTrial>, PipelineError> {
+    progress.begin("processing", session.trials.len());
+    let results = process_session(session, &|| progress.step());
+    progress.end();
+    session
+        .trials
+        .iter()
+        .zip(results)
+        .map(|(trial, r)| {
+            r.map_err(|source| PipelineError::Trial {
+                manifest: session.path.clone(),
+                line: trial.line,
+                source,
+            })
+        })
+        .collect()
+}
+
+/// The processed trials of a session grouped by condition (manifest order), with the guards of
+/// [`ProcessedTrial::to_id_trial`].
+pub fn session_trials(
+    session: &Session,
+    processed: &[ProcessedTrial],
+    guards: &Guards,
+) -> Vec<(String, Vec<IdTrial>)> {
+    let mut groups: Vec<(String, Vec<IdTrial>)> = Vec::new();
+    for (trial, p) in session.trials.iter().zip(processed) {
+        let t = p.to_id_trial(
+            &trial.file_text,
+            trial.motion,
+            session.mass_kg,
+            guards.start_s,
+            guards.jump_s,
+            guards.end_s,
+        );
+        match groups.iter_mut().find(|(c, _)| *c == trial.condition) {
+            Some((_, v)) => v.push(t),
+            None => groups.push((trial.condition.clone(), vec![t])),
+        }
+    }
+    groups
+}
+
+/// One condition's identification.
+#[derive(Debug, Clone)]
+pub struct ConditionResult {
+    /// The condition's label.
+    pub label: String,
+    /// Its trials, as fitted.
+    pub trials: Vec<IdTrial>,
+    /// The fit.
+    pub fit: Fit,
+    /// Residuals, switches, region, lag scan.
+    pub diagnostics: Diagnostics,
+    /// Leave-one-trial-out RMS ZMP prediction error (m), when computed.
+    pub loto_m: Option<f64>,
+    /// The bootstrap replicates.
+    pub replicates: Vec<Fit>,
+    /// Replicates that could not be fitted.
+    pub failed_replicates: usize,
+    /// Statuses and warnings of every parameter.
+    pub assessment: Assessment,
+    /// Notes on the data that change no result by themselves (e.g. a motion type whose every
+    /// trial keeps under 20 samples after the guards).
+    pub notes: Vec<String>,
+}
+
+impl ConditionResult {
+    /// Parameters that are not `identified`.
+    pub fn not_identified(&self) -> usize {
+        self.assessment.not_identified().count()
+    }
+}
+
+/// The fitted or level samples a trial must keep, after the guards, to count as more than labels.
+pub const SHORT_TRIAL_SAMPLES: usize = 20;
+
+/// Identify every condition of a session's grouped trials ([`session_trials`]).
+pub fn identify_conditions(
+    groups: Vec<(String, Vec<IdTrial>)>,
+    st: &Settings,
+    progress: &dyn Progress,
+) -> Result<Vec<ConditionResult>, PipelineError> {
+    st.validate()?;
+    let (opts, n_boot, seed) = (&st.opts, st.bootstrap, st.seed);
+    let mut out = Vec::new();
+    for (k, (label, trials)) in groups.into_iter().enumerate() {
+        let failed = |source| PipelineError::Identify {
+            condition: label.clone(),
+            source,
+        };
+        // Short trials (falls) matter only where a whole motion type is short, for the gains and
+        // for the limits' plateaus alike: then that type adds nothing but labels to the fit.
+        let is_short = |t: &IdTrial| {
+            t.samples
+                .iter()
+                .filter(|s| s.fit_weight > 0.0 || s.level_weight > 0.0)
+                .count()
+                < SHORT_TRIAL_SAMPLES
+        };
+        let mut types: Vec<&str> = trials.iter().map(|t| t.motion.label()).collect();
+        types.sort_unstable();
+        types.dedup();
+        let mut notes = Vec::new();
+        for m in types {
+            let of: Vec<&IdTrial> = trials.iter().filter(|t| t.motion.label() == m).collect();
+            if of.iter().all(|t| is_short(t)) {
+                notes.push(format!(
+                    "every ({m}) trial of {label} keeps under {SHORT_TRIAL_SAMPLES} samples after the guard intervals (e.g. {}): that type adds only labels to the fit; shorter guards (--start-guard-s, --end-guard-s) keep more",
+                    of[0].name
+                ));
+            }
+        }
+        let fit = identify(&trials, opts).map_err(failed)?;
+        let diagnostics = diagnose(&trials, &fit);
+        let loto_m = if st.loto {
+            leave_one_trial_out(&trials, opts, &fit).ok()
+        } else {
+            None
+        };
+        let (replicates, failed_replicates) = if n_boot > 0 {
+            progress.begin(&format!("bootstrap {label}"), n_boot);
+            let r = bootstrap(&trials, opts, n_boot, seed.wrapping_add(k as u64), &|| {
+                progress.step()
+            });
+            progress.end();
+            r.map_err(failed)?
+        } else {
+            (Vec::new(), 0)
+        };
+        let assessment = assess(&trials, &fit, &diagnostics, &replicates, failed_replicates);
+        out.push(ConditionResult {
+            label,
+            trials,
+            fit,
+            diagnostics,
+            loto_m,
+            replicates,
+            failed_replicates,
+            assessment,
+            notes,
+        });
+    }
+    Ok(out)
+}
+
+/// The processing warnings of one trial.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrialWarnings {
+    /// The trial's file as the manifest names it.
+    pub file: String,
+    /// Its condition.
+    pub condition: String,
+    /// The warnings.
+    pub warnings: Vec<String>,
+}
+
+/// A session identified: every condition, with the settings and the processing warnings.
+#[derive(Debug, Clone)]
+pub struct SessionResults {
+    /// The manifest's path as given.
+    pub session_path: PathBuf,
+    /// The settings used.
+    pub settings: Settings,
+    /// The conditions in manifest order.
+    pub conditions: Vec<ConditionResult>,
+    /// The processing warnings of the trials that have any (manifest order).
+    pub processing_warnings: Vec<TrialWarnings>,
+}
+
+impl SessionResults {
+    /// Parameters that are not `identified`, over every condition.
+    pub fn not_identified(&self) -> usize {
+        self.conditions
+            .iter()
+            .map(ConditionResult::not_identified)
+            .sum()
+    }
+}
+
+/// The processing warnings of a session's processed trials, for the trials that have any.
+pub fn processing_warnings(session: &Session, trials: &[ProcessedTrial]) -> Vec<TrialWarnings> {
+    session
+        .trials
+        .iter()
+        .zip(trials)
+        .filter(|(_, t)| !t.warnings.is_empty())
+        .map(|(trial, t)| TrialWarnings {
+            file: trial.file_text.clone(),
+            condition: trial.condition.clone(),
+            warnings: t.warnings.clone(),
+        })
+        .collect()
+}
+
+/// Identify a session's processed trials ([`process_trials`]): group them by condition and
+/// identify each ([`identify_conditions`]).
+pub fn identify_processed(
+    session: &Session,
+    processed: &[ProcessedTrial],
+    st: &Settings,
+    progress: &dyn Progress,
+) -> Result<SessionResults, PipelineError> {
+    let groups = session_trials(session, processed, &st.guards);
+    Ok(SessionResults {
+        session_path: session.path.clone(),
+        settings: st.clone(),
+        conditions: identify_conditions(groups, st, progress)?,
+        processing_warnings: processing_warnings(session, processed),
+    })
+}
+
+/// The whole pipeline of `comzmp identify`: process a session's trials and identify every
+/// condition.
+pub fn identify_session(
+    session: &Session,
+    st: &Settings,
+    progress: &dyn Progress,
+) -> Result<SessionResults, PipelineError> {
+    st.validate()?;
+    let processed = process_trials(session, progress)?;
+    identify_processed(session, &processed, st, progress)
+}
+
+/// The trial files and the manifest of a session: the inputs an output must never replace.
+pub fn session_inputs(session: &Session) -> Vec<&Path> {
+    let mut v: Vec<&Path> = session.trials.iter().map(|t| t.file.as_path()).collect();
+    v.push(session.path.as_path());
+    v
+}
