@@ -180,10 +180,8 @@ pub fn run(a: &LiveArgs) -> Result<()> {
         Some(p) => {
             let text = std::fs::read_to_string(p)
                 .with_context(|| format!("{}: cannot read the --params file", p.display()))?;
-            let v: serde_json::Value = serde_json::from_str(&text)
-                .with_context(|| format!("{}: not JSON", p.display()))?;
             Some(
-                Params::from_json(&v, a.condition.as_deref())
+                Params::from_json_text(&text, a.condition.as_deref())
                     .map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))?,
             )
         }

@@ -11,7 +11,9 @@ use comzmp_core::geometry::Point;
 use comzmp_core::identify::{Param, region_of};
 use comzmp_io::atomic::write_atomic;
 use comzmp_io::phase_csv::Locus;
-use comzmp_io::pipeline::{ConditionResult, identify_processed, warning_line};
+use comzmp_io::pipeline::{
+    ConditionResult, ConditionResults, PoleJson, Results, identify_processed,
+};
 use comzmp_io::process::ProcessedTrial;
 use comzmp_io::session::Session;
 use comzmp_report::charts::{Histogram, heatmap_svg, histograms_svg, overlay_svg};
@@ -89,6 +91,28 @@ fn fmt(v: &Value, digits: usize) -> String {
         .map_or_else(|| "-".into(), |x| format!("{x:.digits$}"))
 }
 
+/// A number to `digits` decimals, "-" where it is not finite or absent.
+fn fnum(v: Option<f64>, digits: usize) -> String {
+    v.filter(|x| x.is_finite())
+        .map_or_else(|| "-".into(), |x| format!("{x:.digits$}"))
+}
+
+/// A number as results.json writes it (`null` where it is not finite).
+fn json_num(v: f64) -> String {
+    serde_json::to_string(&v).unwrap_or_else(|_| "null".into())
+}
+
+/// The parameters of a results table: label, parameter, decimals.
+const TABLE_PARAMS: [(&str, Param, usize); 7] = [
+    ("omega (1/s)", Param::Omega, 3),
+    ("x_Zmin (m)", Param::ZmpMin, 4),
+    ("x_Zmax (m)", Param::ZmpMax, 4),
+    ("k1", Param::K1, 3),
+    ("k2 (s)", Param::K2, 3),
+    ("reference (m)", Param::Reference, 4),
+    ("delay (s)", Param::Delay, 3),
+];
+
 /// Identify the processed trials of a session and write the report at `html_path`, with
 /// results.json, results.csv, table.txt, switches.csv and figures/ beside it; returns the results
 /// object and the table.
@@ -99,13 +123,13 @@ fn write_report(
     truth: Option<&Value>,
     command: &str,
     html_path: &Path,
-) -> Result<(Value, String)> {
+) -> Result<(Results, String)> {
     let session_path = session.path.as_path();
     let (opts, guards, n_boot, seed) = (&st.opts, &st.guards, st.bootstrap, st.seed);
     let identified = identify_processed(session, processed, st, &Bars::default())?;
     print_conditions(&identified);
-    let value = identified.to_json();
-    let table = identified.table();
+    let results_file = identified.results();
+    let table = results_file.table();
     let results = &identified.conditions;
     let dir = html_path
         .parent()
@@ -129,30 +153,23 @@ fn write_report(
         ..Section::default()
     }];
     for r in results {
-        let c = &value["conditions"][&r.label];
+        let c: &ConditionResults = &results_file.conditions[&r.label];
         let t = truth.map(|t| &t["conditions"][&r.label]);
         let mut rows = Vec::new();
-        for (name, key, d) in [
-            ("omega (1/s)", "omega", 3),
-            ("x_Zmin (m)", "zmp_min_m", 4),
-            ("x_Zmax (m)", "zmp_max_m", 4),
-            ("k1", "k1", 3),
-            ("k2 (s)", "k2", 3),
-            ("reference (m)", "reference_m", 4),
-            ("delay (s)", "delay_s", 3),
-        ] {
-            let ci = c[key]["ci95"].as_array().map_or_else(
+        for (name, p, d) in TABLE_PARAMS {
+            let v = c.param(p);
+            let ci = v.ci95.map_or_else(
                 || "-".into(),
-                |a| format!("[{}, {}]", fmt(&a[0], d), fmt(&a[1], d)),
+                |[lo, hi]| format!("[{}, {}]", fnum(Some(lo), d), fnum(Some(hi), d)),
             );
             let mut row = vec![
                 name.to_string(),
-                fmt(&c[key]["value"], d),
+                fnum(Some(v.value), d),
                 ci,
-                c[key]["status"].as_str().unwrap_or("-").replace('_', " "),
+                v.status.replace('_', " "),
             ];
             if let Some(t) = t {
-                row.push(fmt(&t[key], d));
+                row.push(fmt(&t[p.key()], d));
             }
             rows.push(row);
         }
@@ -165,43 +182,46 @@ fn write_report(
         if t.is_some() {
             header.push("Truth".into());
         }
-        let res = &c["residuals"];
+        let res = &c.residuals;
         let residuals = Table {
             caption: "Residual analysis (paper Table I and the better-posed checks)".into(),
             header: vec!["Check".into(), "Value".into()],
             rows: vec![
                 vec![
                     "RMS acceleration residual (m/s^2)".into(),
-                    fmt(&res["rms_accel_m_s2"], 4),
+                    fnum(Some(res.rms_accel_m_s2), 4),
                 ],
-                vec!["RMS ZMP residual (mm)".into(), fmt(&res["rms_zmp_mm"], 2)],
+                vec![
+                    "RMS ZMP residual (mm)".into(),
+                    fnum(Some(res.rms_zmp_mm), 2),
+                ],
                 vec![
                     "1 - R^2 of the ZMP model".into(),
-                    fmt(&res["one_minus_r2"], 5),
+                    fnum(Some(res.one_minus_r2), 5),
                 ],
                 vec![
                     "Leave-one-trial-out ZMP error (mm)".into(),
-                    fmt(&res["loto_rms_zmp_mm"], 2),
+                    fnum(res.loto_rms_zmp_mm, 2),
                 ],
                 vec![
                     "Table I: corr(eps, w^2 (x - xZ))".into(),
-                    fmt(&res["table1_corr"], 3),
+                    fnum(Some(res.table1_corr), 3),
                 ],
                 vec![
                     "corr(eps_phys, w^2 (x - xZ))".into(),
-                    fmt(&res["physical_corr"]["plant"], 3),
+                    fnum(Some(res.physical_corr.plant), 3),
                 ],
                 vec![
                     "corr(eps_phys, xd)".into(),
-                    fmt(&res["physical_corr"]["xd"], 3),
+                    fnum(Some(res.physical_corr.xd), 3),
                 ],
                 vec![
                     "corr(eps_phys, xdd)".into(),
-                    fmt(&res["physical_corr"]["xdd"], 3),
+                    fnum(Some(res.physical_corr.xdd), 3),
                 ],
                 vec![
                     "corr(eps_phys, dxZ/dt)".into(),
-                    fmt(&res["physical_corr"]["zmp_rate"], 3),
+                    fnum(Some(res.physical_corr.zmp_rate), 3),
                 ],
             ],
         };
@@ -210,18 +230,18 @@ fn write_report(
             title: format!("Condition {}", r.label),
             paragraphs: vec![format!(
                 "{} trials, {} fitted samples (S1/S2/S3: {}/{}/{}); poles q1 = {}, q2 = {}; damping ratio {}, natural frequency {} rad/s; stable region {} ({} of the capture strip).",
-                c["n_trials"],
-                c["n_samples"],
-                c["samples_per_mode"]["S1"],
-                c["samples_per_mode"]["S2"],
-                c["samples_per_mode"]["S3"],
-                pole(&c["q1"]),
-                pole(&c["q2"]),
-                fmt(&c["damping_ratio"], 3),
-                fmt(&c["natural_frequency_rad_s"], 3),
-                c["region"]["kind"].as_str().unwrap_or("-"),
-                c["region"]["strip_share"]
-                    .as_f64()
+                c.n_trials,
+                c.n_samples,
+                c.samples_per_mode.S1,
+                c.samples_per_mode.S2,
+                c.samples_per_mode.S3,
+                pole(&c.q1),
+                pole(&c.q2),
+                fnum(c.damping_ratio, 3),
+                fnum(c.natural_frequency_rad_s, 3),
+                c.region.kind.as_deref().unwrap_or("-"),
+                c.region
+                    .strip_share
                     .map_or("-".into(), |v| format!("{:.1} %", 100.0 * v))
             )],
             tables: vec![Table {
@@ -233,11 +253,10 @@ fn write_report(
                 rows,
             }],
             figures: figs.drain(..1.min(figs.len())).collect(),
-            warnings: c["warnings"]
-                .as_array()
-                .map(|w| w.iter().map(warning_line).collect::<Vec<_>>())
-                .unwrap_or_default()
-                .into_iter()
+            warnings: c
+                .warnings
+                .iter()
+                .map(|w| w.line())
                 .chain(
                     session
                         .trials
@@ -301,19 +320,19 @@ fn write_report(
         });
     }
     let mut csv = String::from("condition,parameter,value,ci95_lo,ci95_hi,status\n");
-    if let Some(conds) = value["conditions"].as_object() {
-        for (label, c) in conds {
-            for key in Param::ALL.map(Param::key) {
-                let ci = c[key]["ci95"].as_array();
-                let _ = writeln!(
-                    csv,
-                    "{label},{key},{},{},{},{}",
-                    c[key]["value"],
-                    ci.map_or(Value::Null, |a| a[0].clone()),
-                    ci.map_or(Value::Null, |a| a[1].clone()),
-                    c[key]["status"].as_str().unwrap_or("")
-                );
-            }
+    for (label, c) in &results_file.conditions {
+        for p in Param::ALL {
+            let v = c.param(p);
+            let ci = |k: usize| v.ci95.map_or_else(|| "null".into(), |a| json_num(a[k]));
+            let _ = writeln!(
+                csv,
+                "{label},{},{},{},{},{}",
+                p.key(),
+                json_num(v.value),
+                ci(0),
+                ci(1),
+                v.status
+            );
         }
     }
     write_atomic(&dir.join("results.csv"), csv.as_bytes(), &inputs)?;
@@ -347,7 +366,7 @@ fn write_report(
     all.push(session_path);
     write_atomic(html_path, render(&report).as_bytes(), &all)?;
     identified.write(&dir, &all)?;
-    Ok((value, table))
+    Ok((results_file, table))
 }
 
 /// The figures of one condition, written to `figures` as files and returned (caption, SVG) for
@@ -561,11 +580,8 @@ fn series_of(r: &ConditionResult, j: usize) -> Option<Series> {
     })
 }
 
-fn pole(q: &Value) -> String {
-    let (re, im) = (
-        q["re"].as_f64().unwrap_or(f64::NAN),
-        q["im"].as_f64().unwrap_or(f64::NAN),
-    );
+fn pole(q: &PoleJson) -> String {
+    let (re, im) = (q.re, q.im);
     if im.abs() > 1e-12 {
         format!("{re:.3}{im:+.3}i")
     } else {
@@ -624,7 +640,7 @@ pub fn demo(a: &DemoArgs) -> Result<()> {
     )?;
     let html = a.out.join("report.html");
     let session = Session::from_path(&manifest)?;
-    let (value, _) = write_report(
+    let (results, _) = write_report(
         &session,
         &processed_trials(&session)?,
         &Settings::defaults(a.bootstrap, a.seed),
@@ -639,29 +655,22 @@ pub fn demo(a: &DemoArgs) -> Result<()> {
         "{:<22} {:<12} {:>10} {:>10}  {:<22} status",
         "condition", "parameter", "truth", "identified", "95 % interval"
     );
-    if let Some(conds) = value["conditions"].as_object() {
-        for (label, c) in conds {
-            for (key, d) in [
-                ("omega", 3),
-                ("zmp_min_m", 4),
-                ("zmp_max_m", 4),
-                ("k1", 3),
-                ("k2", 3),
-            ] {
-                let ci = c[key]["ci95"].as_array().map_or_else(
-                    || "-".into(),
-                    |x| format!("[{}, {}]", fmt(&x[0], d), fmt(&x[1], d)),
-                );
-                println!(
-                    "{:<22} {:<12} {:>10} {:>10}  {:<22} {}",
-                    label,
-                    key,
-                    fmt(&truth["conditions"][label][key], d),
-                    fmt(&c[key]["value"], d),
-                    ci,
-                    c[key]["status"].as_str().unwrap_or("-")
-                );
-            }
+    for (label, c) in &results.conditions {
+        for (_, p, d) in &TABLE_PARAMS[..5] {
+            let v = c.param(*p);
+            let ci = v.ci95.map_or_else(
+                || "-".into(),
+                |[lo, hi]| format!("[{}, {}]", fnum(Some(lo), *d), fnum(Some(hi), *d)),
+            );
+            println!(
+                "{:<22} {:<12} {:>10} {:>10}  {:<22} {}",
+                label,
+                p.key(),
+                fmt(&truth["conditions"][label][p.key()], *d),
+                fnum(Some(v.value), *d),
+                ci,
+                v.status
+            );
         }
     }
     println!("\nreport: {}", html.display());

@@ -126,8 +126,12 @@ fn bad_sources_params_and_addresses_are_refused_with_the_fix() {
     );
     let dir = tempfile::tempdir().expect("tempdir");
     let two = dir.path().join("results.json");
-    let c = r#"{"omega": 2.7, "zmp_min_m": -0.2, "zmp_max_m": 0.18, "k1": 1.9, "k2": 0.45, "reference_m": 0}"#;
-    std::fs::write(&two, format!(r#"{{"conditions": {{"a": {c}, "b": {c}}}}}"#)).expect("write");
+    // A results.json of `comzmp identify --out` with two conditions.
+    std::fs::write(
+        &two,
+        include_str!("../../comzmp-io/tests/data/results.json"),
+    )
+    .expect("write");
     let two = two.display().to_string();
     fails_with(
         &["live", "--source", "sim", "--params", &two],
@@ -143,7 +147,21 @@ fn bad_sources_params_and_addresses_are_refused_with_the_fix() {
             "--condition",
             "x",
         ],
-        "the file has a, b",
+        "the file has controlled-height, uncontrolled-height",
+    );
+    // A file that only looks like one is refused, saying what it should be.
+    let partial = dir.path().join("partial.json");
+    let c = r#"{"omega": 2.7, "zmp_min_m": -0.2, "zmp_max_m": 0.18, "k1": 1.9, "k2": 0.45, "reference_m": 0}"#;
+    std::fs::write(&partial, format!(r#"{{"conditions": {{"a": {c}}}}}"#)).expect("write");
+    fails_with(
+        &[
+            "live",
+            "--source",
+            "sim",
+            "--params",
+            &partial.display().to_string(),
+        ],
+        "neither a results.json of comzmp identify",
     );
     fails_with(
         &["live", "--source", "sim", "--display-hz", "0"],

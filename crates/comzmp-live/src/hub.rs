@@ -13,6 +13,7 @@ use comzmp_core::geometry::PhaseBox;
 use comzmp_core::identify::RecursiveEstimate;
 use comzmp_core::model::{ClosedLoop, Controller, Gains, Support};
 use comzmp_core::region::{StableRegion, default_box};
+use comzmp_io::pipeline::{Results, ResultsError};
 use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 use std::collections::VecDeque;
@@ -45,57 +46,101 @@ pub struct Params {
     pub reference_m: f64,
 }
 
+/// A flat controller object: numbers, or objects with a `value` (lab limits).
+#[derive(Debug, Deserialize)]
+struct FlatParams {
+    omega: Number,
+    zmp_min_m: Number,
+    zmp_max_m: Number,
+    k1: Number,
+    k2: Number,
+    reference_m: Number,
+}
+
+/// A number, or an object with a `value`.
+#[derive(Debug, Deserialize)]
+#[serde(untagged)]
+enum Number {
+    Plain(f64),
+    Wrapped { value: f64 },
+}
+
+impl Number {
+    fn get(&self) -> f64 {
+        match self {
+            Number::Plain(v) | Number::Wrapped { value: v } => *v,
+        }
+    }
+}
+
 impl Params {
     /// The controller of one condition of a `results.json` (from `comzmp identify --out` or
-    /// `comzmp run`; its lab limits `zmp_limits_lab_m`, not the limits relative to the reference),
-    /// or of a flat object with the keys `omega`, `zmp_min_m`, `zmp_max_m` (lab), `k1`, `k2`,
-    /// `reference_m` (numbers, or objects with a `value`). `condition` picks one of several.
-    pub fn from_json(v: &Value, condition: Option<&str>) -> Result<Self, String> {
-        let c = match v.get("conditions").and_then(Value::as_object) {
-            Some(conds) => {
-                let names: Vec<&str> = conds.keys().map(String::as_str).collect();
-                match condition {
-                    Some(n) => conds.get(n).ok_or_else(|| {
-                        format!("no condition {n:?}; the file has {}", names.join(", "))
-                    })?,
-                    None if conds.len() == 1 => conds.values().next().unwrap_or(&Value::Null),
-                    None => {
-                        return Err(format!(
-                            "{} conditions ({}): choose one with --condition",
-                            names.len(),
-                            names.join(", ")
-                        ));
-                    }
-                }
+    /// `comzmp run`) in the lab frame: its lab limits `zmp_limits_lab_m`, not the limits relative
+    /// to the reference. `condition` picks one of several.
+    pub fn from_results(r: &Results, condition: Option<&str>) -> Result<Self, String> {
+        let names: Vec<&str> = r.conditions.keys().map(String::as_str).collect();
+        let c = match condition {
+            Some(n) => r
+                .conditions
+                .get(n)
+                .ok_or_else(|| format!("no condition {n:?}; the file has {}", names.join(", ")))?,
+            None if r.conditions.len() == 1 => {
+                r.conditions.values().next().ok_or("no condition")?
             }
-            None => v,
+            None => {
+                return Err(format!(
+                    "{} conditions ({}): choose one with --condition",
+                    names.len(),
+                    names.join(", ")
+                ));
+            }
         };
-        let get = |k: &str| -> Result<f64, String> {
-            let x = &c[k];
-            x.as_f64()
-                .or_else(|| x["value"].as_f64())
-                .filter(|v| v.is_finite())
-                .ok_or_else(|| {
-                    format!("no number {k:?} (a results.json of comzmp identify has it)")
-                })
-        };
-        // A results.json gives the limits relative to the reference, and in the lab as
-        // `zmp_limits_lab_m`: the display needs the lab's (a flat object's are taken as lab).
-        let lab = c["zmp_limits_lab_m"]
-            .as_array()
-            .and_then(|a| Some((a.first()?.as_f64()?, a.get(1)?.as_f64()?)));
-        let (zmp_min_m, zmp_max_m) = match lab {
-            Some(l) => l,
-            None => (get("zmp_min_m")?, get("zmp_max_m")?),
-        };
-        let p = Self {
-            omega: get("omega")?,
-            zmp_min_m,
-            zmp_max_m,
-            k1: get("k1")?,
-            k2: get("k2")?,
-            reference_m: get("reference_m")?,
-        };
+        Self::checked(Self {
+            omega: c.omega.value,
+            zmp_min_m: c.zmp_limits_lab_m[0],
+            zmp_max_m: c.zmp_limits_lab_m[1],
+            k1: c.k1.value,
+            k2: c.k2.value,
+            reference_m: c.reference_m.value,
+        })
+    }
+
+    /// The controller of a `--params` file: a `results.json` ([`Params::from_results`]) or a flat
+    /// object with the keys `omega`, `zmp_min_m`, `zmp_max_m` (lab), `k1`, `k2`, `reference_m`
+    /// (numbers, or objects with a `value`).
+    pub fn from_json_text(text: &str, condition: Option<&str>) -> Result<Self, String> {
+        let results = Results::parse(text, "");
+        if let Ok(r) = &results {
+            return Self::from_results(r, condition);
+        }
+        match serde_json::from_str::<FlatParams>(text) {
+            Ok(f) => Self::checked(Self {
+                omega: f.omega.get(),
+                zmp_min_m: f.zmp_min_m.get(),
+                zmp_max_m: f.zmp_max_m.get(),
+                k1: f.k1.get(),
+                k2: f.k2.get(),
+                reference_m: f.reference_m.get(),
+            }),
+            Err(flat) => {
+                let whole = results.err().map(|e| match e {
+                    ResultsError::Parse { source, .. } => source.to_string(),
+                    other => other.to_string(),
+                });
+                Err(format!(
+                    "neither a results.json of comzmp identify ({}) nor an object of omega, zmp_min_m, zmp_max_m, k1, k2, reference_m ({flat})",
+                    whole.unwrap_or_default()
+                ))
+            }
+        }
+    }
+
+    /// `p` if its numbers are finite and make a controller.
+    fn checked(p: Self) -> Result<Self, String> {
+        let all = [p.omega, p.zmp_min_m, p.zmp_max_m, p.k1, p.k2, p.reference_m];
+        if !all.iter().all(|v| v.is_finite()) {
+            return Err("the controller has numbers that are not finite".into());
+        }
         p.closed_loop(p.reference_m).ok_or_else(|| {
             "the controller is not valid (omega > 0 and zmp_min_m < zmp_max_m are needed)"
                 .to_string()
@@ -869,33 +914,41 @@ mod tests {
 
     #[test]
     fn params_come_from_a_results_file_or_a_flat_object() {
-        let r = json!({"conditions": {
-            "a": {"omega": {"value": 2.7}, "zmp_min_m": {"value": -0.2}, "zmp_max_m": {"value": 0.18},
-                  "k1": {"value": 1.94}, "k2": {"value": 0.45}, "reference_m": {"value": 0.0}},
-            "b": {"omega": 2.27, "zmp_min_m": -0.22, "zmp_max_m": 0.21, "k1": 2.03, "k2": 0.67, "reference_m": 0.01}}});
+        // A results.json of `comzmp identify --out` (two conditions of a small simulated session).
+        let text = include_str!("../../comzmp-io/tests/data/results.json");
         assert!(
-            Params::from_json(&r, None)
+            Params::from_json_text(text, None)
                 .unwrap_err()
                 .contains("--condition")
         );
         assert!(
-            Params::from_json(&r, Some("c"))
+            Params::from_json_text(text, Some("c"))
                 .unwrap_err()
-                .contains("a, b")
+                .contains("controlled-height, uncontrolled-height")
         );
-        assert!((Params::from_json(&r, Some("a")).unwrap().k1 - 1.94).abs() < 1e-12);
-        let b = Params::from_json(&r["conditions"]["b"], None).unwrap();
-        assert!((b.reference_m - 0.01).abs() < 1e-12);
-        let bad = json!({"omega": 2.0, "zmp_min_m": 0.2, "zmp_max_m": 0.1, "k1": 2.0, "k2": 0.5, "reference_m": 0.0});
-        assert!(Params::from_json(&bad, None).is_err());
-        // A results.json whose reference is not 0: the support band is the lab limits, not the
-        // limits relative to the reference.
-        let shifted = json!({"conditions": {"a": {
-            "omega": {"value": 2.7}, "zmp_min_m": {"value": -0.2}, "zmp_max_m": {"value": 0.18},
-            "k1": {"value": 1.94}, "k2": {"value": 0.45}, "reference_m": {"value": 0.031},
-            "zmp_limits_lab_m": [-0.169, 0.211]}}});
-        let p = Params::from_json(&shifted, None).unwrap();
+        let mut r = Results::parse(text, "results.json").unwrap();
+        let c = &r.conditions["controlled-height"];
+        let p = Params::from_json_text(text, Some("controlled-height")).unwrap();
+        assert!((p.k1 - c.k1.value).abs() < 1e-12 && (p.omega - c.omega.value).abs() < 1e-12);
+        // The support band is the lab limits, not the limits relative to the reference, also when
+        // the reference is not 0.
+        let c = r.conditions.get_mut("controlled-height").unwrap();
+        c.reference_m.value = 0.031;
+        c.zmp_limits_lab_m = [-0.169, 0.211];
+        let p = Params::from_results(&r, Some("controlled-height")).unwrap();
         assert!((p.zmp_min_m + 0.169).abs() < 1e-12 && (p.zmp_max_m - 0.211).abs() < 1e-12);
+        assert!((p.reference_m - 0.031).abs() < 1e-12);
+        // A flat object, numbers or wrapped values.
+        let b = Params::from_json_text(
+            r#"{"omega": 2.27, "zmp_min_m": -0.22, "zmp_max_m": {"value": 0.21}, "k1": 2.03, "k2": 0.67, "reference_m": 0.01}"#,
+            None,
+        )
+        .unwrap();
+        assert!((b.reference_m - 0.01).abs() < 1e-12 && (b.zmp_max_m - 0.21).abs() < 1e-12);
+        let bad = r#"{"omega": 2.0, "zmp_min_m": 0.2, "zmp_max_m": 0.1, "k1": 2.0, "k2": 0.5, "reference_m": 0.0}"#;
+        assert!(Params::from_json_text(bad, None).is_err());
+        let neither = Params::from_json_text(r#"{"omega": 2.0}"#, None).unwrap_err();
+        assert!(neither.contains("neither a results.json"), "{neither}");
     }
 
     #[test]

@@ -13,9 +13,12 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
-mod results;
+pub mod results;
 
-pub use results::{switches_csv, warning_line};
+pub use results::{
+    BootstrapCount, ConditionResults, ParamResult, PoleJson, Results, ResultsError, WarningJson,
+    switches_csv,
+};
 
 use crate::process::{ProcessError, ProcessedTrial, process_session};
 use crate::session::Session;
