@@ -4,7 +4,6 @@
 
 use crate::identify_cmd::{FitArgs, Settings, print_conditions};
 use crate::process_cmd::{Bars, processed_trials, write_processed};
-use crate::simulate_cmd::{ConditionArg, ProtocolArg, SimulateArgs};
 use anyhow::{Context, Result};
 use clap::Args;
 use comzmp_core::geometry::Point;
@@ -16,11 +15,12 @@ use comzmp_io::pipeline::{
 };
 use comzmp_io::process::ProcessedTrial;
 use comzmp_io::session::Session;
+use comzmp_io::simulated::session::{SimulationSpec, write_session};
+use comzmp_io::simulated::truth::{Truth, TruthCondition};
 use comzmp_report::charts::{Histogram, heatmap_svg, histograms_svg, overlay_svg};
 use comzmp_report::html::{Report, Section, Table, render};
 use comzmp_report::portrait::{PortraitOptions, portrait_png, portrait_svg};
 use comzmp_report::series::{Series, series_png, series_svg};
-use serde_json::Value;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -86,11 +86,6 @@ fn loci_of(r: &ConditionResult) -> Vec<Locus> {
         .collect()
 }
 
-fn fmt(v: &Value, digits: usize) -> String {
-    v.as_f64()
-        .map_or_else(|| "-".into(), |x| format!("{x:.digits$}"))
-}
-
 /// A number to `digits` decimals, "-" where it is not finite or absent.
 fn fnum(v: Option<f64>, digits: usize) -> String {
     v.filter(|x| x.is_finite())
@@ -120,7 +115,7 @@ fn write_report(
     session: &Session,
     processed: &[ProcessedTrial],
     st: &Settings,
-    truth: Option<&Value>,
+    truth: Option<&Truth>,
     command: &str,
     html_path: &Path,
 ) -> Result<(Results, String)> {
@@ -154,7 +149,7 @@ fn write_report(
     }];
     for r in results {
         let c: &ConditionResults = &results_file.conditions[&r.label];
-        let t = truth.map(|t| &t["conditions"][&r.label]);
+        let t = truth.and_then(|t| t.conditions.get(&r.label));
         let mut rows = Vec::new();
         for (name, p, d) in TABLE_PARAMS {
             let v = c.param(p);
@@ -169,7 +164,7 @@ fn write_report(
                 v.status.replace('_', " "),
             ];
             if let Some(t) = t {
-                row.push(fmt(&t[p.key()], d));
+                row.push(fnum(t.value(p.key()), d));
             }
             rows.push(row);
         }
@@ -374,7 +369,7 @@ fn write_report(
 /// type inlined), the residual map and the bootstrap distributions.
 fn condition_figures(
     r: &ConditionResult,
-    t: Option<&Value>,
+    t: Option<&TruthCondition>,
     figures: &Path,
     inputs: &[&Path],
     session: &Session,
@@ -521,7 +516,7 @@ fn condition_figures(
                 name: name.to_string(),
                 values: b.iter().map(g).collect(),
                 estimate: g(f),
-                truth: t.and_then(|t| t[key].as_f64()),
+                truth: t.and_then(|t| t.value(key)),
             };
         let panels = vec![
             panel("omega (1/s)", &|g| g.omega, "omega"),
@@ -624,27 +619,21 @@ fn command_line() -> String {
 
 pub fn demo(a: &DemoArgs) -> Result<()> {
     let session_dir = a.out.join("session");
-    crate::simulate_cmd::run(&SimulateArgs {
-        protocol: ProtocolArg::Paper,
-        out: session_dir.clone(),
-        seed: a.seed,
-        params: None,
-        trials_per_type: 16,
-        condition: ConditionArg::Both,
-        effects: Vec::new(),
-        force: false,
-    })?;
+    let written = write_session(&session_dir, &SimulationSpec::paper(a.seed), false)?;
+    eprintln!(
+        "comzmp simulate: {} trials written to {} (session.toml, truth.json, truth_loci.csv, trials/)",
+        written.trials,
+        session_dir.display()
+    );
     let manifest = session_dir.join("session.toml");
-    let truth: Value = serde_json::from_str(
-        &std::fs::read_to_string(session_dir.join("truth.json")).context("truth.json")?,
-    )?;
+    let truth = &written.truth;
     let html = a.out.join("report.html");
     let session = Session::from_path(&manifest)?;
     let (results, _) = write_report(
         &session,
         &processed_trials(&session)?,
         &Settings::defaults(a.bootstrap, a.seed),
-        Some(&truth),
+        Some(truth),
         &command_line(),
         &html,
     )?;
@@ -666,7 +655,10 @@ pub fn demo(a: &DemoArgs) -> Result<()> {
                 "{:<22} {:<12} {:>10} {:>10}  {:<22} {}",
                 label,
                 p.key(),
-                fmt(&truth["conditions"][label][p.key()], *d),
+                fnum(
+                    truth.conditions.get(label).and_then(|c| c.value(p.key())),
+                    *d
+                ),
                 fnum(Some(v.value), *d),
                 ci,
                 v.status

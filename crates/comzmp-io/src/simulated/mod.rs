@@ -2,8 +2,13 @@
 //! [`comzmp_core::sensors`] into a C3D file (a `CentreOfMass` point; two foot plates and the assist
 //! plate as TYPE 2 channels in N and N mm), with measurement noise.
 //!
+//! [`session`] writes a whole simulated session (trials, manifest, [`truth`]).
+//!
 //! ## Reference
 //! Kaneta, Murai, Sugihara, section III (the measurement set-up).
+
+pub mod session;
+pub mod truth;
 
 use crate::c3d::{C3dWriter, Event, WriteAnalog, WritePlate};
 use crate::session::DEFAULT_VALID_START_EVENT;
