@@ -1,0 +1,640 @@
+//! The controller's fit: the saturated piecewise-linear ZMP law by the active-set (structured)
+//! iteration with guard intervals, the M-step of every labelling method, and the paper's design.
+
+use super::*;
+
+/// The controller part of a fit.
+#[derive(Debug, Clone, PartialEq)]
+pub(super) struct ControllerFit {
+    pub(super) zmin: f64,
+    pub(super) zmax: f64,
+    pub(super) k1: f64,
+    pub(super) k2: f64,
+    pub(super) intercepts: Vec<f64>,
+    /// Which intercepts speak for the subject's reference: 1 for a trial's own, 0 for the shared
+    /// one of trials too short for their own (all 1 where every trial shares it).
+    pub(super) reference_weights: Vec<f64>,
+    pub(super) labels: Vec<Vec<Option<Mode>>>,
+    pub(super) iterations: usize,
+    pub(super) converged: bool,
+    pub(super) warnings: Vec<Warning>,
+    pub(super) eiv_shift: [f64; 2],
+}
+
+pub(super) fn percentile(v: &mut [f64], p: f64) -> f64 {
+    let k = ((v.len() - 1) as f64 * p).round() as usize;
+    *v.select_nth_unstable_by(k, f64::total_cmp).1
+}
+
+/// How the labelling loop assigns samples to modes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Labeler {
+    Partition,
+    Residual,
+    Em,
+}
+
+/// The weighted median of (value, weight) pairs; `None` when the weights sum to (nearly) 0. The
+/// limits are medians, not means, of their mode's ZMP: where labels lead the real saturation (a
+/// feedback delay, a ZMP lag) the first samples of a plateau still rise towards it, and a mean
+/// follows them inwards (2.5 mm at 180 ms + 30 ms lag), a median does not.
+pub(super) fn weighted_median(v: &mut [(f64, f64)]) -> Option<f64> {
+    let total: f64 = v.iter().map(|p| p.1).sum();
+    if total <= 1e-9 {
+        return None;
+    }
+    v.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut acc = 0.0;
+    for p in v.iter() {
+        acc += p.1;
+        if acc >= 0.5 * total {
+            return Some(p.0);
+        }
+    }
+    v.last().map(|p| p.0)
+}
+
+/// The result of one M-step.
+#[derive(Debug, Clone, PartialEq)]
+pub(super) struct MStep {
+    pub(super) zmin: f64,
+    pub(super) zmax: f64,
+    pub(super) k1: f64,
+    pub(super) k2: f64,
+    pub(super) intercepts: Vec<f64>,
+    /// As [`ControllerFit`]'s.
+    pub(super) reference_weights: Vec<f64>,
+    pub(super) warnings: Vec<Warning>,
+    /// Gains with the errors-in-variables correction minus without it.
+    pub(super) eiv_shift: [f64; 2],
+}
+
+/// Weighted M-step: limits as weighted mean ZMPs, gains by weighted least squares with shared or
+/// per-trial intercepts (within-trial transformation). `w[j][i]` are the weights of (S1, S2, S3).
+#[allow(clippy::type_complexity)]
+pub(super) fn m_step(
+    trials: &[&IdTrial],
+    delay: &[usize],
+    w: &[Vec<[f64; 3]>],
+    per_trial: bool,
+    prev: Option<(f64, f64)>,
+) -> Result<MStep, IdError> {
+    let mut warnings = Vec::new();
+    // The saturated modes' ZMP levels with their weights: each limit is their weighted median.
+    let (mut up, mut down): (Vec<(f64, f64)>, Vec<(f64, f64)>) = (Vec::new(), Vec::new());
+    let (mut zlo, mut zhi) = (f64::INFINITY, f64::NEG_INFINITY);
+    // Per-trial weighted means of (x, xd, zmp) over S2, and the pooled ones.
+    let mut means = vec![[0.0; 4]; trials.len()];
+    for (j, t) in trials.iter().enumerate() {
+        for (i, s) in t.samples.iter().enumerate().skip(delay[j]) {
+            let ww = w[j][i];
+            let p = &t.samples[i - delay[j]];
+            if ww[0] > 0.0 {
+                up.push((s.zmp_level_m, ww[0]));
+            }
+            if ww[2] > 0.0 {
+                down.push((s.zmp_level_m, ww[2]));
+            }
+            zlo = zlo.min(s.zmp_m);
+            zhi = zhi.max(s.zmp_m);
+            let m = &mut means[j];
+            m[0] += ww[1] * p.x_m;
+            m[1] += ww[1] * p.xd_m_s;
+            m[2] += ww[1] * s.zmp_m;
+            m[3] += ww[1];
+        }
+    }
+    let add = |a: [f64; 4], m: &[f64; 4]| [a[0] + m[0], a[1] + m[1], a[2] + m[2], a[3] + m[3]];
+    let pooled = means.iter().fold([0.0; 4], add);
+    if pooled[3] < 10.0 {
+        return Err(IdError::TooLittle(format!(
+            "only {:.0} samples in the linear mode S2: the gains cannot be fitted",
+            pooled[3]
+        )));
+    }
+    // A trial gets its own intercept where it has enough linear-mode samples to fix it; the others
+    // share one, fitted on them alone (a dummy-variable regression, by centring).
+    let own: Vec<bool> = trials
+        .iter()
+        .zip(&means)
+        .map(|(t, m)| per_trial && m[3] * t.dt_s >= MIN_OWN_INTERCEPT_S)
+        .collect();
+    let rest = means
+        .iter()
+        .zip(&own)
+        .filter(|(_, o)| !**o)
+        .fold([0.0; 4], |a, (m, _)| add(a, m));
+    let centre = |m: &[f64; 4]| [m[0] / m[3], m[1] / m[3], m[2] / m[3]];
+    let pc = if rest[3] > 1e-9 {
+        centre(&rest)
+    } else {
+        centre(&pooled)
+    };
+    let mut n = Normal::<2>::default();
+    let mut eiv = [0.0; 2];
+    for (j, t) in trials.iter().enumerate() {
+        let c = if own[j] { centre(&means[j]) } else { pc };
+        for (i, s) in t.samples.iter().enumerate().skip(delay[j]) {
+            let ww = w[j][i][1];
+            if ww > 0.0 {
+                let p = &t.samples[i - delay[j]];
+                n.add([p.x_m - c[0], p.xd_m_s - c[1]], s.zmp_m - c[2], ww);
+            }
+        }
+        // Errors in variables: the noise in the regressors inflates their sums of squares.
+        eiv[0] += means[j][3] * t.state_noise_var[0];
+        eiv[1] += means[j][3] * t.state_noise_var[1];
+    }
+    let plain = n.solve();
+    n.xtx[0][0] -= eiv[0];
+    n.xtx[1][1] -= eiv[1];
+    let [k1, k2] = n.solve().ok_or_else(|| {
+        IdError::Singular(
+            "the linear-mode samples do not excite position and velocity independently: k1, k2 cannot be separated".into(),
+        )
+    })?;
+    let pooled_c = pc[2] - k1 * pc[0] - k2 * pc[1];
+    let intercepts: Vec<f64> = means
+        .iter()
+        .zip(&own)
+        .map(|(m, own)| {
+            if *own {
+                let c = centre(m);
+                c[2] - k1 * c[0] - k2 * c[1]
+            } else {
+                pooled_c
+            }
+        })
+        .collect();
+    let zmax = if let Some(v) = weighted_median(&mut up) {
+        v
+    } else {
+        warnings.push(Warning::new(
+            "limit_not_reached",
+            &[Param::ZmpMax],
+            Status::NotIdentifiable,
+            format!(
+                "no fitted sample is saturated at the upper limit: the ZMP reached [{zlo:.4}, {zhi:.4}] m (lab), the limit lies at or beyond {zhi:.4} m; the value given only keeps the labelling consistent, it is no measurement"
+            ),
+        ));
+        prev.map_or(zhi, |p| p.1.max(zhi))
+    };
+    let zmin = if let Some(v) = weighted_median(&mut down) {
+        v
+    } else {
+        warnings.push(Warning::new(
+            "limit_not_reached",
+            &[Param::ZmpMin],
+            Status::NotIdentifiable,
+            format!(
+                "no fitted sample is saturated at the lower limit: the ZMP reached [{zlo:.4}, {zhi:.4}] m (lab), the limit lies at or below {zlo:.4} m; the value given only keeps the labelling consistent, it is no measurement"
+            ),
+        ));
+        prev.map_or(zlo, |p| p.0.min(zlo))
+    };
+    // The shared intercept rests on the few linear-mode samples of the short trials; counted once
+    // per trial in the mean reference it outweighed the trials' own (2.3 mm off over 40 trials with
+    // a 8 mm reference spread, 16 of them sharing).
+    let reference_weights: Vec<f64> = if own.iter().any(|o| *o) {
+        own.iter().map(|o| f64::from(u8::from(*o))).collect()
+    } else {
+        vec![1.0; trials.len()]
+    };
+    Ok(MStep {
+        zmin,
+        zmax,
+        k1,
+        k2,
+        intercepts,
+        reference_weights,
+        warnings,
+        eiv_shift: plain.map_or([0.0; 2], |[a, b]| [k1 - a, k2 - b]),
+    })
+}
+
+/// Flag each controller parameter of the paper's method that differs from the structured fit's by
+/// more than 2 mm (limits) or 2 % (gains).
+pub(super) fn paper_vs_structured(paper: &ControllerFit, st: &ControllerFit, w: &mut Vec<Warning>) {
+    let pairs = [
+        (
+            Param::ZmpMin,
+            paper.zmin,
+            st.zmin,
+            (paper.zmin - st.zmin).abs() > 0.002,
+        ),
+        (
+            Param::ZmpMax,
+            paper.zmax,
+            st.zmax,
+            (paper.zmax - st.zmax).abs() > 0.002,
+        ),
+        (
+            Param::K1,
+            paper.k1,
+            st.k1,
+            (paper.k1 - st.k1).abs() > 0.02 * st.k1.abs(),
+        ),
+        (
+            Param::K2,
+            paper.k2,
+            st.k2,
+            (paper.k2 - st.k2).abs() > 0.02 * st.k2.abs(),
+        ),
+    ];
+    for (p, a, b, off) in pairs {
+        if off {
+            w.push(Warning::new(
+                "paper_labels_biased",
+                &[p],
+                Status::PoorlyDetermined,
+                format!(
+                    "the paper's method (labels by trial type) gives {} = {a:.4}, the structured fit of the same trials {b:.4} (limits in the lab frame): labelling by trial type mixes the modes where a stable locus starts saturated or a fall is still reaching its plateau; use --method structured for the subject's value",
+                    p.key()
+                ),
+            ));
+        }
+    }
+}
+
+/// The longest lag the lag scan tries for a method without a delay (s).
+pub const LAG_SCAN_MAX_S: f64 = 0.3;
+
+/// A ZMP range (2nd to 98th percentile, m) below this is quiet standing: no saturation to find.
+pub(super) const QUIET_ZMP_RANGE_M: f64 = 0.04;
+
+/// Linear-mode time a trial needs for an intercept (reference) of its own (s, fitted samples).
+pub(super) const MIN_OWN_INTERCEPT_S: f64 = 0.3;
+
+/// Hard weights from labels, zero within `guard` samples of a label change.
+pub(super) fn guarded_weights(labels: &[Option<Mode>], guard: usize) -> Vec<[f64; 3]> {
+    let n = labels.len();
+    let mut w = vec![[0.0; 3]; n];
+    // Distance to the nearest change, by two sweeps.
+    let mut since = vec![usize::MAX; n];
+    let mut last: Option<usize> = None;
+    for i in 0..n {
+        if i > 0 && labels[i] != labels[i - 1] {
+            last = Some(i);
+        }
+        if let Some(l) = last {
+            since[i] = i - l;
+        }
+    }
+    let mut next: Option<usize> = None;
+    for i in (0..n).rev() {
+        if i + 1 < n && labels[i] != labels[i + 1] {
+            next = Some(i + 1);
+        }
+        let until = next.map_or(usize::MAX, |k| k - 1 - i);
+        let d = since[i].min(until);
+        if let Some(m) = labels[i] {
+            if d >= guard {
+                w[i][mode_index(m)] = 1.0;
+            }
+        }
+    }
+    w
+}
+
+pub(super) fn label_partition(c: f64, zmin: f64, zmax: f64) -> Mode {
+    if c >= zmax {
+        Mode::S1
+    } else if c <= zmin {
+        Mode::S3
+    } else {
+        Mode::S2
+    }
+}
+
+/// The labelling loop shared by the structured, robust, k-means and EM fits.
+pub(super) fn fit_controller(
+    trials: &[&IdTrial],
+    delay_s: f64,
+    per_trial: bool,
+    labeler: Labeler,
+    opts: &Options,
+) -> Result<ControllerFit, IdError> {
+    let delay: Vec<usize> = trials
+        .iter()
+        .map(|t| (delay_s / t.dt_s).round() as usize)
+        .collect();
+    let guard: Vec<usize> = trials
+        .iter()
+        .map(|t| (opts.guard_s / t.dt_s).round() as usize)
+        .collect();
+    let n_fit: usize = trials
+        .iter()
+        .map(|t| t.samples.iter().filter(|s| s.fit_weight > 0.0).count())
+        .sum();
+    if n_fit < 20 {
+        return Err(IdError::TooLittle(format!(
+            "{n_fit} samples in {} trials: too few to identify",
+            trials.len()
+        )));
+    }
+    let (mut zmin, mut zmax, mut k1, mut k2, mut intercepts, r) = match &opts.start {
+        // A warm start (the bootstrap's, from the fit of all trials): the loop below still
+        // relabels and refits until the labels settle.
+        Some(st) => (
+            st.zmp_min_m,
+            st.zmp_max_m,
+            st.k1,
+            st.k2,
+            vec![st.intercept_m; trials.len()],
+            st.zmp_max_m - st.zmp_min_m,
+        ),
+        None => {
+            // The limits start from every sample that may fix one (a short fall's plateau lies in
+            // the level guards only), the gains from the fitted ones.
+            let mut zmps: Vec<f64> = trials
+                .iter()
+                .flat_map(|t| {
+                    t.samples
+                        .iter()
+                        .filter(|s| s.fit_weight > 0.0 || s.level_weight > 0.0)
+                        .map(|s| s.zmp_m)
+                })
+                .collect();
+            let mut fitted: Vec<f64> = trials
+                .iter()
+                .flat_map(|t| {
+                    t.samples
+                        .iter()
+                        .filter(|s| s.fit_weight > 0.0)
+                        .map(|s| s.zmp_m)
+                })
+                .collect();
+            let mut lo = percentile(&mut zmps, 0.02);
+            let mut hi = percentile(&mut zmps, 0.98);
+            if hi - lo < QUIET_ZMP_RANGE_M {
+                // Quiet standing: the ZMP never nears the support's edges; start with every
+                // sample linear (the limits are then reported as not reached).
+                let (a, b) = zmps
+                    .iter()
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &z| {
+                        (a.min(z), b.max(z))
+                    });
+                lo = a - QUIET_ZMP_RANGE_M;
+                hi = b + QUIET_ZMP_RANGE_M;
+            }
+            let r = hi - lo;
+            // Start: the gains from the middle of the ZMP range, all samples there linear; where
+            // under a tenth of the fitted samples lie there (the ZMP's range is lopsided), from
+            // its middle half instead.
+            let (mut band_lo, mut band_hi) = (lo + 0.25 * r, hi - 0.25 * r);
+            let inside = fitted
+                .iter()
+                .filter(|z| **z > band_lo && **z < band_hi)
+                .count();
+            if inside * 10 < fitted.len() {
+                band_lo = percentile(&mut fitted, 0.25);
+                band_hi = percentile(&mut fitted, 0.75);
+            }
+            let w0: Vec<Vec<[f64; 3]>> = trials
+                .iter()
+                .enumerate()
+                .map(|(j, t)| {
+                    t.samples
+                        .iter()
+                        .enumerate()
+                        .map(|(i, s)| {
+                            let mid = s.zmp_m >= band_lo && s.zmp_m <= band_hi;
+                            [
+                                0.0,
+                                if i >= delay[j] && mid {
+                                    s.fit_weight
+                                } else {
+                                    0.0
+                                },
+                                0.0,
+                            ]
+                        })
+                        .collect()
+                })
+                .collect();
+            let m = m_step(trials, &delay, &w0, per_trial, None)?;
+            (lo, hi, m.k1, m.k2, m.intercepts, r)
+        }
+    };
+    let mut w: Vec<Vec<[f64; 3]>>;
+    let mut labels: Vec<Vec<Option<Mode>>> = Vec::new();
+    let mut warnings = Vec::new();
+    let mut reference_weights = vec![1.0; trials.len()];
+    let mut eiv_shift = [0.0; 2];
+    let mut converged = false;
+    let mut iterations = 0;
+    // EM state: mixing weights and residual variances of (S1, S2, S3).
+    let mut pi: [f64; 3] = [0.25, 0.5, 0.25];
+    let mut var = [(0.01 * r).powi(2).max(1e-10); 3];
+    let mut last_ll = f64::NEG_INFINITY;
+    while iterations < opts.max_iterations {
+        iterations += 1;
+        let mut new_labels = Vec::with_capacity(trials.len());
+        let mut new_w = Vec::with_capacity(trials.len());
+        let mut ll = 0.0;
+        for (j, t) in trials.iter().enumerate() {
+            let mut lab = Vec::with_capacity(t.samples.len());
+            let mut ws = Vec::with_capacity(t.samples.len());
+            for (i, s) in t.samples.iter().enumerate() {
+                if i < delay[j] {
+                    lab.push(None);
+                    ws.push([0.0; 3]);
+                    continue;
+                }
+                let p = &t.samples[i - delay[j]];
+                let cmd = intercepts[j] + k1 * p.x_m + k2 * p.xd_m_s;
+                let res = [s.zmp_m - zmax, s.zmp_m - cmd, s.zmp_m - zmin];
+                let m = match labeler {
+                    Labeler::Partition => label_partition(cmd, zmin, zmax),
+                    Labeler::Residual | Labeler::Em => {
+                        let k = (0..3)
+                            .min_by(|&a, &b| {
+                                let (ra, rb) = if labeler == Labeler::Em {
+                                    (
+                                        res[a].powi(2) / var[a] + var[a].ln() - 2.0 * pi[a].ln(),
+                                        res[b].powi(2) / var[b] + var[b].ln() - 2.0 * pi[b].ln(),
+                                    )
+                                } else {
+                                    (res[a].abs(), res[b].abs())
+                                };
+                                ra.total_cmp(&rb)
+                            })
+                            .unwrap_or(1);
+                        [Mode::S1, Mode::S2, Mode::S3][k]
+                    }
+                };
+                lab.push(Some(m));
+                if labeler == Labeler::Em {
+                    let dens: Vec<f64> = (0..3)
+                        .map(|k| {
+                            pi[k] * (-0.5 * res[k].powi(2) / var[k]).exp()
+                                / (2.0 * std::f64::consts::PI * var[k]).sqrt()
+                        })
+                        .collect();
+                    let tot: f64 = dens.iter().sum::<f64>().max(1e-300);
+                    ll += tot.ln();
+                    ws.push([dens[0] / tot, dens[1] / tot, dens[2] / tot]);
+                }
+            }
+            if labeler != Labeler::Em {
+                ws = guarded_weights(&lab, guard[j]);
+            }
+            for (w, s) in ws.iter_mut().zip(&t.samples) {
+                w[0] *= s.level_weight;
+                w[1] *= s.fit_weight;
+                w[2] *= s.level_weight;
+            }
+            new_labels.push(lab);
+            new_w.push(ws);
+        }
+        let same = new_labels == labels;
+        labels = new_labels;
+        w = new_w;
+        if labeler == Labeler::Em {
+            // Residual variances and mixing weights from the responsibilities.
+            let mut sw = [0.0; 3];
+            let mut sr = [0.0; 3];
+            for (j, t) in trials.iter().enumerate() {
+                for (i, s) in t.samples.iter().enumerate().skip(delay[j]) {
+                    let p = &t.samples[i - delay[j]];
+                    let cmd = intercepts[j] + k1 * p.x_m + k2 * p.xd_m_s;
+                    let res = [s.zmp_m - zmax, s.zmp_m - cmd, s.zmp_m - zmin];
+                    for k in 0..3 {
+                        sw[k] += w[j][i][k];
+                        sr[k] += w[j][i][k] * res[k] * res[k];
+                    }
+                }
+            }
+            let total: f64 = sw.iter().sum();
+            for k in 0..3 {
+                pi[k] = (sw[k] / total).max(1e-6);
+                var[k] = (sr[k] / sw[k].max(1e-12)).max(1e-12);
+            }
+            let done = (ll - last_ll).abs() <= 1e-9 * ll.abs().max(1.0);
+            last_ll = ll;
+            if done {
+                converged = true;
+                break;
+            }
+        } else if same {
+            converged = true;
+            break;
+        }
+        let m = m_step(trials, &delay, &w, per_trial, Some((zmin, zmax)))?;
+        zmin = m.zmin;
+        zmax = m.zmax;
+        k1 = m.k1;
+        k2 = m.k2;
+        intercepts = m.intercepts;
+        reference_weights = m.reference_weights;
+        warnings = m.warnings;
+        eiv_shift = m.eiv_shift;
+    }
+    if !converged {
+        warnings.push(Warning::new(
+            "labels_not_settled",
+            &Param::CONTROLLER,
+            Status::PoorlyDetermined,
+            format!(
+                "the mode labels did not settle in {} iterations: the fit may sit between two labellings",
+                opts.max_iterations
+            ),
+        ));
+    }
+    Ok(ControllerFit {
+        zmin,
+        zmax,
+        k1,
+        k2,
+        intercepts,
+        reference_weights,
+        labels,
+        iterations,
+        converged,
+        warnings,
+        eiv_shift,
+    })
+}
+
+/// The paper's design (Tables II and III): regressions of $\ddot x$ with samples labelled by motion
+/// type.
+pub(super) fn fit_paper(trials: &[&IdTrial], omega: f64) -> Result<ControllerFit, IdError> {
+    let w2 = omega * omega;
+    let (mut up, mut nu, mut down, mut nd) = (0.0, 0usize, 0.0, 0usize);
+    let mut gains = Normal::<3>::default();
+    // Centre the regressors of the gains for conditioning.
+    let lin: Vec<&IdSample> = trials
+        .iter()
+        .filter(|t| matches!(t.motion, Motion::A | Motion::D))
+        .flat_map(|t| &t.samples)
+        .filter(|s| s.fit_weight > 0.0)
+        .collect();
+    if lin.len() < 10 {
+        return Err(IdError::TooLittle(
+            "the paper's method needs (a) or (d) trials for the gains".into(),
+        ));
+    }
+    let mx = lin.iter().map(|s| s.x_m).sum::<f64>() / lin.len() as f64;
+    for s in &lin {
+        gains.add([1.0, s.x_m - mx, s.xd_m_s], s.xdd_m_s2, 1.0);
+    }
+    let mut labels = Vec::with_capacity(trials.len());
+    for t in trials {
+        let fall = matches!(t.motion, Motion::C | Motion::E);
+        // A fall's direction: where it ends relative to where it starts.
+        let towards_max = t.side() < 0;
+        labels.push(
+            t.samples
+                .iter()
+                .map(|s| {
+                    if fall && s.fit_weight > 0.0 {
+                        // xdd = w^2 (x - limit): the limit is x - xdd / w^2, averaged.
+                        let l = s.x_m - s.xdd_m_s2 / w2;
+                        if towards_max {
+                            up += l;
+                            nu += 1;
+                            Some(Mode::S1)
+                        } else {
+                            down += l;
+                            nd += 1;
+                            Some(Mode::S3)
+                        }
+                    } else if fall {
+                        Some(if towards_max { Mode::S1 } else { Mode::S3 })
+                    } else {
+                        Some(Mode::S2)
+                    }
+                })
+                .collect(),
+        );
+    }
+    if nu == 0 || nd == 0 {
+        return Err(IdError::TooLittle(
+            "the paper's method needs (c) or (e) falls to both sides for the limits".into(),
+        ));
+    }
+    let [a, b, c] = gains
+        .solve()
+        .ok_or_else(|| IdError::Singular("(a)(d) samples do not separate k1 and k2".into()))?;
+    // xdd = -w^2 (k1 - 1) (x - dx) - w^2 k2 xd = a + b (x - mx) + c xd.
+    let k1 = 1.0 - b / w2;
+    let k2 = -c / w2;
+    let dx = if (k1 - 1.0).abs() > 1e-9 {
+        mx + a / (w2 * (k1 - 1.0))
+    } else {
+        mx
+    };
+    Ok(ControllerFit {
+        zmin: down / nd as f64,
+        zmax: up / nu as f64,
+        k1,
+        k2,
+        intercepts: vec![(1.0 - k1) * dx; trials.len()],
+        reference_weights: vec![1.0; trials.len()],
+        labels,
+        iterations: 1,
+        converged: true,
+        warnings: Vec::new(),
+        eiv_shift: [0.0; 2],
+    })
+}
