@@ -13,11 +13,13 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+mod build;
 pub mod results;
+mod table;
 
+pub use build::switches_csv;
 pub use results::{
     BootstrapCount, ConditionResults, ParamResult, PoleJson, Results, ResultsError, WarningJson,
-    switches_csv,
 };
 
 use crate::process::{ProcessError, ProcessedTrial, process_session};
