@@ -1,0 +1,330 @@
+//! A plate's signals: the `FORCE_PLATFORM:ZERO` baseline, force, moment, COP and free moment
+//! in the lab frame, and the net COP of several plates.
+
+use super::*;
+
+/// Whether to subtract the `FORCE_PLATFORM:ZERO` baseline.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ZeroPolicy {
+    /// As [`ZeroPolicy::AsSpecified`], except where the plate carries a load during the baseline
+    /// frames (a mean vertical force of [`LOADED_ZERO_N`] or more): then the baseline would
+    /// subtract the subject, and it is skipped (see [`Baseline::SkippedLoaded`]). An amplifier
+    /// offset (tens of newtons on the files here) is still removed.
+    #[default]
+    Auto,
+    /// As the C3D specification says: subtract the mean over frames `ZERO[0]..=ZERO[1]` when that is
+    /// a valid range (`1 <= first <= last`); `0` or `last < first` means no baseline.
+    AsSpecified,
+    /// Never subtract a baseline.
+    Never,
+}
+
+/// A mean vertical force over the `ZERO` frames at or above this (N) is a load, not an amplifier
+/// offset: a standing adult puts 150 N or more on a plate, the offsets of the files in
+/// `../shared/data` are 8 to 46 N.
+pub const LOADED_ZERO_N: f64 = 100.0;
+
+/// What became of a plate's `FORCE_PLATFORM:ZERO` baseline.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum Baseline {
+    /// No baseline applies (none in the file, an empty range, or [`ZeroPolicy::Never`]).
+    #[default]
+    None,
+    /// The mean over the window was subtracted.
+    Subtracted,
+    /// The window carries a load (its mean vertical force, N): not subtracted
+    /// ([`ZeroPolicy::Auto`]).
+    SkippedLoaded {
+        /// Mean vertical force over the window (N, magnitude).
+        window_fz_n: f64,
+    },
+}
+
+impl Baseline {
+    /// The note for a skipped baseline of plate `plate` (`override_with` names the setting that
+    /// subtracts it anyway); `None` for the others.
+    pub fn skipped_note(&self, plate: usize, override_with: &str) -> Option<String> {
+        match self {
+            Baseline::SkippedLoaded { window_fz_n } => Some(format!(
+                "plate {plate}: the FORCE_PLATFORM:ZERO frames carry {window_fz_n:.0} N (the subject stood on the plate): that baseline is not subtracted ({override_with} subtracts it anyway)"
+            )),
+            _ => None,
+        }
+    }
+}
+
+/// Options of the plate computations.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlateOptions {
+    /// Vertical load (N) below which a plate's COP is undefined (NaN).
+    pub min_fz_n: f64,
+    /// Baseline handling.
+    pub zero: ZeroPolicy,
+}
+
+impl Default for PlateOptions {
+    fn default() -> Self {
+        Self {
+            min_fz_n: 20.0,
+            zero: ZeroPolicy::Auto,
+        }
+    }
+}
+
+/// The analog sample range (half-open) of the `ZERO` baseline window, if one applies.
+pub fn zero_window(c3d: &C3d, policy: ZeroPolicy) -> Option<(usize, usize)> {
+    if policy == ZeroPolicy::Never {
+        return None;
+    }
+    let z = c3d.parameters.ints("FORCE_PLATFORM", "ZERO")?;
+    let (first, last) = (*z.first()?, *z.get(1)?);
+    if first < 1 || last < first {
+        return None;
+    }
+    let spf = c3d.analog.samples_per_frame.max(1);
+    let n = c3d.analog.n_samples();
+    let a = ((first as usize - 1) * spf).min(n);
+    let b = (last as usize * spf).min(n);
+    (b > a).then_some((a, b))
+}
+
+/// Compute the signals of one plate; COP is NaN where `|Fz| < min_fz_n`.
+pub fn plate_signals(c3d: &C3d, info: &PlateInfo, opts: &PlateOptions) -> PlateSignals {
+    let min_fz_n = opts.min_fz_n;
+    let a = &c3d.analog;
+    let nch = a.channels.len();
+    let n = a.n_samples();
+    // Baseline of each plate channel (file values), subtracted before any formula (all are linear).
+    let window_mean: Option<Vec<f64>> = zero_window(c3d, opts.zero).map(|(lo, hi)| {
+        info.channels
+            .iter()
+            .map(|&c| (lo..hi).map(|i| a.values[i * nch + c]).sum::<f64>() / (hi - lo) as f64)
+            .collect()
+    });
+    let ch = &info.channels;
+    let r = &info.lab_from_plate;
+    let o = info.origin_used_m;
+    let v_ax = info.vertical_axis;
+    // File-unit values of the plate channels, converted to N and N m.
+    let fac: Vec<f64> = match info.kind {
+        2 => (0..6)
+            .map(|k| {
+                if k < 3 {
+                    1.0
+                } else {
+                    moment_factor(c3d, ch[k])
+                }
+            })
+            .collect(),
+        4 => {
+            // CAL_MATRIX acts on the file's values; its moment rows come out in N x point unit.
+            ch.iter().map(|&c| 1.0 / a.channels[c].si_factor).collect()
+        }
+        1 => (0..6)
+            .map(|k| match k {
+                3 | 4 => {
+                    let c = &a.channels[ch[k]];
+                    if c.unit_known && c.si_unit == "m" {
+                        1.0
+                    } else {
+                        c3d.points.to_m / c.si_factor
+                    }
+                }
+                5 => moment_factor(c3d, ch[k]),
+                _ => 1.0,
+            })
+            .collect(),
+        _ => vec![1.0; ch.len()],
+    };
+    // The plate-frame wrench at the surface centre of one sample's channel values (N, N m).
+    let wrench = |v: &dyn Fn(usize) -> f64| -> ([f64; 3], [f64; 3]) {
+        match info.kind {
+            3 => {
+                let (a_, b_) = (o[0], o[1]);
+                let f = [v(0) + v(1), v(2) + v(3), v(4) + v(5) + v(6) + v(7)];
+                let m = [
+                    b_ * (v(4) + v(5) - v(6) - v(7)),
+                    a_ * (-v(4) + v(5) + v(6) - v(7)),
+                    b_ * (v(1) - v(0)) + a_ * (v(2) - v(3)),
+                ];
+                let d = cross(f, [0.0, 0.0, o[2]]);
+                (f, [m[0] + d[0], m[1] + d[1], m[2] + d[2]])
+            }
+            1 => {
+                let f = [v(0), v(1), v(2)];
+                let cop = [v(3), v(4), 0.0];
+                let tz = [0.0, 0.0, v(5)];
+                // Moment about the surface centre of a force at the COP plus the free moment.
+                let m = cross(cop, f);
+                (f, [m[0] + tz[0], m[1] + tz[1], m[2] + tz[2]])
+            }
+            _ => {
+                let mut x = [v(0), v(1), v(2), v(3), v(4), v(5)];
+                if let Some(cal) = &info.cal_matrix {
+                    let mut y = [0.0; 6];
+                    for (yi, row) in y.iter_mut().zip(cal) {
+                        *yi = row.iter().zip(&x).map(|(a, b)| a * b).sum();
+                    }
+                    // Moments come out in N x point unit.
+                    for yk in &mut y[3..] {
+                        *yk *= c3d.points.to_m;
+                    }
+                    x = y;
+                }
+                let f = [x[0], x[1], x[2]];
+                let d = cross(f, o);
+                (f, [x[3] + d[0], x[4] + d[1], x[5] + d[2]])
+            }
+        }
+    };
+    // The window's mean wrench is the wrench of its mean sample (the formulas are linear): a
+    // vertical load there is the subject, not an offset.
+    let (baseline, baseline_state) = match window_mean {
+        None => (vec![0.0; ch.len()], Baseline::None),
+        Some(mean) => {
+            let window_fz_n = rotate(r, wrench(&|k| mean[k] * fac[k]).0)[v_ax].abs();
+            if opts.zero == ZeroPolicy::Auto && window_fz_n >= LOADED_ZERO_N {
+                (vec![0.0; ch.len()], Baseline::SkippedLoaded { window_fz_n })
+            } else {
+                (mean, Baseline::Subtracted)
+            }
+        }
+    };
+    let mut out = PlateSignals {
+        force_n: Vec::with_capacity(n),
+        moment_n_m: Vec::with_capacity(n),
+        cop_m: Vec::with_capacity(n),
+        free_moment_n_m: Vec::with_capacity(n),
+        load_moment_n_m: Vec::with_capacity(n),
+        centre_m: info.centre_m,
+        vertical_axis: v_ax,
+        sign: 1.0,
+        baseline: baseline_state,
+    };
+    let mut raw_f = Vec::with_capacity(n);
+    let mut raw_m = Vec::with_capacity(n);
+    for i in 0..n {
+        let s = &a.values[i * nch..(i + 1) * nch];
+        let v = |k: usize| (s[ch[k]] - baseline[k]) * fac[k];
+        let (f, m) = wrench(&v);
+        raw_f.push(f);
+        raw_m.push(m);
+    }
+    // Convention: the largest vertical load must be an upward reaction in the lab.
+    let mut peak = 0.0f64;
+    for f in &raw_f {
+        let fz_lab = rotate(r, *f)[v_ax];
+        if fz_lab.abs() > peak.abs() {
+            peak = fz_lab;
+        }
+    }
+    out.sign = if peak < 0.0 { -1.0 } else { 1.0 };
+    for i in 0..n {
+        let (f, m) = (raw_f[i], raw_m[i]);
+        let fl = rotate(r, f);
+        let ml = rotate(r, m);
+        out.force_n
+            .push([out.sign * fl[0], out.sign * fl[1], out.sign * fl[2]]);
+        out.moment_n_m
+            .push([out.sign * ml[0], out.sign * ml[1], out.sign * ml[2]]);
+        // Fv_lab (p - c)_lab = sign fv_lab R (-m_y, m_x, 0) / f_z, with fv_lab / f_z = R[v][2] for a
+        // horizontal plate.
+        let lm = rotate(r, [-m[1], m[0], 0.0]);
+        let k = out.sign * r[v_ax][2];
+        out.load_moment_n_m.push([k * lm[0], k * lm[1], k * lm[2]]);
+        if fl[v_ax].abs() < min_fz_n || f[2] == 0.0 {
+            out.cop_m.push([f64::NAN; 3]);
+            out.free_moment_n_m.push(f64::NAN);
+            continue;
+        }
+        let mut cop = [-m[1] / f[2], m[0] / f[2], 0.0];
+        if let Some(p) = &info.cop_poly {
+            // The coefficients apply to the COP in the file's length unit (mm in practice).
+            let u = c3d.points.to_m;
+            let (x, y) = (cop[0] / u, cop[1] / u);
+            let dx = (p[0] * y.powi(4) + p[1] * y * y + p[2]) * x.powi(3)
+                + (p[3] * y.powi(4) + p[4] * y * y + p[5]) * x;
+            let dy = (p[6] * x.powi(4) + p[7] * x * x + p[8]) * y.powi(3)
+                + (p[9] * x.powi(4) + p[10] * x * x + p[11]) * y;
+            cop[0] -= dx * u;
+            cop[1] -= dy * u;
+        }
+        let t = sub(m, cross(cop, f));
+        let cl = rotate(r, cop);
+        out.cop_m.push([
+            cl[0] + info.centre_m[0],
+            cl[1] + info.centre_m[1],
+            cl[2] + info.centre_m[2],
+        ]);
+        out.free_moment_n_m.push(out.sign * rotate(r, t)[v_ax]);
+    }
+    out
+}
+
+/// Net COP (m, lab frame) of several coplanar plates from their summed wrench:
+/// $\sum F_{v,i} (c_i + (p_i - c_i)) / \sum F_{v,i}$ with $F_{v,i} (p_i - c_i)$ from the moments
+/// ([`PlateSignals::load_moment_n_m`]), $F_v$ along the plates' vertical axis (its component of the
+/// result is the floor's height). It is the load-weighted mean of the plate COPs, but it stays
+/// continuous as a foot unloads (a plate carrying a few newtons still counts, with its small weight,
+/// where [`net_cop`] drops it and jumps); NaN where the plates together carry under
+/// `min_total_fz_n`, and throughout when the plates disagree on the vertical
+/// ([`common_vertical_axis`] says which).
+pub fn net_cop_wrench(plates: &[&PlateSignals], min_total_fz_n: f64) -> Vec<[f64; 3]> {
+    let n = plates.iter().map(|p| p.force_n.len()).min().unwrap_or(0);
+    if !same_vertical(plates) {
+        return vec![[f64::NAN; 3]; n];
+    }
+    (0..n)
+        .map(|i| {
+            let (mut s, mut sw) = ([0.0; 3], 0.0);
+            for p in plates {
+                let fv = p.vertical_n(i);
+                let lm = p.load_moment_n_m[i];
+                for j in 0..3 {
+                    s[j] += fv * p.centre_m[j] + lm[j];
+                }
+                sw += fv;
+            }
+            if sw >= min_total_fz_n && sw.is_finite() {
+                [s[0] / sw, s[1] / sw, s[2] / sw]
+            } else {
+                [f64::NAN; 3]
+            }
+        })
+        .collect()
+}
+
+pub(super) fn same_vertical(plates: &[&PlateSignals]) -> bool {
+    plates
+        .windows(2)
+        .all(|w| w[0].vertical_axis == w[1].vertical_axis)
+}
+
+/// Net COP (m, lab frame) of several plates: weighted by the vertical load over the plates whose
+/// COP is defined; NaN throughout when the plates disagree on the vertical.
+pub fn net_cop(plates: &[&PlateSignals]) -> Vec<[f64; 3]> {
+    let n = plates.iter().map(|p| p.cop_m.len()).min().unwrap_or(0);
+    if !same_vertical(plates) {
+        return vec![[f64::NAN; 3]; n];
+    }
+    (0..n)
+        .map(|i| {
+            let (mut s, mut sw) = ([0.0; 3], 0.0);
+            for p in plates {
+                let c = p.cop_m[i];
+                if c.iter().all(|v| v.is_finite()) {
+                    let w = p.vertical_n(i);
+                    for j in 0..3 {
+                        s[j] += w * c[j];
+                    }
+                    sw += w;
+                }
+            }
+            if sw != 0.0 {
+                [s[0] / sw, s[1] / sw, s[2] / sw]
+            } else {
+                [f64::NAN; 3]
+            }
+        })
+        .collect()
+}
