@@ -42,6 +42,7 @@
 mod assess;
 mod bootstrap;
 mod controller;
+mod delay_checks;
 mod diagnostics;
 pub mod lsq;
 mod omega;
