@@ -1,0 +1,146 @@
+//! The sources that feed the hub: the simulated subject, a replayed recording and the UDP line
+//! protocol.
+
+use super::*;
+
+pub(super) async fn run_sim(mut sim: LiveSim, push_m_s2: f64, app: Arc<App>) {
+    let dt = sim.dt_s();
+    let start = Instant::now();
+    let mut done: u64 = 0;
+    let mut tick = interval(Duration::from_millis(2));
+    tick.set_missed_tick_behavior(MissedTickBehavior::Skip);
+    let mut events = Vec::new();
+    let mut shutdown = app.shutdown.clone();
+    loop {
+        tokio::select! {
+            _ = tick.tick() => {},
+            _ = shutdown.wait_for(|s| *s) => return,
+        }
+        let due = (start.elapsed().as_secs_f64() / dt) as u64;
+        // After a stall (a suspended laptop), skip ahead instead of a burst of old samples.
+        if due > done + (1.0 / dt) as u64 {
+            done = due - 1;
+        }
+        let now = Instant::now();
+        let mut h = lock(&app.hub);
+        for r in h.take_requests() {
+            match r {
+                SourceRequest::Reference(x) => {
+                    sim.set_reference(x);
+                    // A reference change releases the subject: a new trial from now.
+                    h.stop_trial();
+                    h.mark_valid_start(sim.time_s());
+                }
+                SourceRequest::HeightReference(z) => sim.set_height_reference(z),
+                SourceRequest::Push(d) => sim.push(d * push_m_s2),
+            }
+        }
+        while done < due {
+            let s = sim.step(&mut events);
+            h.push_sample(s, now);
+            done += 1;
+            for e in events.drain(..) {
+                match e {
+                    SimEvent::ValidStart(t) => {
+                        h.stop_trial();
+                        h.mark_valid_start(t);
+                        h.note(t, "pushed: valid start at the release");
+                    }
+                    SimEvent::Fell(t) => {
+                        h.stop_trial();
+                        h.note(t, "fell: held by the spotter");
+                    }
+                    SimEvent::StandsAgain(t) => h.note(t, "stands again at the reference"),
+                }
+            }
+        }
+        publish_if_due(&app, &mut h, Instant::now());
+    }
+}
+
+pub(super) async fn run_replay(rec: Recording, speed: f64, looped: bool, app: Arc<App>) {
+    let n = rec.samples.len();
+    if n < 2 {
+        return;
+    }
+    let span = rec.samples[n - 1].t_s + (rec.samples[n - 1].t_s - rec.samples[n - 2].t_s);
+    let speed = if speed.is_finite() && speed > 0.0 {
+        speed
+    } else {
+        1.0
+    };
+    let mut tick = interval(Duration::from_millis(2));
+    tick.set_missed_tick_behavior(MissedTickBehavior::Skip);
+    let mut shutdown = app.shutdown.clone();
+    let mut pass = 0u32;
+    loop {
+        let offset = f64::from(pass) * span;
+        let start = Instant::now();
+        let mut i = 0usize;
+        let mut valid_marked = false;
+        {
+            let mut h = lock(&app.hub);
+            h.start_trial();
+            h.note(
+                offset,
+                &format!("replay of {} (pass {})", rec.name, pass + 1),
+            );
+        }
+        while i < n {
+            tokio::select! {
+                _ = tick.tick() => {},
+                _ = shutdown.wait_for(|s| *s) => return,
+            }
+            let due_s = start.elapsed().as_secs_f64() * speed;
+            let now = Instant::now();
+            let mut h = lock(&app.hub);
+            let _ = h.take_requests();
+            while i < n && rec.samples[i].t_s <= due_s {
+                let mut s = rec.samples[i];
+                if !valid_marked && rec.valid_start_s.is_some_and(|v| s.t_s >= v) {
+                    h.mark_valid_start(s.t_s + offset);
+                    valid_marked = true;
+                }
+                if rec.valid_end_s.is_some_and(|v| s.t_s > v) && h.trial().running {
+                    h.stop_trial();
+                }
+                s.t_s += offset;
+                h.push_sample(s, now);
+                i += 1;
+            }
+            publish_if_due(&app, &mut h, Instant::now());
+        }
+        lock(&app.hub).stop_trial();
+        if !looped {
+            return;
+        }
+        pass += 1;
+    }
+}
+
+pub(super) async fn run_udp(sock: UdpSocket, app: Arc<App>) {
+    let mut buf = vec![0u8; 65_536];
+    let mut reader = LineReader::default();
+    let mut shutdown = app.shutdown.clone();
+    loop {
+        let got = tokio::select! {
+            r = sock.recv_from(&mut buf) => r,
+            _ = shutdown.wait_for(|s| *s) => return,
+        };
+        let Ok((len, _)) = got else {
+            // A socket error (e.g. an ICMP report): do not spin on it.
+            tokio::time::sleep(Duration::from_millis(1)).await;
+            continue;
+        };
+        let now = Instant::now();
+        let text = String::from_utf8_lossy(&buf[..len]);
+        let samples = reader.feed(&text);
+        let mut h = lock(&app.hub);
+        for s in samples {
+            h.push_sample(s, now);
+        }
+        h.stats.set_udp(&reader.stats);
+        let _ = h.take_requests();
+        publish_if_due(&app, &mut h, Instant::now());
+    }
+}
