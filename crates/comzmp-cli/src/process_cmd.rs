@@ -4,7 +4,7 @@ use anyhow::{Context, Result};
 use clap::Args;
 use comzmp_io::atomic::write_atomic;
 use comzmp_io::pipeline::{Progress, process_trials};
-use comzmp_io::process::{ProcessedTrial, core_motion, trial_csv};
+use comzmp_io::process::{ProcessedTrial, trial_csv};
 use comzmp_io::session::Session;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -99,7 +99,7 @@ pub fn write_processed(session: &Session, trials: &[ProcessedTrial], out: &Path)
             summary,
             "{},{},{},{},{},{},{},{},{}",
             trial.file_text,
-            core_motion(trial.motion).label(),
+            trial.motion.label(),
             trial.condition,
             t.valid_start_s(),
             t.valid_end as f64 / t.rate_hz,

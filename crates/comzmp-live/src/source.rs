@@ -12,7 +12,7 @@
 
 use crate::line::LiveSample;
 use comzmp_io::process::{process_raw, read_raw_trial};
-use comzmp_io::session::{MotionType, Session, Trial};
+use comzmp_io::session::{Motion, Session, Trial};
 use comzmp_io::table::{TextSpec, read_text};
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
@@ -84,7 +84,7 @@ pub fn load_recording(path: &Path, session: Option<&Session>) -> Result<Recordin
             .unwrap_or_else(|| Trial {
                 file: path.to_path_buf(),
                 file_text: name.clone(),
-                motion: MotionType::A,
+                motion: Motion::A,
                 condition: String::new(),
                 line: 0,
                 com_file: None,

@@ -40,7 +40,7 @@ use crate::c3d::C3d;
 use crate::forceplate::{
     AXIS_NAMES, PlateOptions, common_vertical_axis, net_cop_wrench, plate_info, plate_signals,
 };
-use crate::session::{Axis, ComSource, MotionType, Session, Sex, Trial};
+use crate::session::{Axis, ComSource, Session, Sex, Trial};
 use crate::table::read_storage;
 use comzmp_core::com::com_from_force;
 use comzmp_core::identify::{IdSample, IdTrial};
@@ -412,18 +412,6 @@ pub fn trial_csv(t: &ProcessedTrial) -> String {
     o
 }
 
-/// The core's motion type of a manifest's.
-pub fn core_motion(m: MotionType) -> Motion {
-    match m {
-        MotionType::A => Motion::A,
-        MotionType::C => Motion::C,
-        MotionType::D => Motion::D,
-        MotionType::E => Motion::E,
-        MotionType::Push => Motion::Push,
-        MotionType::Quiet => Motion::Quiet,
-    }
-}
-
 impl ProcessedTrial {
     /// The samples from the valid start to the trim, all labelled; fitted (`fit_weight` 1) from
     /// `start_guard_s` after the valid start (where the
@@ -437,7 +425,7 @@ impl ProcessedTrial {
     pub fn to_id_trial(
         &self,
         name: &str,
-        motion: MotionType,
+        motion: Motion,
         mass_kg: f64,
         start_guard_s: f64,
         jump_guard_s: f64,
@@ -462,7 +450,7 @@ impl ProcessedTrial {
         );
         IdTrial {
             name: name.to_string(),
-            motion: core_motion(motion),
+            motion,
             dt_s: 1.0 / self.rate_hz,
             state_noise_var: self.state_noise_var,
             samples: (from..to)

@@ -105,22 +105,9 @@ pub enum ComSource {
     },
 }
 
-/// A motion type of the protocol.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum MotionType {
-    /// (a)
-    A,
-    /// (c)
-    C,
-    /// (d)
-    D,
-    /// (e)
-    E,
-    /// Push-back.
-    Push,
-    /// Quiet standing.
-    Quiet,
-}
+/// A motion type of the protocol: the one vocabulary of core, (a), (c), (d), (e), push-back and
+/// quiet standing.
+pub use comzmp_core::protocol::Motion;
 
 /// One trial of the manifest.
 #[derive(Debug, Clone, PartialEq)]
@@ -130,7 +117,7 @@ pub struct Trial {
     /// The file as written.
     pub file_text: String,
     /// Motion type.
-    pub motion: MotionType,
+    pub motion: Motion,
     /// Condition label (e.g. `uncontrolled-height`).
     pub condition: String,
     /// Line of the `[[trial]]` entry.
@@ -337,7 +324,7 @@ condition = "controlled-height"
         assert_eq!(s.assist, Some(3));
         assert_eq!(s.trials.len(), 2);
         assert_eq!(s.trials[0].file, Path::new("/lab/trials/d_left_03.c3d"));
-        assert_eq!(s.trials[1].motion, MotionType::A);
+        assert_eq!(s.trials[1].motion, Motion::A);
         assert_eq!(s.trials[1].line, 22);
         assert_eq!(s.com, ComSource::Point("CentreOfMass".into()));
     }

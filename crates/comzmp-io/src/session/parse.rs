@@ -377,12 +377,12 @@ impl Session {
             std::collections::HashMap::with_capacity(raw.trial.len());
         for (i, t) in raw.trial.iter().enumerate() {
             let motion = match t.motion.as_str() {
-                "a" => MotionType::A,
-                "c" => MotionType::C,
-                "d" => MotionType::D,
-                "e" => MotionType::E,
-                "push" => MotionType::Push,
-                "quiet" => MotionType::Quiet,
+                "a" => Motion::A,
+                "c" => Motion::C,
+                "d" => Motion::D,
+                "e" => Motion::E,
+                "push" => Motion::Push,
+                "quiet" => Motion::Quiet,
                 other => {
                     return Err(value(
                         "trial",
