@@ -3,10 +3,9 @@
 use crate::params::{BoxArgs, LoopArgs};
 use anyhow::{Context, Result};
 use clap::Args;
-use comzmp_core::geometry::Point;
 use comzmp_core::region::{RegionKind, StableRegion, default_box};
 use comzmp_io::phase_csv::{bounding_box, parse_states, write_classified};
-use serde_json::{Value, json};
+use comzmp_io::region_file::RegionSummary;
 use std::io::{Read, Write};
 use std::path::PathBuf;
 
@@ -47,69 +46,13 @@ pub fn run(a: &RegionArgs) -> Result<()> {
     let bx = a.bounds.phase_box(default_box(&cl))?;
     let region = StableRegion::new(&cl, bx)?;
     let share = region.area_share(&bx, a.rows as usize);
-    let g = cl.gains();
-    let q = cl.poles();
-    let nf = cl.natural_frequency_and_damping();
     let mut out = std::io::stdout().lock();
     if a.json {
-        let polylines = |runs: Vec<Vec<Point>>| -> Value {
-            Value::Array(
-                runs.into_iter()
-                    .map(|r| Value::Array(r.into_iter().map(|p| json!([p[0], p[1]])).collect()))
-                    .collect(),
-            )
-        };
-        let boundary: Vec<Value> = region
-            .boundary_in(&bx)
-            .into_iter()
-            .map(|(e, runs)| json!({ "edge": e.label(), "polylines": polylines(runs) }))
-            .collect();
-        let edges: Vec<Value> = region
-            .strip_edges(&bx)
-            .into_iter()
-            .map(|(e, runs)| json!({ "edge": e.label(), "polylines": polylines(runs) }))
-            .collect();
-        let manifolds: Vec<Value> = region
-            .manifolds()
-            .iter()
-            .map(|m| {
-                json!({
-                    "edge": m.edge.label(),
-                    "saddle": m.saddle,
-                    "tangency_point": m.tangency,
-                    "traced_to_far_radius": m.reached_far,
-                })
-            })
-            .collect();
-        let reason = match region.kind() {
-            RegionKind::Degenerate { reason } => Value::String(reason.clone()),
-            _ => Value::Null,
-        };
-        let v = json!({
-            "omega": cl.omega(),
-            "zmp_min_m": cl.support().zmp_min(),
-            "zmp_max_m": cl.support().zmp_max(),
-            "reference_m": cl.reference(),
-            "k1": g.k1,
-            "k2": g.k2,
-            "q1": { "re": q.q1.re, "im": q.q1.im },
-            "q2": { "re": q.q2.re, "im": q.q2.im },
-            "natural_frequency_rad_s": nf.map(|v| v.0),
-            "damping_ratio": nf.map(|v| v.1),
-            "c": g.k1 - cl.omega() * g.k2,
-            "kind": region.kind().label(),
-            "reason": reason,
-            "box": { "x_m": [bx.x.0, bx.x.1], "xd_m_s": [bx.xd.0, bx.xd.1] },
-            "strip_share": share.strip_share,
-            "stable_area": share.stable_area,
-            "strip_area": share.strip_area,
-            "manifolds": manifolds,
-            "boundary": boundary,
-            "strip_edges": edges,
-        });
-        serde_json::to_writer_pretty(&mut out, &v).context("writing JSON to standard output")?;
-        writeln!(out)?;
+        let summary = RegionSummary::new(&cl, &region, &bx, &share);
+        writeln!(out, "{}", summary.to_json_string())?;
     } else {
+        let (g, q) = (cl.gains(), cl.poles());
+        let nf = cl.natural_frequency_and_damping();
         let qs = if q.is_complex() {
             format!("{:.4} ± {:.4}i", q.q1.re, q.q1.im.abs())
         } else {

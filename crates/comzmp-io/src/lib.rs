@@ -12,6 +12,7 @@
 //!   units in the header or given per column, converted to SI.
 //! - [`process`]: a trial's recording to the COM/ZMP state trajectory (filtered, differentiated,
 //!   valid start).
+//! - [`region_file`]: the JSON summary of a stable region (`comzmp region --json`).
 //! - [`session`]: the session manifest (subject, lab axes, COM source, plates, filter, trials).
 //! - [`pipeline`]: the session pipeline of `comzmp identify` as library calls (process, group by
 //!   condition, identify, diagnose, bootstrap, assess) and its result files.
@@ -31,6 +32,7 @@ pub mod forceplate;
 pub mod phase_csv;
 pub mod pipeline;
 pub mod process;
+pub mod region_file;
 pub mod session;
 pub mod simulated;
 pub mod table;
