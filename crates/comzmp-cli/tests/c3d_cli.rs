@@ -1,15 +1,9 @@
 //! CLI tests of inspect, cop and convert on a C3D file written in a temporary folder.
 
+mod common;
+use common::*;
 use comzmp_io::c3d::{C3dWriter, WriteAnalog, WritePlate};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn comzmp(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_comzmp"))
-        .args(args)
-        .output()
-        .expect("run comzmp")
-}
 
 /// A standing subject on one TYPE 2 plate (z down, corners in the lab): 700 N with the COP at
 /// (0.30, 0.20) m in the lab, which needs Mx, My at the transducer for ORIGIN (0, 0, -0.04) m.

@@ -1,17 +1,12 @@
 //! CLI tests on the real binary, in temporary folders.
 
+mod common;
+use common::*;
 use serde_json::Value;
 use std::path::Path;
 use std::process::{Command, Output, Stdio};
 
 const W: &str = "3.1304951685"; // sqrt(9.8)
-
-fn comzmp(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_comzmp"))
-        .args(args)
-        .output()
-        .expect("run comzmp")
-}
 
 fn fig2(poles: &str) -> Vec<String> {
     [

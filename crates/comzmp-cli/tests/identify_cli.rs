@@ -1,21 +1,10 @@
 //! `comzmp identify` on simulated sessions written as C3D files, against the simulator's truth.
 
+mod common;
+use common::*;
 use serde_json::Value;
 use std::path::Path;
 use std::process::Command;
-
-fn run(args: &[&str]) -> String {
-    let out = Command::new(env!("CARGO_BIN_EXE_comzmp"))
-        .args(args)
-        .output()
-        .expect("run");
-    assert!(
-        out.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8_lossy(&out.stdout).into_owned()
-}
 
 fn simulate(dir: &Path, seed: u64, extra: &[&str]) -> Value {
     let d = dir.display().to_string();

@@ -4,21 +4,9 @@
 //! the parameter's accuracy target. About a minute on 2 cores: its own target, run by
 //! `.ci/run` with `cargo test --release -p comzmp-cli --test identify_coverage`.
 
+mod common;
+use common::*;
 use serde_json::Value;
-use std::process::Command;
-
-fn run(args: &[&str]) -> String {
-    let out = Command::new(env!("CARGO_BIN_EXE_comzmp"))
-        .args(args)
-        .output()
-        .expect("run");
-    assert!(
-        out.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8_lossy(&out.stdout).into_owned()
-}
 
 #[test]
 fn bootstrap_intervals_cover_the_truth_90_percent_per_parameter_over_50_seeds() {

@@ -20,22 +20,11 @@
 //! or outside its interval, with its status and reason; `COMZMP_MATRIX_KEEP` keeps each session in the temporary folder as
 //! `comzmp-matrix-K`.
 
+mod common;
+use common::*;
 use serde_json::Value;
 use std::collections::BTreeMap;
 use std::process::Command;
-
-fn run(args: &[&str]) -> String {
-    let out = Command::new(env!("CARGO_BIN_EXE_comzmp"))
-        .args(args)
-        .output()
-        .expect("run");
-    assert!(
-        out.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8_lossy(&out.stdout).into_owned()
-}
 
 /// A small deterministic generator (splitmix64), so the matrix is the same on every machine.
 struct Rng(u64);

@@ -1,21 +1,8 @@
 //! `comzmp live` as a user runs it: a C3D replay through the session's settings, and the errors
 //! (exit code 2, a message naming the item and the fix).
 
-use std::process::{Command, Output};
-
-fn comzmp(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_comzmp"))
-        .args(args)
-        .output()
-        .expect("run comzmp")
-}
-
-fn fails_with(args: &[&str], needle: &str) {
-    let out = comzmp(args);
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
-    assert!(err.contains(needle), "{args:?}: {err}");
-}
+mod common;
+use common::*;
 
 #[test]
 fn a_c3d_trial_replays_every_frame_through_the_session_settings() {

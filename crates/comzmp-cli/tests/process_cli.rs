@@ -1,40 +1,11 @@
 //! `comzmp process` on simulated sessions, against the simulator's truth.
 
+mod common;
+use common::*;
 use serde_json::Value;
 use std::collections::HashMap;
 use std::path::Path;
 use std::process::Command;
-
-fn run(args: &[&str]) {
-    let out = Command::new(env!("CARGO_BIN_EXE_comzmp"))
-        .args(args)
-        .output()
-        .expect("run");
-    assert!(
-        out.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-}
-
-fn csv(path: &Path) -> Vec<HashMap<String, String>> {
-    let text = std::fs::read_to_string(path).expect("csv");
-    let mut lines = text.lines();
-    let head: Vec<String> = lines
-        .next()
-        .expect("header")
-        .split(',')
-        .map(String::from)
-        .collect();
-    lines
-        .map(|l| {
-            head.iter()
-                .cloned()
-                .zip(l.split(',').map(String::from))
-                .collect()
-        })
-        .collect()
-}
 
 #[test]
 fn valid_starts_and_states_match_the_truth() {
@@ -421,18 +392,6 @@ fn a_mostly_missing_com_is_refused() {
         err.contains("controlled_a_left_01.c3d") && err.contains("COM is missing"),
         "{err}"
     );
-}
-
-/// Run `comzmp` and return (exit code, stderr).
-fn run_status(args: &[&str]) -> (Option<i32>, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_comzmp"))
-        .args(args)
-        .output()
-        .expect("run");
-    (
-        out.status.code(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
 }
 
 #[test]
