@@ -88,6 +88,7 @@ pub fn load_recording(path: &Path, session: Option<&Session>) -> Result<Recordin
                 condition: String::new(),
                 line: 0,
                 com_file: None,
+                com_file_text: None,
                 output_stem: comzmp_io::session::output_stem(&name),
             });
         let raw = read_raw_trial(session, &trial).map_err(|e| e.to_string())?;

@@ -124,6 +124,8 @@ pub struct Trial {
     pub line: usize,
     /// OpenSim `.sto` with the COM, resolved against the manifest's folder (`com_file`).
     pub com_file: Option<PathBuf>,
+    /// `com_file` as written.
+    pub com_file_text: Option<String>,
     /// The name of this trial's outputs (CSV, figures), unique in the session ([`trial_stems`]).
     pub output_stem: String,
 }
@@ -261,6 +263,7 @@ impl EventName {
 pub const DEFAULT_VALID_START_EVENT: &str = "Valid start";
 
 mod parse;
+mod write;
 
 #[cfg(test)]
 mod tests {

@@ -424,6 +424,7 @@ impl Session {
             }
             trials.push(Trial {
                 com_file,
+                com_file_text: t.com_file.clone(),
                 output_stem: String::new(),
                 file,
                 file_text: t.file.clone(),
