@@ -6,6 +6,7 @@
 //!   float files.
 //! - [`forceplate`]: force plates (types 1 to 4) to force, moment, COP and free moment in the lab frame,
 //!   and the net COP of several plates.
+//! - [`inspect`]: what a recording holds and what to watch out for (`comzmp inspect`).
 //! - [`phase_csv`]: phase-plane CSV files (`x,xd` states in m and m/s; loci with optional `label` and
 //!   `trial` columns), with errors that name the file, the line and the fix.
 //! - [`table`]: OpenSim `.sto`/`.mot` and `.trc` files and delimited text (CSV, TSV, white space) with
@@ -29,6 +30,7 @@
 pub mod atomic;
 pub mod c3d;
 pub mod forceplate;
+pub mod inspect;
 pub mod phase_csv;
 pub mod pipeline;
 pub mod process;
