@@ -5,8 +5,8 @@ use crate::recordings::*;
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use comzmp_io::atomic::write_atomic;
-use comzmp_io::forceplate::{AXIS_NAMES, PlateOptions, PlateSignals, horizontal_axes, net_cop};
-use comzmp_io::table::{TextSpec, ground_reactions, net_cop_of};
+use comzmp_io::forceplate::{AXIS_NAMES, PlateOptions, PlateSignals, horizontal_axes};
+use comzmp_io::table::{TextSpec, cop_csv, ground_reactions, net_cop_of};
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
@@ -74,36 +74,7 @@ pub fn cop(a: &CopArgs) -> Result<()> {
             AXIS_NAMES[vertical]
         );
     }
-    let [ha, hb] = horizontal_axes(vertical);
-    let (la, lb) = (AXIS_NAMES[ha], AXIS_NAMES[hb]);
-    let net = net_cop(&refs);
-    let rate = c.analog.rate_hz;
-    let mut out = String::with_capacity(net.len() * 64 * (sig.len() + 1));
-    out.push_str("time_s");
-    for (k, _) in &sig {
-        write!(
-            out,
-            ",p{k}_fx_n,p{k}_fy_n,p{k}_fz_n,p{k}_cop_{la}_m,p{k}_cop_{lb}_m"
-        )?;
-    }
-    writeln!(out, ",net_cop_{la}_m,net_cop_{lb}_m")?;
-    for (i, n) in net.iter().enumerate() {
-        out.push_str(&num(i as f64 / rate));
-        for (_, s) in &sig {
-            let f = s.force_n[i];
-            let p = s.cop_m[i];
-            write!(
-                out,
-                ",{},{},{},{},{}",
-                num(f[0]),
-                num(f[1]),
-                num(f[2]),
-                num(p[ha]),
-                num(p[hb])
-            )?;
-        }
-        writeln!(out, ",{},{}", num(n[ha]), num(n[hb]))?;
-    }
+    let out = cop_csv(&sig, c.analog.rate_hz);
     write_atomic(&a.output, out.as_bytes(), &[a.file.as_path()])?;
     Ok(())
 }

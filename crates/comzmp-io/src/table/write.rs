@@ -4,7 +4,7 @@
 
 use super::Table;
 use crate::c3d::{C3d, C3dWriter};
-use crate::forceplate::PlateSignals;
+use crate::forceplate::{AXIS_NAMES, PlateSignals, horizontal_axes, net_cop};
 use std::fmt::Write as _;
 
 /// A number as text, `NaN` where it is not finite.
@@ -194,4 +194,43 @@ pub fn trc_to_c3d(t: &Table, name: &str) -> Result<C3dWriter, String> {
         n_frames: n,
         ..C3dWriter::default()
     })
+}
+
+/// The forces and COPs of plates `(number, signals)` sharing one vertical, and their net COP, as
+/// CSV at `rate_hz`: `time_s`, per plate `pK_fx_n,pK_fy_n,pK_fz_n` (lab axes) and the COP along the
+/// two lab axes across the vertical (`pK_cop_x_m,pK_cop_y_m` in a Z-up lab, `_x_m,_z_m` in a Y-up
+/// one), then the net COP; NaN where unloaded.
+pub fn cop_csv(sig: &[(usize, PlateSignals)], rate: f64) -> String {
+    let refs: Vec<&PlateSignals> = sig.iter().map(|(_, s)| s).collect();
+    let vertical = refs.first().map_or(2, |s| s.vertical_axis);
+    let [ha, hb] = horizontal_axes(vertical);
+    let (la, lb) = (AXIS_NAMES[ha], AXIS_NAMES[hb]);
+    let net = net_cop(&refs);
+    let mut out = String::with_capacity(net.len() * 64 * (sig.len() + 1));
+    out.push_str("time_s");
+    for (k, _) in sig {
+        let _ = write!(
+            out,
+            ",p{k}_fx_n,p{k}_fy_n,p{k}_fz_n,p{k}_cop_{la}_m,p{k}_cop_{lb}_m"
+        );
+    }
+    let _ = writeln!(out, ",net_cop_{la}_m,net_cop_{lb}_m");
+    for (i, n) in net.iter().enumerate() {
+        out.push_str(&num(i as f64 / rate));
+        for (_, s) in sig {
+            let f = s.force_n[i];
+            let p = s.cop_m[i];
+            let _ = write!(
+                out,
+                ",{},{},{},{},{}",
+                num(f[0]),
+                num(f[1]),
+                num(f[2]),
+                num(p[ha]),
+                num(p[hb])
+            );
+        }
+        let _ = writeln!(out, ",{},{}", num(n[ha]), num(n[hb]));
+    }
+    out
 }
