@@ -628,4 +628,25 @@ fn a_y_up_lab_gives_the_same_trials_as_the_z_up_lab_it_turns() {
     ]);
     assert_eq!(code, Some(2), "{err}");
     assert!(err.contains("vertical_axis = \"y\""), "{err}");
+    // The assist plate gives only its lateral force: mounted upright (its normal along lab y) it
+    // does not make the foot plates' floor ambiguous.
+    let wall = dir.path().join("wall");
+    std::fs::create_dir_all(wall.join("trials")).expect("mkdir");
+    for e in std::fs::read_dir(sim.join("trials")).expect("trials") {
+        let path = e.expect("entry").path();
+        let c = C3d::from_path(&path).expect("read");
+        let mut w = C3dWriter::from_c3d(&c, "sim").expect("writer");
+        for corner in &mut w.plates[2].corners_m {
+            *corner = [corner[0], corner[2], corner[1]];
+        }
+        let out = wall.join("trials").join(path.file_name().expect("name"));
+        std::fs::write(&out, w.to_bytes().expect("bytes")).expect("write");
+    }
+    std::fs::write(wall.join("session.toml"), &manifest).expect("manifest");
+    run(&[
+        "process",
+        &wall.join("session.toml").display().to_string(),
+        "--out",
+        &wall.join("out").display().to_string(),
+    ]);
 }

@@ -252,23 +252,24 @@ pub fn raw_trial_from_c3d(
         zero: session.zero,
         ..PlateOptions::default()
     };
+    // The foot plates fix the lab's vertical (the ZMP is their net COP in the floor); the assist
+    // plate gives only its lateral force and may be mounted otherwise (on the ladder, a wall).
     let feet_info: Vec<_> = session
         .feet
         .iter()
-        .chain(session.assist.iter())
         .map(|&k| Ok((k, plate_info(c, k, &file)?)))
         .collect::<Result<_, ProcessError>>()?;
     let pairs: Vec<(usize, &_)> = feet_info.iter().map(|(k, p)| (*k, p)).collect();
     let plate_vertical = common_vertical_axis(&pairs).map_err(data)?;
     if plate_vertical != session.vertical.index {
         return Err(data(format!(
-            "the force plates' normals lie along lab {} but [lab] vertical_axis is {:?}: set vertical_axis = \"{}\" (the plates' FORCE_PLATFORM:CORNERS fix the lab's vertical)",
+            "the foot plates' normals lie along lab {} but [lab] vertical_axis is {:?}: set vertical_axis = \"{}\" (the plates' FORCE_PLATFORM:CORNERS fix the lab's vertical)",
             AXIS_NAMES[plate_vertical],
             AXIS_NAMES[session.vertical.index],
             AXIS_NAMES[plate_vertical]
         )));
     }
-    let feet: Vec<_> = feet_info[..session.feet.len()]
+    let feet: Vec<_> = feet_info
         .iter()
         .map(|(_, info)| plate_signals(c, info, &opts))
         .collect();
@@ -294,8 +295,8 @@ pub fn raw_trial_from_c3d(
         .map(|i| feet.iter().map(|s| s.vertical_n(i)).sum())
         .collect();
     let assist_a: Vec<f64> = match session.assist {
-        Some(_) => {
-            let s = plate_signals(c, &feet_info[session.feet.len()].1, &opts);
+        Some(k) => {
+            let s = plate_signals(c, &plate_info(c, k, &file)?, &opts);
             s.force_n.iter().map(|f| lat.sign * f[lat.index]).collect()
         }
         None => vec![0.0; n_analog],
