@@ -4,7 +4,6 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 use comzmp_core::geometry::PhaseBox;
 use comzmp_core::model::{ClosedLoop, Gains, PoleFactors};
-use num_complex::Complex64;
 
 /// The closed loop on the command line (paper eqs. 3-8).
 #[derive(Debug, Args, Clone)]
@@ -58,7 +57,8 @@ impl LoopArgs {
             );
         }
         let gains = match (&self.poles, &self.gains) {
-            (Some(p), _) => parse_poles(p)
+            (Some(p), _) => p
+                .parse::<PoleFactors>()
                 .with_context(|| format!("--poles {p:?}"))?
                 .to_gains(self.omega),
             (None, Some(g)) => {
@@ -128,80 +128,5 @@ impl BoxArgs {
                 None => default.xd,
             },
         })
-    }
-}
-
-/// Parse one real or complex number: "0.5", "-0.2", "0.76+0.67i", "0.76-0.67i", "0.67i".
-fn parse_complex(t: &str) -> Result<Complex64> {
-    let t = t.trim().replace(' ', "");
-    let bad = || anyhow::anyhow!("`{t}` is not a real or complex number such as 0.5 or 0.76+0.67i");
-    if let Some(body) = t.strip_suffix('i').or_else(|| t.strip_suffix('j')) {
-        // Split at the last sign that is not at the start and not part of an exponent.
-        let bytes = body.as_bytes();
-        let mut split = None;
-        for k in (1..bytes.len()).rev() {
-            if (bytes[k] == b'+' || bytes[k] == b'-') && !matches!(bytes[k - 1], b'e' | b'E') {
-                split = Some(k);
-                break;
-            }
-        }
-        let (re, im) = match split {
-            Some(k) => (&body[..k], &body[k..]),
-            None => ("0", body),
-        };
-        let im = match im {
-            "+" | "" => "1",
-            "-" => "-1",
-            s => s,
-        };
-        let re: f64 = re.parse().map_err(|_| bad())?;
-        let im: f64 = im.parse().map_err(|_| bad())?;
-        Ok(Complex64::new(re, im))
-    } else {
-        Ok(Complex64::new(t.parse().map_err(|_| bad())?, 0.0))
-    }
-}
-
-/// Parse the `--poles` value.
-pub fn parse_poles(s: &str) -> Result<PoleFactors> {
-    let s = s.trim();
-    for sep in ["+-", "±"] {
-        if let Some((re, im)) = s.split_once(sep) {
-            let re: f64 = re.trim().parse().context("the real part is not a number")?;
-            let im = im.trim().trim_end_matches(['i', 'j']);
-            let im: f64 = im.parse().context("the imaginary part is not a number")?;
-            return Ok(PoleFactors::new(
-                Complex64::new(re, im),
-                Complex64::new(re, -im),
-            )?);
-        }
-    }
-    let parts: Vec<&str> = s.split(',').collect();
-    if parts.len() != 2 {
-        bail!(
-            "expected two pole factors separated by a comma, such as 0.2,0.6 or 0.76+0.67i,0.76-0.67i"
-        );
-    }
-    Ok(PoleFactors::new(
-        parse_complex(parts[0])?,
-        parse_complex(parts[1])?,
-    )?)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn poles_forms() {
-        let p = parse_poles("0.2,0.6").unwrap();
-        assert!(!p.is_complex());
-        let p = parse_poles("0.76+0.67i,0.76-0.67i").unwrap();
-        assert!((p.q1.im - 0.67).abs() < 1e-12);
-        let p = parse_poles("0.76+-0.67i").unwrap();
-        assert!((p.q2.im + 0.67).abs() < 1e-12);
-        assert!(parse_poles("0.7+0.6i,0.7+0.6i").is_err());
-        assert!(parse_poles("1e-1,2E+0").is_ok());
-        assert!(parse_poles("abc").is_err());
     }
 }

@@ -35,6 +35,8 @@
 
 use num_complex::Complex64;
 
+mod notation;
+
 /// Gravitational acceleration used throughout, as in the paper (m/s²).
 pub const GRAVITY_M_S2: f64 = 9.8;
 
@@ -79,6 +81,14 @@ pub enum ModelError {
         name: &'static str,
         /// The value given.
         value: f64,
+    },
+    /// Text that does not read as what it should be.
+    #[error("`{text}` is not {expected}")]
+    Unparsable {
+        /// The text given.
+        text: String,
+        /// What was expected, with an example.
+        expected: &'static str,
     },
     /// Complex poles must come as a conjugate pair for real gains.
     #[error(
