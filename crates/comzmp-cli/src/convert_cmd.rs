@@ -6,6 +6,8 @@ use clap::{Args, ValueEnum};
 use comzmp_io::atomic::write_atomic;
 use comzmp_io::c3d::{C3d, C3dWriter};
 use comzmp_io::forceplate::{PlateOptions, ZeroPolicy};
+use comzmp_io::inspect::TableKind;
+use comzmp_io::recording::{self, Kind};
 use comzmp_io::table::{mot_text, points_csv, table_csv, trc_text, trc_to_c3d};
 use std::path::{Path, PathBuf};
 
@@ -50,14 +52,13 @@ pub struct ConvertArgs {
 }
 
 pub fn convert(a: &ConvertArgs) -> Result<()> {
-    crate::recordings::check_input(&a.file)?;
+    recording::check(&a.file)?;
     let name = a.file.display().to_string();
-    let kind = kind_of(&a.file);
-    if kind != Kind::C3d {
-        let t = load_table(&a.file, kind, &a.text.spec()?)?;
+    if let Kind::Table(kind) = Kind::of(&a.file) {
+        let t = recording::read_table(&a.file, kind, &a.text.spec()?)?;
         let bytes = match (kind, a.to) {
             (_, ConvertTo::Csv) => table_csv(&t).into_bytes(),
-            (Kind::Trc, ConvertTo::C3d) => trc_to_c3d(&t, &name)
+            (TableKind::Trc, ConvertTo::C3d) => trc_to_c3d(&t, &name)
                 .map_err(anyhow::Error::msg)?
                 .to_bytes()?,
             (_, to) => bail!(
@@ -68,7 +69,7 @@ pub fn convert(a: &ConvertArgs) -> Result<()> {
             .with_context(|| format!("converting {name}"))?;
         return Ok(());
     }
-    let c = load(&a.file)?;
+    let c = C3d::from_path(&a.file)?;
     let bytes = match a.to {
         ConvertTo::Csv => points_csv(&c).into_bytes(),
         ConvertTo::Trc => trc(&c, &a.file).into_bytes(),
@@ -93,5 +94,5 @@ fn mot(c: &C3d, name: &str, min_fz_n: f64) -> Result<String> {
         min_fz_n,
         zero: ZeroPolicy::Auto,
     };
-    Ok(mot_text(c, name, &signals_of(c, name, &[], &opts)?))
+    Ok(mot_text(c, name, &plates(c, name, &[], &opts)?.signals))
 }

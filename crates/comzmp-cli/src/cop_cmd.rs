@@ -5,9 +5,11 @@ use crate::recordings::*;
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use comzmp_io::atomic::write_atomic;
-use comzmp_io::forceplate::{AXIS_NAMES, PlateOptions, PlateSignals, horizontal_axes};
-use comzmp_io::table::{TextSpec, cop_csv, ground_reactions, net_cop_of};
-use std::fmt::Write as _;
+use comzmp_io::c3d::C3d;
+use comzmp_io::forceplate::{AXIS_NAMES, PlateOptions};
+use comzmp_io::inspect::TableKind;
+use comzmp_io::recording::{self, Kind};
+use comzmp_io::table::{TextSpec, cop_csv, ground_cop_csv, ground_reactions};
 use std::path::PathBuf;
 
 pub const COP_EXAMPLES: &str = "\
@@ -40,49 +42,37 @@ pub struct CopArgs {
 }
 
 pub fn cop(a: &CopArgs) -> Result<()> {
-    crate::recordings::check_input(&a.file)?;
-    match kind_of(&a.file) {
-        Kind::C3d => {}
-        Kind::Storage => return cop_from_mot(a),
-        _ => bail!(
-            "{}: `cop` reads C3D files (force plates) and OpenSim .mot files (ground reactions)",
-            a.file.display()
-        ),
-    }
-    let c = load(&a.file)?;
+    recording::check(&a.file)?;
     let name = a.file.display().to_string();
-    let opts = PlateOptions {
-        min_fz_n: a.min_fz_n,
-        zero: a.zero.into(),
+    let out = match Kind::of(&a.file) {
+        Kind::C3d => {
+            let c = C3d::from_path(&a.file)?;
+            let opts = PlateOptions {
+                min_fz_n: a.min_fz_n,
+                zero: a.zero.into(),
+            };
+            let p = plates(&c, &name, &a.plates, &opts)?;
+            let vertical = p.vertical_axis(&name)?;
+            if vertical != 2 {
+                eprintln!(
+                    "comzmp: note: {name}: the plates' normals lie along lab {}: the COP columns are named by the lab axes across it",
+                    AXIS_NAMES[vertical]
+                );
+            }
+            cop_csv(&p.signals, c.analog.rate_hz)
+        }
+        Kind::Table(TableKind::Storage) => mot_cop(a, &name)?,
+        Kind::Table(_) => bail!(
+            "{name}: `cop` reads C3D files (force plates) and OpenSim .mot files (ground reactions)"
+        ),
     };
-    let sig = signals_of(&c, &name, &a.plates, &opts)?;
-    let refs: Vec<&PlateSignals> = sig.iter().map(|(_, s)| s).collect();
-    if let Some(w) = refs
-        .windows(2)
-        .find(|w| w[0].vertical_axis != w[1].vertical_axis)
-    {
-        bail!(
-            "{name}: the plates lie in different planes (normals along lab {} and {}); check FORCE_PLATFORM:CORNERS or choose --plates of one floor",
-            AXIS_NAMES[w[0].vertical_axis],
-            AXIS_NAMES[w[1].vertical_axis]
-        );
-    }
-    let vertical = refs.first().map_or(2, |s| s.vertical_axis);
-    if vertical != 2 {
-        eprintln!(
-            "comzmp: note: {name}: the plates' normals lie along lab {}: the COP columns are named by the lab axes across it",
-            AXIS_NAMES[vertical]
-        );
-    }
-    let out = cop_csv(&sig, c.analog.rate_hz);
     write_atomic(&a.output, out.as_bytes(), &[a.file.as_path()])?;
     Ok(())
 }
 
-/// Net COP of the ground reactions of an OpenSim .mot file.
-fn cop_from_mot(a: &CopArgs) -> Result<()> {
-    let name = a.file.display().to_string();
-    let t = load_table(&a.file, Kind::Storage, &TextSpec::default())?;
+/// The COP CSV of the ground reactions of an OpenSim .mot file.
+fn mot_cop(a: &CopArgs, name: &str) -> Result<String> {
+    let t = recording::read_table(&a.file, TableKind::Storage, &TextSpec::default())?;
     let all = ground_reactions(&t);
     if all.is_empty() {
         bail!(
@@ -104,46 +94,5 @@ fn cop_from_mot(a: &CopArgs) -> Result<()> {
             })
             .collect::<Result<_>>()?
     };
-    let v = match a.vertical {
-        Axis::X => 0,
-        Axis::Y => 1,
-        Axis::Z => 2,
-    };
-    let letters = AXIS_NAMES;
-    let [ha, hb] = horizontal_axes(v);
-    let net = net_cop_of(&t, &grf, v, a.min_fz_n);
-    let mut out = String::from("time_s");
-    for k in 1..=grf.len() {
-        write!(
-            out,
-            ",g{k}_fx_n,g{k}_fy_n,g{k}_fz_n,g{k}_cop_{}_m,g{k}_cop_{}_m",
-            letters[ha], letters[hb]
-        )?;
-    }
-    writeln!(out, ",net_cop_{}_m,net_cop_{}_m", letters[ha], letters[hb])?;
-    for (i, time) in t.time_s.iter().enumerate() {
-        out.push_str(&num(*time));
-        for g in &grf {
-            let f = |j: usize| t.columns[g.force[j]].values[i];
-            let p = |j: usize| t.columns[g.point[j]].values[i];
-            let loaded = f(v).abs() >= a.min_fz_n;
-            let (pa, pb) = if loaded {
-                (p(ha), p(hb))
-            } else {
-                (f64::NAN, f64::NAN)
-            };
-            write!(
-                out,
-                ",{},{},{},{},{}",
-                num(f(0)),
-                num(f(1)),
-                num(f(2)),
-                num(pa),
-                num(pb)
-            )?;
-        }
-        writeln!(out, ",{},{}", num(net[i][0]), num(net[i][1]))?;
-    }
-    write_atomic(&a.output, out.as_bytes(), &[a.file.as_path()])?;
-    Ok(())
+    Ok(ground_cop_csv(&t, &grf, a.vertical as usize, a.min_fz_n))
 }

@@ -3,9 +3,10 @@
 use crate::recordings::*;
 use anyhow::Result;
 use clap::Args;
-use comzmp_io::inspect::{TableKind, describe_c3d, describe_table};
-use comzmp_io::table::TextSpec;
-use std::path::{Path, PathBuf};
+use comzmp_io::c3d::C3d;
+use comzmp_io::inspect::{describe_c3d, describe_table};
+use comzmp_io::recording::{self, Kind};
+use std::path::PathBuf;
 
 pub const INSPECT_EXAMPLES: &str = "\
 Examples:
@@ -26,23 +27,14 @@ pub struct InspectArgs {
 }
 
 pub fn inspect(a: &InspectArgs) -> Result<()> {
-    crate::recordings::check_input(&a.file)?;
-    let kind = kind_of(&a.file);
-    if kind != Kind::C3d {
-        return inspect_table(&a.file, kind, &a.text.spec()?);
-    }
-    let c = load(&a.file)?;
-    let d = describe_c3d(&c, &a.file.display().to_string(), a.min_fz_n);
-    print_report(d.text, &d.warnings)
-}
-
-fn inspect_table(path: &Path, kind: Kind, spec: &TextSpec) -> Result<()> {
-    let t = load_table(path, kind, spec)?;
-    let kind = match kind {
-        Kind::Trc => TableKind::Trc,
-        Kind::Storage => TableKind::Storage,
-        _ => TableKind::Text,
+    recording::check(&a.file)?;
+    let name = a.file.display().to_string();
+    let d = match Kind::of(&a.file) {
+        Kind::C3d => describe_c3d(&C3d::from_path(&a.file)?, &name, a.min_fz_n),
+        Kind::Table(kind) => {
+            let t = recording::read_table(&a.file, kind, &a.text.spec()?)?;
+            describe_table(&t, &name, kind)
+        }
     };
-    let d = describe_table(&t, &path.display().to_string(), kind);
     print_report(d.text, &d.warnings)
 }

@@ -1,15 +1,13 @@
-//! What `inspect`, `cop` and `convert` share: the kinds of recording, how to load them, the
-//! options for text files, baselines and axes.
+//! What `inspect`, `cop` and `convert` share: the options for text files, baselines and axes, and
+//! the plates of a recording with their notes printed ([`comzmp_io::recording`] opens the files).
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use clap::{Args, ValueEnum};
 use comzmp_io::c3d::C3d;
-use comzmp_io::forceplate::{
-    PlateOptions, PlateSignals, ZeroPolicy, plate_count, plate_info, plate_signals,
-};
-use comzmp_io::table::{Delimiter, Table, TextSpec, read_storage, read_text, read_trc};
+use comzmp_io::forceplate::{PlateOptions, ZeroPolicy};
+use comzmp_io::recording::{Plates, plates_of};
+use comzmp_io::table::{Delimiter, TextSpec};
 use std::fmt::Write as _;
-use std::path::Path;
 
 /// How to treat the `FORCE_PLATFORM:ZERO` baseline.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -88,108 +86,33 @@ impl TextArgs {
     }
 }
 
-/// A lab axis.
+/// A lab axis (`as usize`: its index, 0 x, 1 y, 2 z).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum Axis {
     /// x
-    X,
+    X = 0,
     /// y
-    Y,
+    Y = 1,
     /// z
-    Z,
+    Z = 2,
 }
 
-pub(crate) fn load(path: &Path) -> Result<C3d> {
-    Ok(C3d::from_path(path)?)
-}
-
-/// The kinds of input file, by extension.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(crate) enum Kind {
-    C3d,
-    Trc,
-    Storage,
-    Text,
-}
-
-/// Refuse at once what cannot be a recording: a missing path, a folder, a device, a FIFO or a file
-/// too large ([`comzmp_io::check_input`], the readers' own check).
-pub(crate) fn check_input(path: &Path) -> Result<()> {
-    let name = path.display();
-    match comzmp_io::check_input(path) {
-        Ok(_) => Ok(()),
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
-            bail!("{name}: no such file; check the path")
-        }
-        Err(e) if e.kind() == std::io::ErrorKind::InvalidInput => bail!("{name}: {e}"),
-        Err(e) => bail!("{name}: cannot read: {e}"),
-    }
-}
-
-pub(crate) fn kind_of(path: &Path) -> Kind {
-    match path
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(str::to_ascii_lowercase)
-        .as_deref()
-    {
-        Some("c3d") => Kind::C3d,
-        Some("trc") => Kind::Trc,
-        Some("mot") | Some("sto") => Kind::Storage,
-        _ => Kind::Text,
-    }
-}
-
-/// Read a table file (.trc, .mot, .sto or delimited text).
-pub(crate) fn load_table(path: &Path, kind: Kind, spec: &TextSpec) -> Result<Table> {
-    let name = path.display().to_string();
-    let text = comzmp_io::read_input_text(path)
-        .with_context(|| format!("{name}: cannot read; check the path"))?;
-    Ok(match kind {
-        Kind::Trc => read_trc(&text, &name)?,
-        Kind::Storage => read_storage(&text, &name)?,
-        _ => read_text(&text, &name, spec)?,
-    })
-}
-
-pub(crate) fn num(v: f64) -> String {
-    if v.is_finite() {
-        format!("{v}")
-    } else {
-        "NaN".into()
-    }
-}
-
-pub(crate) fn signals_of(
+/// The plates `numbers` of `c` (empty: all, [`plates_of`]), their notes and warnings printed on
+/// stderr.
+pub(crate) fn plates(
     c: &C3d,
     name: &str,
-    plates: &[usize],
+    numbers: &[usize],
     opts: &PlateOptions,
-) -> Result<Vec<(usize, PlateSignals)>> {
-    let list: Vec<usize> = if plates.is_empty() {
-        (1..=plate_count(c)).collect()
-    } else {
-        plates.to_vec()
-    };
-    if list.is_empty() {
-        bail!("{name}: the file describes no force platforms");
+) -> Result<Plates> {
+    let p = plates_of(c, name, numbers, opts)?;
+    for n in &p.notes {
+        eprintln!("comzmp: note: {name}: {n}");
     }
-    list.iter()
-        .map(|&k| {
-            let info = plate_info(c, k, name)?;
-            let s = plate_signals(c, &info, opts);
-            if let Some(note) = s.baseline.skipped_note(k, "--zero as-specified") {
-                eprintln!("comzmp: note: {name}: {note}");
-            }
-            if !s.cop_m.iter().any(|p| p[0].is_finite()) {
-                eprintln!(
-                    "comzmp: warning: {name}: plate {k} never carries {} N or more: its COP is NaN throughout (check --plates, or lower --min-fz-n)",
-                    opts.min_fz_n
-                );
-            }
-            Ok((k, s))
-        })
-        .collect()
+    for w in &p.warnings {
+        eprintln!("comzmp: warning: {name}: {w}");
+    }
+    Ok(p)
 }
 
 /// Print an inspect report with its warnings section.

@@ -13,6 +13,8 @@
 //!   units in the header or given per column, converted to SI.
 //! - [`process`]: a trial's recording to the COM/ZMP state trajectory (filtered, differentiated,
 //!   valid start).
+//! - [`recording`]: a recording on disk by its kind (C3D or table), checked before it is read, and
+//!   the plates of a C3D file with their notes and warnings.
 //! - [`region_file`]: the JSON summary of a stable region (`comzmp region --json`).
 //! - [`session`]: the session manifest (subject, lab axes, COM source, plates, filter, trials).
 //! - [`pipeline`]: the session pipeline of `comzmp identify` as library calls (process, group by
@@ -34,6 +36,7 @@ pub mod inspect;
 pub mod phase_csv;
 pub mod pipeline;
 pub mod process;
+pub mod recording;
 pub mod region_file;
 pub mod session;
 pub mod simulated;

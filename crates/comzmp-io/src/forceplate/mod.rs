@@ -149,21 +149,24 @@ pub fn horizontal_axes(vertical: usize) -> [usize; 2] {
     }
 }
 
-/// The vertical axis the plates share, or an error naming the plates that disagree (a lab's plates
-/// lie in one floor).
-pub fn common_vertical_axis(plates: &[(usize, &PlateInfo)]) -> Result<usize, String> {
-    let Some((_, first)) = plates.first() else {
+/// The vertical axis that plates given as `(plate number, vertical axis)` share (z when there are
+/// none), or an error naming two that disagree: a lab's plates lie in one floor, and COPs of
+/// different planes cannot be combined. The one check of it: the net COPs, `process` and the
+/// recordings of `cop` call it.
+pub fn common_vertical_axis(
+    plates: impl IntoIterator<Item = (usize, usize)>,
+) -> Result<usize, String> {
+    let mut plates = plates.into_iter();
+    let Some((first, vertical)) = plates.next() else {
         return Ok(2);
     };
-    for (k, p) in plates {
-        if p.vertical_axis != first.vertical_axis {
-            return Err(format!(
-                "plates {} and {k} lie in different planes (normals along lab {} and {}): their COPs cannot be combined; check FORCE_PLATFORM:CORNERS",
-                first.number, AXIS_NAMES[first.vertical_axis], AXIS_NAMES[p.vertical_axis]
-            ));
-        }
+    match plates.find(|(_, v)| *v != vertical) {
+        Some((k, v)) => Err(format!(
+            "plates {first} and {k} lie in different planes (normals along lab {} and {}): their COPs cannot be combined; check FORCE_PLATFORM:CORNERS, or choose plates of one floor",
+            AXIS_NAMES[vertical], AXIS_NAMES[v]
+        )),
+        None => Ok(vertical),
     }
-    Ok(first.vertical_axis)
 }
 
 /// Lab axis names by index.

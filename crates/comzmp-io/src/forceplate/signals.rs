@@ -271,60 +271,65 @@ pub fn plate_signals(c3d: &C3d, info: &PlateInfo, opts: &PlateOptions) -> PlateS
 /// ([`common_vertical_axis`] says which).
 pub fn net_cop_wrench(plates: &[&PlateSignals], min_total_fz_n: f64) -> Vec<[f64; 3]> {
     let n = plates.iter().map(|p| p.force_n.len()).min().unwrap_or(0);
-    if !same_vertical(plates) {
+    weighted_mean(
+        plates,
+        n,
+        |p, i| {
+            let (fv, lm) = (p.vertical_n(i), p.load_moment_n_m[i]);
+            Some((fv, std::array::from_fn(|j| fv * p.centre_m[j] + lm[j])))
+        },
+        |sw| sw >= min_total_fz_n && sw.is_finite(),
+    )
+}
+
+/// Per sample `i < n`, the sum of the plates' `term(p, i) = (weight, weighted point)` over the sum
+/// of their weights (plates whose term is `None` left out), where `keep(total weight)` holds; NaN
+/// elsewhere, and throughout when the plates disagree on the vertical.
+fn weighted_mean(
+    plates: &[&PlateSignals],
+    n: usize,
+    term: impl Fn(&PlateSignals, usize) -> Option<(f64, [f64; 3])>,
+    keep: impl Fn(f64) -> bool,
+) -> Vec<[f64; 3]> {
+    let numbered = plates
+        .iter()
+        .enumerate()
+        .map(|(k, p)| (k + 1, p.vertical_axis));
+    if super::common_vertical_axis(numbered).is_err() {
         return vec![[f64::NAN; 3]; n];
     }
     (0..n)
         .map(|i| {
             let (mut s, mut sw) = ([0.0; 3], 0.0);
-            for p in plates {
-                let fv = p.vertical_n(i);
-                let lm = p.load_moment_n_m[i];
+            for (w, wp) in plates.iter().filter_map(|p| term(p, i)) {
                 for j in 0..3 {
-                    s[j] += fv * p.centre_m[j] + lm[j];
+                    s[j] += wp[j];
                 }
-                sw += fv;
+                sw += w;
             }
-            if sw >= min_total_fz_n && sw.is_finite() {
+            if keep(sw) {
                 [s[0] / sw, s[1] / sw, s[2] / sw]
             } else {
                 [f64::NAN; 3]
             }
         })
         .collect()
-}
-
-pub(super) fn same_vertical(plates: &[&PlateSignals]) -> bool {
-    plates
-        .windows(2)
-        .all(|w| w[0].vertical_axis == w[1].vertical_axis)
 }
 
 /// Net COP (m, lab frame) of several plates: weighted by the vertical load over the plates whose
 /// COP is defined; NaN throughout when the plates disagree on the vertical.
 pub fn net_cop(plates: &[&PlateSignals]) -> Vec<[f64; 3]> {
     let n = plates.iter().map(|p| p.cop_m.len()).min().unwrap_or(0);
-    if !same_vertical(plates) {
-        return vec![[f64::NAN; 3]; n];
-    }
-    (0..n)
-        .map(|i| {
-            let (mut s, mut sw) = ([0.0; 3], 0.0);
-            for p in plates {
-                let c = p.cop_m[i];
-                if c.iter().all(|v| v.is_finite()) {
-                    let w = p.vertical_n(i);
-                    for j in 0..3 {
-                        s[j] += w * c[j];
-                    }
-                    sw += w;
-                }
-            }
-            if sw != 0.0 {
-                [s[0] / sw, s[1] / sw, s[2] / sw]
-            } else {
-                [f64::NAN; 3]
-            }
-        })
-        .collect()
+    weighted_mean(
+        plates,
+        n,
+        |p, i| {
+            let c = p.cop_m[i];
+            let w = p.vertical_n(i);
+            c.iter()
+                .all(|v| v.is_finite())
+                .then(|| (w, c.map(|v| w * v)))
+        },
+        |sw| sw != 0.0,
+    )
 }

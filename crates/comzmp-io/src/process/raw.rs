@@ -259,8 +259,8 @@ pub fn raw_trial_from_c3d(
         .iter()
         .map(|&k| Ok((k, plate_info(c, k, &file)?)))
         .collect::<Result<_, ProcessError>>()?;
-    let pairs: Vec<(usize, &_)> = feet_info.iter().map(|(k, p)| (*k, p)).collect();
-    let plate_vertical = common_vertical_axis(&pairs).map_err(data)?;
+    let plate_vertical =
+        common_vertical_axis(feet_info.iter().map(|(k, p)| (*k, p.vertical_axis))).map_err(data)?;
     if plate_vertical != session.vertical.index {
         return Err(data(format!(
             "the foot plates' normals lie along lab {} but [lab] vertical_axis is {:?}: set vertical_axis = \"{}\" (the plates' FORCE_PLATFORM:CORNERS fix the lab's vertical)",

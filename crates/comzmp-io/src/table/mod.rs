@@ -47,7 +47,7 @@ pub enum TableError {
 }
 
 mod write;
-pub use write::{cop_csv, mot_text, points_csv, table_csv, trc_text, trc_to_c3d};
+pub use write::{cop_csv, ground_cop_csv, mot_text, points_csv, table_csv, trc_text, trc_to_c3d};
 
 /// One column of a table.
 #[derive(Debug, Clone, PartialEq)]

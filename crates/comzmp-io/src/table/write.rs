@@ -1,8 +1,9 @@
 //! The writers beside the readers: a C3D file's points as CSV (m) or as an OpenSim `.trc` (mm), its
 //! plates' ground reactions as an OpenSim `.mot` (N, m, N m), any table as CSV in SI with the unit
-//! in each column name, and a `.trc` table's markers as a C3D file.
+//! in each column name, a `.trc` table's markers as a C3D file, and the COPs of plates or of a
+//! `.mot` file's ground reactions as CSV.
 
-use super::Table;
+use super::{GroundReaction, Table, net_cop_of};
 use crate::c3d::{C3d, C3dWriter};
 use crate::forceplate::{AXIS_NAMES, PlateSignals, horizontal_axes, net_cop};
 use std::fmt::Write as _;
@@ -231,6 +232,47 @@ pub fn cop_csv(sig: &[(usize, PlateSignals)], rate: f64) -> String {
             );
         }
         let _ = writeln!(out, ",{},{}", num(n[ha]), num(n[hb]));
+    }
+    out
+}
+
+/// The ground reactions `grf` of an OpenSim `.mot` table and their net COP as CSV: `time_s`, per
+/// reaction `gK_fx_n,gK_fy_n,gK_fz_n` and its point along the two lab axes across `vertical`
+/// (`gK_cop_x_m,gK_cop_z_m` for OpenSim's y up), then the net COP; a point is NaN where its
+/// vertical force is under `min_fz_n`.
+pub fn ground_cop_csv(t: &Table, grf: &[GroundReaction], vertical: usize, min_fz_n: f64) -> String {
+    let [ha, hb] = horizontal_axes(vertical);
+    let (la, lb) = (AXIS_NAMES[ha], AXIS_NAMES[hb]);
+    let net = net_cop_of(t, grf, vertical, min_fz_n);
+    let mut out = String::from("time_s");
+    for k in 1..=grf.len() {
+        let _ = write!(
+            out,
+            ",g{k}_fx_n,g{k}_fy_n,g{k}_fz_n,g{k}_cop_{la}_m,g{k}_cop_{lb}_m"
+        );
+    }
+    let _ = writeln!(out, ",net_cop_{la}_m,net_cop_{lb}_m");
+    for (i, time) in t.time_s.iter().enumerate() {
+        out.push_str(&num(*time));
+        for g in grf {
+            let f = |j: usize| t.columns[g.force[j]].values[i];
+            let p = |j: usize| t.columns[g.point[j]].values[i];
+            let (pa, pb) = if f(vertical).abs() >= min_fz_n {
+                (p(ha), p(hb))
+            } else {
+                (f64::NAN, f64::NAN)
+            };
+            let _ = write!(
+                out,
+                ",{},{},{},{},{}",
+                num(f(0)),
+                num(f(1)),
+                num(f(2)),
+                num(pa),
+                num(pb)
+            );
+        }
+        let _ = writeln!(out, ",{},{}", num(net[i][0]), num(net[i][1]));
     }
     out
 }
