@@ -77,11 +77,14 @@ impl FromStr for PoleFactors {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use approx::assert_relative_eq;
 
     #[test]
     fn every_written_form_of_pole_factors_parses_and_bad_ones_are_refused() {
         let p: PoleFactors = "0.2,0.6".parse().unwrap();
-        assert!(!p.is_complex() && p.q1.re == 0.2 && p.q2.re == 0.6);
+        assert!(!p.is_complex());
+        assert_relative_eq!(p.q1.re, 0.2);
+        assert_relative_eq!(p.q2.re, 0.6);
         let p: PoleFactors = "0.76+0.67i,0.76-0.67i".parse().unwrap();
         assert!((p.q1.im - 0.67).abs() < 1e-12);
         let p: PoleFactors = "0.76+-0.67i".parse().unwrap();
@@ -89,9 +92,11 @@ mod tests {
         let p: PoleFactors = "0.5±0.25j".parse().unwrap();
         assert!((p.q1.im - 0.25).abs() < 1e-12);
         let p: PoleFactors = "1e-1,2E+0".parse().unwrap();
-        assert!(p.q1.re == 0.1 && p.q2.re == 2.0);
+        assert_relative_eq!(p.q1.re, 0.1);
+        assert_relative_eq!(p.q2.re, 2.0);
         let p: PoleFactors = "0.5i,-0.5i".parse().unwrap();
-        assert!(p.q1.re == 0.0 && p.q1.im == 0.5);
+        assert_relative_eq!(p.q1.re, 0.0);
+        assert_relative_eq!(p.q1.im, 0.5);
         assert!(matches!(
             "0.7+0.6i,0.7+0.6i".parse::<PoleFactors>(),
             Err(ModelError::NotConjugate { .. })
