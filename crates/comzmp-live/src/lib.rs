@@ -15,6 +15,7 @@
 //! - [`source`]: the sources (`sim`, `replay:FILE` through the offline reader, `udp:PORT`).
 //! - [`hub`]: the live state, bounded buffers, trials, commands and frames.
 //! - [`server`]: the axum/WebSocket server and the embedded page.
+//! - [`launch`]: `comzmp live` as library calls: the options checked, the server set up and run.
 //!
 //! The server is written on axum and tokio (the well-kept web stack of Rust); the page is plain
 //! HTML, CSS and JavaScript compiled into the binary (no framework, nothing fetched from elsewhere).
@@ -25,6 +26,7 @@
 
 pub mod causal;
 pub mod hub;
+pub mod launch;
 pub mod line;
 pub mod server;
 pub mod sim;
