@@ -452,7 +452,8 @@ mod tests {
 
     #[test]
     fn out_of_range_options_and_missing_files_are_refused_by_name() {
-        let cases: [(&str, fn(&mut LiveOptions)); 5] = [
+        type Change = fn(&mut LiveOptions);
+        let cases: [(&str, Change); 5] = [
             ("--cutoff-hz", |o| o.cutoff_hz = f64::NAN),
             ("--display-hz", |o| o.display_hz = 0.5),
             ("--order", |o| o.order = 9),
