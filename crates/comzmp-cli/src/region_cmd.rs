@@ -3,9 +3,9 @@
 use crate::params::{BoxArgs, LoopArgs};
 use anyhow::{Context, Result};
 use clap::Args;
-use comzmp_core::region::{RegionKind, StableRegion, default_box};
+use comzmp_core::region::{StableRegion, default_box};
 use comzmp_io::phase_csv::{bounding_box, parse_states, write_classified};
-use comzmp_io::region_file::RegionSummary;
+use comzmp_io::region_file::{RegionSummary, summary_text};
 use std::io::{Read, Write};
 use std::path::PathBuf;
 
@@ -46,50 +46,12 @@ pub fn run(a: &RegionArgs) -> Result<()> {
     let bx = a.bounds.phase_box(default_box(&cl))?;
     let region = StableRegion::new(&cl, bx)?;
     let share = region.area_share(&bx, a.rows as usize);
-    let mut out = std::io::stdout().lock();
-    if a.json {
-        let summary = RegionSummary::new(&cl, &region, &bx, &share);
-        writeln!(out, "{}", summary.to_json_string())?;
+    let text = if a.json {
+        RegionSummary::new(&cl, &region, &bx, &share).to_json_string() + "\n"
     } else {
-        let (g, q) = (cl.gains(), cl.poles());
-        let nf = cl.natural_frequency_and_damping();
-        let qs = if q.is_complex() {
-            format!("{:.4} ± {:.4}i", q.q1.re, q.q1.im.abs())
-        } else {
-            format!("{:.4}, {:.4}", q.q1.re, q.q2.re)
-        };
-        writeln!(out, "kind          {}", region.kind().label())?;
-        if let RegionKind::Degenerate { reason } = region.kind() {
-            writeln!(out, "reason        {reason}")?;
-        }
-        writeln!(out, "k1, k2        {:.6}, {:.6} s", g.k1, g.k2)?;
-        writeln!(out, "q1, q2        {qs}  (poles -ω q)")?;
-        if let Some((wn, z)) = nf {
-            writeln!(out, "ωn, ζ         {wn:.4} rad/s, {z:.4}")?;
-        }
-        writeln!(
-            out,
-            "box           x {:.4}..{:.4} m, ẋ {:.4}..{:.4} m/s",
-            bx.x.0, bx.x.1, bx.xd.0, bx.xd.1
-        )?;
-        writeln!(
-            out,
-            "strip share   {:.2} % (stable {:.5} of strip {:.5} m²/s)",
-            100.0 * share.strip_share,
-            share.stable_area,
-            share.strip_area
-        )?;
-        for m in region.manifolds() {
-            writeln!(
-                out,
-                "saddle {:<3}    ({:.4} m, 0), tangency point ({:.4} m, {:.4} m/s)",
-                m.edge.label(),
-                m.saddle[0],
-                m.tangency[0],
-                m.tangency[1]
-            )?;
-        }
-    }
+        summary_text(&cl, &region, &bx, &share)
+    };
+    std::io::stdout().lock().write_all(text.as_bytes())?;
     Ok(())
 }
 

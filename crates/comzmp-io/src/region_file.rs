@@ -1,12 +1,14 @@
-//! The JSON summary of a stable region (`comzmp region --json`): the controller, its poles, the
+//! The summary of a stable region: as JSON (`comzmp region --json`: the controller, its poles, the
 //! region's kind and share of the capture strip, the saddles' manifolds and the boundary and strip
-//! edges as polylines, in SI. Written by serde, fields in key order as it has always been written;
-//! numbers that are not finite are `null`.
+//! edges as polylines, in SI; written by serde, fields in key order as it has always been written;
+//! numbers that are not finite are `null`), and as the text `comzmp region` prints
+//! ([`summary_text`]).
 
 use comzmp_core::ClosedLoop;
 use comzmp_core::geometry::{PhaseBox, Point};
 use comzmp_core::region::{AreaShare, RegionKind, StableRegion};
 use serde::Serialize;
+use std::fmt::Write as _;
 
 /// The phase-plane box of the summary.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -157,4 +159,54 @@ impl RegionSummary {
     pub fn to_json_string(&self) -> String {
         serde_json::to_string_pretty(self).unwrap_or_default()
     }
+}
+
+/// The summary as aligned text lines: the kind (with the reason of a degenerate one), gains,
+/// poles, natural frequency and damping, the box, the strip share, and each saddle with its
+/// tangency point.
+pub fn summary_text(
+    cl: &ClosedLoop,
+    region: &StableRegion,
+    bx: &PhaseBox,
+    share: &AreaShare,
+) -> String {
+    let mut out = String::new();
+    let (g, q) = (cl.gains(), cl.poles());
+    let qs = if q.is_complex() {
+        format!("{:.4} ± {:.4}i", q.q1.re, q.q1.im.abs())
+    } else {
+        format!("{:.4}, {:.4}", q.q1.re, q.q2.re)
+    };
+    let _ = writeln!(out, "kind          {}", region.kind().label());
+    if let RegionKind::Degenerate { reason } = region.kind() {
+        let _ = writeln!(out, "reason        {reason}");
+    }
+    let _ = writeln!(out, "k1, k2        {:.6}, {:.6} s", g.k1, g.k2);
+    let _ = writeln!(out, "q1, q2        {qs}  (poles -ω q)");
+    if let Some((wn, z)) = cl.natural_frequency_and_damping() {
+        let _ = writeln!(out, "ωn, ζ         {wn:.4} rad/s, {z:.4}");
+    }
+    let _ = writeln!(
+        out,
+        "box           x {:.4}..{:.4} m, ẋ {:.4}..{:.4} m/s",
+        bx.x.0, bx.x.1, bx.xd.0, bx.xd.1
+    );
+    let _ = writeln!(
+        out,
+        "strip share   {:.2} % (stable {:.5} of strip {:.5} m²/s)",
+        100.0 * share.strip_share,
+        share.stable_area,
+        share.strip_area
+    );
+    for m in region.manifolds() {
+        let _ = writeln!(
+            out,
+            "saddle {:<3}    ({:.4} m, 0), tangency point ({:.4} m, {:.4} m/s)",
+            m.edge.label(),
+            m.saddle[0],
+            m.tangency[0],
+            m.tangency[1]
+        );
+    }
+    out
 }
