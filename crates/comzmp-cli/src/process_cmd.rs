@@ -1,13 +1,11 @@
 //! `comzmp process`: a session of recordings to per-trial COM/ZMP state trajectories.
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::Args;
-use comzmp_io::atomic::write_atomic;
-use comzmp_io::pipeline::{Progress, process_trials};
-use comzmp_io::process::{ProcessedTrial, trial_csv};
+use comzmp_io::pipeline::{Progress, process_trials, write_processed};
+use comzmp_io::process::ProcessedTrial;
 use comzmp_io::session::Session;
-use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 pub const EXAMPLES: &str = "\
 Examples:
@@ -76,41 +74,6 @@ pub fn processed_trials(session: &Session) -> Result<Vec<ProcessedTrial>> {
         }
     }
     Ok(trials)
-}
-
-/// Write one CSV per processed trial and summary.csv into `out`.
-pub fn write_processed(session: &Session, trials: &[ProcessedTrial], out: &Path) -> Result<()> {
-    std::fs::create_dir_all(out)
-        .with_context(|| format!("{}: cannot create the output folder", out.display()))?;
-    let mut summary = String::from(
-        "file,motion,condition,valid_start_s,valid_end_s,duration_s,samples,output,warnings\n",
-    );
-    let inputs: Vec<&Path> = session.trials.iter().map(|t| t.file.as_path()).collect();
-    // Formatting the CSVs is most of the remaining work: on all cores too.
-    let texts: Vec<String> = {
-        use rayon::prelude::*;
-        trials.par_iter().map(trial_csv).collect()
-    };
-    for ((trial, t), text) in session.trials.iter().zip(trials).zip(texts) {
-        let name = format!("{}.csv", trial.output_stem);
-        write_atomic(&out.join(&name), text.as_bytes(), &inputs)?;
-        let samples = t.valid_end.saturating_sub(t.valid_start);
-        writeln!(
-            summary,
-            "{},{},{},{},{},{},{},{},{}",
-            trial.file_text,
-            trial.motion.label(),
-            trial.condition,
-            t.valid_start_s(),
-            t.valid_end as f64 / t.rate_hz,
-            samples.saturating_sub(1) as f64 / t.rate_hz,
-            samples,
-            name,
-            t.warnings.join("; ").replace(',', ";")
-        )?;
-    }
-    write_atomic(&out.join("summary.csv"), summary.as_bytes(), &inputs)?;
-    Ok(())
 }
 
 pub fn run(a: &ProcessArgs) -> Result<()> {

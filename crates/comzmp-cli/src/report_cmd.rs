@@ -3,15 +3,15 @@
 //! per-trial time series, and the tables.
 
 use crate::identify_cmd::{FitArgs, Settings, print_conditions};
-use crate::process_cmd::{Bars, processed_trials, write_processed};
+use crate::process_cmd::{Bars, processed_trials};
 use anyhow::Result;
 use clap::Args;
-use comzmp_io::pipeline::{Results, identify_processed};
+use comzmp_io::pipeline::{Results, identify_processed, write_processed};
 use comzmp_io::process::ProcessedTrial;
 use comzmp_io::session::Session;
 use comzmp_io::simulated::session::{SimulationSpec, write_session};
 use comzmp_io::simulated::truth::Truth;
-use comzmp_report::session::{Provenance, TABLE_PARAMS, fnum, write_session_report};
+use comzmp_report::session::{Provenance, truth_table, write_session_report};
 use std::path::{Path, PathBuf};
 
 pub const DEMO_EXAMPLES: &str = "\
@@ -107,31 +107,7 @@ pub fn demo(a: &DemoArgs) -> Result<()> {
     println!(
         "comzmp demo: the paper's second experiment, simulated (128 trials), processed and identified\n"
     );
-    println!(
-        "{:<22} {:<12} {:>10} {:>10}  {:<22} status",
-        "condition", "parameter", "truth", "identified", "95 % interval"
-    );
-    for (label, c) in &results.conditions {
-        for (_, p, d) in &TABLE_PARAMS[..5] {
-            let v = c.param(*p);
-            let ci = v.ci95.map_or_else(
-                || "-".into(),
-                |[lo, hi]| format!("[{}, {}]", fnum(Some(lo), *d), fnum(Some(hi), *d)),
-            );
-            println!(
-                "{:<22} {:<12} {:>10} {:>10}  {:<22} {}",
-                label,
-                p.key(),
-                fnum(
-                    truth.conditions.get(label).and_then(|c| c.value(p.key())),
-                    *d
-                ),
-                fnum(Some(v.value), *d),
-                ci,
-                v.status
-            );
-        }
-    }
+    print!("{}", truth_table(&results, truth));
     println!("\nreport: {}", html.display());
     Ok(())
 }

@@ -63,6 +63,36 @@ pub const TABLE_PARAMS: [(&str, Param, usize); 7] = [
     ("delay (s)", Param::Delay, 3),
 ];
 
+/// The first five parameters of every condition beside the truth of a simulated session, as
+/// aligned text: condition, parameter, truth, identified value, 95 % interval, status.
+pub fn truth_table(results: &Results, truth: &Truth) -> String {
+    let mut out = format!(
+        "{:<22} {:<12} {:>10} {:>10}  {:<22} status\n",
+        "condition", "parameter", "truth", "identified", "95 % interval"
+    );
+    for (label, c) in &results.conditions {
+        for (_, p, d) in &TABLE_PARAMS[..5] {
+            let v = c.param(*p);
+            let ci = v.ci95.map_or_else(
+                || "-".into(),
+                |[lo, hi]| format!("[{}, {}]", fnum(Some(lo), *d), fnum(Some(hi), *d)),
+            );
+            let t = truth.conditions.get(label).and_then(|c| c.value(p.key()));
+            let _ = writeln!(
+                out,
+                "{:<22} {:<12} {:>10} {:>10}  {:<22} {}",
+                label,
+                p.key(),
+                fnum(t, *d),
+                fnum(Some(v.value), *d),
+                ci,
+                v.status
+            );
+        }
+    }
+    out
+}
+
 /// Who wrote a report: the command line and the build's git commit (empty when unknown).
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct Provenance {

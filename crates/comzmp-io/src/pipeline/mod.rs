@@ -22,6 +22,7 @@ pub use results::{
     BootstrapCount, ConditionResults, ParamResult, PoleJson, Results, ResultsError, WarningJson,
 };
 
+use crate::atomic::{WriteError, write_atomic};
 use crate::process::{ProcessError, ProcessedTrial, process_session};
 use crate::session::Session;
 use comzmp_core::identify::{
@@ -408,4 +409,56 @@ pub fn session_inputs(session: &Session) -> Vec<&Path> {
     let mut v: Vec<&Path> = session.trials.iter().map(|t| t.file.as_path()).collect();
     v.push(session.path.as_path());
     v
+}
+
+/// `summary.csv` of processed trials: one line per trial with its file, motion, condition, valid
+/// part (s), samples, output CSV and warnings.
+pub fn summary_csv(session: &Session, trials: &[ProcessedTrial]) -> String {
+    use std::fmt::Write as _;
+    let mut summary = String::from(
+        "file,motion,condition,valid_start_s,valid_end_s,duration_s,samples,output,warnings\n",
+    );
+    for (trial, t) in session.trials.iter().zip(trials) {
+        let samples = t.valid_end.saturating_sub(t.valid_start);
+        let _ = writeln!(
+            summary,
+            "{},{},{},{},{},{},{},{}.csv,{}",
+            trial.file_text,
+            trial.motion.label(),
+            trial.condition,
+            t.valid_start_s(),
+            t.valid_end as f64 / t.rate_hz,
+            samples.saturating_sub(1) as f64 / t.rate_hz,
+            samples,
+            trial.output_stem,
+            t.warnings.join("; ").replace(',', ";")
+        );
+    }
+    summary
+}
+
+/// Write one CSV per processed trial ([`crate::process::trial_csv`], named by the trial's output
+/// stem) and `summary.csv` into `out` (created; atomically, never over an input).
+pub fn write_processed(
+    session: &Session,
+    trials: &[ProcessedTrial],
+    out: &Path,
+) -> Result<(), WriteError> {
+    use rayon::prelude::*;
+    std::fs::create_dir_all(out).map_err(|source| WriteError::Io {
+        path: out.to_path_buf(),
+        source,
+    })?;
+    let inputs = session_inputs(session);
+    // Formatting the CSVs is most of the work: on all cores.
+    let texts: Vec<String> = trials.par_iter().map(crate::process::trial_csv).collect();
+    for (trial, text) in session.trials.iter().zip(texts) {
+        let name = format!("{}.csv", trial.output_stem);
+        write_atomic(&out.join(name), text.as_bytes(), &inputs)?;
+    }
+    write_atomic(
+        &out.join("summary.csv"),
+        summary_csv(session, trials).as_bytes(),
+        &inputs,
+    )
 }
