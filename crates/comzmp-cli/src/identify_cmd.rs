@@ -2,9 +2,9 @@
 //! intervals, diagnostics, and a table like the paper's Tables II and III (or `--json`).
 
 use crate::process_cmd::{Bars, processed_trials};
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use clap::{Args, ValueEnum};
-use comzmp_core::identify::{Method, OmegaMode, Options, Warning};
+use comzmp_core::identify::{Method, OmegaMode, Options};
 pub use comzmp_io::pipeline::{Guards, Settings};
 use comzmp_io::pipeline::{SessionResults, delay_grid, identify_processed, session_inputs};
 use comzmp_io::session::Session;
@@ -18,20 +18,6 @@ Examples:
   comzmp identify session/session.toml --method paper --bootstrap 1000 --seed 7 --json
   # Per-trial references and a feedback delay, physical omega; results and switch times to a folder
   comzmp identify session/session.toml --method robust --omega physical --out results/";
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum MethodArg {
-    /// The paper's design: omega from (a)(c)(d)(e), limits from (c)(e), gains from (a)(d)
-    Paper,
-    /// Active-set fit: samples labelled by the partition until the labels settle (default)
-    Structured,
-    /// Structured with one reference per trial and a feedback delay chosen by trajectory error
-    Robust,
-    /// Clustering by the best-predicting mode (journal successor)
-    Kmeans,
-    /// Mixture of regressions by expectation maximisation (journal successor)
-    Em,
-}
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum OmegaArg {
@@ -49,8 +35,8 @@ pub enum OmegaArg {
 #[derive(Debug, Args)]
 pub struct FitArgs {
     /// Identification method.
-    #[arg(long, value_enum, default_value_t = MethodArg::Structured)]
-    pub method: MethodArg,
+    #[arg(long, value_enum, default_value_t = Method::Structured)]
+    pub method: Method,
     /// Where omega comes from.
     #[arg(long, value_enum, default_value_t = OmegaArg::Auto)]
     pub omega: OmegaArg,
@@ -88,14 +74,14 @@ pub struct FitArgs {
 impl FitArgs {
     /// The settings, every interval checked.
     pub fn settings(&self) -> Result<Settings> {
-        let method = self.method.method();
+        let method = self.method;
         let d = Guards::for_method(method);
         let st = Settings {
             opts: Options {
                 method,
                 omega: self.omega.mode(),
                 guard_s: self.switch_guard_s,
-                delays_s: delay_grid(self.max_delay_s),
+                delays_s: delay_grid(self.max_delay_s)?,
                 ..Options::default()
             },
             guards: Guards {
@@ -108,12 +94,6 @@ impl FitArgs {
             loto: true,
         };
         st.validate()?;
-        if !(self.max_delay_s.is_finite() && (0.0..=2.0).contains(&self.max_delay_s)) {
-            bail!(
-                "--max-delay-s {}: give seconds between 0 and 2",
-                self.max_delay_s
-            );
-        }
         Ok(st)
     }
 }
@@ -145,18 +125,6 @@ pub struct IdentifyArgs {
 #[error("--strict: {0} parameter(s) are not identified (see the warnings above)")]
 pub struct StrictFailure(pub usize);
 
-impl MethodArg {
-    pub fn method(self) -> Method {
-        match self {
-            MethodArg::Paper => Method::Paper,
-            MethodArg::Structured => Method::Structured,
-            MethodArg::Robust => Method::Robust,
-            MethodArg::Kmeans => Method::KMeans,
-            MethodArg::Em => Method::Em,
-        }
-    }
-}
-
 impl OmegaArg {
     pub fn mode(self) -> OmegaMode {
         match self {
@@ -168,26 +136,15 @@ impl OmegaArg {
     }
 }
 
-/// Print a condition's warnings on stderr, each with the parameters it concerns.
-pub fn print_warnings(label: &str, warnings: &[Warning]) {
-    for w in warnings {
-        let params: Vec<&str> = w.parameters.iter().map(|p| p.key()).collect();
-        let on = if params.is_empty() {
-            String::new()
-        } else {
-            format!(" [{}: {}]", params.join(", "), w.status.label())
-        };
-        eprintln!("comzmp: warning: {label}: {}{on}: {}", w.code, w.message);
-    }
-}
-
 /// Print the notes and warnings of every condition on stderr.
 pub fn print_conditions(results: &SessionResults) {
     for r in &results.conditions {
         for n in &r.notes {
             eprintln!("comzmp identify: note: {n}");
         }
-        print_warnings(&r.label, &r.assessment.warnings);
+        for w in &r.assessment.warnings {
+            eprintln!("comzmp: warning: {}: {w}", r.label);
+        }
     }
 }
 

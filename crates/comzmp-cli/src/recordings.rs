@@ -36,7 +36,7 @@ impl From<ZeroArg> for ZeroPolicy {
 pub struct TextArgs {
     /// Delimiter of a text file [default: detected from the header line].
     #[arg(long, value_enum)]
-    pub delimiter: Option<DelimiterArg>,
+    pub delimiter: Option<Delimiter>,
     /// Name of the time column of a text file [default: the first whose name starts with "time"].
     #[arg(long, value_name = "NAME")]
     pub time_column: Option<String>,
@@ -46,19 +46,6 @@ pub struct TextArgs {
     /// Lines to skip before the header line of a text file.
     #[arg(long, default_value_t = 0)]
     pub skip_lines: usize,
-}
-
-/// Delimiters of text files.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum DelimiterArg {
-    /// ,
-    Comma,
-    /// tab
-    Tab,
-    /// ;
-    Semicolon,
-    /// runs of spaces or tabs
-    Whitespace,
 }
 
 impl TextArgs {
@@ -73,12 +60,7 @@ impl TextArgs {
             })
             .collect::<Result<Vec<_>>>()?;
         Ok(TextSpec {
-            delimiter: self.delimiter.map(|d| match d {
-                DelimiterArg::Comma => Delimiter::Comma,
-                DelimiterArg::Tab => Delimiter::Tab,
-                DelimiterArg::Semicolon => Delimiter::Semicolon,
-                DelimiterArg::Whitespace => Delimiter::Whitespace,
-            }),
+            delimiter: self.delimiter,
             time_column: self.time_column.clone(),
             units,
             skip_lines: self.skip_lines,

@@ -134,6 +134,22 @@ impl Warning {
     }
 }
 
+impl std::fmt::Display for Warning {
+    /// One line: the code, the parameters with the status it gives them, the message
+    /// (`delay_undetermined [k1, k2: effective]: ...`), as the CLI and table.txt print it.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}", self.code)?;
+        if let Some((last, rest)) = self.parameters.split_last() {
+            write!(f, " [")?;
+            for p in rest {
+                write!(f, "{}, ", p.key())?;
+            }
+            write!(f, "{}: {}]", last.key(), self.status.label())?;
+        }
+        write!(f, ": {}", self.message)
+    }
+}
+
 /// One parameter's verdict.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Verdict {

@@ -439,3 +439,19 @@ fn a_lag_scan_without_agreeing_trials_fixes_no_delay() {
     let ev = delay_evidence(&scan_with(32, 8, 2e-8, Motion::C)).expect("evidence");
     assert!(ev.trials_t == 0.0 && !ev.determined(), "{ev:?}");
 }
+
+#[test]
+fn a_warning_reads_as_one_line_with_its_parameters_and_their_status() {
+    let w = Warning::new(
+        "delay_undetermined",
+        &[Param::K1, Param::K2],
+        Status::Effective,
+        "the lag scan's minimum sits on its bound",
+    );
+    assert_eq!(
+        w.to_string(),
+        "delay_undetermined [k1, k2: effective]: the lag scan's minimum sits on its bound"
+    );
+    let note = Warning::new("few_trials", &[], Status::Identified, "only 3 trials");
+    assert_eq!(note.to_string(), "few_trials: only 3 trials");
+}

@@ -100,16 +100,18 @@ impl IdTrial {
 
 /// Identification method.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum Method {
-    /// The paper's labelling by motion type.
+    /// The paper's design: omega from (a)(c)(d)(e), limits from (c)(e), gains from (a)(d)
     Paper,
-    /// Active-set fit (default).
+    /// Active-set fit: samples labelled by the partition until the labels settle (default)
     Structured,
-    /// Structured with per-trial references and a feedback delay.
+    /// Structured with one reference per trial and a feedback delay chosen by trajectory error
     Robust,
-    /// Hard clustering by the best-predicting mode.
+    /// Clustering by the best-predicting mode (journal successor)
+    #[cfg_attr(feature = "clap", value(name = "kmeans"))]
     KMeans,
-    /// Mixture of regressions by expectation maximisation.
+    /// Mixture of regressions by expectation maximisation (journal successor)
     Em,
 }
 

@@ -165,14 +165,16 @@ impl Settings {
     }
 }
 
-/// The delays `--method robust` tries: 0 to `max_delay_s` in steps of 10 ms.
-pub fn delay_grid(max_delay_s: f64) -> Vec<f64> {
-    let steps = if max_delay_s.is_finite() {
-        (max_delay_s.max(0.0) / 0.01).round() as usize
-    } else {
-        0
-    };
-    (0..=steps.min(1000)).map(|k| k as f64 * 0.01).collect()
+/// The delays `--method robust` tries: 0 to `max_delay_s` in steps of 10 ms; refused unless
+/// `max_delay_s` is seconds between 0 and 2.
+pub fn delay_grid(max_delay_s: f64) -> Result<Vec<f64>, PipelineError> {
+    if !(max_delay_s.is_finite() && (0.0..=2.0).contains(&max_delay_s)) {
+        return Err(PipelineError::Setting(format!(
+            "--max-delay-s {max_delay_s}: give seconds between 0 and 2"
+        )));
+    }
+    let steps = (max_delay_s / 0.01).round() as usize;
+    Ok((0..=steps).map(|k| k as f64 * 0.01).collect())
 }
 
 /// Process every trial of a session on all cores; the first failing trial is the error, naming

@@ -57,13 +57,15 @@ pub enum SimSessionError {
 
 /// Which protocol to simulate.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum Protocol {
     /// Motion types (a), (c), (d), (e) on both sides.
     #[default]
     Paper,
     /// Push-back trials while standing (unmeasured pushes).
     Push,
-    /// The paper's redesigned protocol: (a), (c), (d), (e) and the push-back test of Fig. 7B.
+    /// The paper's redesigned protocol: (a), (c), (d), (e) and the push-back test of Fig. 7B; the
+    /// motions fix the support limits, the pushes the feedback delay.
     Full,
     /// Quiet standing.
     Quiet,
@@ -93,6 +95,7 @@ impl Protocol {
 
 /// The COM-height conditions to simulate.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum Conditions {
     /// The subject sees the reference height (the paper's Table III controller).
     Controlled,
@@ -105,6 +108,7 @@ pub enum Conditions {
 
 /// An effect to switch on (its size from `[effects]` of the parameters, or the default).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum Effect {
     /// OU acceleration offset (torque about the COM).
     P1,

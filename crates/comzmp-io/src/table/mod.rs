@@ -192,14 +192,15 @@ pub struct TextSpec {
 
 /// A delimiter.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum Delimiter {
-    /// `,`
+    /// , (comma)
     Comma,
-    /// Tab.
+    /// tab
     Tab,
-    /// `;`
+    /// ; (semicolon)
     Semicolon,
-    /// Runs of spaces or tabs.
+    /// runs of spaces or tabs
     Whitespace,
 }
 
