@@ -38,5 +38,7 @@ pub mod signal;
 pub mod sim;
 
 pub use geometry::{PhaseBox, Point};
-pub use model::{ClosedLoop, Controller, Gains, Mode, ModelError, PoleFactors, State, Support};
+pub use model::{
+    ClosedLoop, Controller, ControllerParams, Gains, Mode, ModelError, PoleFactors, State, Support,
+};
 pub use region::{RegionKind, StableRegion};

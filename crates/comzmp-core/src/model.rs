@@ -36,6 +36,8 @@
 use num_complex::Complex64;
 
 mod notation;
+mod params;
+pub use params::ControllerParams;
 
 /// Gravitational acceleration used throughout, as in the paper (m/s²).
 pub const GRAVITY_M_S2: f64 = 9.8;

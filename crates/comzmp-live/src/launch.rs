@@ -4,7 +4,7 @@
 //! [`serve_until`] (the server on a tokio runtime until Ctrl-C or a duration) and the summary of its
 //! counters ([`Stats`]'s `Display`).
 
-use crate::hub::{HubConfig, Params, Stats};
+use crate::hub::{HubConfig, Stats, params_from_json_text};
 use crate::server::{HEADER_TIMEOUT, LiveError, LiveSource, ServeOptions, start};
 use crate::sim::LiveSim;
 use crate::source::{SourceSpec, load_recording, parse_source};
@@ -23,7 +23,7 @@ pub struct LiveOptions {
     /// Web address to serve on (port 0 picks a free one).
     pub bind: SocketAddr,
     /// A controller to draw the stable region of: a results.json or a flat JSON object
-    /// ([`Params::from_json_text`]).
+    /// ([`params_from_json_text`]).
     pub params: Option<PathBuf>,
     /// The condition of `params` to use, when it has several.
     pub condition: Option<String>,
@@ -146,7 +146,7 @@ impl LiveOptions {
                     ))
                 })?;
                 Some(
-                    Params::from_json_text(&text, self.condition.as_deref())
+                    params_from_json_text(&text, self.condition.as_deref())
                         .map_err(|e| invalid(format!("{}: {e}", p.display())))?,
                 )
             }

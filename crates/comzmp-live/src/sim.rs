@@ -291,10 +291,11 @@ mod estimate_tests {
         let e = hub.latest().unwrap().estimate;
         eprintln!("{e:?}");
         let rel = |a: f64, b: f64| (a - b).abs() / b.abs();
-        assert!(rel(e.omega, subj.omega) < 0.05, "{e:?}");
-        assert!(rel(e.k1, subj.gains.k1) < 0.05, "{e:?}");
-        assert!(rel(e.k2, subj.gains.k2) < 0.10, "{e:?}");
-        assert!(e.reference_m.abs() < 0.005, "{e:?}");
+        let c = e.controller;
+        assert!(rel(c.omega, subj.omega) < 0.05, "{e:?}");
+        assert!(rel(c.k1, subj.gains.k1) < 0.05, "{e:?}");
+        assert!(rel(c.k2, subj.gains.k2) < 0.10, "{e:?}");
+        assert!(c.reference_m.abs() < 0.005, "{e:?}");
         assert_eq!(hub.trial().number, 40);
     }
 }

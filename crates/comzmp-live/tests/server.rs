@@ -5,7 +5,8 @@
 #![allow(clippy::unwrap_used)]
 
 use comzmp_core::geometry::PhaseBox;
-use comzmp_live::hub::{HubConfig, Params};
+use comzmp_core::model::ControllerParams;
+use comzmp_live::hub::HubConfig;
 use comzmp_live::server::{LiveSource, Running, ServeOptions, start};
 use futures_util::{SinkExt, StreamExt};
 use serde_json::Value;
@@ -14,7 +15,7 @@ use tokio::net::UdpSocket;
 use tokio_tungstenite::connect_async;
 use tokio_tungstenite::tungstenite::Message;
 
-fn config(params: Option<Params>) -> HubConfig {
+fn config(params: Option<ControllerParams>) -> HubConfig {
     HubConfig {
         params,
         estimate_guard_s: 0.0,
@@ -22,11 +23,11 @@ fn config(params: Option<Params>) -> HubConfig {
     }
 }
 
-async fn udp_server(params: Option<Params>) -> Running {
+async fn udp_server(params: Option<ControllerParams>) -> Running {
     udp_server_with(params, comzmp_live::server::HEADER_TIMEOUT).await
 }
 
-async fn udp_server_with(params: Option<Params>, header_timeout: Duration) -> Running {
+async fn udp_server_with(params: Option<ControllerParams>, header_timeout: Duration) -> Running {
     start(
         ServeOptions {
             bind: "127.0.0.1:0".parse().unwrap(),
@@ -165,7 +166,7 @@ async fn udp_samples_become_frames_and_junk_is_counted_not_fatal() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_region_of_given_parameters_is_sent_and_follows_the_reference() {
-    let p = Params {
+    let p = ControllerParams {
         omega: 2.74,
         zmp_min_m: -0.20,
         zmp_max_m: 0.18,

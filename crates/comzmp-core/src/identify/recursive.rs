@@ -16,22 +16,14 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::IdSample;
+use crate::model::ControllerParams;
 
 /// The running estimate.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RecursiveEstimate {
-    /// $\omega$ (1/s), NaN before the first informative sample.
-    pub omega: f64,
-    /// Lower limit (m).
-    pub zmp_min_m: f64,
-    /// Upper limit (m).
-    pub zmp_max_m: f64,
-    /// Position gain.
-    pub k1: f64,
-    /// Velocity gain (s).
-    pub k2: f64,
-    /// Reference (m).
-    pub reference_m: f64,
+    /// The controller so far (lab frame); a number is NaN until the data carry it ($\omega$ before
+    /// the first informative sample, the gains and the reference before 20 samples of S2).
+    pub controller: ControllerParams,
     /// Samples seen.
     pub samples: usize,
     /// Samples used for the gains.
@@ -90,7 +82,7 @@ impl RecursiveEstimator {
         let (zmin, zmax) = self.limits();
         let [c, k1, k2] = self.theta;
         let ready = self.n_lin >= 20;
-        RecursiveEstimate {
+        let controller = ControllerParams {
             omega: if self.w2_den > 0.0 && self.w2_num > 0.0 {
                 (self.w2_num / self.w2_den).sqrt()
             } else {
@@ -105,6 +97,9 @@ impl RecursiveEstimator {
             } else {
                 f64::NAN
             },
+        };
+        RecursiveEstimate {
+            controller,
             samples: self.n,
             linear_samples: self.n_lin,
         }

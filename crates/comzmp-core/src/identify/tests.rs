@@ -229,9 +229,10 @@ fn the_recursive_estimator_learns_from_first_halves() {
         }
     }
     eprintln!("recursive: {e:?}");
-    assert!(rel(e.omega, s.omega) < 0.01);
-    assert!(rel(e.k1, s.gains.k1) < 0.05 && rel(e.k2, s.gains.k2) < 0.05);
-    assert!((e.zmp_max_m - s.zmp_max_m).abs() < 0.005 && (e.zmp_min_m - s.zmp_min_m).abs() < 0.005);
+    let c = e.controller;
+    assert!(rel(c.omega, s.omega) < 0.01);
+    assert!(rel(c.k1, s.gains.k1) < 0.05 && rel(c.k2, s.gains.k2) < 0.05);
+    assert!((c.zmp_max_m - s.zmp_max_m).abs() < 0.005 && (c.zmp_min_m - s.zmp_min_m).abs() < 0.005);
 }
 
 #[test]

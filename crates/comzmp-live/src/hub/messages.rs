@@ -1,42 +1,47 @@
 //! What the page and the hub say to each other: the stable region as the page draws it, and the
-//! commands a page sends.
+//! commands a page sends (the messages themselves: [`super::wire`]).
 
 use super::*;
 
 /// The stable region of `cl` as the page draws it: per row of the phase-plane view (`rows` values
 /// of $\dot x$ across `view`), the stable $x$ intervals, exact by [`StableRegion::row_intervals`].
-pub fn region_json(cl: &ClosedLoop, view: PhaseBox, rows: usize, source: &str) -> Value {
+pub fn region_drawing(cl: &ClosedLoop, view: PhaseBox, rows: usize, source: &str) -> RegionDrawing {
     let d = default_box(cl);
     let domain = PhaseBox {
         x: (d.x.0.min(view.x.0), d.x.1.max(view.x.1)),
         xd: (d.xd.0.min(view.xd.0), d.xd.1.max(view.xd.1)),
     };
-    let s = cl.support();
-    let controller = json!({
-        "omega": cl.omega(), "zmp_min_m": s.zmp_min(), "zmp_max_m": s.zmp_max(),
-        "k1": cl.controller.gains.k1, "k2": cl.controller.gains.k2,
-        "reference_m": cl.controller.reference,
-    });
+    let controller = ControllerParams::of(cl);
     match StableRegion::new(cl, domain) {
         Ok(r) => {
             let rows = rows.max(1);
             let mut out = Vec::new();
             let dy = (view.xd.1 - view.xd.0) / rows as f64;
-            let rows: Vec<Value> = (0..rows)
+            let rows = (0..rows)
                 .map(|i| {
                     let y = view.xd.0 + (i as f64 + 0.5) * dy;
                     out.clear();
                     r.row_intervals(y, view.x, &mut out);
-                    json!([y, out.iter().map(|(a, b)| [*a, *b]).collect::<Vec<_>>()])
+                    (y, out.iter().map(|(a, b)| [*a, *b]).collect())
                 })
                 .collect();
-            json!({
-                "source": source, "kind": r.kind().label(), "controller": controller,
-                "box": {"x": [view.x.0, view.x.1], "xd": [view.xd.0, view.xd.1]},
-                "row_height_m_s": dy, "rows": rows,
-            })
+            RegionDrawing::Drawn {
+                source: source.to_string(),
+                kind: r.kind().label(),
+                controller,
+                view: ViewBox {
+                    x: [view.x.0, view.x.1],
+                    xd: [view.xd.0, view.xd.1],
+                },
+                row_height_m_s: dy,
+                rows,
+            }
         }
-        Err(e) => json!({"source": source, "controller": controller, "error": e.to_string()}),
+        Err(e) => RegionDrawing::Failed {
+            source: source.to_string(),
+            controller,
+            error: e.to_string(),
+        },
     }
 }
 

@@ -11,11 +11,10 @@ use crate::causal::{LivePipeline, LiveState};
 use crate::line::{LineStats, LiveSample};
 use comzmp_core::geometry::PhaseBox;
 use comzmp_core::identify::RecursiveEstimate;
-use comzmp_core::model::{ClosedLoop, Controller, Gains, Support};
+use comzmp_core::model::{ClosedLoop, ControllerParams};
 use comzmp_core::region::{StableRegion, default_box};
 use comzmp_io::pipeline::{Results, ResultsError};
 use serde::{Deserialize, Serialize};
-use serde_json::{Value, json};
 use std::collections::VecDeque;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
@@ -31,8 +30,13 @@ const FRAME_POINTS_MAX: usize = 64;
 
 mod messages;
 mod params;
+pub mod wire;
 pub use messages::*;
 pub use params::*;
+use wire::{
+    EstimateMessage, Filter, FrameMessage, Hello, Message, Note, RegionDrawing, StateMessage,
+    ViewBox,
+};
 
 /// Counters of the server, sent in every frame and at `/api/stats`.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
@@ -118,7 +122,7 @@ pub struct HubConfig {
     /// Subject mass (kg).
     pub mass_kg: f64,
     /// A given controller.
-    pub params: Option<Params>,
+    pub params: Option<ControllerParams>,
     /// Initial reference (m).
     pub reference_m: f64,
     /// Initial height reference (m).
@@ -201,7 +205,7 @@ pub struct Hub {
     pub stats: Stats,
     requests: VecDeque<SourceRequest>,
     region_version: u64,
-    region: Value,
+    region: Option<RegionDrawing>,
     region_text: String,
     region_key: Option<[f64; 6]>,
     region_at: Option<Instant>,
@@ -229,8 +233,12 @@ impl Hub {
             stats: Stats::default(),
             requests: VecDeque::new(),
             region_version: 0,
-            region: Value::Null,
-            region_text: json!({"type": "region", "version": 0, "region": null}).to_string(),
+            region: None,
+            region_text: Message::Region {
+                version: 0,
+                region: None,
+            }
+            .to_text(),
             region_key: None,
             region_at: None,
             seq: 0,
@@ -377,7 +385,7 @@ impl Hub {
             .back()
             .is_none_or(|b| st.t_s - b[0] >= HISTORY_SPACING_S)
         {
-            let e = &st.estimate;
+            let e = &st.estimate.controller;
             while self.history.len() >= HISTORY_POINTS {
                 self.history.pop_front();
             }
@@ -437,8 +445,8 @@ impl Hub {
                 self.history.clear();
                 self.history_sent_s = f64::NEG_INFINITY;
                 // A region drawn from the old estimate no longer applies.
-                if self.cfg.params.is_none() && !self.region.is_null() {
-                    self.region = Value::Null;
+                if self.cfg.params.is_none() && self.region.is_some() {
+                    self.region = None;
                     self.region_key = None;
                     self.region_changed();
                 }
@@ -486,7 +494,8 @@ impl Hub {
     /// about the displayed reference, else the running estimate once usable.
     pub fn region_controller(&self) -> Option<(ClosedLoop, &'static str)> {
         if let Some(p) = &self.cfg.params {
-            return p.closed_loop(self.reference_m).map(|c| (c, "params"));
+            let cl = p.with_reference(self.reference_m).closed_loop().ok();
+            return cl.map(|c| (c, "params"));
         }
         let e = self.latest.as_ref()?.estimate;
         estimate_closed_loop(&e).map(|c| (c, "estimate"))
@@ -523,8 +532,8 @@ impl Hub {
         })
     }
 
-    /// Store a computed region (its JSON) for `cl`.
-    pub fn set_region(&mut self, cl: &ClosedLoop, region: Value, now: Instant) {
+    /// Store a computed region for `cl`.
+    pub fn set_region(&mut self, cl: &ClosedLoop, region: RegionDrawing, now: Instant) {
         let s = cl.support();
         self.region_key = Some([
             cl.omega(),
@@ -535,7 +544,7 @@ impl Hub {
             cl.controller.reference,
         ]);
         self.region_at = Some(now);
-        self.region = region;
+        self.region = Some(region);
         self.region_changed();
     }
 
@@ -551,26 +560,30 @@ impl Hub {
 
     fn region_changed(&mut self) {
         self.region_version += 1;
-        self.region_text =
-            json!({"type": "region", "version": self.region_version, "region": self.region})
-                .to_string();
+        self.region_text = Message::Region {
+            version: self.region_version,
+            region: self.region.as_ref(),
+        }
+        .to_text();
     }
 
     /// The hello message: configuration for a new client.
     pub fn hello_message(&self) -> String {
-        json!({
-            "type": "hello",
-            "version": env!("CARGO_PKG_VERSION"),
-            "source": self.cfg.source,
-            "can_push": self.cfg.can_push,
-            "params": self.cfg.params,
-            "view_range_m": [self.cfg.view_range_m.0, self.cfg.view_range_m.1],
-            "trail_s": self.cfg.trail_s,
-            "filter": {"order": self.cfg.order, "cutoff_hz": self.cfg.cutoff_hz},
-            "history": self.history.iter().collect::<Vec<_>>(),
-            "trail": self.trail.iter().collect::<Vec<_>>(),
+        Message::Hello(Hello {
+            version: env!("CARGO_PKG_VERSION"),
+            source: &self.cfg.source,
+            can_push: self.cfg.can_push,
+            params: self.cfg.params,
+            view_range_m: [self.cfg.view_range_m.0, self.cfg.view_range_m.1],
+            trail_s: self.cfg.trail_s,
+            filter: Filter {
+                order: self.cfg.order,
+                cutoff_hz: self.cfg.cutoff_hz,
+            },
+            history: &self.history,
+            trail: &self.trail,
         })
-        .to_string()
+        .to_text()
     }
 
     /// Whether a frame is due at `now` for frames every `period`; when it is, the next one is
@@ -605,19 +618,13 @@ impl Hub {
         let unix_us = SystemTime::now()
             .duration_since(UNIX_EPOCH)
             .map_or(0, |d| d.as_micros() as u64);
-        let nan_null = |v: f64| if v.is_finite() { json!(v) } else { Value::Null };
-        let state = self.latest.map(|s| {
-            let e = s.estimate;
-            json!({
-                "t_s": s.t_s, "x_m": nan_null(s.x_m), "xd_m_s": nan_null(s.xd_m_s),
-                "zmp_m": nan_null(s.zmp_m), "z_m": nan_null(s.z_m),
-                "estimate": {
-                    "omega": nan_null(e.omega), "zmp_min_m": nan_null(e.zmp_min_m),
-                    "zmp_max_m": nan_null(e.zmp_max_m), "k1": nan_null(e.k1), "k2": nan_null(e.k2),
-                    "reference_m": nan_null(e.reference_m), "samples": e.samples,
-                    "linear_samples": e.linear_samples,
-                },
-            })
+        let state = self.latest.map(|s| StateMessage {
+            t_s: s.t_s,
+            x_m: s.x_m,
+            xd_m_s: s.xd_m_s,
+            zmp_m: s.zmp_m,
+            z_m: s.z_m,
+            estimate: EstimateMessage::from(&s.estimate),
         });
         // The newest estimate-history point, once (clients keep the history).
         let history = self
@@ -628,24 +635,25 @@ impl Hub {
         if let Some(h) = history {
             self.history_sent_s = h[0];
         }
-        let text = json!({
-            "type": "frame",
-            "seq": self.seq,
-            "built_unix_us": unix_us,
-            "newest_age_us": self.newest_arrival.map(|a| now.duration_since(a).as_micros() as u64),
-            "rate_hz": nan_null(self.rate_hz),
-            "state": state,
-            "points": points,
-            "history": history.map(|h| h.iter().map(|v| nan_null(*v)).collect::<Vec<_>>()),
-            "reference_m": self.reference_m,
-            "height_reference_m": self.height_reference_m,
-            "trial": self.trial,
-            "estimating": self.latest.is_some_and(|s| self.estimating(s.t_s)),
-            "region_version": self.region_version,
-            "note": self.note.as_ref().map(|(t, n)| json!({"t_s": t, "text": n})),
-            "stats": self.stats,
+        let text = Message::Frame(FrameMessage {
+            seq: self.seq,
+            built_unix_us: unix_us,
+            newest_age_us: self
+                .newest_arrival
+                .map(|a| now.duration_since(a).as_micros() as u64),
+            rate_hz: self.rate_hz,
+            state,
+            points,
+            history,
+            reference_m: self.reference_m,
+            height_reference_m: self.height_reference_m,
+            trial: self.trial,
+            estimating: self.latest.is_some_and(|s| self.estimating(s.t_s)),
+            region_version: self.region_version,
+            note: self.note.as_ref().map(|(t, n)| Note { t_s: *t, text: n }),
+            stats: self.stats,
         })
-        .to_string();
+        .to_text();
         Frame {
             text,
             built: now,

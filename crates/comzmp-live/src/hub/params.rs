@@ -3,23 +3,6 @@
 
 use super::*;
 
-/// A controller given on the command line (`--params`), lab frame.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct Params {
-    /// $\omega$ (1/s).
-    pub omega: f64,
-    /// Lower support limit (m).
-    pub zmp_min_m: f64,
-    /// Upper support limit (m).
-    pub zmp_max_m: f64,
-    /// Position gain.
-    pub k1: f64,
-    /// Velocity gain (s).
-    pub k2: f64,
-    /// Identified reference (m).
-    pub reference_m: f64,
-}
-
 /// A flat controller object: numbers, or objects with a `value` (lab limits).
 #[derive(Debug, Deserialize)]
 pub(super) struct FlatParams {
@@ -47,111 +30,88 @@ impl Number {
     }
 }
 
-impl Params {
-    /// The controller of one condition of a `results.json` (from `comzmp identify --out` or
-    /// `comzmp run`) in the lab frame: its lab limits `zmp_limits_lab_m`, not the limits relative
-    /// to the reference. `condition` picks one of several.
-    pub fn from_results(r: &Results, condition: Option<&str>) -> Result<Self, String> {
-        let names: Vec<&str> = r.conditions.keys().map(String::as_str).collect();
-        let c = match condition {
-            Some(n) => r
-                .conditions
-                .get(n)
-                .ok_or_else(|| format!("no condition {n:?}; the file has {}", names.join(", ")))?,
-            None if r.conditions.len() == 1 => {
-                r.conditions.values().next().ok_or("no condition")?
-            }
-            None => {
-                return Err(format!(
-                    "{} conditions ({}): choose one with --condition",
-                    names.len(),
-                    names.join(", ")
-                ));
-            }
-        };
-        Self::checked(Self {
-            omega: c.omega.value,
-            zmp_min_m: c.zmp_limits_lab_m[0],
-            zmp_max_m: c.zmp_limits_lab_m[1],
-            k1: c.k1.value,
-            k2: c.k2.value,
-            reference_m: c.reference_m.value,
-        })
-    }
-
-    /// The controller of a `--params` file: a `results.json` ([`Params::from_results`]) or a flat
-    /// object with the keys `omega`, `zmp_min_m`, `zmp_max_m` (lab), `k1`, `k2`, `reference_m`
-    /// (numbers, or objects with a `value`).
-    pub fn from_json_text(text: &str, condition: Option<&str>) -> Result<Self, String> {
-        let results = Results::parse(text, "");
-        if let Ok(r) = &results {
-            return Self::from_results(r, condition);
+/// The controller of one condition of a `results.json` (from `comzmp identify --out` or
+/// `comzmp run`) in the lab frame: its lab limits `zmp_limits_lab_m`, not the limits relative
+/// to the reference. `condition` picks one of several.
+pub fn params_from_results(
+    r: &Results,
+    condition: Option<&str>,
+) -> Result<ControllerParams, String> {
+    let names: Vec<&str> = r.conditions.keys().map(String::as_str).collect();
+    let c = match condition {
+        Some(n) => r
+            .conditions
+            .get(n)
+            .ok_or_else(|| format!("no condition {n:?}; the file has {}", names.join(", ")))?,
+        None if r.conditions.len() == 1 => r.conditions.values().next().ok_or("no condition")?,
+        None => {
+            return Err(format!(
+                "{} conditions ({}): choose one with --condition",
+                names.len(),
+                names.join(", ")
+            ));
         }
-        match serde_json::from_str::<FlatParams>(text) {
-            Ok(f) => Self::checked(Self {
-                omega: f.omega.get(),
-                zmp_min_m: f.zmp_min_m.get(),
-                zmp_max_m: f.zmp_max_m.get(),
-                k1: f.k1.get(),
-                k2: f.k2.get(),
-                reference_m: f.reference_m.get(),
-            }),
-            Err(flat) => {
-                let whole = results.err().map(|e| match e {
-                    ResultsError::Parse { source, .. } => source.to_string(),
-                    other => other.to_string(),
-                });
-                Err(format!(
-                    "neither a results.json of comzmp identify ({}) nor an object of omega, zmp_min_m, zmp_max_m, k1, k2, reference_m ({flat})",
-                    whole.unwrap_or_default()
-                ))
-            }
-        }
-    }
+    };
+    checked(ControllerParams {
+        omega: c.omega.value,
+        zmp_min_m: c.zmp_limits_lab_m[0],
+        zmp_max_m: c.zmp_limits_lab_m[1],
+        k1: c.k1.value,
+        k2: c.k2.value,
+        reference_m: c.reference_m.value,
+    })
+}
 
-    /// `p` if its numbers are finite and make a controller.
-    fn checked(p: Self) -> Result<Self, String> {
-        let all = [p.omega, p.zmp_min_m, p.zmp_max_m, p.k1, p.k2, p.reference_m];
-        if !all.iter().all(|v| v.is_finite()) {
-            return Err("the controller has numbers that are not finite".into());
-        }
-        p.closed_loop(p.reference_m).ok_or_else(|| {
-            "the controller is not valid (omega > 0 and zmp_min_m < zmp_max_m are needed)"
-                .to_string()
-        })?;
-        Ok(p)
+/// The controller of a `--params` file: a `results.json` ([`params_from_results`]) or a flat
+/// object with the keys `omega`, `zmp_min_m`, `zmp_max_m` (lab), `k1`, `k2`, `reference_m`
+/// (numbers, or objects with a `value`).
+pub fn params_from_json_text(
+    text: &str,
+    condition: Option<&str>,
+) -> Result<ControllerParams, String> {
+    let results = Results::parse(text, "");
+    if let Ok(r) = &results {
+        return params_from_results(r, condition);
     }
-
-    /// The closed loop with this controller about `reference_m`.
-    pub fn closed_loop(&self, reference_m: f64) -> Option<ClosedLoop> {
-        closed_loop(
-            self.omega,
-            self.zmp_min_m,
-            self.zmp_max_m,
-            self.k1,
-            self.k2,
-            reference_m,
-        )
+    match serde_json::from_str::<FlatParams>(text) {
+        Ok(f) => checked(ControllerParams {
+            omega: f.omega.get(),
+            zmp_min_m: f.zmp_min_m.get(),
+            zmp_max_m: f.zmp_max_m.get(),
+            k1: f.k1.get(),
+            k2: f.k2.get(),
+            reference_m: f.reference_m.get(),
+        }),
+        Err(flat) => {
+            let whole = results.err().map(|e| match e {
+                ResultsError::Parse { source, .. } => source.to_string(),
+                other => other.to_string(),
+            });
+            Err(format!(
+                "neither a results.json of comzmp identify ({}) nor an object of omega, zmp_min_m, zmp_max_m, k1, k2, reference_m ({flat})",
+                whole.unwrap_or_default()
+            ))
+        }
     }
 }
 
-pub(super) fn closed_loop(
-    omega: f64,
-    lo: f64,
-    hi: f64,
-    k1: f64,
-    k2: f64,
-    reference: f64,
-) -> Option<ClosedLoop> {
-    let support = Support::new(lo, hi).ok()?;
-    let c = Controller::new(support, Gains { k1, k2 }, reference).ok()?;
-    ClosedLoop::new(omega, c).ok()
+/// `p` if its numbers are finite and make a controller.
+fn checked(p: ControllerParams) -> Result<ControllerParams, String> {
+    let all = [p.omega, p.zmp_min_m, p.zmp_max_m, p.k1, p.k2, p.reference_m];
+    if !all.iter().all(|v| v.is_finite()) {
+        return Err("the controller has numbers that are not finite".into());
+    }
+    p.closed_loop().map_err(|_| {
+        "the controller is not valid (omega > 0 and zmp_min_m < zmp_max_m are needed)".to_string()
+    })?;
+    Ok(p)
 }
 
 /// The closed loop of a running estimate, once all of its parameters are usable.
 pub fn estimate_closed_loop(e: &RecursiveEstimate) -> Option<ClosedLoop> {
-    if e.linear_samples < 50 || !(e.k1 > 1.0 && e.k2 > 0.0) {
+    let c = e.controller;
+    if e.linear_samples < 50 || !(c.k1 > 1.0 && c.k2 > 0.0) {
         return None;
     }
-    closed_loop(e.omega, e.zmp_min_m, e.zmp_max_m, e.k1, e.k2, e.reference_m)
+    c.closed_loop().ok()
 }

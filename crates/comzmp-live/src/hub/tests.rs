@@ -22,37 +22,37 @@ fn params_come_from_a_results_file_or_a_flat_object() {
     // A results.json of `comzmp identify --out` (two conditions of a small simulated session).
     let text = include_str!("../../../comzmp-io/tests/data/results.json");
     assert!(
-        Params::from_json_text(text, None)
+        params_from_json_text(text, None)
             .unwrap_err()
             .contains("--condition")
     );
     assert!(
-        Params::from_json_text(text, Some("c"))
+        params_from_json_text(text, Some("c"))
             .unwrap_err()
             .contains("controlled-height, uncontrolled-height")
     );
     let mut r = Results::parse(text, "results.json").unwrap();
     let c = &r.conditions["controlled-height"];
-    let p = Params::from_json_text(text, Some("controlled-height")).unwrap();
+    let p = params_from_json_text(text, Some("controlled-height")).unwrap();
     assert!((p.k1 - c.k1.value).abs() < 1e-12 && (p.omega - c.omega.value).abs() < 1e-12);
     // The support band is the lab limits, not the limits relative to the reference, also when
     // the reference is not 0.
     let c = r.conditions.get_mut("controlled-height").unwrap();
     c.reference_m.value = 0.031;
     c.zmp_limits_lab_m = [-0.169, 0.211];
-    let p = Params::from_results(&r, Some("controlled-height")).unwrap();
+    let p = params_from_results(&r, Some("controlled-height")).unwrap();
     assert!((p.zmp_min_m + 0.169).abs() < 1e-12 && (p.zmp_max_m - 0.211).abs() < 1e-12);
     assert!((p.reference_m - 0.031).abs() < 1e-12);
     // A flat object, numbers or wrapped values.
-    let b = Params::from_json_text(
+    let b = params_from_json_text(
         r#"{"omega": 2.27, "zmp_min_m": -0.22, "zmp_max_m": {"value": 0.21}, "k1": 2.03, "k2": 0.67, "reference_m": 0.01}"#,
         None,
     )
     .unwrap();
     assert!((b.reference_m - 0.01).abs() < 1e-12 && (b.zmp_max_m - 0.21).abs() < 1e-12);
     let bad = r#"{"omega": 2.0, "zmp_min_m": 0.2, "zmp_max_m": 0.1, "k1": 2.0, "k2": 0.5, "reference_m": 0.0}"#;
-    assert!(Params::from_json_text(bad, None).is_err());
-    let neither = Params::from_json_text(r#"{"omega": 2.0}"#, None).unwrap_err();
+    assert!(params_from_json_text(bad, None).is_err());
+    let neither = params_from_json_text(r#"{"omega": 2.0}"#, None).unwrap_err();
     assert!(neither.contains("neither a results.json"), "{neither}");
 }
 
@@ -158,7 +158,75 @@ fn only_the_valid_part_of_a_trial_feeds_the_estimate() {
     // A push without the sim source is ignored and counted.
     assert!(!h.apply(Command::Push { direction: 1.0 }));
     assert_eq!(h.stats.ws_ignored, 1);
-    let f: Value = serde_json::from_str(&h.frame(now).text).unwrap();
+    let f: serde_json::Value = serde_json::from_str(&h.frame(now).text).unwrap();
     assert_eq!(f["trial"]["number"], 1);
     assert_eq!(f["stats"]["ws_ignored"], 1);
+}
+
+#[test]
+fn every_message_is_typed_json_without_nan_and_carries_the_keys_the_page_reads() {
+    let now = Instant::now();
+    let mut h = Hub::new(cfg());
+    for i in 0..30 {
+        h.push_sample(sample(i as f64 / 100.0), now);
+    }
+    // Before 20 samples of S2 the estimate's gains are NaN: on the wire they are null.
+    let text = h.frame(now).text;
+    assert!(!text.contains("NaN"), "{text}");
+    let f: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(f["type"], "frame");
+    let e = &f["state"]["estimate"];
+    assert!(e["k1"].is_null() && e["samples"].is_u64(), "{e}");
+    for key in [
+        "omega",
+        "zmp_min_m",
+        "zmp_max_m",
+        "k2",
+        "reference_m",
+        "linear_samples",
+    ] {
+        assert!(e.get(key).is_some(), "estimate lacks {key}: {e}");
+    }
+    for key in [
+        "seq",
+        "points",
+        "reference_m",
+        "trial",
+        "estimating",
+        "region_version",
+        "stats",
+    ] {
+        assert!(f.get(key).is_some(), "frame lacks {key}");
+    }
+    let hello: serde_json::Value = serde_json::from_str(&h.hello_message()).unwrap();
+    assert_eq!(hello["type"], "hello");
+    assert_eq!(hello["filter"]["order"], 2);
+    assert!(hello["trail"].is_array() && hello["params"].is_null());
+    let r: serde_json::Value = serde_json::from_str(&h.region_message()).unwrap();
+    assert_eq!(
+        (r["type"].as_str(), r["version"].as_u64()),
+        (Some("region"), Some(0))
+    );
+    assert!(r["region"].is_null());
+    // A drawn region: rows of [xd, [[from, to], ...]] over the view, with its controller.
+    let cl = comzmp_core::protocol::Subject::table_iii()
+        .closed_loop(0.0)
+        .unwrap();
+    let view = PhaseBox {
+        x: (-0.4, 0.4),
+        xd: (-1.0, 1.0),
+    };
+    h.set_region(&cl, region_drawing(&cl, view, 10, "params"), now);
+    let r: serde_json::Value = serde_json::from_str(&h.region_message()).unwrap();
+    let d = &r["region"];
+    assert_eq!(
+        (d["source"].as_str(), d["kind"].as_str()),
+        (Some("params"), Some("bounded"))
+    );
+    assert_eq!(d["box"]["xd"], serde_json::json!([-1.0, 1.0]));
+    assert_eq!(d["rows"].as_array().map(Vec::len), Some(10));
+    assert!(
+        d["rows"][5][1][0][0].is_f64() && d["controller"]["k1"] == 1.94,
+        "{d}"
+    );
 }

@@ -22,7 +22,7 @@
 //! sample, the time from that sample's arrival to the frame's leaving for the socket
 //! (`latency_p50_us`, `latency_p99_us` in the counters; the `latency` benchmark reports them).
 
-use crate::hub::{Frame, Hub, HubConfig, SourceRequest, parse_command, region_json};
+use crate::hub::{Frame, Hub, HubConfig, SourceRequest, parse_command, region_drawing};
 use crate::line::LineReader;
 use crate::sim::{LiveSim, SimEvent};
 use crate::source::Recording;
@@ -578,7 +578,7 @@ fn publish_if_due(app: &Arc<App>, h: &mut Hub, now: Instant) {
         app.region_busy.store(true, Ordering::Relaxed);
         let app = app.clone();
         tokio::task::spawn_blocking(move || {
-            let r = region_json(&cl, app.view, 120, src);
+            let r = region_drawing(&cl, app.view, 120, src);
             lock(&app.hub).set_region(&cl, r, Instant::now());
             app.region_busy.store(false, Ordering::Relaxed);
         });
