@@ -17,7 +17,7 @@
 //! Kaneta, Murai, Sugihara, eqs. (1)-(6) and section IV.
 
 use crate::line::LiveSample;
-use comzmp_core::model::{ClosedLoop, Controller, GRAVITY_M_S2, Mode, State, Support};
+use comzmp_core::model::{ClosedLoop, GRAVITY_M_S2, Mode, State};
 use comzmp_core::protocol::Subject;
 use comzmp_core::sim::Stepper;
 use rand::SeedableRng;
@@ -130,10 +130,11 @@ impl LiveSim {
     }
 
     fn closed_loop(&self, omega: f64, accel: f64) -> Option<ClosedLoop> {
-        let s = &self.subject;
-        let support = Support::new(s.centre_m + s.zmp_min_m, s.centre_m + s.zmp_max_m).ok()?;
-        let c = Controller::new(support, s.gains, self.reference_m).ok()?;
-        ClosedLoop::new(omega, c)
+        let s = Subject {
+            omega,
+            ..self.subject
+        };
+        s.closed_loop(self.reference_m)
             .ok()?
             .with_accel_offset(accel)
             .ok()

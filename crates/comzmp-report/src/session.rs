@@ -26,7 +26,7 @@ fn loci_of(r: &ConditionResult) -> Vec<Locus> {
         .iter()
         .enumerate()
         .map(|(j, t)| {
-            let shift = r.fit.reference_m - r.fit.trial_reference_m(j);
+            let shift = r.fit.controller.reference_m - r.fit.trial_reference_m(j);
             Locus {
                 label: format!("({})", t.motion.label()),
                 trial: t.name.clone(),
@@ -474,7 +474,13 @@ fn condition_figures(
         let (xr, vr) = match region_of(&r.fit) {
             Some(reg) => {
                 let b = *reg.domain();
-                ((b.x.0 - r.fit.reference_m, b.x.1 - r.fit.reference_m), b.xd)
+                (
+                    (
+                        b.x.0 - r.fit.controller.reference_m,
+                        b.x.1 - r.fit.controller.reference_m,
+                    ),
+                    b.xd,
+                )
             }
             None => ((-0.5, 0.5), (-1.5, 1.5)),
         };
@@ -535,12 +541,16 @@ fn condition_figures(
                 truth: t.and_then(|t| t.value(key)),
             };
         let panels = vec![
-            panel("omega (1/s)", &|g| g.omega, "omega"),
+            panel("omega (1/s)", &|g| g.controller.omega, "omega"),
             panel("x_Zmin (m)", &|g| g.zmp_min_rel_m(), "zmp_min_m"),
             panel("x_Zmax (m)", &|g| g.zmp_max_rel_m(), "zmp_max_m"),
-            panel("k1", &|g| g.k1, "k1"),
-            panel("k2 (s)", &|g| g.k2, "k2"),
-            panel("reference (m)", &|g| g.reference_m, "reference_m"),
+            panel("k1", &|g| g.controller.k1, "k1"),
+            panel("k2 (s)", &|g| g.controller.k2, "k2"),
+            panel(
+                "reference (m)",
+                &|g| g.controller.reference_m,
+                "reference_m",
+            ),
         ];
         let svg = histograms_svg(
             &format!(
@@ -584,7 +594,7 @@ fn series_of(r: &ConditionResult, j: usize) -> Option<Series> {
         x_m: t.samples.iter().map(|s| s.x_m).collect(),
         xd_m_s: t.samples.iter().map(|s| s.xd_m_s).collect(),
         zmp_m: t.samples.iter().map(|s| s.zmp_m).collect(),
-        zmp_limits_m: (r.fit.zmp_min_m, r.fit.zmp_max_m),
+        zmp_limits_m: (r.fit.controller.zmp_min_m, r.fit.controller.zmp_max_m),
         reference_m: r.fit.trial_reference_m(j),
         modes: r.fit.labels[j].clone(),
         fitted_s: (span(fitted.first()), span(fitted.last())),

@@ -67,12 +67,12 @@ impl Param {
     /// The parameter's value in a fit (limits relative to the reference).
     pub fn value(self, f: &Fit) -> f64 {
         match self {
-            Param::Omega => f.omega,
+            Param::Omega => f.controller.omega,
             Param::ZmpMin => f.zmp_min_rel_m(),
             Param::ZmpMax => f.zmp_max_rel_m(),
-            Param::K1 => f.k1,
-            Param::K2 => f.k2,
-            Param::Reference => f.reference_m,
+            Param::K1 => f.controller.k1,
+            Param::K2 => f.controller.k2,
+            Param::Reference => f.controller.reference_m,
             Param::Delay => f.delay_s,
         }
     }
@@ -257,7 +257,7 @@ pub fn assess(
             // Significant and large enough to matter (2 % of omega): a bootstrap interval of a few
             // thousandths excludes 0 for differences the filter's edges alone produce. Not where
             // the fitted omega is itself biased (process noise biases the two halves differently).
-            if !biased && !c.contains(0.0) && (o - i).abs() > 0.02 * fit.omega {
+            if !biased && !c.contains(0.0) && (o - i).abs() > 0.02 * fit.controller.omega {
                 w.push(Warning::new(
                     "omega_direction",
                     &[],
@@ -415,9 +415,11 @@ fn reference_widening(fit: &Fit, replicates: &[Fit], trials: &[IdTrial]) -> f64 
         return 0.0;
     };
     let analytic = student_t_975(n - 1) * sd / (n as f64).sqrt();
-    let value = fit.reference_m;
-    let boot = interval(replicates, value, stratum_size(trials), |g| g.reference_m)
-        .map_or(0.0, |c| (value - c.lo).min(c.hi - value).max(0.0));
+    let value = fit.controller.reference_m;
+    let boot = interval(replicates, value, stratum_size(trials), |g| {
+        g.controller.reference_m
+    })
+    .map_or(0.0, |c| (value - c.lo).min(c.hi - value).max(0.0));
     let t = student_t_975(trials.len().saturating_sub(1)) / Z_975;
     (analytic - t * boot).max(0.0)
 }
@@ -476,8 +478,8 @@ const BEYOND_LIMIT_SHARE: f64 = 0.02;
 fn plateau_checks(trials: &[IdTrial], fit: &Fit, w: &mut Vec<Warning>) {
     use crate::model::Mode;
     for (mode, limit, param) in [
-        (Mode::S1, fit.zmp_max_m, Param::ZmpMax),
-        (Mode::S3, fit.zmp_min_m, Param::ZmpMin),
+        (Mode::S1, fit.controller.zmp_max_m, Param::ZmpMax),
+        (Mode::S3, fit.controller.zmp_min_m, Param::ZmpMin),
     ] {
         let (mut flat, mut lin, mut n) = (0.0, 0.0, 0usize);
         for (j, t) in trials.iter().enumerate() {
@@ -540,14 +542,14 @@ fn plateau_checks(trials: &[IdTrial], fit: &Fit, w: &mut Vec<Warning>) {
 
 /// The plausibility checks of a fit (issue 13, item 6).
 fn plausibility(trials: &[IdTrial], fit: &Fit, d: &Diagnostics, w: &mut Vec<Warning>) {
-    if fit.k1 <= 1.0 || fit.k2 <= 0.0 {
+    if fit.controller.k1 <= 1.0 || fit.controller.k2 <= 0.0 {
         w.push(Warning::new(
             "gains_implausible",
             &[Param::K1, Param::K2, Param::Reference],
             Status::PoorlyDetermined,
             format!(
                 "k1 = {:.3}, k2 = {:.3}: a standing subject needs k1 > 1 and k2 > 0 (else the reference is not a stable equilibrium); the linear-mode samples do not determine the gains",
-                fit.k1, fit.k2
+                fit.controller.k1, fit.controller.k2
             ),
         ));
     }
@@ -576,7 +578,7 @@ fn plausibility(trials: &[IdTrial], fit: &Fit, d: &Diagnostics, w: &mut Vec<Warn
     // Fitted against physical omega.
     if fit.omega_mode == OmegaMode::Physical {
         if let Ok(fitted) = plant_omega(trials, OmegaMode::Fit) {
-            let gap = (fitted - fit.omega) / fit.omega;
+            let gap = (fitted - fit.controller.omega) / fit.controller.omega;
             if gap.abs() > OMEGA_GAP {
                 w.push(Warning::new(
                     "omega_fit_vs_physical",
@@ -585,7 +587,7 @@ fn plausibility(trials: &[IdTrial], fit: &Fit, d: &Diagnostics, w: &mut Vec<Warn
                     format!(
                         "the acceleration fits omega = {fitted:.3}, {:+.1} % from the plates' physical {:.3} used here: a disturbance (torque about the COM) or a COM-height error; the physical omega is kept, but a disturbance also moves the loci and may bias the gains by a few percent",
                         100.0 * gap,
-                        fit.omega
+                        fit.controller.omega
                     ),
                 ));
             }
@@ -593,7 +595,7 @@ fn plausibility(trials: &[IdTrial], fit: &Fit, d: &Diagnostics, w: &mut Vec<Warn
     }
     if fit.omega_mode == OmegaMode::Fit {
         if let Ok(phys) = plant_omega(trials, OmegaMode::Physical) {
-            let gap = (fit.omega - phys) / phys;
+            let gap = (fit.controller.omega - phys) / phys;
             if gap.abs() > OMEGA_GAP {
                 w.push(Warning::new(
                     "omega_fit_vs_physical",
@@ -601,7 +603,7 @@ fn plausibility(trials: &[IdTrial], fit: &Fit, d: &Diagnostics, w: &mut Vec<Warn
                     Status::PoorlyDetermined,
                     format!(
                         "the fitted omega {:.3} differs from the plates' physical omega {phys:.3} by {:+.1} % (over 5 %): process noise (a torque about the COM) biases the fit; use --omega physical",
-                        fit.omega,
+                        fit.controller.omega,
                         100.0 * gap
                     ),
                 ));

@@ -3,7 +3,7 @@
 //! it, mode sequences with switch times, and leave-one-trial-out prediction.
 
 use super::{Fit, IdError, IdTrial, Method, Options, Start, Status, Warning, identify, omega2_of};
-use crate::model::{ClosedLoop, Controller, Gains, Mode, State, Support};
+use crate::model::{Mode, State};
 use crate::protocol::Motion;
 use crate::region::StableRegion;
 use std::borrow::Borrow;
@@ -370,17 +370,7 @@ fn corr(a: &[f64], b: &[f64]) -> f64 {
 
 /// The stable region of a fit's controller (session reference).
 pub fn region_of(fit: &Fit) -> Option<StableRegion> {
-    let support = Support::new(fit.zmp_min_m, fit.zmp_max_m).ok()?;
-    let c = Controller::new(
-        support,
-        Gains {
-            k1: fit.k1,
-            k2: fit.k2,
-        },
-        fit.reference_m,
-    )
-    .ok()?;
-    let cl = ClosedLoop::new(fit.omega, c).ok()?;
+    let cl = fit.controller.closed_loop().ok()?;
     StableRegion::with_default_box(&cl).ok()
 }
 
@@ -409,7 +399,7 @@ pub fn diagnose(trials: &[IdTrial], fit: &Fit) -> Diagnostics {
             if s.fit_weight <= 0.0 {
                 continue;
             }
-            let w2 = omega2_of(fit.omega_mode, fit.omega, s);
+            let w2 = omega2_of(fit.omega_mode, fit.controller.omega, s);
             let p = w2 * (s.x_m - s.zmp_m);
             eps.push(s.xdd_m_s2 - p);
             plant.push(p);
@@ -458,7 +448,7 @@ pub fn diagnose(trials: &[IdTrial], fit: &Fit) -> Diagnostics {
     let mut trial_region = Vec::with_capacity(trials.len());
     if let Some(r) = &region {
         for (j, t) in trials.iter().enumerate() {
-            let shift = fit.reference_m - fit.trial_reference_m(j);
+            let shift = fit.controller.reference_m - fit.trial_reference_m(j);
             let raw: Vec<bool> = t
                 .samples
                 .iter()
@@ -567,7 +557,8 @@ pub fn leave_one_trial_out(trials: &[IdTrial], opts: &Options, fit: &Fit) -> Res
                     continue;
                 }
                 let p = &t.samples[i - d];
-                let z = (c + f.k1 * p.x_m + f.k2 * p.xd_m_s).clamp(f.zmp_min_m, f.zmp_max_m);
+                let z = (c + f.controller.k1 * p.x_m + f.controller.k2 * p.xd_m_s)
+                    .clamp(f.controller.zmp_min_m, f.controller.zmp_max_m);
                 s += (t.samples[i].zmp_m - z).powi(2);
                 n += 1;
             }

@@ -64,7 +64,7 @@ pub use types::*;
 
 use controller::*;
 
-use crate::model::{GRAVITY_M_S2, Mode};
+use crate::model::{ControllerParams, GRAVITY_M_S2, Mode};
 use crate::protocol::Motion;
 use lsq::Normal;
 use std::borrow::Borrow;
@@ -146,12 +146,14 @@ pub fn identify<T: Borrow<IdTrial>>(trials: &[T], opts: &Options) -> Result<Fit,
         Fit {
             method: opts.method,
             omega_mode,
-            omega,
-            zmp_min_m: c.zmin,
-            zmp_max_m: c.zmax,
-            k1: c.k1,
-            k2: c.k2,
-            reference_m,
+            controller: ControllerParams {
+                omega,
+                zmp_min_m: c.zmin,
+                zmp_max_m: c.zmax,
+                k1: c.k1,
+                k2: c.k2,
+                reference_m,
+            },
             intercepts_m: c.intercepts,
             reference_weights: c.reference_weights,
             delay_s: delay,
@@ -169,8 +171,13 @@ pub fn identify<T: Borrow<IdTrial>>(trials: &[T], opts: &Options) -> Result<Fit,
     };
     if fit.delay_s > 0.0 {
         let max_lag = opts.delays_s.iter().copied().fold(fit.delay_s, f64::max);
-        fit.lag_split_spread =
-            lag_split_spread(&trials, &fit, max_lag, [fit.k1, fit.k2]).unwrap_or([0.0; 2]);
+        fit.lag_split_spread = lag_split_spread(
+            &trials,
+            &fit,
+            max_lag,
+            [fit.controller.k1, fit.controller.k2],
+        )
+        .unwrap_or([0.0; 2]);
     }
     let [n1, _, n3] = fit.samples_per_mode(&trials);
     for (n, edge, param) in [

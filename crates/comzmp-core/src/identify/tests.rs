@@ -49,21 +49,33 @@ fn structured_recovers_both_paper_controllers_on_clean_truth() {
         let f = identify(&trials, &Options::default()).unwrap();
         eprintln!(
             "structured: omega {:.4} zmin {:.4} zmax {:.4} k1 {:.4} k2 {:.4} ref {:.5} iters {}",
-            f.omega,
+            f.controller.omega,
             f.zmp_min_rel_m(),
             f.zmp_max_rel_m(),
-            f.k1,
-            f.k2,
-            f.reference_m,
+            f.controller.k1,
+            f.controller.k2,
+            f.controller.reference_m,
             f.iterations
         );
         assert!(f.converged);
-        assert!(rel(f.omega, subject.omega) < 0.003, "omega {}", f.omega);
+        assert!(
+            rel(f.controller.omega, subject.omega) < 0.003,
+            "omega {}",
+            f.controller.omega
+        );
         assert!((f.zmp_min_rel_m() - subject.zmp_min_m).abs() < 3e-4);
         assert!((f.zmp_max_rel_m() - subject.zmp_max_m).abs() < 3e-4);
-        assert!(rel(f.k1, subject.gains.k1) < 0.005, "k1 {}", f.k1);
-        assert!(rel(f.k2, subject.gains.k2) < 0.005, "k2 {}", f.k2);
-        assert!(f.reference_m.abs() < 1e-3);
+        assert!(
+            rel(f.controller.k1, subject.gains.k1) < 0.005,
+            "k1 {}",
+            f.controller.k1
+        );
+        assert!(
+            rel(f.controller.k2, subject.gains.k2) < 0.005,
+            "k2 {}",
+            f.controller.k2
+        );
+        assert!(f.controller.reference_m.abs() < 1e-3);
     }
 }
 
@@ -80,15 +92,23 @@ fn every_method_runs_and_the_clustering_ones_land_near_the_truth() {
         eprintln!(
             "{}: omega {:.4} zmin {:.4} zmax {:.4} k1 {:.4} k2 {:.4} delay {}",
             method.label(),
-            f.omega,
+            f.controller.omega,
             f.zmp_min_rel_m(),
             f.zmp_max_rel_m(),
-            f.k1,
-            f.k2,
+            f.controller.k1,
+            f.controller.k2,
             f.delay_s
         );
-        assert!(rel(f.k1, s.gains.k1) < 0.03, "{method:?} k1 {}", f.k1);
-        assert!(rel(f.k2, s.gains.k2) < 0.03, "{method:?} k2 {}", f.k2);
+        assert!(
+            rel(f.controller.k1, s.gains.k1) < 0.03,
+            "{method:?} k1 {}",
+            f.controller.k1
+        );
+        assert!(
+            rel(f.controller.k2, s.gains.k2) < 0.03,
+            "{method:?} k2 {}",
+            f.controller.k2
+        );
         assert!((f.zmp_max_rel_m() - s.zmp_max_m).abs() < 0.005);
     }
 }
@@ -108,14 +128,14 @@ fn the_paper_method_is_biased_where_the_structured_one_is_not() {
     let st = identify(&trials, &Options::default()).unwrap();
     eprintln!(
         "paper: k1 {:.3} k2 {:.3} zmin {:.3} zmax {:.3}; structured: k1 {:.3} k2 {:.3}",
-        paper.k1,
-        paper.k2,
+        paper.controller.k1,
+        paper.controller.k2,
         paper.zmp_min_rel_m(),
         paper.zmp_max_rel_m(),
-        st.k1,
-        st.k2
+        st.controller.k1,
+        st.controller.k2
     );
-    let err = |f: &Fit| rel(f.k1, s.gains.k1) + rel(f.k2, s.gains.k2);
+    let err = |f: &Fit| rel(f.controller.k1, s.gains.k1) + rel(f.controller.k2, s.gains.k2);
     assert!(err(&paper) > 5.0 * err(&st) && err(&paper) > 0.02);
 }
 
@@ -147,9 +167,14 @@ fn identification_is_invariant_to_mirroring_and_shifting_the_lab() {
     };
     for (sign, shift) in [(-1.0, 0.0), (1.0, 0.37), (-1.0, -1.2)] {
         let f = identify(&map(sign, shift), &Options::default()).unwrap();
-        assert!(rel(f.omega, base.omega) < 1e-9);
-        assert!(rel(f.k1, base.k1) < 1e-6 && rel(f.k2, base.k2) < 1e-6);
-        assert!((f.reference_m - (sign * base.reference_m + shift)).abs() < 1e-6);
+        assert!(rel(f.controller.omega, base.controller.omega) < 1e-9);
+        assert!(
+            rel(f.controller.k1, base.controller.k1) < 1e-6
+                && rel(f.controller.k2, base.controller.k2) < 1e-6
+        );
+        assert!(
+            (f.controller.reference_m - (sign * base.controller.reference_m + shift)).abs() < 1e-6
+        );
         let (lo, hi) = if sign > 0.0 {
             (base.zmp_min_rel_m(), base.zmp_max_rel_m())
         } else {
@@ -178,9 +203,9 @@ fn robust_removes_the_reference_spread_bias() {
     .unwrap();
     eprintln!(
         "P3 1 cm: structured k1 {:.4} k2 {:.4}; robust k1 {:.4} k2 {:.4} delay {}",
-        st.k1, st.k2, rb.k1, rb.k2, rb.delay_s
+        st.controller.k1, st.controller.k2, rb.controller.k1, rb.controller.k2, rb.delay_s
     );
-    assert!(rel(rb.k1, s.gains.k1) < 0.02 && rel(rb.k2, s.gains.k2) < 0.02);
+    assert!(rel(rb.controller.k1, s.gains.k1) < 0.02 && rel(rb.controller.k2, s.gains.k2) < 0.02);
 }
 
 #[test]
@@ -211,8 +236,11 @@ fn bootstrap_intervals_cover_the_truth_and_are_reproducible() {
     assert_eq!(fa, 0);
     assert_eq!(a, b);
     let est = identify(&trials, &Options::default()).unwrap();
-    let k1 = interval(&a, est.k1, stratum_size(&trials), |f| f.k1).unwrap();
-    let plain = percentile_interval(&a, |f| f.k1).unwrap();
+    let k1 = interval(&a, est.controller.k1, stratum_size(&trials), |f| {
+        f.controller.k1
+    })
+    .unwrap();
+    let plain = percentile_interval(&a, |f| f.controller.k1).unwrap();
     assert!(k1.lo <= plain.lo && k1.hi >= plain.hi);
     assert!(k1.lo < k1.hi && k1.hi - k1.lo < 0.05, "{k1:?}");
 }
@@ -265,10 +293,10 @@ fn physical_omega_removes_the_process_noise_bias_of_the_fit() {
     .unwrap();
     eprintln!(
         "P1 0.1 m/s^2: omega fit {:.4}, physical {:.4} (truth {})",
-        fit.omega, phys.omega, s.omega
+        fit.controller.omega, phys.controller.omega, s.omega
     );
-    assert!(rel(phys.omega, s.omega) < 0.002);
-    assert!(rel(fit.omega, s.omega) > 5.0 * rel(phys.omega, s.omega));
+    assert!(rel(phys.controller.omega, s.omega) < 0.002);
+    assert!(rel(fit.controller.omega, s.omega) > 5.0 * rel(phys.controller.omega, s.omega));
     let d = diagnose(&trials, &phys);
     assert!(
         d.rms_accel_m_s2 > 0.03,
@@ -299,13 +327,13 @@ fn robust_finds_a_feedback_delay() {
     eprintln!(
         "P4 80 ms: robust delay {} k1 {:.4} k2 {:.4}; delay {:?}, k1 {:?}",
         rb.delay_s,
-        rb.k1,
-        rb.k2,
+        rb.controller.k1,
+        rb.controller.k2,
         a.verdict(Param::Delay).status,
         a.verdict(Param::K1).status
     );
     assert!((rb.delay_s - 0.08).abs() <= 0.011, "delay {}", rb.delay_s);
-    assert!(rel(rb.k1, s.gains.k1) < 0.02 && rel(rb.k2, s.gains.k2) < 0.02);
+    assert!(rel(rb.controller.k1, s.gains.k1) < 0.02 && rel(rb.controller.k2, s.gains.k2) < 0.02);
     assert_eq!(a.verdict(Param::K1).status, Status::Identified);
     assert_eq!(a.verdict(Param::K2).status, Status::Identified);
 }
@@ -368,8 +396,8 @@ proptest::proptest! {
         for method in [Method::KMeans, Method::Em] {
             let o = Options { method, ..Options::default() };
             if let Ok(f) = identify(&trials, &o) {
-                proptest::prop_assert!(f.zmp_min_m < f.zmp_max_m);
-                proptest::prop_assert!(f.k1.is_finite() && f.k2.is_finite());
+                proptest::prop_assert!(f.controller.zmp_min_m < f.controller.zmp_max_m);
+                proptest::prop_assert!(f.controller.k1.is_finite() && f.controller.k2.is_finite());
                 let d = diagnose(&trials, &f);
                 let _ = assess(&trials, &f, &d, &[], 0);
                 let _ = leave_one_trial_out(&trials, &o, &f);

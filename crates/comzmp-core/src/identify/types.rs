@@ -213,10 +213,10 @@ impl Start {
     /// The start at a fit.
     pub fn from_fit(f: &Fit) -> Self {
         Self {
-            zmp_min_m: f.zmp_min_m,
-            zmp_max_m: f.zmp_max_m,
-            k1: f.k1,
-            k2: f.k2,
+            zmp_min_m: f.controller.zmp_min_m,
+            zmp_max_m: f.controller.zmp_max_m,
+            k1: f.controller.k1,
+            k2: f.controller.k2,
             intercept_m: f.intercepts_m.iter().sum::<f64>() / f.intercepts_m.len().max(1) as f64,
         }
     }
@@ -253,18 +253,10 @@ pub struct Fit {
     pub method: Method,
     /// $\omega$ source used.
     pub omega_mode: OmegaMode,
-    /// $\omega$ (1/s): fitted, or the root of the mean per-sample $\omega^2$.
-    pub omega: f64,
-    /// Lower support limit (m, lab frame).
-    pub zmp_min_m: f64,
-    /// Upper support limit (m, lab frame).
-    pub zmp_max_m: f64,
-    /// Position gain.
-    pub k1: f64,
-    /// Velocity gain (s).
-    pub k2: f64,
-    /// Reference position (m, lab frame): the session's, or the mean of the trials'.
-    pub reference_m: f64,
+    /// The controller (lab frame): $\omega$ (1/s) fitted or the root of the mean per-sample
+    /// $\omega^2$; the support limits; the gains; the reference, the session's or the mean of the
+    /// trials'.
+    pub controller: ControllerParams,
     /// Controller intercept $c_j = (1 - k_1)\,{}^d x_j$ per trial (m).
     pub intercepts_m: Vec<f64>,
     /// Which trials' intercepts the mean reference rests on: 1 for a trial with an intercept of its
@@ -299,10 +291,10 @@ pub struct Fit {
 impl Fit {
     /// The reference of trial `j` (m, lab frame).
     pub fn trial_reference_m(&self, j: usize) -> f64 {
-        if (1.0 - self.k1).abs() < 1e-9 {
-            self.reference_m
+        if (1.0 - self.controller.k1).abs() < 1e-9 {
+            self.controller.reference_m
         } else {
-            self.intercepts_m[j] / (1.0 - self.k1)
+            self.intercepts_m[j] / (1.0 - self.controller.k1)
         }
     }
     /// The spread of the trials' own references: (sample SD m, number of trials with their own
@@ -323,11 +315,11 @@ impl Fit {
     }
     /// Lower limit relative to the reference (the paper's $x_{Z\min}$ with ${}^d x = 0$).
     pub fn zmp_min_rel_m(&self) -> f64 {
-        self.zmp_min_m - self.reference_m
+        self.controller.zmp_min_m - self.controller.reference_m
     }
     /// Upper limit relative to the reference.
     pub fn zmp_max_rel_m(&self) -> f64 {
-        self.zmp_max_m - self.reference_m
+        self.controller.zmp_max_m - self.controller.reference_m
     }
     /// Fitted samples labelled S1, S2, S3 (weight in their mode above 0, [`IdSample::weight_in`]).
     pub fn samples_per_mode<T: Borrow<IdTrial>>(&self, trials: &[T]) -> [usize; 3] {
@@ -352,7 +344,7 @@ impl Fit {
         let t: &IdTrial = trials[j].borrow();
         let d = self.delay_samples(t.dt_s);
         let s = t.samples.get(i.checked_sub(d)?)?;
-        Some(self.intercepts_m[j] + self.k1 * s.x_m + self.k2 * s.xd_m_s)
+        Some(self.intercepts_m[j] + self.controller.k1 * s.x_m + self.controller.k2 * s.xd_m_s)
     }
     /// The predicted ZMP of sample `i` of trial `j`.
     pub fn predicted_zmp<T: Borrow<IdTrial>>(
@@ -362,7 +354,7 @@ impl Fit {
         i: usize,
     ) -> Option<f64> {
         self.command(trials, j, i)
-            .map(|c| c.clamp(self.zmp_min_m, self.zmp_max_m))
+            .map(|c| c.clamp(self.controller.zmp_min_m, self.controller.zmp_max_m))
     }
 }
 

@@ -36,7 +36,7 @@
 //! ## Reference
 //! Kaneta, Murai, Sugihara, sections III-V, Figs. 4, 7 and 9.
 
-use crate::model::{ClosedLoop, GRAVITY_M_S2, Gains, Mode, ModelError, Support};
+use crate::model::{ClosedLoop, ControllerParams, GRAVITY_M_S2, Gains, Mode, ModelError, Support};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
@@ -48,7 +48,8 @@ pub struct Subject {
     pub mass_kg: f64,
     /// $\omega$ (1/s) of the constant-height condition; the COM height is $z_0 = g/\omega^2$.
     pub omega: f64,
-    /// Lower support edge relative to the stance centre (m, negative).
+    /// Lower support edge relative to the stance centre (m, negative; [`Subject::controller`] gives
+    /// the lab limits).
     pub zmp_min_m: f64,
     /// Upper support edge relative to the stance centre (m, positive).
     pub zmp_max_m: f64,
@@ -85,15 +86,21 @@ impl Subject {
     pub fn com_height_m(&self) -> f64 {
         GRAVITY_M_S2 / (self.omega * self.omega)
     }
+    /// The subject's controller in the lab frame (the limits about the stance centre) with the
+    /// reference at `reference_m` (lab).
+    pub fn controller(&self, reference_m: f64) -> ControllerParams {
+        ControllerParams {
+            omega: self.omega,
+            zmp_min_m: self.centre_m + self.zmp_min_m,
+            zmp_max_m: self.centre_m + self.zmp_max_m,
+            k1: self.gains.k1,
+            k2: self.gains.k2,
+            reference_m,
+        }
+    }
     /// The model closed loop with the reference at `reference_m` (lab).
     pub fn closed_loop(&self, reference_m: f64) -> Result<ClosedLoop, ModelError> {
-        ClosedLoop::from_parts(
-            self.omega,
-            self.centre_m + self.zmp_min_m,
-            self.centre_m + self.zmp_max_m,
-            self.gains,
-            reference_m,
-        )
+        self.controller(reference_m).closed_loop()
     }
     fn support(&self) -> Result<Support, ModelError> {
         Support::new(

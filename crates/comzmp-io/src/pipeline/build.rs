@@ -7,7 +7,7 @@ use crate::atomic::{WriteError, write_atomic};
 use comzmp_core::identify::{
     Assessment, Fit, IdTrial, Method, Param, Warning, interval, stratum_size,
 };
-use comzmp_core::model::{ClosedLoop, Controller, Gains, Mode, Support};
+use comzmp_core::model::Mode;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -52,11 +52,11 @@ impl ConditionResults {
         let a = &r.assessment;
         let b = &r.replicates;
         let n_strat = stratum_size(&r.trials);
-        let q = Gains { k1: f.k1, k2: f.k2 }.to_poles(f.omega);
-        let damping = Support::new(f.zmp_min_m, f.zmp_max_m)
+        let q = f.controller.gains().to_poles(f.controller.omega);
+        let damping = f
+            .controller
+            .closed_loop()
             .ok()
-            .and_then(|s| Controller::new(s, Gains { k1: f.k1, k2: f.k2 }, f.reference_m).ok())
-            .and_then(|c| ClosedLoop::new(f.omega, c).ok())
             .and_then(|cl| cl.natural_frequency_and_damping());
         let [n1, n2, n3] = f.samples_per_mode(&r.trials);
         let fitted = |t: &IdTrial| t.samples.iter().filter(|s| s.fit_weight > 0.0).count();
@@ -175,7 +175,7 @@ impl ConditionResults {
             },
             trials_per_motion,
             warnings: a.warnings.iter().map(warning_result).collect(),
-            zmp_limits_lab_m: [f.zmp_min_m, f.zmp_max_m],
+            zmp_limits_lab_m: [f.controller.zmp_min_m, f.controller.zmp_max_m],
             zmp_max_m: param_result(a, Param::ZmpMax),
             zmp_min_m: param_result(a, Param::ZmpMin),
         }
