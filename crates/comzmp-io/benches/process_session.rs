@@ -1,12 +1,14 @@
 //! Processing the paper's 128-trial simulated session (both conditions, 16 trials of each of (a),
 //! (c), (d), (e), 200 Hz COM and three 1 kHz plates) from C3D files on disk: read, plates, net COP,
-//! filters, derivatives, valid start, trimming. `all_cores` is what `comzmp process` does (rayon over
-//! trials); `one_core` runs the same trials sequentially.
+//! filters, derivatives, valid start, trimming. `all_cores` is the library call `comzmp process`
+//! makes (`pipeline::process_trials`, rayon over trials); `one_core` runs the same trials
+//! sequentially.
 #![allow(missing_docs)]
 
 mod common;
 
-use comzmp_io::process::{process_session, process_trial};
+use comzmp_io::pipeline::{Silent, process_trials};
+use comzmp_io::process::process_trial;
 use criterion::{Criterion, criterion_group, criterion_main};
 
 fn bench(c: &mut Criterion) {
@@ -16,10 +18,7 @@ fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("process_session");
     g.sample_size(10);
     g.bench_function("paper_128_trials_all_cores", |b| {
-        b.iter(|| {
-            let r = process_session(&session, &|| {});
-            r.iter().filter(|t| t.is_ok()).count()
-        })
+        b.iter(|| process_trials(&session, &Silent).map(|t| t.len()))
     });
     g.bench_function("paper_128_trials_one_core", |b| {
         b.iter(|| {

@@ -576,7 +576,7 @@ pub(super) fn fit_paper(trials: &[&IdTrial], omega: f64) -> Result<ControllerFit
     }
     let mx = lin.iter().map(|s| s.x_m).sum::<f64>() / lin.len() as f64;
     for s in &lin {
-        gains.add([1.0, s.x_m - mx, s.xd_m_s], s.xdd_m_s2, 1.0);
+        gains.add([1.0, s.x_m - mx, s.xd_m_s], s.plant_accel_m_s2, 1.0);
     }
     let mut labels = Vec::with_capacity(trials.len());
     for t in trials {
@@ -589,7 +589,7 @@ pub(super) fn fit_paper(trials: &[&IdTrial], omega: f64) -> Result<ControllerFit
                 .map(|s| {
                     if fall && s.fit_weight > 0.0 {
                         // xdd = w^2 (x - limit): the limit is x - xdd / w^2, averaged.
-                        let l = s.x_m - s.xdd_m_s2 / w2;
+                        let l = s.x_m - s.plant_accel_m_s2 / w2;
                         if towards_max {
                             up += l;
                             nu += 1;

@@ -5,7 +5,7 @@
 use super::{Fit, IdError, IdTrial, Method, Options, Start, Status, Warning, identify, omega2_of};
 use crate::model::{Mode, State};
 use crate::protocol::Motion;
-use crate::region::StableRegion;
+use crate::region::{RegionKind, StableRegion};
 use std::borrow::Borrow;
 
 /// Loci against the stable region of the identified controller.
@@ -15,6 +15,49 @@ pub struct LociCrossings {
     pub left: usize,
     /// Trials whose locus is outside the region at some time and inside later (it "came back").
     pub reentered: usize,
+}
+
+/// How a trial's locus lies against the identified stable region (runs under 0.1 s, flicker along
+/// the boundary, take their neighbours' side).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum TrialRegion {
+    /// Inside throughout.
+    Inside,
+    /// Outside throughout (from its first sample).
+    Outside,
+    /// Starts inside and ends outside.
+    Left,
+    /// Outside at some time and inside later: it came back.
+    Reentered,
+    /// No samples, or no region.
+    None,
+}
+
+impl TrialRegion {
+    /// `inside`, `outside`, `left`, `reentered` or `none` (results.json).
+    pub fn label(self) -> &'static str {
+        match self {
+            TrialRegion::Inside => "inside",
+            TrialRegion::Outside => "outside",
+            TrialRegion::Left => "left",
+            TrialRegion::Reentered => "reentered",
+            TrialRegion::None => "none",
+        }
+    }
+}
+
+/// With the physical $\omega^2 = F_z/(m z)$: the correlations of the plant residual
+/// $\varepsilon$ with what a missing term would follow (near 0 when the model holds).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlantCorrelations {
+    /// With $\omega^2 (x - x_Z)$: a wrong $\omega$.
+    pub plant: f64,
+    /// With $\dot x$: damping the model lacks.
+    pub xd: f64,
+    /// With $\ddot x$: a scale error of the acceleration.
+    pub xdd: f64,
+    /// With $\dot x_Z$: a lag of the ZMP.
+    pub zmp_rate: f64,
 }
 
 /// Residuals and checks of a fit (residuals over the fitted samples).
@@ -29,20 +72,18 @@ pub struct Diagnostics {
     /// The paper's Table I: correlation of $\varepsilon$ with $\omega^2 (x - x_Z)$, the fit's $\omega$
     /// (near 0 by construction when $\omega$ is fitted on the same samples).
     pub table1_corr: f64,
-    /// With the physical $\omega^2 = F_z/(m z)$: correlation of $\varepsilon$ with
-    /// $\omega^2 (x - x_Z)$, $\dot x$, $\ddot x$ and $\dot x_Z$.
-    pub phys_corr: [f64; 4],
+    /// With the physical $\omega^2 = F_z/(m z)$: correlations of $\varepsilon$.
+    pub phys_corr: PlantCorrelations,
     /// Correlation of $x$ and $\dot x$ over the linear-mode samples (near ±1: gains poorly excited).
     pub excitation_corr: f64,
     /// Kind of the identified controller's stable region.
-    pub region_kind: Option<String>,
+    pub region_kind: Option<RegionKind>,
     /// Its share of the capture strip (default box).
     pub strip_share: Option<f64>,
     /// Loci against that region.
     pub crossings: LociCrossings,
-    /// Each trial's locus against the region: `inside`, `outside`, `left` (starts inside, ends
-    /// outside), `reentered` (outside, later inside) or `none` (no samples, or no region).
-    pub trial_region: Vec<&'static str>,
+    /// Each trial's locus against the region.
+    pub trial_region: Vec<TrialRegion>,
     /// Mode switches of each trial over all its samples, guard intervals included: (time from the
     /// first sample s, from, to).
     pub switches: Vec<Vec<(f64, Mode, Mode)>>,
@@ -401,7 +442,7 @@ pub fn diagnose(trials: &[IdTrial], fit: &Fit) -> Diagnostics {
             }
             let w2 = omega2_of(fit.omega_mode, fit.controller.omega, s);
             let p = w2 * (s.x_m - s.zmp_m);
-            eps.push(s.xdd_m_s2 - p);
+            eps.push(s.plant_accel_m_s2 - p);
             plant.push(p);
             let pp = s.omega2_phys * (s.x_m - s.zmp_m);
             if pp.is_finite() {
@@ -410,10 +451,10 @@ pub fn diagnose(trials: &[IdTrial], fit: &Fit) -> Diagnostics {
                 } else {
                     0.0
                 };
-                phys[0].push(s.xdd_m_s2 - pp);
+                phys[0].push(s.plant_accel_m_s2 - pp);
                 phys[1].push(pp);
                 phys[2].push(s.xd_m_s);
-                phys[3].push(s.xdd_m_s2);
+                phys[3].push(s.plant_accel_m_s2);
                 phys[4].push(zd);
             }
             if let Some(zp) = fit.predicted_zmp(trials, j, i) {
@@ -469,17 +510,17 @@ pub fn diagnose(trials: &[IdTrial], fit: &Fit) -> Diagnostics {
                 .map(|(v, _)| *v)
                 .collect();
             let status = match (sides.first(), sides.iter().position(|v| !v)) {
-                (None, _) => "none",
-                (Some(true), None) => "inside",
+                (None, _) => TrialRegion::None,
+                (Some(true), None) => TrialRegion::Inside,
                 (Some(_), Some(out)) if sides[out..].contains(&true) => {
                     crossings.reentered += 1;
-                    "reentered"
+                    TrialRegion::Reentered
                 }
                 (Some(true), Some(_)) => {
                     crossings.left += 1;
-                    "left"
+                    TrialRegion::Left
                 }
-                (Some(false), _) => "outside",
+                (Some(false), _) => TrialRegion::Outside,
             };
             trial_region.push(status);
         }
@@ -504,14 +545,14 @@ pub fn diagnose(trials: &[IdTrial], fit: &Fit) -> Diagnostics {
             f64::NAN
         },
         table1_corr: corr(&eps, &plant),
-        phys_corr: [
-            corr(&phys[0], &phys[1]),
-            corr(&phys[0], &phys[2]),
-            corr(&phys[0], &phys[3]),
-            corr(&phys[0], &phys[4]),
-        ],
+        phys_corr: PlantCorrelations {
+            plant: corr(&phys[0], &phys[1]),
+            xd: corr(&phys[0], &phys[2]),
+            xdd: corr(&phys[0], &phys[3]),
+            zmp_rate: corr(&phys[0], &phys[4]),
+        },
         excitation_corr,
-        region_kind: region.as_ref().map(|r| r.kind().label().to_string()),
+        region_kind: region.as_ref().map(|r| r.kind().clone()),
         strip_share: region
             .as_ref()
             .map(|r| r.area_share(r.domain(), 400).strip_share),

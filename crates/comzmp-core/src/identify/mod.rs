@@ -11,7 +11,7 @@
 //! so the controller is a regression of the ZMP on the state, free of the double differentiation, of
 //! process noise in $\ddot x$ (P1) and of $\omega$; $\omega$ comes from the plant alone, by one of
 //! [`OmegaMode`]. The io crate gives the plant's acceleration as the feet's lateral force over the
-//! mass ([`IdSample::xdd_m_s2`]), filtered like the state and the ZMP, so that the plant relation
+//! mass ([`IdSample::plant_accel_m_s2`]), filtered like the state and the ZMP, so that the plant relation
 //! holds sample by sample for the filtered signals.
 //!
 //! # Methods
@@ -54,9 +54,9 @@ pub use bootstrap::{
     Interval, Z_975, bootstrap, interval, percentile_interval, stratum_size, student_t_975,
 };
 pub use diagnostics::{
-    DelayEvidence, Diagnostics, EXCLUDE_T, LagPoint, LociCrossings, SCAN_FLOOR_M, SHARP_MINIMUM,
-    SPLIT_TOLERANCE, delay_evidence, diagnose, lag_scan, lag_scan_rms, lag_split_spread,
-    leave_one_trial_out, region_of,
+    DelayEvidence, Diagnostics, EXCLUDE_T, LagPoint, LociCrossings, PlantCorrelations,
+    SCAN_FLOOR_M, SHARP_MINIMUM, SPLIT_TOLERANCE, TrialRegion, delay_evidence, diagnose, lag_scan,
+    lag_scan_rms, lag_split_spread, leave_one_trial_out, region_of,
 };
 pub use omega::{omega_by_direction, omega2_of, plant_omega};
 pub use recursive::{RecursiveEstimate, RecursiveEstimator};

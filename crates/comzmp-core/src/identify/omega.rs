@@ -25,7 +25,7 @@ pub fn plant_omega<T: Borrow<IdTrial>>(trials: &[T], mode: OmegaMode) -> Result<
         OmegaMode::Fit => {
             let mut n = Normal::<1>::default();
             for s in all {
-                n.add([s.x_m - s.zmp_m], s.xdd_m_s2, s.fit_weight);
+                n.add([s.x_m - s.zmp_m], s.plant_accel_m_s2, s.fit_weight);
             }
             n.solve().ok_or_else(|| {
                 IdError::Singular("the COM never leaves the ZMP: omega cannot be fitted".into())
@@ -91,9 +91,9 @@ pub fn omega_by_direction<T: Borrow<IdTrial>>(trials: &[T]) -> Option<(f64, f64)
     {
         let d = s.x_m - s.zmp_m;
         if s.xd_m_s * d > 0.0 {
-            out.add([d], s.xdd_m_s2, 1.0);
+            out.add([d], s.plant_accel_m_s2, 1.0);
         } else {
-            inward.add([d], s.xdd_m_s2, 1.0);
+            inward.add([d], s.plant_accel_m_s2, 1.0);
         }
     }
     let a = out.solve()?[0];

@@ -109,7 +109,7 @@ impl RecursiveEstimator {
     pub fn update(&mut self, s: &IdSample) -> RecursiveEstimate {
         let finite = s.x_m.is_finite()
             && s.xd_m_s.is_finite()
-            && s.xdd_m_s2.is_finite()
+            && s.plant_accel_m_s2.is_finite()
             && s.zmp_m.is_finite();
         if !finite {
             return self.estimate();
@@ -117,7 +117,7 @@ impl RecursiveEstimator {
         self.n += 1;
         let l = self.lambda;
         let d = s.x_m - s.zmp_m;
-        self.w2_num = l * self.w2_num + d * s.xdd_m_s2;
+        self.w2_num = l * self.w2_num + d * s.plant_accel_m_s2;
         self.w2_den = l * self.w2_den + d * d;
         self.lo = self.lo.min(s.zmp_m);
         self.hi = self.hi.max(s.zmp_m);

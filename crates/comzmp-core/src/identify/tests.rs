@@ -155,7 +155,7 @@ fn identification_is_invariant_to_mirroring_and_shifting_the_lab() {
                     .map(|p| IdSample {
                         x_m: sign * p.x_m + shift,
                         xd_m_s: sign * p.xd_m_s,
-                        xdd_m_s2: sign * p.xdd_m_s2,
+                        plant_accel_m_s2: sign * p.plant_accel_m_s2,
                         zmp_m: sign * p.zmp_m + shift,
                         zmp_level_m: sign * p.zmp_level_m + shift,
                         ..*p
@@ -219,7 +219,7 @@ fn diagnostics_of_a_clean_fit_are_small_and_the_region_is_found() {
     assert!(d.one_minus_r2 < 1e-3);
     // Exact truth: the plant residual is rounding (its correlations mean nothing here).
     assert!(d.rms_accel_m_s2 < 1e-9);
-    assert_eq!(d.region_kind.as_deref(), Some("bounded"));
+    assert_eq!(d.region_kind, Some(crate::region::RegionKind::Bounded));
     assert!(d.strip_share.is_some_and(|v| v > 0.5 && v <= 1.0));
     // Switches: (a) trials go S1/S3 -> S2 or stay in S2; falls end saturated.
     assert_eq!(d.switches.len(), trials.len());

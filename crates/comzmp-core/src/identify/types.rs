@@ -9,8 +9,10 @@ pub struct IdSample {
     pub x_m: f64,
     /// Lateral COM velocity (m/s).
     pub xd_m_s: f64,
-    /// Lateral COM acceleration (m/s²).
-    pub xdd_m_s2: f64,
+    /// The plant's lateral acceleration (m/s²): from a recording the feet's lateral ground reaction
+    /// over the body mass (io's `fx_feet_n / mass_kg`, filtered like the state), not the twice
+    /// differentiated COM; from the simulator the true acceleration.
+    pub plant_accel_m_s2: f64,
     /// ZMP (m), filtered like the state (for the gains and the labels).
     pub zmp_m: f64,
     /// ZMP (m) for the saturation levels: lightly low-passed, so that the heavy filter's ringing after
@@ -45,7 +47,7 @@ impl IdSample {
     pub fn new(
         x_m: f64,
         xd_m_s: f64,
-        xdd_m_s2: f64,
+        plant_accel_m_s2: f64,
         zmp_m: f64,
         z_m: f64,
         zdd_m_s2: f64,
@@ -54,7 +56,7 @@ impl IdSample {
         Self {
             x_m,
             xd_m_s,
-            xdd_m_s2,
+            plant_accel_m_s2,
             zmp_m,
             zmp_level_m: zmp_m,
             omega2_phys,

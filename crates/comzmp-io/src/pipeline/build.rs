@@ -88,7 +88,7 @@ impl ConditionResults {
                 file: t.name.clone(),
                 motion: t.motion.label().into(),
                 reference_m: f.trial_reference_m(j),
-                region: d.trial_region.get(j).copied().unwrap_or("none").into(),
+                region: d.trial_region.get(j).map_or("none", |r| r.label()).into(),
                 samples: t.samples.len(),
                 samples_fitted: fitted(t),
                 switches: sw
@@ -145,17 +145,17 @@ impl ConditionResults {
             q2: pole(q.q2.re, q.q2.im),
             reference_m: param_result(a, Param::Reference),
             region: RegionJson {
-                kind: d.region_kind.clone(),
+                kind: d.region_kind.as_ref().map(|k| k.label().to_string()),
                 strip_share: d.strip_share,
             },
             residuals: ResidualsJson {
                 loto_rms_zmp_mm: r.loto_m.map(|v| v * 1e3),
                 one_minus_r2: d.one_minus_r2,
                 physical_corr: PhysicalCorr {
-                    plant: d.phys_corr[0],
-                    xd: d.phys_corr[1],
-                    xdd: d.phys_corr[2],
-                    zmp_rate: d.phys_corr[3],
+                    plant: d.phys_corr.plant,
+                    xd: d.phys_corr.xd,
+                    xdd: d.phys_corr.xdd,
+                    zmp_rate: d.phys_corr.zmp_rate,
                 },
                 rms_accel_m_s2: d.rms_accel_m_s2,
                 rms_zmp_mm: d.rms_zmp_m * 1e3,

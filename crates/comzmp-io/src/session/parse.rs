@@ -132,23 +132,68 @@ impl Session {
 
     /// Parse a manifest's text; `path` names it and anchors the trial files.
     pub fn parse(text: &str, path: &Path) -> Result<Self, SessionError> {
-        let p = path.display().to_string();
+        let m = Manifest {
+            text,
+            path: path.display().to_string(),
+        };
         let raw: Raw = toml::from_str(text).map_err(|e| SessionError::Syntax {
-            path: p.clone(),
+            path: m.path.clone(),
             line: e.span().map(|s| line_of(text, s.start)).unwrap_or(1),
             message: format!(
                 "{}; see the manifest schema in docs/session.md",
                 e.message().trim_end_matches('\n')
             ),
         })?;
-        let value = |section: &str, key: &str, nth: usize, message: String| SessionError::Value {
-            path: p.clone(),
-            line: key_line(text, section, key, nth),
+        let sex = m.subject(&raw)?;
+        let (lateral, vertical) = m.lab(raw.lab.as_ref())?;
+        let com = m.com(raw.com.as_ref())?;
+        let (feet, assist, zero) = m.plates(&raw.plates)?;
+        let (order, cutoff_hz, padding) = m.filter(raw.filter.as_ref())?;
+        let valid_start_event = m.events(raw.events.as_ref())?;
+        let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+        let trials = m.trials(&raw.trial, &com, &dir)?;
+        Ok(Session {
+            path: path.to_path_buf(),
+            mass_kg: raw.subject.mass_kg,
+            height_m: raw.subject.height_m,
+            sex,
+            lateral,
+            vertical,
+            com,
+            feet,
+            assist,
+            filter_order: order,
+            cutoff_hz,
+            padding,
+            valid_start_event,
+            zero,
+            trials,
+        })
+    }
+}
+
+/// The manifest being read, section by section: its text (for the lines of errors) and its path
+/// as written.
+struct Manifest<'a> {
+    text: &'a str,
+    path: String,
+}
+
+impl Manifest<'_> {
+    /// A value error at `key` of the `nth` `[section]` (or `[[section]]`).
+    fn value(&self, section: &str, key: &str, nth: usize, message: String) -> SessionError {
+        SessionError::Value {
+            path: self.path.clone(),
+            line: key_line(self.text, section, key, nth),
             message,
-        };
+        }
+    }
+
+    /// `[subject]`: the mass and height checked; the sex (needed by the segmental COM).
+    fn subject(&self, raw: &Raw) -> Result<Option<Sex>, SessionError> {
         let s = &raw.subject;
         if !(s.mass_kg.is_finite() && s.mass_kg > 0.0 && s.mass_kg < 500.0) {
-            return Err(value(
+            return Err(self.value(
                 "subject",
                 "mass_kg",
                 0,
@@ -160,7 +205,7 @@ impl Session {
         }
         if let Some(h) = s.height_m {
             if !(h.is_finite() && h > 0.3 && h < 3.0) {
-                return Err(value(
+                return Err(self.value(
                     "subject",
                     "height_m",
                     0,
@@ -173,7 +218,7 @@ impl Session {
             Some("male") => Some(Sex::Male),
             Some("female") => Some(Sex::Female),
             Some(other) => {
-                return Err(value(
+                return Err(self.value(
                     "subject",
                     "sex",
                     0,
@@ -181,20 +226,24 @@ impl Session {
                 ));
             }
         };
-        if com_needs_sex(&raw) && sex.is_none() {
-            return Err(value(
+        if com_needs_sex(raw) && sex.is_none() {
+            return Err(self.value(
                 "com",
                 "source",
                 0,
                 "source = \"segments\" needs the subject's sex for de Leva's tables: add sex = \"male\" or \"female\" under [subject]".into(),
             ));
         }
-        let lab = raw.lab.as_ref();
+        Ok(sex)
+    }
+
+    /// `[lab]`: the lateral and vertical axes (x and z by default).
+    fn lab(&self, lab: Option<&RawLab>) -> Result<(Axis, Axis), SessionError> {
         let lat_text = lab
             .and_then(|l| l.lateral_axis.clone())
             .unwrap_or_else(|| "x".into());
         let lateral = parse_axis(&lat_text).ok_or_else(|| {
-            value(
+            self.value(
                 "lab",
                 "lateral_axis",
                 0,
@@ -207,18 +256,22 @@ impl Session {
         let vertical = parse_axis(&ver_text)
             .filter(|a| a.index != lateral.index)
             .ok_or_else(|| {
-                value(
+                self.value(
                     "lab",
                     "vertical_axis",
                     0,
                     format!("vertical_axis = {ver_text:?}: use \"z\" (or \"y\" for Y-up labs), not the lateral axis"),
                 )
             })?;
-        let com_raw = raw.com.as_ref();
+        Ok((lateral, vertical))
+    }
+
+    /// `[com]`: where the COM comes from.
+    fn com(&self, com_raw: Option<&RawCom>) -> Result<ComSource, SessionError> {
         let source = com_raw
             .and_then(|c| c.source.clone())
             .unwrap_or_else(|| "point".into());
-        let com = match source.as_str() {
+        Ok(match source.as_str() {
             "point" => ComSource::Point(
                 com_raw
                     .and_then(|c| c.point.clone())
@@ -230,7 +283,7 @@ impl Session {
                 let axis = |key: &str, v: Option<String>, default: &str| {
                     let text = v.unwrap_or_else(|| default.into());
                     parse_axis(&text).ok_or_else(|| {
-                        value(
+                        self.value(
                             "com",
                             key,
                             0,
@@ -257,7 +310,7 @@ impl Session {
                 }
             }
             other => {
-                return Err(value(
+                return Err(self.value(
                     "com",
                     "source",
                     0,
@@ -266,12 +319,19 @@ impl Session {
                     ),
                 ));
             }
-        };
+        })
+    }
+
+    /// `[plates]`: the foot plates, the assist plate and the baseline policy.
+    fn plates(
+        &self,
+        plates: &RawPlates,
+    ) -> Result<(Vec<usize>, Option<usize>, ZeroPolicy), SessionError> {
         let plate = |v: i64, key: &str| -> Result<usize, SessionError> {
             if (1..=64).contains(&v) {
                 Ok(v as usize)
             } else {
-                Err(value(
+                Err(self.value(
                     "plates",
                     key,
                     0,
@@ -279,24 +339,23 @@ impl Session {
                 ))
             }
         };
-        if raw.plates.feet.is_empty() {
-            return Err(value(
+        if plates.feet.is_empty() {
+            return Err(self.value(
                 "plates",
                 "feet",
                 0,
                 "feet = []: name the foot plates, e.g. feet = [1, 2]".into(),
             ));
         }
-        let feet = raw
-            .plates
+        let feet = plates
             .feet
             .iter()
             .map(|&v| plate(v, "feet"))
             .collect::<Result<Vec<_>, _>>()?;
-        let assist = raw.plates.assist.map(|v| plate(v, "assist")).transpose()?;
+        let assist = plates.assist.map(|v| plate(v, "assist")).transpose()?;
         if let Some(a) = assist {
             if feet.contains(&a) {
-                return Err(value(
+                return Err(self.value(
                     "plates",
                     "assist",
                     0,
@@ -306,10 +365,29 @@ impl Session {
                 ));
             }
         }
-        let filter = raw.filter.as_ref();
+        let zero = match plates.zero.as_deref() {
+            None | Some("auto") => ZeroPolicy::Auto,
+            Some("as-specified") => ZeroPolicy::AsSpecified,
+            Some("never") => ZeroPolicy::Never,
+            Some(other) => {
+                return Err(self.value(
+                    "plates",
+                    "zero",
+                    0,
+                    format!(
+                        "zero = {other:?}: use \"auto\" (default: subtract the FORCE_PLATFORM:ZERO baseline unless the subject stood on the plate then), \"as-specified\" or \"never\""
+                    ),
+                ));
+            }
+        };
+        Ok((feet, assist, zero))
+    }
+
+    /// `[filter]`: order, cutoff and padding of the zero-phase filter.
+    fn filter(&self, filter: Option<&RawFilter>) -> Result<(usize, f64, Padding), SessionError> {
         let order = filter.and_then(|f| f.order).unwrap_or(2);
         if !(1..=4).contains(&order) {
-            return Err(value(
+            return Err(self.value(
                 "filter",
                 "order",
                 0,
@@ -318,7 +396,7 @@ impl Session {
         }
         let cutoff_hz = filter.and_then(|f| f.cutoff_hz).unwrap_or(2.0);
         if !(cutoff_hz.is_finite() && cutoff_hz >= MIN_CUTOFF_HZ) {
-            return Err(value(
+            return Err(self.value(
                 "filter",
                 "cutoff_hz",
                 0,
@@ -331,7 +409,7 @@ impl Session {
             None | Some("odd-1s") => Padding::Seconds(1.0),
             Some("scipy") => Padding::Scipy,
             Some(other) => {
-                return Err(value(
+                return Err(self.value(
                     "filter",
                     "padding",
                     0,
@@ -341,22 +419,11 @@ impl Session {
                 ));
             }
         };
-        let zero = match raw.plates.zero.as_deref() {
-            None | Some("auto") => ZeroPolicy::Auto,
-            Some("as-specified") => ZeroPolicy::AsSpecified,
-            Some("never") => ZeroPolicy::Never,
-            Some(other) => {
-                return Err(value(
-                    "plates",
-                    "zero",
-                    0,
-                    format!(
-                        "zero = {other:?}: use \"auto\" (default: subtract the FORCE_PLATFORM:ZERO baseline unless the subject stood on the plate then), \"as-specified\" or \"never\""
-                    ),
-                ));
-            }
-        };
-        let events = raw.events.as_ref();
+        Ok((order as usize, cutoff_hz, padding))
+    }
+
+    /// `[events]`: the label of the event that marks a valid start.
+    fn events(&self, events: Option<&RawEvents>) -> Result<EventName, SessionError> {
         let valid_start_event = EventName {
             label: events
                 .and_then(|e| e.valid_start.clone())
@@ -364,18 +431,28 @@ impl Session {
             context: events.and_then(|e| e.valid_start_context.clone()),
         };
         if valid_start_event.label.trim().is_empty() {
-            return Err(value(
+            return Err(self.value(
                 "events",
                 "valid_start",
                 0,
                 "valid_start = \"\": give the label of the C3D event that marks a valid start (default \"Valid start\")".into(),
             ));
         }
-        let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
-        let mut trials = Vec::with_capacity(raw.trial.len());
+        Ok(valid_start_event)
+    }
+
+    /// `[[trial]]`: the trials (files relative to `dir`, the manifest's folder), each listed once,
+    /// with output names that do not collide.
+    fn trials(
+        &self,
+        raw_trials: &[RawTrial],
+        com: &ComSource,
+        dir: &Path,
+    ) -> Result<Vec<Trial>, SessionError> {
+        let mut trials = Vec::with_capacity(raw_trials.len());
         let mut seen: std::collections::HashMap<PathBuf, usize> =
-            std::collections::HashMap::with_capacity(raw.trial.len());
-        for (i, t) in raw.trial.iter().enumerate() {
+            std::collections::HashMap::with_capacity(raw_trials.len());
+        for (i, t) in raw_trials.iter().enumerate() {
             let motion = match t.motion.as_str() {
                 "a" => Motion::A,
                 "c" => Motion::C,
@@ -384,7 +461,7 @@ impl Session {
                 "push" => Motion::Push,
                 "quiet" => Motion::Quiet,
                 other => {
-                    return Err(value(
+                    return Err(self.value(
                         "trial",
                         "motion",
                         i,
@@ -397,7 +474,7 @@ impl Session {
             // A trial listed twice would count twice (and write one output over the other).
             let file = dir.join(&t.file);
             if let Some(&k) = seen.get(&crate::file_identity(&file)) {
-                return Err(value(
+                return Err(self.value(
                     "trial",
                     "file",
                     i,
@@ -405,14 +482,14 @@ impl Session {
                         "file = {:?} is listed already (trial {} of the manifest, file = {:?}): list each recording once",
                         t.file,
                         k + 1,
-                        raw.trial[k].file
+                        raw_trials[k].file
                     ),
                 ));
             }
             seen.insert(crate::file_identity(&file), i);
             let com_file = t.com_file.as_ref().map(|f| dir.join(f));
-            if matches!(com, ComSource::OpenSim { .. }) && com_file.is_none() {
-                return Err(value(
+            if matches!(*com, ComSource::OpenSim { .. }) && com_file.is_none() {
+                return Err(self.value(
                     "trial",
                     "file",
                     i,
@@ -430,21 +507,33 @@ impl Session {
                 file_text: t.file.clone(),
                 motion,
                 condition: t.condition.clone().unwrap_or_else(|| "default".into()),
-                line: key_line(text, "trial", "file", i),
+                line: key_line(self.text, "trial", "file", i),
             });
         }
         // Output names: the paths without the folders every trial shares, made unique.
-        let texts: Vec<&str> = raw.trial.iter().map(|t| t.file.as_str()).collect();
+        let texts: Vec<&str> = raw_trials.iter().map(|t| t.file.as_str()).collect();
         for (t, stem) in trials.iter_mut().zip(trial_stems(&texts)) {
             t.output_stem = stem;
         }
-        // Conditions name their figures: two that map to one file name would share them.
+        self.condition_stems(&trials)?;
+        if trials.is_empty() {
+            return Err(SessionError::Value {
+                path: self.path.clone(),
+                line: line_of(self.text, self.text.len()),
+                message: "no [[trial]] entries: add one per recording, with file and motion".into(),
+            });
+        }
+        Ok(trials)
+    }
+
+    /// Conditions name their figures: two that map to one file name would share them.
+    fn condition_stems(&self, trials: &[Trial]) -> Result<(), SessionError> {
         let mut stems: std::collections::HashMap<String, usize> = std::collections::HashMap::new();
         for (i, t) in trials.iter().enumerate() {
             let key = condition_stem(&t.condition).to_ascii_lowercase();
             let first = *stems.entry(key).or_insert(i);
             if let Some(u) = Some(&trials[first]).filter(|u| u.condition != t.condition) {
-                return Err(value(
+                return Err(self.value(
                     "trial",
                     "condition",
                     i,
@@ -458,29 +547,6 @@ impl Session {
                 ));
             }
         }
-        if trials.is_empty() {
-            return Err(SessionError::Value {
-                path: p,
-                line: line_of(text, text.len()),
-                message: "no [[trial]] entries: add one per recording, with file and motion".into(),
-            });
-        }
-        Ok(Session {
-            path: path.to_path_buf(),
-            mass_kg: s.mass_kg,
-            height_m: s.height_m,
-            sex,
-            lateral,
-            vertical,
-            com,
-            feet,
-            assist,
-            filter_order: order as usize,
-            cutoff_hz,
-            padding,
-            valid_start_event,
-            zero,
-            trials,
-        })
+        Ok(())
     }
 }
