@@ -30,6 +30,7 @@ pub mod flow;
 pub mod geometry;
 pub mod identify;
 pub mod model;
+pub mod processing;
 pub mod protocol;
 pub mod region;
 pub mod segments;

@@ -154,26 +154,6 @@ pub(super) fn com_plausibility(
     }
 }
 
-/// The session's zero-phase filter of one signal at `fs` Hz.
-pub(super) fn session_filter(
-    session: &Session,
-    file: &str,
-    v: &[f64],
-    fs: f64,
-) -> Result<Vec<f64>, ProcessError> {
-    butter_filtfilt(
-        v,
-        session.filter_order,
-        session.cutoff_hz,
-        fs,
-        session.padding,
-    )
-    .map_err(|source| ProcessError::Filter {
-        file: file.to_string(),
-        source,
-    })
-}
-
 /// Force integration is refused where the horizontal force keeps its sign this long (s): in quiet
 /// standing it crosses zero every second or two; in a long lean or fall it does not.
 pub const FORCE_INTEGRATION_MAX_GAP_S: f64 = 3.0;
@@ -183,50 +163,9 @@ pub const FORCE_INTEGRATION_MAX_GAP_S: f64 = 3.0;
 /// falls, pushes and leans, and the zero-point method's quasi-static premise fails.
 pub const FORCE_INTEGRATION_MAX_FORCE_PER_WEIGHT: f64 = 0.05;
 
-/// A change of the ZMP across the valid start larger than this (m) is a jump (a reference change).
-pub const ZMP_JUMP_M: f64 = 0.02;
-
-/// Guard at a trial's start and end for the saturation levels (s): the 20 Hz ZMP settles in a
-/// few tens of milliseconds, so a fall shorter than the heavy filter's guards keeps its plateau.
-pub const LEVEL_GUARD_S: f64 = 0.1;
-
 /// Fraction of the body height at which a standing adult's COM sits (used when only force plates
 /// give the COM).
 pub const COM_HEIGHT_PER_BODY_HEIGHT: f64 = 0.55;
-
-/// The signals of one trial as read, before any filter: the COM at the point rate (lateral and
-/// height, gaps filled), and the feet's net COP, vertical and lateral force and the assist plate's
-/// lateral force at the analog rate (lab frame along the session's axes, SI). The offline path
-/// ([`process_trial`]) and the live replay share it.
-#[derive(Debug, Clone)]
-pub struct RawTrial {
-    /// The C3D file, for messages.
-    pub file: String,
-    /// Point (frame) rate (Hz).
-    pub rate_hz: f64,
-    /// Analog rate (Hz).
-    pub analog_rate_hz: f64,
-    /// Analog samples per frame.
-    pub samples_per_frame: usize,
-    /// The file's first frame number (1-based).
-    pub first_frame: u32,
-    /// Lateral COM per frame (m).
-    pub x_m: Vec<f64>,
-    /// COM height per frame (m).
-    pub z_m: Vec<f64>,
-    /// Lateral net COP of the feet per analog sample (m).
-    pub zmp_analog_m: Vec<f64>,
-    /// Vertical force of the feet per analog sample (N).
-    pub fz_analog_n: Vec<f64>,
-    /// Lateral force of the assist plate per analog sample (N), zeros without one.
-    pub assist_analog_n: Vec<f64>,
-    /// Lateral force of the feet per analog sample (N).
-    pub fx_feet_analog_n: Vec<f64>,
-    /// Time of the file's valid-start event (s), if any.
-    pub valid_start_event_s: Option<f64>,
-    /// Warnings so far.
-    pub warnings: Vec<String>,
-}
 
 /// Read one trial's raw signals (see [`RawTrial`]); the same checks as [`process_trial`].
 pub fn read_raw_trial(session: &Session, trial: &Trial) -> Result<RawTrial, ProcessError> {

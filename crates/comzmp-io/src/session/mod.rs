@@ -265,6 +265,23 @@ pub const DEFAULT_VALID_START_EVENT: &str = "Valid start";
 mod parse;
 mod write;
 
+impl Session {
+    /// What processing needs of the session ([`comzmp_core::processing::process_raw`]).
+    pub fn process_spec(&self) -> comzmp_core::processing::ProcessSpec {
+        comzmp_core::processing::ProcessSpec {
+            mass_kg: self.mass_kg,
+            filter: comzmp_core::processing::FilterSpec {
+                order: self.filter_order,
+                cutoff_hz: self.cutoff_hz,
+                padding: self.padding,
+            },
+            assist_plate: self.assist.is_some(),
+            valid_start_label: self.valid_start_event.label.clone(),
+            valid_start_context: self.valid_start_event.context.clone(),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
 
