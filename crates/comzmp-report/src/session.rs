@@ -9,7 +9,7 @@ use crate::html::{Report, Section, Table, render};
 use crate::portrait::{PlotError, PortraitOptions, portrait_png, portrait_svg};
 use crate::series::{Series, series_png, series_svg};
 use comzmp_core::geometry::Point;
-use comzmp_core::identify::{Param, region_of};
+use comzmp_core::identify::{Param, region_of, residual_map};
 use comzmp_io::atomic::{WriteError, write_atomic};
 use comzmp_io::phase_csv::Locus;
 use comzmp_io::pipeline::{ConditionResult, ConditionResults, PoleJson, Results, SessionResults};
@@ -470,46 +470,12 @@ fn condition_figures(
     // Residual map: RMS ZMP residual over the phase plane (fitted samples, relative to each
     // trial's reference).
     {
-        let (nx, nv) = (24usize, 24usize);
-        let (xr, vr) = match region_of(&r.fit) {
-            Some(reg) => {
-                let b = *reg.domain();
-                (
-                    (
-                        b.x.0 - r.fit.controller.reference_m,
-                        b.x.1 - r.fit.controller.reference_m,
-                    ),
-                    b.xd,
-                )
-            }
-            None => ((-0.5, 0.5), (-1.5, 1.5)),
-        };
-        let mut sum = vec![vec![(0.0, 0usize); nv]; nx];
-        for (j, t) in r.trials.iter().enumerate() {
-            let refj = r.fit.trial_reference_m(j);
-            for (i, smp) in t.samples.iter().enumerate() {
-                if smp.fit_weight <= 0.0 {
-                    continue;
-                }
-                let Some(zp) = r.fit.predicted_zmp(&r.trials, j, i) else {
-                    continue;
-                };
-                let fx = (smp.x_m - refj - xr.0) / (xr.1 - xr.0);
-                let fv = (smp.xd_m_s - vr.0) / (vr.1 - vr.0);
-                if (0.0..1.0).contains(&fx) && (0.0..1.0).contains(&fv) {
-                    let c = &mut sum[(fx * nx as f64) as usize][(fv * nv as f64) as usize];
-                    c.0 += (smp.zmp_m - zp).powi(2);
-                    c.1 += 1;
-                }
-            }
-        }
-        let cells: Vec<Vec<Option<f64>>> = sum
+        let map = residual_map(&r.fit, &r.trials, 24, 24);
+        let (xr, vr) = (map.x_range_m, map.xd_range_m_s);
+        let cells: Vec<Vec<Option<f64>>> = map
+            .rms_m
             .iter()
-            .map(|col| {
-                col.iter()
-                    .map(|(s2, n)| (*n > 0).then(|| (s2 / *n as f64).sqrt() * 1e3))
-                    .collect()
-            })
+            .map(|col| col.iter().map(|c| c.map(|m| m * 1e3)).collect())
             .collect();
         let svg = heatmap_svg(
             &format!("{}: RMS ZMP residual over the phase plane", r.label),

@@ -47,6 +47,7 @@ mod diagnostics;
 pub mod lsq;
 mod omega;
 mod recursive;
+mod residual_map;
 mod types;
 
 pub use assess::{Assessment, Param, Status, Verdict, Warning, assess};
@@ -60,6 +61,7 @@ pub use diagnostics::{
 };
 pub use omega::{omega_by_direction, omega2_of, plant_omega};
 pub use recursive::{RecursiveEstimate, RecursiveEstimator};
+pub use residual_map::{ResidualMap, residual_map};
 pub use types::*;
 
 use controller::*;

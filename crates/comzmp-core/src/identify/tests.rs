@@ -484,3 +484,24 @@ fn a_warning_reads_as_one_line_with_its_parameters_and_their_status() {
     let note = Warning::new("few_trials", &[], Status::Identified, "only 3 trials");
     assert_eq!(note.to_string(), "few_trials: only 3 trials");
 }
+
+#[test]
+fn the_residual_map_is_flat_on_a_clean_fit_and_shows_where_a_trial_is_off() {
+    let s = Subject::table_ii();
+    let mut trials = session(&s, &Effects::default(), 7);
+    let f = identify(&trials, &Options::default()).unwrap();
+    let clean = residual_map(&f, &trials, 12, 12);
+    let cells: Vec<f64> = clean.rms_m.iter().flatten().flatten().copied().collect();
+    assert!(cells.len() > 10, "{} cells with samples", cells.len());
+    assert!(cells.iter().all(|v| *v < 1e-3), "{cells:?}");
+    assert!(clean.x_range_m.0 < 0.0 && clean.x_range_m.1 > 0.0);
+    // The ZMP of every trial 2 cm off: every populated cell shows about 2 cm.
+    for t in &mut trials {
+        for smp in &mut t.samples {
+            smp.zmp_m += 0.02;
+        }
+    }
+    let off = residual_map(&f, &trials, 12, 12);
+    let cells: Vec<f64> = off.rms_m.iter().flatten().flatten().copied().collect();
+    assert!(cells.iter().all(|v| (v - 0.02).abs() < 2e-3), "{cells:?}");
+}
