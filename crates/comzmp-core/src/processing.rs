@@ -544,11 +544,7 @@ mod tests {
             p.warnings
         );
         // omega^2 = Fz / (m z) = g for a 1 m COM carried by the feet.
-        assert!(
-            (p.omega2_phys[200] - GRAVITY_M_S2).abs() < 1e-3,
-            "{}",
-            p.omega2_phys[200]
-        );
+        approx::assert_abs_diff_eq!(p.omega2_phys[200], GRAVITY_M_S2, epsilon = 1e-3);
     }
 
     #[test]

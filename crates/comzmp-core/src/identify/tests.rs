@@ -503,5 +503,7 @@ fn the_residual_map_is_flat_on_a_clean_fit_and_shows_where_a_trial_is_off() {
     }
     let off = residual_map(&f, &trials, 12, 12);
     let cells: Vec<f64> = off.rms_m.iter().flatten().flatten().copied().collect();
-    assert!(cells.iter().all(|v| (v - 0.02).abs() < 2e-3), "{cells:?}");
+    for v in cells {
+        approx::assert_abs_diff_eq!(v, 0.02, epsilon = 2e-3);
+    }
 }
