@@ -503,9 +503,30 @@ fn to_y_up(p: [f64; 3]) -> [f64; 3] {
     [p[1], p[2], p[0]]
 }
 
+/// Every trial of the simulated session in `sim` rewritten by `change` into `to/trials/` (same file
+/// names); the first (original, rewritten) pair of paths.
+fn rewrite_trials(
+    sim: &std::path::Path,
+    to: &std::path::Path,
+    change: impl Fn(&mut comzmp_io::c3d::C3dWriter),
+) -> (std::path::PathBuf, std::path::PathBuf) {
+    use comzmp_io::c3d::{C3d, C3dWriter};
+    std::fs::create_dir_all(to.join("trials")).expect("mkdir");
+    let mut one = None;
+    for e in std::fs::read_dir(sim.join("trials")).expect("trials") {
+        let path = e.expect("entry").path();
+        let c = C3d::from_path(&path).expect("read");
+        let mut w = C3dWriter::from_c3d(&c, "sim").expect("writer");
+        change(&mut w);
+        let out = to.join("trials").join(path.file_name().expect("name"));
+        std::fs::write(&out, w.to_bytes().expect("bytes")).expect("write");
+        one.get_or_insert((path, out));
+    }
+    one.expect("a trial")
+}
+
 #[test]
 fn a_y_up_lab_gives_the_same_trials_as_the_z_up_lab_it_turns() {
-    use comzmp_io::c3d::{C3d, C3dWriter};
     let dir = tempfile::tempdir().expect("tempdir");
     let sim = dir.path().join("sim");
     let yup = dir.path().join("yup");
@@ -518,12 +539,7 @@ fn a_y_up_lab_gives_the_same_trials_as_the_z_up_lab_it_turns() {
         "--seed",
         "5",
     ]);
-    std::fs::create_dir_all(yup.join("trials")).expect("mkdir");
-    let mut one = None;
-    for e in std::fs::read_dir(sim.join("trials")).expect("trials") {
-        let path = e.expect("entry").path();
-        let c = C3d::from_path(&path).expect("read");
-        let mut w = C3dWriter::from_c3d(&c, "sim").expect("writer");
+    let one = rewrite_trials(&sim, &yup, |w| {
         for p in &mut w.positions_m {
             *p = to_y_up(*p);
         }
@@ -532,10 +548,7 @@ fn a_y_up_lab_gives_the_same_trials_as_the_z_up_lab_it_turns() {
                 *corner = to_y_up(*corner);
             }
         }
-        let out = yup.join("trials").join(path.file_name().expect("name"));
-        std::fs::write(&out, w.to_bytes().expect("bytes")).expect("write");
-        one.get_or_insert((path, out));
-    }
+    });
     let manifest = std::fs::read_to_string(sim.join("session.toml")).expect("manifest");
     assert!(manifest.contains("lateral_axis = \"x\"\nvertical_axis = \"z\""));
     let turned = manifest.replace(
@@ -578,7 +591,7 @@ fn a_y_up_lab_gives_the_same_trials_as_the_z_up_lab_it_turns() {
     assert!(compared >= 17, "{compared} files compared");
     // `cop` on a turned file names its COP columns by the lab axes across y, and they are the
     // z-up lab's (y, x) COP.
-    let (z_file, y_file) = one.expect("a trial");
+    let (z_file, y_file) = one;
     let cop = |file: &Path, out: &str| {
         let o = dir.path().join(out);
         run(&[
@@ -631,17 +644,11 @@ fn a_y_up_lab_gives_the_same_trials_as_the_z_up_lab_it_turns() {
     // The assist plate gives only its lateral force: mounted upright (its normal along lab y) it
     // does not make the foot plates' floor ambiguous.
     let wall = dir.path().join("wall");
-    std::fs::create_dir_all(wall.join("trials")).expect("mkdir");
-    for e in std::fs::read_dir(sim.join("trials")).expect("trials") {
-        let path = e.expect("entry").path();
-        let c = C3d::from_path(&path).expect("read");
-        let mut w = C3dWriter::from_c3d(&c, "sim").expect("writer");
+    rewrite_trials(&sim, &wall, |w| {
         for corner in &mut w.plates[2].corners_m {
             *corner = [corner[0], corner[2], corner[1]];
         }
-        let out = wall.join("trials").join(path.file_name().expect("name"));
-        std::fs::write(&out, w.to_bytes().expect("bytes")).expect("write");
-    }
+    });
     std::fs::write(wall.join("session.toml"), &manifest).expect("manifest");
     run(&[
         "process",
