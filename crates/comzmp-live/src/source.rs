@@ -12,6 +12,7 @@
 
 use crate::line::LiveSample;
 use comzmp_io::process::{process_raw, read_raw_trial};
+use comzmp_io::recording::Kind;
 use comzmp_io::session::{Motion, Session, Trial};
 use comzmp_io::table::{TextSpec, read_text};
 use std::net::SocketAddr;
@@ -69,10 +70,7 @@ pub struct Recording {
 /// Load a recording: a C3D (needs `session` for its axes, COM source and plates) or delimited text.
 pub fn load_recording(path: &Path, session: Option<&Session>) -> Result<Recording, String> {
     let name = path.display().to_string();
-    let is_c3d = path
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("c3d"));
-    if is_c3d {
+    if Kind::of(path) == Kind::C3d {
         let session = session.ok_or_else(|| {
             format!("{name}: a C3D replay needs --session SESSION.toml for its lab axes, COM source and foot plates (docs/session.md)")
         })?;

@@ -284,6 +284,7 @@ impl Session {
 
 #[cfg(test)]
 mod tests {
+    use super::*;
 
     #[test]
     fn output_stems_drop_the_shared_folders_and_never_collide() {
@@ -302,7 +303,6 @@ mod tests {
         );
         assert_eq!(trial_stems(&["../up/x y.c3d"]), ["x_y"]);
     }
-    use super::*;
 
     const GOOD: &str = r#"
 [subject]

@@ -207,7 +207,8 @@ pub struct Hub {
     region_version: u64,
     region: Option<RegionDrawing>,
     region_text: String,
-    region_key: Option<[f64; 6]>,
+    /// The controller the region was computed for.
+    region_key: Option<ControllerParams>,
     region_at: Option<Instant>,
     seq: u64,
     note: Option<(f64, String)>,
@@ -504,15 +505,7 @@ impl Hub {
     /// Whether the region should be recomputed for `cl` (changed by more than 1 %, or 2 mm, and
     /// not recomputed in the last second).
     pub fn region_due(&self, cl: &ClosedLoop, now: Instant) -> bool {
-        let s = cl.support();
-        let key = [
-            cl.omega(),
-            s.zmp_min(),
-            s.zmp_max(),
-            cl.controller.gains.k1,
-            cl.controller.gains.k2,
-            cl.controller.reference,
-        ];
+        let new = ControllerParams::of(cl);
         let Some(old) = self.region_key else {
             return true;
         };
@@ -522,27 +515,19 @@ impl Hub {
         {
             return false;
         }
-        key.iter().zip(&old).enumerate().any(|(i, (a, b))| {
-            let tol = if matches!(i, 1 | 2 | 5) {
-                0.002
-            } else {
-                0.01 * b.abs().max(1e-3)
-            };
-            (a - b).abs() > tol
-        })
+        let moved_m = |a: f64, b: f64| (a - b).abs() > 0.002;
+        let moved_rel = |a: f64, b: f64| (a - b).abs() > 0.01 * b.abs().max(1e-3);
+        moved_m(new.zmp_min_m, old.zmp_min_m)
+            || moved_m(new.zmp_max_m, old.zmp_max_m)
+            || moved_m(new.reference_m, old.reference_m)
+            || moved_rel(new.omega, old.omega)
+            || moved_rel(new.k1, old.k1)
+            || moved_rel(new.k2, old.k2)
     }
 
     /// Store a computed region for `cl`.
     pub fn set_region(&mut self, cl: &ClosedLoop, region: RegionDrawing, now: Instant) {
-        let s = cl.support();
-        self.region_key = Some([
-            cl.omega(),
-            s.zmp_min(),
-            s.zmp_max(),
-            cl.controller.gains.k1,
-            cl.controller.gains.k2,
-            cl.controller.reference,
-        ]);
+        self.region_key = Some(ControllerParams::of(cl));
         self.region_at = Some(now);
         self.region = Some(region);
         self.region_changed();

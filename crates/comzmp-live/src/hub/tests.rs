@@ -230,3 +230,49 @@ fn every_message_is_typed_json_without_nan_and_carries_the_keys_the_page_reads()
         "{d}"
     );
 }
+
+#[test]
+fn the_region_is_recomputed_once_a_second_at_most_and_only_when_the_controller_moved() {
+    let now = Instant::now();
+    let mut h = Hub::new(cfg());
+    let p = comzmp_core::protocol::Subject::table_iii().controller(0.0);
+    let cl = p.closed_loop().unwrap();
+    assert!(h.region_due(&cl, now), "nothing drawn yet");
+    let view = PhaseBox {
+        x: (-0.4, 0.4),
+        xd: (-1.0, 1.0),
+    };
+    h.set_region(&cl, region_drawing(&cl, view, 4, "estimate"), now);
+    let later = now + Duration::from_secs(2);
+    let moved = |q: ControllerParams| q.closed_loop().unwrap();
+    // 3 mm of a limit or the reference, or 2 % of a gain or omega: recomputed, but not within 1 s.
+    let limit = moved(ControllerParams {
+        zmp_max_m: p.zmp_max_m + 0.003,
+        ..p
+    });
+    assert!(!h.region_due(&limit, now + Duration::from_millis(500)));
+    assert!(h.region_due(&limit, later));
+    assert!(h.region_due(&moved(p.with_reference(0.003)), later));
+    assert!(h.region_due(
+        &moved(ControllerParams {
+            k1: p.k1 * 1.02,
+            ..p
+        }),
+        later
+    ));
+    assert!(h.region_due(
+        &moved(ControllerParams {
+            omega: p.omega * 1.02,
+            ..p
+        }),
+        later
+    ));
+    // 1 mm and 0.5 %: the drawn region still stands.
+    let small = ControllerParams {
+        zmp_min_m: p.zmp_min_m - 0.001,
+        reference_m: 0.001,
+        k2: p.k2 * 1.005,
+        ..p
+    };
+    assert!(!h.region_due(&moved(small), later));
+}
