@@ -1,9 +1,10 @@
 //! Zero-phase Butterworth filtering and derivatives of sampled signals.
 //!
 //! # Filter
-//! A digital Butterworth low-pass of order $N$ designed as scipy's `butter(N, fc, fs=fs)`: the analog
-//! prototype poles $e^{i\pi(2k + N + 1)/(2N)}$, the cutoff prewarped to $\Omega_c = 2 f_s \tan(\pi f_c / f_s)$,
-//! the bilinear transform, unit gain at DC; applied as a transposed direct-form II filter (scipy's
+//! A digital Butterworth low-pass of order $N$ designed as scipy's `butter(N, fc, fs=fs)`, with
+//! its arithmetic (to the last bit of the coefficients): the analog prototype poles
+//! $-e^{i\pi m/(2N)}$, the cutoff prewarped to $\Omega_c = 2 f_s \tan(\pi f_c / f_s)$, the bilinear
+//! transform, unit gain at DC; applied as a transposed direct-form II filter (scipy's
 //! `lfilter`). Zero phase: forward then backward (`filtfilt`), with odd padding at both ends and the
 //! steady-state initial conditions of `lfilter_zi` scaled by the first sample of each pass.
 //!
@@ -16,14 +17,12 @@
 //! samples for order 2); [`Padding::Seconds`] pads by a duration (about 1 s by default in comzmp), which
 //! short trials need (the filtfilt impulse response lasts about 0.5 s at 2 Hz).
 //!
-//! Written here because it is a few dozen lines that must match scipy to 1e-9; the filter crates
+//! Written here because it is a few dozen lines that must match scipy to 1e-12; the filter crates
 //! tried (see the project's notes) pad differently or lack initial conditions.
 //!
 //! ## Reference
 //! Kaneta, Murai, Sugihara, section III ("a second-order Butterworth filter with 2 Hz of cutoff");
 //! D. A. Winter, *Biomechanics and Motor Control of Human Movement* (the cutoff correction).
-
-use num_complex::Complex64;
 
 /// Errors of filter design.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -65,17 +64,54 @@ pub struct Filter {
     pub a: Vec<f64>,
 }
 
-fn poly_mul(p: &[Complex64], q: &[Complex64]) -> Vec<Complex64> {
-    let mut r = vec![Complex64::new(0.0, 0.0); p.len() + q.len() - 1];
-    for (i, x) in p.iter().enumerate() {
-        for (j, y) in q.iter().enumerate() {
-            r[i + j] += x * y;
-        }
+/// A complex number as numpy computes with it (`(re, im)`): the same operations in the same
+/// order, so that the design below rounds as scipy's does.
+type Cx = (f64, f64);
+
+/// numpy's complex division (Smith's algorithm with a reciprocal).
+fn cx_div(a: Cx, b: Cx) -> Cx {
+    let ((ar, ai), (br, bi)) = (a, b);
+    if br.abs() >= bi.abs() {
+        let rat = bi / br;
+        let scl = 1.0 / (br + bi * rat);
+        ((ar + ai * rat) * scl, (ai - ar * rat) * scl)
+    } else {
+        let rat = br / bi;
+        let scl = 1.0 / (bi + br * rat);
+        ((ar * rat + ai) * scl, (ai * rat - ar) * scl)
     }
-    r
 }
 
-/// Design a Butterworth low-pass filter (scipy `butter(order, cutoff_hz, fs=sample_rate_hz)`).
+/// The coefficients of $\prod_k (z - r_k)$, highest power first: numpy's `poly`, one
+/// `convolve(a, [1, -r])` per root, each output a complex dot product summed as BLAS `zdotu`
+/// sums it (real and imaginary product sums apart, then combined).
+fn poly(roots: &[Cx]) -> Vec<Cx> {
+    let mut a: Vec<Cx> = vec![(1.0, 0.0)];
+    for &(rr, ri) in roots {
+        let v: [Cx; 2] = [(1.0, 0.0), (-rr, -ri)];
+        a = (0..=a.len())
+            .map(|i| {
+                let mut d = [0.0f64; 4];
+                for (j, &(yr, yi)) in v.iter().enumerate() {
+                    if let Some(&(xr, xi)) = i.checked_sub(j).and_then(|k| a.get(k)) {
+                        d[0] += xr * yr;
+                        d[1] += xi * yi;
+                        d[2] += xr * yi;
+                        d[3] += xi * yr;
+                    }
+                }
+                (d[0] - d[1], d[2] + d[3])
+            })
+            .collect();
+    }
+    a
+}
+
+/// Design a Butterworth low-pass filter: scipy's `butter(order, cutoff_hz, fs=sample_rate_hz)`
+/// step for step (`buttap`, `lp2lp_zpk`, `bilinear_zpk`, `zpk2tf` with numpy's arithmetic), so that
+/// the coefficients are scipy's to the last bit. That matters: at low normalised cutoffs the
+/// transfer-function form is so sensitive that one unit in the last place of `a` moves the filtered
+/// signal by 5e-10 of its size (order 4 at 6 Hz of 1000 Hz).
 pub fn butter_lowpass(
     order: usize,
     cutoff_hz: f64,
@@ -91,27 +127,40 @@ pub fn butter_lowpass(
             nyquist_hz: nyq,
         });
     }
-    let fs2 = 2.0 * sample_rate_hz;
-    let wc = fs2 * (std::f64::consts::PI * cutoff_hz / sample_rate_hz).tan();
+    let pi = std::f64::consts::PI;
     let n = order as f64;
-    // Analog poles, scaled; bilinear z = (fs2 + s)/(fs2 - s); all zeros at z = -1.
-    let mut den = vec![Complex64::new(1.0, 0.0)];
-    let mut num = vec![Complex64::new(1.0, 0.0)];
-    for k in 0..order {
-        let theta = std::f64::consts::PI * (2.0 * k as f64 + n + 1.0) / (2.0 * n);
-        let s = Complex64::from_polar(wc, theta);
-        let z = (fs2 + s) / (fs2 - s);
-        den = poly_mul(&den, &[Complex64::new(1.0, 0.0), -z]);
-        num = poly_mul(&num, &[Complex64::new(1.0, 0.0), Complex64::new(1.0, 0.0)]);
-    }
-    let a: Vec<f64> = den.iter().map(|c| c.re).collect();
-    let b0: Vec<f64> = num.iter().map(|c| c.re).collect();
-    // Unit gain at DC (z = 1).
-    let k = a.iter().sum::<f64>() / b0.iter().sum::<f64>();
-    Ok(Filter {
-        b: b0.iter().map(|v| v * k).collect(),
-        a,
-    })
+    // iirfilter: the cutoff normalised to Nyquist, prewarped with fs = 2.
+    let wn = 2.0 * cutoff_hz / sample_rate_hz;
+    let fs = 2.0;
+    let warped = 2.0 * fs * (pi * wn / fs).tan();
+    // buttap: poles -exp(i pi m / (2N)), m = -N+1, -N+3, ..., N-1; lp2lp_zpk: times the cutoff.
+    let analog: Vec<Cx> = (0..order)
+        .map(|k| {
+            let m = 2.0 * k as f64 - n + 1.0;
+            let phi = pi * m / (2.0 * n);
+            let (pr, pi_) = (-phi.cos(), -phi.sin());
+            (warped * pr, warped * pi_)
+        })
+        .collect();
+    let gain_analog = warped.powf(n);
+    // bilinear_zpk with fs2 = 2 fs: z = (fs2 + p) / (fs2 - p), all zeros at -1.
+    let fs2 = 2.0 * fs;
+    let digital: Vec<Cx> = analog
+        .iter()
+        .map(|&(pr, pi_)| cx_div((fs2 + pr, pi_), (fs2 - pr, -pi_)))
+        .collect();
+    let prod = analog.iter().fold((1.0, 0.0), |(ar, ai): Cx, &(pr, pi_)| {
+        let (br, bi) = (fs2 - pr, -pi_);
+        (ar * br - ai * bi, ar * bi + ai * br)
+    });
+    let k = gain_analog * cx_div((1.0, 0.0), prod).0;
+    // zpk2tf: b = k poly(-1, ..., -1), a = poly(poles) (real: the poles are conjugate pairs).
+    let b = poly(&vec![(-1.0, 0.0); order])
+        .iter()
+        .map(|c| k * c.0)
+        .collect();
+    let a = poly(&digital).iter().map(|c| c.0).collect();
+    Ok(Filter { b, a })
 }
 
 /// The design cutoff (Hz) whose forward-backward filter of `order` is -3 dB at `wanted_hz`
@@ -123,48 +172,31 @@ pub fn winter_corrected_cutoff_hz(order: usize, wanted_hz: f64) -> f64 {
 }
 
 impl Filter {
-    /// Steady-state initial conditions for a unit step (scipy `lfilter_zi`).
+    /// Steady-state initial conditions for a unit step (what scipy's `lfilter_zi` solves for),
+    /// exact to the last bit.
+    ///
+    /// The state of the transposed direct form after a unit step has settled is
+    /// $z_k = \sum_{j > k} (b_j - a_j G)$ with the DC gain $G = \sum b / \sum a$, the solution of
+    /// scipy's $(I - C^T) z = b_{1:} - a_{1:} b_0$. scipy solves that system by LU in doubles, which
+    /// at low normalised cutoffs is off by up to 10^6 units in the last place (order 4 at 6 Hz of
+    /// 1000 Hz), enough to move its filtered signal by 1e-10 of its size. Here the sums run in
+    /// double-double arithmetic ([`Dd`]), so each $z_k$ is the exact value rounded once. A
+    /// filter without a steady state ($\sum a = 0$, a pole at $z = 1$) starts from rest.
     pub fn lfilter_zi(&self) -> Vec<f64> {
         let n = self.a.len().max(self.b.len());
-        let m = n - 1;
-        if m == 0 {
-            return Vec::new();
+        let coef = |v: &[f64], i: usize| Dd::from(v.get(i).copied().unwrap_or(0.0));
+        let (a, b) = (&self.a, &self.b);
+        let sum = |v: &[f64]| (0..n).fold(Dd::ZERO, |s, i| s.add(coef(v, i)));
+        let sum_a = sum(a);
+        if sum_a.hi() == 0.0 {
+            return vec![0.0; n.saturating_sub(1)];
         }
-        let a = |i: usize| self.a.get(i).copied().unwrap_or(0.0);
-        let b = |i: usize| self.b.get(i).copied().unwrap_or(0.0);
-        // (I - companion(a)^T) zi = b[1:] - a[1:] b[0].
-        let mut mat = vec![vec![0.0; m]; m];
-        for (i, row) in mat.iter_mut().enumerate() {
-            row[i] += 1.0;
-            // companion(a)^T: first column -a[1..], superdiagonal ones.
-            row[0] += a(i + 1);
-            if i + 1 < m {
-                row[i + 1] -= 1.0;
-            }
-        }
-        let mut rhs: Vec<f64> = (1..n).map(|i| b(i) - a(i) * b(0)).collect();
-        // Gaussian elimination with partial pivoting (m <= 4).
-        for col in 0..m {
-            let piv = (col..m)
-                .max_by(|&i, &j| mat[i][col].abs().total_cmp(&mat[j][col].abs()))
-                .unwrap_or(col);
-            mat.swap(col, piv);
-            rhs.swap(col, piv);
-            let d = mat[col][col];
-            let (top, bottom) = mat.split_at_mut(col + 1);
-            let pivot = &top[col];
-            for (k, row) in bottom.iter_mut().enumerate() {
-                let f = row[col] / d;
-                for (x, p) in row[col..].iter_mut().zip(&pivot[col..]) {
-                    *x -= f * p;
-                }
-                rhs[col + 1 + k] -= f * rhs[col];
-            }
-        }
-        let mut zi = vec![0.0; m];
-        for r in (0..m).rev() {
-            let s: f64 = (r + 1..m).map(|c| mat[r][c] * zi[c]).sum();
-            zi[r] = (rhs[r] - s) / mat[r][r];
+        let gain = sum(b).div(sum_a);
+        let mut zi = vec![0.0; n.saturating_sub(1)];
+        let mut tail = Dd::ZERO;
+        for k in (0..n.saturating_sub(1)).rev() {
+            tail = tail.add(coef(b, k + 1)).sub(coef(a, k + 1).mul(gain));
+            zi[k] = tail.to_f64();
         }
         zi
     }
@@ -187,6 +219,59 @@ impl Filter {
             y.push(yi);
         }
         y
+    }
+}
+
+/// A double-double number `hi + lo` (about 106 bits), for sums that cancel: the error-free sum and
+/// product (Knuth's two-sum, the fused multiply-add) of Dekker, Knuth and Shewchuk.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Dd(f64, f64);
+
+impl From<f64> for Dd {
+    fn from(x: f64) -> Self {
+        Dd(x, 0.0)
+    }
+}
+
+impl Dd {
+    const ZERO: Dd = Dd(0.0, 0.0);
+
+    fn two_sum(a: f64, b: f64) -> Dd {
+        let s = a + b;
+        let bb = s - a;
+        Dd(s, (a - (s - bb)) + (b - bb))
+    }
+    fn quick_two_sum(a: f64, b: f64) -> Dd {
+        let s = a + b;
+        Dd(s, b - (s - a))
+    }
+    fn hi(self) -> f64 {
+        self.0
+    }
+    fn add(self, o: Dd) -> Dd {
+        let s = Self::two_sum(self.0, o.0);
+        let t = Self::two_sum(self.1, o.1);
+        let r = Self::quick_two_sum(s.0, s.1 + t.0);
+        Self::quick_two_sum(r.0, r.1 + t.1)
+    }
+    fn sub(self, o: Dd) -> Dd {
+        self.add(Dd(-o.0, -o.1))
+    }
+    fn mul(self, o: Dd) -> Dd {
+        let p = self.0 * o.0;
+        let e = self.0.mul_add(o.0, -p) + (self.0 * o.1 + self.1 * o.0);
+        Self::quick_two_sum(p, e)
+    }
+    fn div(self, o: Dd) -> Dd {
+        let q1 = self.0 / o.0;
+        let r = self.sub(o.mul(Dd::from(q1)));
+        let q2 = r.0 / o.0;
+        let r = r.sub(o.mul(Dd::from(q2)));
+        let q3 = r.0 / o.0;
+        Self::quick_two_sum(q1, q2).add(Dd::from(q3))
+    }
+    fn to_f64(self) -> f64 {
+        self.0 + self.1
     }
 }
 
@@ -264,6 +349,48 @@ pub fn derivative(x: &[f64], dt_s: f64) -> Vec<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    #[allow(clippy::float_cmp)]
+    fn the_design_is_scipys_to_the_last_bit_and_the_steady_state_is_exact() {
+        // scipy.signal.butter(2, 2.0, fs=100.0) and butter(4, 6.0, fs=1000.0), printed with repr.
+        let f = butter_lowpass(2, 2.0, 100.0).unwrap();
+        assert_eq!(
+            f.b,
+            [
+                0.0036216815149286417,
+                0.007243363029857283,
+                0.0036216815149286417
+            ]
+        );
+        assert_eq!(f.a, [1.0, -1.822694925196308, 0.8371816512560226]);
+        let f = butter_lowpass(4, 6.0, 1000.0).unwrap();
+        assert_eq!(
+            f.a,
+            [
+                1.0,
+                -3.90149030263364,
+                5.709294001762513,
+                -3.713979922239714,
+                0.9061781468094345
+            ]
+        );
+        assert_eq!(f.b[0], 1.2023116209030059e-07);
+        // The steady state in exact rationals (Python's fractions), rounded once; scipy's LU
+        // gives 0.9999998799616322, -2.901490904348841, ... (10^6 ulps away).
+        assert_eq!(
+            f.lfilter_zi(),
+            [
+                0.9999998798393851,
+                -2.9014909039941426,
+                2.8078023767841724,
+                -0.9061780266422008
+            ]
+        );
+        // A unit step from that state stays at the DC gain of the rounded coefficients, 1 + 7e-11.
+        let y = f.lfilter(&[1.0; 50], &f.lfilter_zi());
+        assert!(y.iter().all(|v| (v - 1.0).abs() < 1e-10), "{y:?}");
+    }
 
     #[test]
     fn second_order_matches_the_closed_form() {

@@ -224,7 +224,7 @@ fn filter_matches_scipy_on_the_reference_csvs() {
                 .map(|(a, b)| (a - b).abs() / scale)
                 .fold(0.0f64, f64::max);
             eprintln!("{rel} column {raw_col}: worst relative difference from scipy {worst:.2e}");
-            assert!(worst < 1e-9, "{rel}: {worst}");
+            assert!(worst < 1e-12, "{rel}: {worst}");
         }
     }
 }
