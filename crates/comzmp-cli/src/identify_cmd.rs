@@ -4,9 +4,9 @@
 use crate::process_cmd::{Bars, processed_trials};
 use anyhow::{Context, Result};
 use clap::{Args, ValueEnum};
-use comzmp_core::identify::{Method, OmegaMode, Options};
-pub use comzmp_io::pipeline::{Guards, Settings};
-use comzmp_io::pipeline::{SessionResults, delay_grid, identify_processed, session_inputs};
+use comzmp_core::identify::{Method, OmegaMode};
+pub use comzmp_io::pipeline::Settings;
+use comzmp_io::pipeline::{Choices, SessionResults, identify_processed, session_inputs};
 use comzmp_io::session::Session;
 use std::path::PathBuf;
 
@@ -74,27 +74,19 @@ pub struct FitArgs {
 impl FitArgs {
     /// The settings, every interval checked.
     pub fn settings(&self) -> Result<Settings> {
-        let method = self.method;
-        let d = Guards::for_method(method);
-        let st = Settings {
-            opts: Options {
-                method,
-                omega: self.omega.mode(),
-                guard_s: self.switch_guard_s,
-                delays_s: delay_grid(self.max_delay_s)?,
-                ..Options::default()
-            },
-            guards: Guards {
-                start_s: self.start_guard_s.unwrap_or(d.start_s),
-                jump_s: self.jump_guard_s.unwrap_or(d.jump_s),
-                end_s: self.end_guard_s.unwrap_or(d.end_s),
-            },
+        Ok(Choices {
+            method: self.method,
+            omega: self.omega.mode(),
             bootstrap: self.bootstrap,
             seed: self.seed,
             loto: true,
-        };
-        st.validate()?;
-        Ok(st)
+            max_delay_s: self.max_delay_s,
+            switch_guard_s: self.switch_guard_s,
+            start_guard_s: self.start_guard_s,
+            jump_guard_s: self.jump_guard_s,
+            end_guard_s: self.end_guard_s,
+        }
+        .settings()?)
     }
 }
 

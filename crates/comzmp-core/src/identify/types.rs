@@ -118,6 +118,18 @@ pub enum Method {
 }
 
 impl Method {
+    /// Every method, in the order of the command line's help.
+    pub const ALL: [Method; 5] = [
+        Method::Paper,
+        Method::Structured,
+        Method::Robust,
+        Method::KMeans,
+        Method::Em,
+    ];
+    /// The method named `label` (its command-line name, [`Method::label`]), if there is one.
+    pub fn from_label(label: &str) -> Option<Method> {
+        Self::ALL.into_iter().find(|m| m.label() == label.trim())
+    }
     /// Name on the command line.
     pub fn label(self) -> &'static str {
         match self {
@@ -147,6 +159,17 @@ pub enum OmegaMode {
 }
 
 impl OmegaMode {
+    /// Every mode.
+    pub const ALL: [OmegaMode; 4] = [
+        OmegaMode::Auto,
+        OmegaMode::Fit,
+        OmegaMode::Physical,
+        OmegaMode::Varying,
+    ];
+    /// The mode named `label` ([`OmegaMode::label`]), if there is one.
+    pub fn from_label(label: &str) -> Option<OmegaMode> {
+        Self::ALL.into_iter().find(|m| m.label() == label.trim())
+    }
     /// Name on the command line.
     pub fn label(self) -> &'static str {
         match self {
@@ -365,5 +388,23 @@ pub(crate) fn mode_index(m: Mode) -> usize {
         Mode::S1 => 0,
         Mode::S2 => 1,
         Mode::S3 => 2,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_method_and_omega_mode_is_found_by_its_label_and_nothing_else_is() {
+        for m in Method::ALL {
+            assert_eq!(Method::from_label(m.label()), Some(m));
+        }
+        for m in OmegaMode::ALL {
+            assert_eq!(OmegaMode::from_label(m.label()), Some(m));
+        }
+        assert_eq!(Method::from_label(" robust "), Some(Method::Robust));
+        assert_eq!(Method::from_label("Robust"), None);
+        assert_eq!(OmegaMode::from_label("fitted"), None);
     }
 }

@@ -19,6 +19,23 @@ pub enum ZeroPolicy {
     Never,
 }
 
+impl ZeroPolicy {
+    /// Every policy.
+    pub const ALL: [ZeroPolicy; 3] = [ZeroPolicy::Auto, ZeroPolicy::AsSpecified, ZeroPolicy::Never];
+    /// The name in manifests and on the command line: `auto`, `as-specified`, `never`.
+    pub fn label(self) -> &'static str {
+        match self {
+            ZeroPolicy::Auto => "auto",
+            ZeroPolicy::AsSpecified => "as-specified",
+            ZeroPolicy::Never => "never",
+        }
+    }
+    /// The policy named `label` ([`ZeroPolicy::label`]), if there is one.
+    pub fn from_label(label: &str) -> Option<ZeroPolicy> {
+        Self::ALL.into_iter().find(|z| z.label() == label.trim())
+    }
+}
+
 /// A mean vertical force over the `ZERO` frames at or above this (N) is a load, not an amplifier
 /// offset: a standing adult puts 150 N or more on a plate, the offsets of the files in
 /// `../shared/data` are 8 to 46 N.

@@ -26,8 +26,8 @@ use crate::atomic::{WriteError, write_atomic};
 use crate::process::{ProcessError, ProcessedTrial, process_session};
 use crate::session::Session;
 use comzmp_core::identify::{
-    Assessment, Diagnostics, Fit, IdError, IdTrial, Method, Options, assess, bootstrap, diagnose,
-    identify, leave_one_trial_out,
+    Assessment, Diagnostics, Fit, IdError, IdTrial, Method, OmegaMode, Options, assess, bootstrap,
+    diagnose, identify, leave_one_trial_out,
 };
 use std::path::{Path, PathBuf};
 
@@ -162,6 +162,81 @@ impl Settings {
             }
         }
         Ok(())
+    }
+}
+
+/// The identification choices a user makes (the options of `comzmp identify`, the arguments of
+/// the Python `identify`), before the method's defaults fill the guards left unset.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Choices {
+    /// Identification method.
+    pub method: Method,
+    /// Where omega comes from.
+    pub omega: OmegaMode,
+    /// Bootstrap replicates (0: no intervals).
+    pub bootstrap: usize,
+    /// Seed of the bootstrap.
+    pub seed: u64,
+    /// Compute the leave-one-trial-out prediction error.
+    pub loto: bool,
+    /// Largest feedback delay of the robust method's lag scan (s).
+    pub max_delay_s: f64,
+    /// Samples this close to a mode switch are not fitted (s).
+    pub switch_guard_s: f64,
+    /// Left out after each valid start (s); `None`: the method's default ([`Guards::for_method`]).
+    pub start_guard_s: Option<f64>,
+    /// Left out in addition after a ZMP jump (s); `None`: the method's default.
+    pub jump_guard_s: Option<f64>,
+    /// Left out before each trial's end (s); `None`: the method's default.
+    pub end_guard_s: Option<f64>,
+}
+
+impl Choices {
+    /// The choices of `comzmp identify` without options: the structured method, omega `auto`, 200
+    /// replicates, seed 1, leave-one-trial-out on, delays to 0.3 s, a 0.1 s switch guard.
+    pub fn new() -> Self {
+        Self {
+            method: Method::Structured,
+            omega: OmegaMode::Auto,
+            bootstrap: 200,
+            seed: 1,
+            loto: true,
+            max_delay_s: 0.3,
+            switch_guard_s: 0.1,
+            start_guard_s: None,
+            jump_guard_s: None,
+            end_guard_s: None,
+        }
+    }
+
+    /// The settings, every value checked ([`Settings::validate`]).
+    pub fn settings(&self) -> Result<Settings, PipelineError> {
+        let d = Guards::for_method(self.method);
+        let st = Settings {
+            opts: Options {
+                method: self.method,
+                omega: self.omega,
+                guard_s: self.switch_guard_s,
+                delays_s: delay_grid(self.max_delay_s)?,
+                ..Options::default()
+            },
+            guards: Guards {
+                start_s: self.start_guard_s.unwrap_or(d.start_s),
+                jump_s: self.jump_guard_s.unwrap_or(d.jump_s),
+                end_s: self.end_guard_s.unwrap_or(d.end_s),
+            },
+            bootstrap: self.bootstrap,
+            seed: self.seed,
+            loto: self.loto,
+        };
+        st.validate()?;
+        Ok(st)
+    }
+}
+
+impl Default for Choices {
+    fn default() -> Self {
+        Self::new()
     }
 }
 
@@ -463,4 +538,39 @@ pub fn write_processed(
         summary_csv(session, trials).as_bytes(),
         &inputs,
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_default_choices_are_the_default_settings_and_unset_guards_follow_the_method() {
+        assert_eq!(
+            Choices::new().settings().unwrap(),
+            Settings::defaults(200, 1)
+        );
+        let paper = Choices {
+            method: Method::Paper,
+            end_guard_s: Some(0.2),
+            ..Choices::new()
+        }
+        .settings()
+        .unwrap();
+        assert_eq!(
+            paper.guards,
+            Guards {
+                start_s: 0.0,
+                jump_s: 0.0,
+                end_s: 0.2
+            }
+        );
+        let e = Choices {
+            max_delay_s: 3.0,
+            ..Choices::new()
+        }
+        .settings()
+        .unwrap_err();
+        assert!(e.to_string().contains("--max-delay-s 3"), "{e}");
+    }
 }

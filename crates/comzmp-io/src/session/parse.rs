@@ -365,11 +365,14 @@ impl Manifest<'_> {
                 ));
             }
         }
-        let zero = match plates.zero.as_deref() {
-            None | Some("auto") => ZeroPolicy::Auto,
-            Some("as-specified") => ZeroPolicy::AsSpecified,
-            Some("never") => ZeroPolicy::Never,
-            Some(other) => {
+        let zero = match plates
+            .zero
+            .as_deref()
+            .map(|l| (l, ZeroPolicy::from_label(l)))
+        {
+            None => ZeroPolicy::Auto,
+            Some((_, Some(zero))) => zero,
+            Some((other, None)) => {
                 return Err(self.value(
                     "plates",
                     "zero",

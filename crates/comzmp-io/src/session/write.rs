@@ -68,12 +68,7 @@ impl Session {
         if let Some(a) = self.assist {
             let _ = writeln!(o, "assist = {a}");
         }
-        let zero = match self.zero {
-            ZeroPolicy::Auto => "auto",
-            ZeroPolicy::AsSpecified => "as-specified",
-            ZeroPolicy::Never => "never",
-        };
-        let _ = writeln!(o, "zero = \"{zero}\"");
+        let _ = writeln!(o, "zero = \"{}\"", self.zero.label());
         let padding = match self.padding {
             Padding::Scipy => "scipy",
             // The only padding in seconds a manifest can give.
