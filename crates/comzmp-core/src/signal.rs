@@ -180,7 +180,7 @@ impl Filter {
     /// scipy's $(I - C^T) z = b_{1:} - a_{1:} b_0$. scipy solves that system by LU in doubles, which
     /// at low normalised cutoffs is off by up to 10^6 units in the last place (order 4 at 6 Hz of
     /// 1000 Hz), enough to move its filtered signal by 1e-10 of its size. Here the sums run in
-    /// double-double arithmetic ([`Dd`]), so each $z_k$ is the exact value rounded once. A
+    /// double-double arithmetic (`Dd`), so each $z_k$ is the exact value rounded once. A
     /// filter without a steady state ($\sum a = 0$, a pole at $z = 1$) starts from rest.
     pub fn lfilter_zi(&self) -> Vec<f64> {
         let n = self.a.len().max(self.b.len());
