@@ -4,7 +4,7 @@
     python crates/comzmp-py/benches/bench.py
 
 - read_c3d with force plates against ezc3d.c3d(path, extract_forceplat_data=True), per sample
-  file of ../shared/data/c3d (best of several runs each);
+  file of ../shared/data/c3d (the best of at least 3 runs, more within half a second);
 - StableRegion.contains on 10^6 random states;
 - `import comzmp` in a fresh interpreter (best of 10).
 """
@@ -22,9 +22,10 @@ ROOT = pathlib.Path(__file__).resolve().parents[3]
 DATA = ROOT.parent / "shared" / "data" / "c3d"
 
 
-def best(f, runs):
+def best(f, runs, budget_s=0.5):
+    """The best time of at least `runs` runs, more (up to 500) while under `budget_s` in total."""
     times = []
-    for _ in range(runs):
+    while len(times) < runs or (sum(times) < budget_s and len(times) < 500):
         t = time.perf_counter()
         f()
         times.append(time.perf_counter() - t)

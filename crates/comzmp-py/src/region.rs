@@ -184,22 +184,37 @@ impl StableRegion {
         let xs = as_f64(pair.get_item(0)?)?;
         let xds = as_f64(pair.get_item(1)?)?;
         let (sx, sxd) = (xs.as_slice()?, xds.as_slice()?);
-        let out: Vec<bool> = py.detach(|| -> PyResult<Vec<bool>> {
-            let domain = covering(self.region.domain(), sx, sxd);
-            let wider;
-            let region = if domain == *self.region.domain() {
-                &self.region
-            } else {
-                wider = CoreRegion::new(&self.cl, domain).map_err(region_error)?;
-                &wider
-            };
-            Ok(sx
-                .par_iter()
-                .zip(sxd.par_iter())
-                .with_min_len(4096)
-                .map(|(&a, &b)| region.contains([a, b]))
-                .collect())
-        })?;
+        // The region must be exact for every state: widened (once) to the states' bounding box.
+        let domain = covering(self.region.domain(), sx, sxd);
+        let wider = if domain == *self.region.domain() {
+            None
+        } else {
+            Some(
+                py.detach(|| CoreRegion::new(&self.cl, domain))
+                    .map_err(region_error)?,
+            )
+        };
+        let region = wider.as_ref().unwrap_or(&self.region);
+        // Chunks are copied (with the GIL held) into reused buffers and classified with it
+        // released: another Python thread may write into the caller's arrays meanwhile, and
+        // copying everything at once costs more than the classification (fresh pages).
+        const CHUNK: usize = 1 << 17;
+        let mut out: Vec<bool> = Vec::with_capacity(sx.len());
+        let (mut bx, mut bxd) = (Vec::with_capacity(CHUNK), Vec::with_capacity(CHUNK));
+        for (cx, cxd) in sx.chunks(CHUNK).zip(sxd.chunks(CHUNK)) {
+            bx.clear();
+            bx.extend_from_slice(cx);
+            bxd.clear();
+            bxd.extend_from_slice(cxd);
+            py.detach(|| {
+                out.par_extend(
+                    bx.par_iter()
+                        .zip(bxd.par_iter())
+                        .with_min_len(4096)
+                        .map(|(&a, &b)| region.contains([a, b])),
+                )
+            });
+        }
         if shape.is_empty() {
             return Ok(
                 pyo3::types::PyBool::new(py, out.first().copied().unwrap_or(false))

@@ -142,3 +142,16 @@ def test_the_python_example_identifies_a_session_and_draws_its_portraits(simulat
         svg = (tmp_path / f"portrait_{condition}.svg").read_text()
         assert svg.lstrip().startswith("<svg") and "loci: (a)" in svg
     assert json.loads((tmp_path / "results" / "results.json").read_text())["bootstrap"] == 0
+
+
+def test_identify_lets_other_python_threads_run(simulated):
+    # With the GIL held for the whole call, this thread would count almost nothing meanwhile.
+    import threading
+
+    worker = threading.Thread(target=lambda: comzmp.identify(simulated.session, bootstrap=200, seed=1))
+    count = 0
+    worker.start()
+    while worker.is_alive():
+        count += 1
+    worker.join()
+    assert count > 10_000, count

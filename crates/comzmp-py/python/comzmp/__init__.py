@@ -177,7 +177,8 @@ class C3dFile(_Record):
     Attributes:
         points: :class:`Points`; analogs: :class:`Analogs`; plates: list of :class:`Plate`;
         events: list of :class:`Event`; parameters: ``{group: {name: values}}``, every parameter of
-        the file; processor: the number format; float_storage; first_frame; zero and min_fz_n:
+        the file (numbers as a flat list in file order, first dimension fastest; text as a list
+        of strings); processor: the number format; float_storage; first_frame; zero and min_fz_n:
         the plate settings used; warnings: what a user should know.
     """
 
