@@ -203,17 +203,52 @@ impl Filter {
 
     /// Filter `x` (scipy `lfilter` with initial state `zi`), transposed direct form II.
     pub fn lfilter(&self, x: &[f64], zi: &[f64]) -> Vec<f64> {
+        // Orders 1 to 4 (every design here) run with their coefficients and state in registers.
+        match self.a.len().max(self.b.len()) {
+            2 => self.lfilter_fixed::<2>(x, zi),
+            3 => self.lfilter_fixed::<3>(x, zi),
+            4 => self.lfilter_fixed::<4>(x, zi),
+            5 => self.lfilter_fixed::<5>(x, zi),
+            _ => self.lfilter_any(x, zi),
+        }
+    }
+
+    /// [`Filter::lfilter`] for `N` coefficients: the same operations in the same order (scipy's),
+    /// the last state `z[N - 1]` a constant 0.
+    fn lfilter_fixed<const N: usize>(&self, x: &[f64], zi: &[f64]) -> Vec<f64> {
+        let padded = |v: &[f64]| -> [f64; N] {
+            let mut c = [0.0; N];
+            for (i, ci) in c.iter_mut().enumerate() {
+                *ci = v.get(i).copied().unwrap_or(0.0);
+            }
+            c
+        };
+        let (a, b) = (padded(&self.a), padded(&self.b));
+        let mut z = padded(&zi[..zi.len().min(N - 1)]);
+        let mut y = Vec::with_capacity(x.len());
+        for &xi in x {
+            let yi = b[0] * xi + z[0];
+            for k in 0..N - 1 {
+                z[k] = b[k + 1] * xi + z[k + 1] - a[k + 1] * yi;
+            }
+            y.push(yi);
+        }
+        y
+    }
+
+    /// [`Filter::lfilter`] for any number of coefficients.
+    fn lfilter_any(&self, x: &[f64], zi: &[f64]) -> Vec<f64> {
         let n = self.a.len().max(self.b.len());
         let a = |i: usize| self.a.get(i).copied().unwrap_or(0.0);
         let b = |i: usize| self.b.get(i).copied().unwrap_or(0.0);
-        let mut z: Vec<f64> = (0..n - 1)
+        let mut z: Vec<f64> = (0..n.saturating_sub(1))
             .map(|i| zi.get(i).copied().unwrap_or(0.0))
             .collect();
         let mut y = Vec::with_capacity(x.len());
         for &xi in x {
             let yi = b(0) * xi + z.first().copied().unwrap_or(0.0);
             for k in 0..n.saturating_sub(1) {
-                let next = if k + 1 < n - 1 { z[k + 1] } else { 0.0 };
+                let next = if k + 2 < n { z[k + 1] } else { 0.0 };
                 z[k] = b(k + 1) * xi + next - a(k + 1) * yi;
             }
             y.push(yi);
@@ -390,6 +425,24 @@ mod tests {
         // A unit step from that state stays at the DC gain of the rounded coefficients, 1 + 7e-11.
         let y = f.lfilter(&[1.0; 50], &f.lfilter_zi());
         assert!(y.iter().all(|v| (v - 1.0).abs() < 1e-10), "{y:?}");
+    }
+
+    #[test]
+    fn the_fixed_order_filters_equal_the_general_one_bit_for_bit() {
+        let x: Vec<f64> = (0..500)
+            .map(|i| (i as f64 * 0.37).sin() + 1e-3 * i as f64)
+            .collect();
+        for order in 1..=4 {
+            let f = butter_lowpass(order, 3.0, 250.0).unwrap();
+            let zi: Vec<f64> = f.lfilter_zi().iter().map(|z| z * x[0]).collect();
+            let (fast, any) = (f.lfilter(&x, &zi), f.lfilter_any(&x, &zi));
+            assert!(
+                fast.iter()
+                    .zip(&any)
+                    .all(|(p, q)| p.to_bits() == q.to_bits()),
+                "order {order}"
+            );
+        }
     }
 
     #[test]

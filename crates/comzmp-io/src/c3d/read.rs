@@ -304,53 +304,52 @@ pub fn read_c3d(bytes: &[u8], path: &str) -> Result<C3d, C3dError> {
         });
     }
 
-    // Decode the frames: first every stored number to f32 in one tight loop per processor (no branch
-    // per value), then scale.
-    let raw: Vec<f32> = decode_all(processor, data, float_storage);
-    // UNSIGNED integer analog samples were decoded as signed: add 2^16 to negative ones.
+    // Decode and scale the frames in one pass over the bytes (no intermediate copy: fresh pages
+    // cost more than the arithmetic), with a decoder chosen once per file (no branch per value).
+    // UNSIGNED integer analog samples decode as signed: 2^16 is added to negative ones.
     let wrap = if unsigned && !float_storage {
         65536.0
     } else {
         0.0
     };
-    let per_frame_values = per_frame / value_bytes.max(1);
-    let mut positions = Vec::with_capacity(n_frames * n_points);
-    let mut residuals = Vec::with_capacity(n_frames * n_points);
-    let mut values = Vec::with_capacity(n_frames * spf * n_channels);
-    if per_frame_values > 0 {
-        let pscale = if float_storage {
+    let frames = FrameLayout {
+        per_frame,
+        n_points,
+        n_channels,
+        value_bytes,
+        pscale: if float_storage {
             to_m
         } else {
             scale_abs * to_m
-        };
-        let rscale = scale_abs * to_m;
-        for frame in raw.chunks_exact(per_frame_values) {
-            let (pts, ana) = frame.split_at(n_points * 4);
-            for q in pts.chunks_exact(4) {
-                // The residual word: negative marks an invalid point; its low byte is the residual.
-                let r = q[3];
-                if r < 0.0 {
-                    positions.push([f64::NAN; 3]);
-                    residuals.push(-1.0);
-                } else {
-                    positions.push([
-                        q[0] as f64 * pscale,
-                        q[1] as f64 * pscale,
-                        q[2] as f64 * pscale,
-                    ]);
-                    residuals.push(((r as i32) & 0xff) as f64 * rscale);
-                }
-            }
-            if n_channels > 0 {
-                for sample in ana.chunks_exact(n_channels) {
-                    for ((v, o), f) in sample.iter().zip(&offset).zip(&factor) {
-                        let x = *v as f64;
-                        let x = if x < 0.0 { x + wrap } else { x };
-                        values.push((x - o) * f);
-                    }
-                }
-            }
+        },
+        rscale: scale_abs * to_m,
+        wrap,
+    };
+    let mut positions = Vec::with_capacity(n_frames * n_points);
+    let mut residuals = Vec::with_capacity(n_frames * n_points);
+    let mut values = Vec::with_capacity(n_frames * spf * n_channels);
+    let mut out = Decoded {
+        positions: &mut positions,
+        residuals: &mut residuals,
+        values: &mut values,
+        offset: &offset,
+        factor: &factor,
+    };
+    match (float_storage, processor) {
+        (true, Processor::Intel) => frames.decode(data, &mut out, |c| {
+            f32::from_le_bytes([c[0], c[1], c[2], c[3]])
+        }),
+        (true, Processor::Mips) => frames.decode(data, &mut out, |c| {
+            f32::from_be_bytes([c[0], c[1], c[2], c[3]])
+        }),
+        // VAX F float: swap the 16-bit words; the exponent is biased by 2 more than IEEE's.
+        (true, Processor::Dec) => frames.decode(data, &mut out, |c| {
+            f32::from_le_bytes([c[2], c[3], c[0], c[1]]) / 4.0
+        }),
+        (false, Processor::Mips) => {
+            frames.decode(data, &mut out, |c| i16::from_be_bytes([c[0], c[1]]) as f32)
         }
+        (false, _) => frames.decode(data, &mut out, |c| i16::from_le_bytes([c[0], c[1]]) as f32),
     }
 
     let plabels = prm.strings_continued("POINT", "LABELS");
@@ -412,31 +411,62 @@ fn read_events(prm: &Parameters) -> Vec<Event> {
         .collect()
 }
 
-/// Every stored number of the data section as f32: floats decoded, 16-bit integers converted
-/// exactly as signed (the caller re-wraps UNSIGNED analog samples).
-fn decode_all(p: Processor, data: &[u8], float_storage: bool) -> Vec<f32> {
-    if float_storage {
-        let it = data.chunks_exact(4);
-        match p {
-            Processor::Intel => it
-                .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
-                .collect(),
-            Processor::Mips => it
-                .map(|c| f32::from_be_bytes([c[0], c[1], c[2], c[3]]))
-                .collect(),
-            Processor::Dec => it
-                .map(|c| f32::from_le_bytes([c[2], c[3], c[0], c[1]]) / 4.0)
-                .collect(),
+/// The layout of a frame of the data section and the scales of its values.
+struct FrameLayout {
+    per_frame: usize,
+    n_points: usize,
+    n_channels: usize,
+    value_bytes: usize,
+    pscale: f64,
+    rscale: f64,
+    wrap: f64,
+}
+
+/// Where decoded frames go, and the analog channels' offsets and factors.
+struct Decoded<'a> {
+    positions: &'a mut Vec<[f64; 3]>,
+    residuals: &'a mut Vec<f64>,
+    values: &'a mut Vec<f64>,
+    offset: &'a [f64],
+    factor: &'a [f64],
+}
+
+impl FrameLayout {
+    /// Decode every frame of `data` with `number` (one stored value's bytes to f32): points
+    /// scaled to m (NaN where the residual word is negative), analog samples as
+    /// `(raw - offset) * factor`.
+    #[inline(always)]
+    fn decode(&self, data: &[u8], out: &mut Decoded<'_>, number: impl Fn(&[u8]) -> f32) {
+        if self.per_frame == 0 {
+            return;
         }
-    } else {
-        let it = data.chunks_exact(2);
-        match p {
-            Processor::Mips => it
-                .map(|c| i16::from_be_bytes([c[0], c[1]]) as f32)
-                .collect(),
-            _ => it
-                .map(|c| i16::from_le_bytes([c[0], c[1]]) as f32)
-                .collect(),
+        let vb = self.value_bytes;
+        for frame in data.chunks_exact(self.per_frame) {
+            let (pts, ana) = frame.split_at(self.n_points * 4 * vb);
+            for q in pts.chunks_exact(4 * vb) {
+                // The residual word: negative marks an invalid point; its low byte is the residual.
+                let r = number(&q[3 * vb..]);
+                if r < 0.0 {
+                    out.positions.push([f64::NAN; 3]);
+                    out.residuals.push(-1.0);
+                } else {
+                    out.positions.push([
+                        number(q) as f64 * self.pscale,
+                        number(&q[vb..]) as f64 * self.pscale,
+                        number(&q[2 * vb..]) as f64 * self.pscale,
+                    ]);
+                    out.residuals.push(((r as i32) & 0xff) as f64 * self.rscale);
+                }
+            }
+            if self.n_channels > 0 {
+                for sample in ana.chunks_exact(self.n_channels * vb) {
+                    for ((v, o), f) in sample.chunks_exact(vb).zip(out.offset).zip(out.factor) {
+                        let x = number(v) as f64;
+                        let x = if x < 0.0 { x + self.wrap } else { x };
+                        out.values.push((x - o) * f);
+                    }
+                }
+            }
         }
     }
 }

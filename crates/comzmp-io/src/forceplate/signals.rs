@@ -153,30 +153,31 @@ pub fn plate_signals(c3d: &C3d, info: &PlateInfo, opts: &PlateOptions) -> PlateS
             .collect(),
         _ => vec![1.0; ch.len()],
     };
-    // The plate-frame wrench at the surface centre of one sample's channel values (N, N m).
-    let wrench = |v: &dyn Fn(usize) -> f64| -> ([f64; 3], [f64; 3]) {
+    // The plate-frame wrench at the surface centre of one sample's channel values (N, N m), the
+    // values in N and N m (at most 8 channels: TYPE 3).
+    let wrench = |v: &[f64; 8]| -> ([f64; 3], [f64; 3]) {
         match info.kind {
             3 => {
                 let (a_, b_) = (o[0], o[1]);
-                let f = [v(0) + v(1), v(2) + v(3), v(4) + v(5) + v(6) + v(7)];
+                let f = [v[0] + v[1], v[2] + v[3], v[4] + v[5] + v[6] + v[7]];
                 let m = [
-                    b_ * (v(4) + v(5) - v(6) - v(7)),
-                    a_ * (-v(4) + v(5) + v(6) - v(7)),
-                    b_ * (v(1) - v(0)) + a_ * (v(2) - v(3)),
+                    b_ * (v[4] + v[5] - v[6] - v[7]),
+                    a_ * (-v[4] + v[5] + v[6] - v[7]),
+                    b_ * (v[1] - v[0]) + a_ * (v[2] - v[3]),
                 ];
                 let d = cross(f, [0.0, 0.0, o[2]]);
                 (f, [m[0] + d[0], m[1] + d[1], m[2] + d[2]])
             }
             1 => {
-                let f = [v(0), v(1), v(2)];
-                let cop = [v(3), v(4), 0.0];
-                let tz = [0.0, 0.0, v(5)];
+                let f = [v[0], v[1], v[2]];
+                let cop = [v[3], v[4], 0.0];
+                let tz = [0.0, 0.0, v[5]];
                 // Moment about the surface centre of a force at the COP plus the free moment.
                 let m = cross(cop, f);
                 (f, [m[0] + tz[0], m[1] + tz[1], m[2] + tz[2]])
             }
             _ => {
-                let mut x = [v(0), v(1), v(2), v(3), v(4), v(5)];
+                let mut x = [v[0], v[1], v[2], v[3], v[4], v[5]];
                 if let Some(cal) = &info.cal_matrix {
                     let mut y = [0.0; 6];
                     for (yi, row) in y.iter_mut().zip(cal) {
@@ -194,12 +195,17 @@ pub fn plate_signals(c3d: &C3d, info: &PlateInfo, opts: &PlateOptions) -> PlateS
             }
         }
     };
+    let nk = ch.len().min(8);
     // The window's mean wrench is the wrench of its mean sample (the formulas are linear): a
     // vertical load there is the subject, not an offset.
     let (baseline, baseline_state) = match window_mean {
         None => (vec![0.0; ch.len()], Baseline::None),
         Some(mean) => {
-            let window_fz_n = rotate(r, wrench(&|k| mean[k] * fac[k]).0)[v_ax].abs();
+            let mut v = [0.0; 8];
+            for k in 0..nk {
+                v[k] = mean[k] * fac[k];
+            }
+            let window_fz_n = rotate(r, wrench(&v).0)[v_ax].abs();
             if opts.zero == ZeroPolicy::Auto && window_fz_n >= LOADED_ZERO_N {
                 (vec![0.0; ch.len()], Baseline::SkippedLoaded { window_fz_n })
             } else {
@@ -218,32 +224,33 @@ pub fn plate_signals(c3d: &C3d, info: &PlateInfo, opts: &PlateOptions) -> PlateS
         sign: 1.0,
         baseline: baseline_state,
     };
-    let mut raw_f = Vec::with_capacity(n);
-    let mut raw_m = Vec::with_capacity(n);
-    for i in 0..n {
-        let s = &a.values[i * nch..(i + 1) * nch];
-        let v = |k: usize| (s[ch[k]] - baseline[k]) * fac[k];
-        let (f, m) = wrench(&v);
-        raw_f.push(f);
-        raw_m.push(m);
-    }
-    // Convention: the largest vertical load must be an upward reaction in the lab.
+    // The plate-frame wrench of sample `s` (a row of analog values).
+    let sample = |s: &[f64]| {
+        let mut v = [0.0; 8];
+        for k in 0..nk {
+            v[k] = (s[ch[k]] - baseline[k]) * fac[k];
+        }
+        wrench(&v)
+    };
+    let rows = || a.values.chunks_exact(nch.max(1)).take(n);
+    // Convention: the largest vertical load must be an upward reaction in the lab (a first pass
+    // that keeps nothing: recomputing the wrench costs less than storing it).
     let mut peak = 0.0f64;
-    for f in &raw_f {
-        let fz_lab = rotate(r, *f)[v_ax];
+    for s in rows() {
+        let fz_lab = rotate(r, sample(s).0)[v_ax];
         if fz_lab.abs() > peak.abs() {
             peak = fz_lab;
         }
     }
     out.sign = if peak < 0.0 { -1.0 } else { 1.0 };
-    for i in 0..n {
-        let (f, m) = (raw_f[i], raw_m[i]);
+    let sign = out.sign;
+    for s in rows() {
+        let (f, m) = sample(s);
         let fl = rotate(r, f);
         let ml = rotate(r, m);
-        out.force_n
-            .push([out.sign * fl[0], out.sign * fl[1], out.sign * fl[2]]);
+        out.force_n.push([sign * fl[0], sign * fl[1], sign * fl[2]]);
         out.moment_n_m
-            .push([out.sign * ml[0], out.sign * ml[1], out.sign * ml[2]]);
+            .push([sign * ml[0], sign * ml[1], sign * ml[2]]);
         // Fv_lab (p - c)_lab = sign fv_lab R (-m_y, m_x, 0) / f_z, with fv_lab / f_z = R[v][2] for a
         // horizontal plate.
         let lm = rotate(r, [-m[1], m[0], 0.0]);
