@@ -38,20 +38,41 @@ pub(super) enum Labeler {
 /// limits are medians, not means, of their mode's ZMP: where labels lead the real saturation (a
 /// feedback delay, a ZMP lag) the first samples of a plateau still rise towards it, and a mean
 /// follows them inwards (2.5 mm at 180 ms + 30 ms lag), a median does not.
+///
+/// The median is the first value, in increasing order, at which the running weight reaches half
+/// the total. It is found by selection, not by sorting: each step partitions the range still in
+/// question about its middle element and keeps the half that holds the median (linear time; the
+/// EM fit's soft weights put every sample in both saturated modes).
 pub(super) fn weighted_median(v: &mut [(f64, f64)]) -> Option<f64> {
     let total: f64 = v.iter().map(|p| p.1).sum();
     if total <= 1e-9 {
         return None;
     }
-    v.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let mut acc = 0.0;
-    for p in v.iter() {
+    let half = 0.5 * total;
+    let by_value = |a: &(f64, f64), b: &(f64, f64)| a.0.total_cmp(&b.0);
+    // The median's index (in sorted order) lies in lo..hi; `below` is the weight of v[..lo].
+    let (mut lo, mut hi, mut below) = (0, v.len(), 0.0);
+    while hi - lo > 32 {
+        let mid = lo + (hi - lo) / 2;
+        v[lo..hi].select_nth_unstable_by(mid - lo, by_value);
+        let left: f64 = v[lo..mid].iter().map(|p| p.1).sum();
+        if below + left >= half {
+            hi = mid;
+        } else {
+            below += left;
+            lo = mid;
+        }
+    }
+    let rest = &mut v[lo..hi];
+    rest.sort_unstable_by(by_value);
+    let mut acc = below;
+    for p in rest.iter() {
         acc += p.1;
-        if acc >= 0.5 * total {
+        if acc >= half {
             return Some(p.0);
         }
     }
-    v.last().map(|p| p.0)
+    rest.last().map(|p| p.0)
 }
 
 /// The result of one M-step.
@@ -432,6 +453,11 @@ pub(super) fn fit_controller(
         let mut new_labels = Vec::with_capacity(trials.len());
         let mut new_w = Vec::with_capacity(trials.len());
         let mut ll = 0.0;
+        // The EM terms that do not depend on the sample, computed once per iteration (the same
+        // operations per sample as before, in the same order).
+        let ln_var = var.map(f64::ln);
+        let two_ln_pi = pi.map(|p| 2.0 * p.ln());
+        let density_scale = var.map(|v| (2.0 * std::f64::consts::PI * v).sqrt());
         for (j, t) in trials.iter().enumerate() {
             let mut lab = Vec::with_capacity(t.samples.len());
             let mut ws = Vec::with_capacity(t.samples.len());
@@ -447,30 +473,25 @@ pub(super) fn fit_controller(
                 let m = match labeler {
                     Labeler::Partition => label_partition(cmd, zmin, zmax),
                     Labeler::Residual | Labeler::Em => {
+                        let score = |k: usize| {
+                            if labeler == Labeler::Em {
+                                res[k].powi(2) / var[k] + ln_var[k] - two_ln_pi[k]
+                            } else {
+                                res[k].abs()
+                            }
+                        };
+                        let scores = [score(0), score(1), score(2)];
                         let k = (0..3)
-                            .min_by(|&a, &b| {
-                                let (ra, rb) = if labeler == Labeler::Em {
-                                    (
-                                        res[a].powi(2) / var[a] + var[a].ln() - 2.0 * pi[a].ln(),
-                                        res[b].powi(2) / var[b] + var[b].ln() - 2.0 * pi[b].ln(),
-                                    )
-                                } else {
-                                    (res[a].abs(), res[b].abs())
-                                };
-                                ra.total_cmp(&rb)
-                            })
+                            .min_by(|&a, &b| scores[a].total_cmp(&scores[b]))
                             .unwrap_or(1);
                         [Mode::S1, Mode::S2, Mode::S3][k]
                     }
                 };
                 lab.push(Some(m));
                 if labeler == Labeler::Em {
-                    let dens: Vec<f64> = (0..3)
-                        .map(|k| {
-                            pi[k] * (-0.5 * res[k].powi(2) / var[k]).exp()
-                                / (2.0 * std::f64::consts::PI * var[k]).sqrt()
-                        })
-                        .collect();
+                    let dens: [f64; 3] = std::array::from_fn(|k| {
+                        pi[k] * (-0.5 * res[k].powi(2) / var[k]).exp() / density_scale[k]
+                    });
                     let tot: f64 = dens.iter().sum::<f64>().max(1e-300);
                     ll += tot.ln();
                     ws.push([dens[0] / tot, dens[1] / tot, dens[2] / tot]);

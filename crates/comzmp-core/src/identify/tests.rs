@@ -507,3 +507,49 @@ fn the_residual_map_is_flat_on_a_clean_fit_and_shows_where_a_trial_is_off() {
         approx::assert_abs_diff_eq!(v, 0.02, epsilon = 2e-3);
     }
 }
+
+/// The selection-based weighted median against its definition (sort, then the first value whose
+/// running weight reaches half the total), on random values with ties and zero weights.
+#[test]
+fn the_weighted_median_by_selection_is_the_sorted_definition() {
+    use rand::{RngExt, SeedableRng};
+    fn by_sorting(v: &[(f64, f64)]) -> Option<f64> {
+        let total: f64 = v.iter().map(|p| p.1).sum();
+        if total <= 1e-9 {
+            return None;
+        }
+        let mut s = v.to_vec();
+        s.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let mut acc = 0.0;
+        for p in &s {
+            acc += p.1;
+            if acc >= 0.5 * total {
+                return Some(p.0);
+            }
+        }
+        s.last().map(|p| p.0)
+    }
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+    for case in 0..2000 {
+        let n = rng.random_range(0..400usize);
+        let levels = rng.random_range(1..50u32);
+        let mut v: Vec<(f64, f64)> = (0..n)
+            .map(|_| {
+                let value = f64::from(rng.random_range(0..levels)) * 0.001;
+                let weight = if rng.random_bool(0.2) {
+                    0.0
+                } else {
+                    f64::from(rng.random_range(1..4u32))
+                };
+                (value, weight)
+            })
+            .collect();
+        let want = by_sorting(&v);
+        let got = controller::weighted_median(&mut v);
+        assert_eq!(
+            got.map(f64::to_bits),
+            want.map(f64::to_bits),
+            "case {case}: n {n}"
+        );
+    }
+}
