@@ -122,6 +122,34 @@ fn parameter_value<'py>(
     })
 }
 
+/// Every parameter of a C3D file, turned into Python values when asked for (most callers never
+/// read them, and a file holds hundreds).
+#[pyclass(module = "comzmp", frozen)]
+pub struct C3dParameters {
+    inner: comzmp_io::c3d::Parameters,
+}
+
+#[pymethods]
+impl C3dParameters {
+    /// `{group: {name: values}}`: numbers as a flat list in file order (first dimension
+    /// fastest), text as a list of strings.
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let params = PyDict::new(py);
+        for p in &self.inner.list {
+            let group = match params.get_item(&p.group)? {
+                Some(g) => g.cast_into::<PyDict>()?,
+                None => {
+                    let g = PyDict::new(py);
+                    params.set_item(&p.group, &g)?;
+                    g
+                }
+            };
+            group.set_item(&p.name, parameter_value(py, p)?)?;
+        }
+        Ok(params)
+    }
+}
+
 /// Read a C3D file: points, analogs, force plates, events and parameters (a dict the Python layer
 /// wraps; see `comzmp.read_c3d`).
 #[pyfunction]
@@ -211,19 +239,12 @@ pub fn read_c3d<'py>(
     }
     d.set_item("events", events)?;
 
-    let params = PyDict::new(py);
-    for p in &c.parameters.list {
-        let group = match params.get_item(&p.group)? {
-            Some(g) => g.cast_into::<PyDict>()?,
-            None => {
-                let g = PyDict::new(py);
-                params.set_item(&p.group, &g)?;
-                g
-            }
-        };
-        group.set_item(&p.name, parameter_value(py, p)?)?;
-    }
-    d.set_item("parameters", params)?;
+    d.set_item(
+        "parameters",
+        C3dParameters {
+            inner: c.parameters,
+        },
+    )?;
     d.set_item("warnings", warnings)?;
     Ok(d)
 }

@@ -30,7 +30,7 @@ use pyo3::prelude::*;
 #[pyo3(name = "_native")]
 mod native {
     #[pymodule_export]
-    use super::c3d::{cop, read_c3d};
+    use super::c3d::{C3dParameters, cop, read_c3d};
     #[pymodule_export]
     use super::misc::{butter_filtfilt, simulate};
     #[pymodule_export]

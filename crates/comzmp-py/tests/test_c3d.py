@@ -51,6 +51,19 @@ def test_every_file_reads_as_ezc3d_reads_it(c3d_files):
         ours_file_units = ours.analogs.values / np.asarray(ours.analogs.si_factors)
         close(ours_file_units, ez_analogs, 1e-6, 1e-6, f"{path.name} analogs")
         assert ours.analogs.rate_hz == pytest.approx(ez["header"]["analogs"]["frame_rate"]), path
+        # Every parameter is there (converted on first use), with ezc3d's values.
+        for group, name in (("POINT", "USED"), ("POINT", "RATE"), ("ANALOG", "USED"), ("FORCE_PLATFORM", "USED")):
+            if name in ez["parameters"].get(group, {}):
+                want = np.ravel(np.asarray(ez["parameters"][group][name]["value"], dtype=float))
+                np.testing.assert_allclose(ours.parameters[group][name], want, rtol=1e-6, err_msg=f"{path.name} {group}:{name}")
+        # Names compare without case (comzmp gives them upper case, ezc3d as written); ezc3d adds
+        # ANALOG:BITS, ANALOG:FORMAT and FORCE_PLATFORM:CAL_MATRIX where a file lacks them.
+        invented = {("ANALOG", "BITS"), ("ANALOG", "FORMAT"), ("FORCE_PLATFORM", "CAL_MATRIX")}
+        groups = {g: ps for g, ps in ez["parameters"].items() if g.strip() and any(k != "__METADATA__" for k in ps)}
+        assert set(ours.parameters) >= {g.upper() for g in groups}, path
+        for g, ps in groups.items():
+            theirs = {k.upper() for k in ps if k != "__METADATA__" and k.strip()} - {n for gg, n in invented if gg == g.upper()}
+            assert set(ours.parameters[g.upper()]) >= theirs, (path, g)
         plates = ez["data"]["platform"]
         assert len(ours.plates) == len(plates), path
         for plate, ezp in zip(ours.plates, plates):

@@ -184,7 +184,7 @@ class C3dFile(_Record):
 
     __slots__ = (
         "path", "processor", "float_storage", "first_frame", "points", "analogs", "plates", "zero", "min_fz_n",
-        "events", "parameters", "warnings",
+        "events", "warnings", "_native_parameters", "_parameters",
     )
 
     def __init__(self, d: Dict[str, Any]) -> None:
@@ -193,7 +193,16 @@ class C3dFile(_Record):
         d["analogs"] = Analogs(d["analogs"])
         d["plates"] = [Plate(p) for p in d["plates"]]
         d["events"] = [Event(e) for e in d["events"]]
+        d["_native_parameters"] = d.pop("parameters")
+        d["_parameters"] = None
         super().__init__(d)
+
+    @property
+    def parameters(self) -> Dict[str, Dict[str, Any]]:
+        """Every parameter of the file, ``{group: {name: values}}`` (converted on first use)."""
+        if self._parameters is None:
+            object.__setattr__(self, "_parameters", self._native_parameters.to_dict())
+        return self._parameters
 
     def _summary(self) -> str:
         return f"{self.path!r}, {self.points._summary()}, {len(self.analogs.labels)} analog channels, {len(self.plates)} plates, {len(self.events)} events"

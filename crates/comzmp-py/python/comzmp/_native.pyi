@@ -45,6 +45,11 @@ def butter_filtfilt(
     axis: int = 0,
 ) -> npt.NDArray[np.float64]: ...
 
+class C3dParameters:
+    """Every parameter of a C3D file (``read_c3d``'s "parameters"), converted on request."""
+
+    def to_dict(self) -> Dict[str, Dict[str, List[Any]]]: ...
+
 class Session:
     """A session manifest (docs/session.md): subject, lab axes, COM source, plates, filter, trials."""
 
