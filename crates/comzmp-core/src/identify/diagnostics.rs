@@ -245,9 +245,11 @@ pub fn delay_evidence(scan: &[LagPoint]) -> Option<DelayEvidence> {
 /// is evidence of a delay. Samples within 0.2 s of a mode switch are left out (the filter mixes
 /// the modes there and biases the scan).
 pub fn lag_scan<T: Borrow<IdTrial>>(trials: &[T], fit: &Fit, max_lag_s: f64) -> Vec<LagPoint> {
+    let near = near_switches(trials, fit);
+    let mut rows = Vec::new();
     lag_grid(max_lag_s)
         .map_while(|lag_s| {
-            lag_regression(trials, fit, lag_s, false).map(|r| LagPoint {
+            lag_regression(trials, fit, &near, &mut rows, lag_s, false).map(|r| LagPoint {
                 lag_s,
                 rms_m: r.rms_m,
                 gains: [r.coef[0], r.coef[1]],
@@ -277,8 +279,12 @@ pub fn lag_split_spread<T: Borrow<IdTrial>>(
     max_lag_s: f64,
     gains: [f64; 2],
 ) -> Option<[f64; 2]> {
+    let near = near_switches(trials, fit);
+    let mut rows = Vec::new();
     let fits: Vec<(f64, [f64; 3])> = lag_grid(max_lag_s)
-        .filter_map(|l| lag_regression(trials, fit, l, true).map(|r| (r.rms_m, r.coef)))
+        .filter_map(|l| {
+            lag_regression(trials, fit, &near, &mut rows, l, true).map(|r| (r.rms_m, r.coef))
+        })
         .collect();
     let best = fits.iter().map(|f| f.0).fold(f64::INFINITY, f64::min);
     if !best.is_finite() {
@@ -301,56 +307,82 @@ struct LagFit {
     trial_mse: Vec<(f64, usize, Motion)>,
 }
 
+/// For each trial, the samples within 0.2 s of a change of the fit's labels (the lag scans leave
+/// them out); the same for every lag, so computed once per scan.
+fn near_switches<T: Borrow<IdTrial>>(trials: &[T], fit: &Fit) -> Vec<Vec<bool>> {
+    trials
+        .iter()
+        .enumerate()
+        .map(|(j, t)| {
+            let t: &IdTrial = t.borrow();
+            let guard = (0.2 / t.dt_s).round() as usize;
+            let labels = &fit.labels[j];
+            let m = t.samples.len();
+            let mut near = vec![false; m];
+            for i in 1..m {
+                if labels[i] != labels[i - 1] {
+                    for v in near
+                        .iter_mut()
+                        .take((i + guard).min(m))
+                        .skip(i.saturating_sub(guard))
+                    {
+                        *v = true;
+                    }
+                }
+            }
+            near
+        })
+        .collect()
+}
+
 /// The regression of the linear-mode ZMP on the state `lag_s` earlier (and, `with_rate`, on
 /// $-\dot x_Z$), one intercept per trial: the RMS residual (m), (k1, k2, T) and each trial's mean
-/// squared residual.
+/// squared residual. `near` is [`near_switches`]; `rows` a buffer reused between lags (the rows
+/// of every trial, one after the other; each trial is centred on its own mean as it is read).
 fn lag_regression<T: Borrow<IdTrial>>(
     trials: &[T],
     fit: &Fit,
+    near: &[Vec<bool>],
+    rows: &mut Vec<[f64; 4]>,
     lag_s: f64,
     with_rate: bool,
 ) -> Option<LagFit> {
-    let mut per_trial: Vec<Vec<[f64; 4]>> = Vec::with_capacity(trials.len());
+    rows.clear();
+    // Per trial: where its rows start and end, and their mean.
+    let mut spans: Vec<(usize, usize, [f64; 4])> = Vec::with_capacity(trials.len());
     for (j, t) in trials.iter().enumerate() {
         let t: &IdTrial = t.borrow();
         let d = (lag_s / t.dt_s).round() as usize;
-        let guard = (0.2 / t.dt_s).round() as usize;
         let labels = &fit.labels[j];
         let m = t.samples.len();
-        // Samples near a label change.
-        let mut near = vec![false; m];
-        for i in 1..m {
-            if labels[i] != labels[i - 1] {
-                for v in near
-                    .iter_mut()
-                    .take((i + guard).min(m))
-                    .skip(i.saturating_sub(guard))
-                {
-                    *v = true;
-                }
+        let first = rows.len();
+        rows.extend(
+            (d.max(1)..m.saturating_sub(1))
+                .filter(|&i| {
+                    t.samples[i].fit_weight > 0.0 && labels[i] == Some(Mode::S2) && !near[j][i]
+                })
+                .map(|i| {
+                    let p = &t.samples[i - d];
+                    let rate = (t.samples[i + 1].zmp_m - t.samples[i - 1].zmp_m) / (2.0 * t.dt_s);
+                    [p.x_m, p.xd_m_s, -rate, t.samples[i].zmp_m]
+                }),
+        );
+        let own = &rows[first..];
+        let c = own.len().max(1) as f64;
+        let mut mean = [0.0; 4];
+        for r in own {
+            for k in 0..4 {
+                mean[k] += r[k] / c;
             }
         }
-        let rows: Vec<[f64; 4]> = (d.max(1)..m.saturating_sub(1))
-            .filter(|&i| t.samples[i].fit_weight > 0.0 && labels[i] == Some(Mode::S2) && !near[i])
-            .map(|i| {
-                let p = &t.samples[i - d];
-                let rate = (t.samples[i + 1].zmp_m - t.samples[i - 1].zmp_m) / (2.0 * t.dt_s);
-                [p.x_m, p.xd_m_s, -rate, t.samples[i].zmp_m]
-            })
-            .collect();
-        per_trial.push(rows);
+        spans.push((first, rows.len(), mean));
     }
-    let centred: Vec<[f64; 4]> = per_trial
-        .iter()
-        .flat_map(|rows| {
-            let c = rows.len().max(1) as f64;
-            let mut mean = [0.0; 4];
-            for r in rows {
-                for k in 0..4 {
-                    mean[k] += r[k] / c;
-                }
-            }
-            rows.iter().map(move |r| {
+    let rows: &[[f64; 4]] = rows;
+    let spans = &spans;
+    // The rows centred on their trial's mean, in order.
+    let centred = || {
+        spans.iter().flat_map(move |&(start, end, mean)| {
+            rows[start..end].iter().map(move |r| {
                 [
                     r[0] - mean[0],
                     r[1] - mean[1],
@@ -359,34 +391,39 @@ fn lag_regression<T: Borrow<IdTrial>>(
                 ]
             })
         })
-        .collect();
+    };
     let b = if with_rate {
         let mut n = super::lsq::Normal::<3>::default();
-        for r in &centred {
+        for r in centred() {
             n.add([r[0], r[1], r[2]], r[3], 1.0);
         }
         n.solve()?
     } else {
         let mut n = super::lsq::Normal::<2>::default();
-        for r in &centred {
+        for r in centred() {
             n.add([r[0], r[1]], r[3], 1.0);
         }
         let [a, b] = n.solve()?;
         [a, b, 0.0]
     };
     let sq = |r: &[f64; 4]| (r[3] - b[0] * r[0] - b[1] * r[1] - b[2] * r[2]).powi(2);
-    let sse: f64 = centred.iter().map(sq).sum();
-    let mut trial_mse = Vec::with_capacity(per_trial.len());
-    let mut at = 0;
-    for (rows, t) in per_trial.iter().zip(trials) {
-        let n = rows.len();
-        let s: f64 = centred[at..at + n].iter().map(sq).sum();
+    // One pass: the total over all rows in order, and each trial's own sum.
+    let mut sse = 0.0;
+    let mut trial_mse = Vec::with_capacity(spans.len());
+    let mut all = centred();
+    for (&(start, end, _), t) in spans.iter().zip(trials) {
+        let n = end - start;
+        let mut s = 0.0;
+        for r in all.by_ref().take(n) {
+            let e = sq(&r);
+            sse += e;
+            s += e;
+        }
         let motion = t.borrow().motion;
         trial_mse.push((if n > 0 { s / n as f64 } else { 0.0 }, n, motion));
-        at += n;
     }
     Some(LagFit {
-        rms_m: (sse / centred.len().max(1) as f64).sqrt(),
+        rms_m: (sse / rows.len().max(1) as f64).sqrt(),
         coef: b,
         trial_mse,
     })
