@@ -27,6 +27,34 @@ impl PhaseBox {
     pub fn area(&self) -> f64 {
         (self.x.1 - self.x.0) * (self.xd.1 - self.xd.0)
     }
+    /// The smallest box holding every finite point, grown by 5 % of its extent on each side (and
+    /// by 1e-9 relative, so never empty); `None` without a finite point.
+    pub fn around(points: impl IntoIterator<Item = Point>) -> Option<PhaseBox> {
+        let mut it = points
+            .into_iter()
+            .filter(|p| p[0].is_finite() && p[1].is_finite());
+        let first = it.next()?;
+        let (mut x0, mut x1, mut y0, mut y1) = (first[0], first[0], first[1], first[1]);
+        for p in it {
+            x0 = x0.min(p[0]);
+            x1 = x1.max(p[0]);
+            y0 = y0.min(p[1]);
+            y1 = y1.max(p[1]);
+        }
+        let gx = 0.05 * (x1 - x0) + 1e-9 * (1.0 + x0.abs().max(x1.abs()));
+        let gy = 0.05 * (y1 - y0) + 1e-9 * (1.0 + y0.abs().max(y1.abs()));
+        Some(PhaseBox {
+            x: (x0 - gx, x1 + gx),
+            xd: (y0 - gy, y1 + gy),
+        })
+    }
+    /// The smallest box holding both boxes.
+    pub fn union(&self, other: &PhaseBox) -> PhaseBox {
+        PhaseBox {
+            x: (self.x.0.min(other.x.0), self.x.1.max(other.x.1)),
+            xd: (self.xd.0.min(other.xd.0), self.xd.1.max(other.xd.1)),
+        }
+    }
 }
 
 /// A closed polygon with edges binned by row for fast even-odd tests.
@@ -215,6 +243,24 @@ fn clip_segment(a: Point, b: Point, bx: &PhaseBox) -> Option<(Point, Point)> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_box_around_points_skips_non_finite_ones_and_grows_by_five_percent() {
+        assert!(PhaseBox::around([[f64::NAN, 0.0]]).is_none());
+        let b = PhaseBox::around([[0.0, -1.0], [f64::INFINITY, 5.0], [1.0, 1.0]]).unwrap();
+        assert!(
+            (b.x.0 + 0.05).abs() < 1e-8 && (b.x.1 - 1.05).abs() < 1e-8,
+            "{b:?}"
+        );
+        assert!(
+            (b.xd.0 + 1.1).abs() < 1e-8 && (b.xd.1 - 1.1).abs() < 1e-8,
+            "{b:?}"
+        );
+        let one = PhaseBox::around([[2.0, 2.0]]).unwrap();
+        assert!(one.x.0 < one.x.1 && one.xd.0 < one.xd.1);
+        let u = b.union(&one);
+        assert!(u.contains([2.0, 2.0]) && u.contains([0.0, -1.0]));
+    }
 
     #[test]
     fn square_membership_and_crossings() {

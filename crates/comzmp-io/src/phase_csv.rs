@@ -254,22 +254,9 @@ pub fn group_loci(rows: &[LocusRow]) -> Vec<Locus> {
     out
 }
 
-/// The smallest box holding every state, grown by 5 % (and never empty).
+/// The smallest box holding every state, grown by 5 % (and never empty): [`PhaseBox::around`].
 pub fn bounding_box(rows: &[StateRow<'_>]) -> Option<PhaseBox> {
-    let first = rows.first()?;
-    let (mut x0, mut x1, mut y0, mut y1) = (first.x, first.x, first.xd, first.xd);
-    for r in rows {
-        x0 = x0.min(r.x);
-        x1 = x1.max(r.x);
-        y0 = y0.min(r.xd);
-        y1 = y1.max(r.xd);
-    }
-    let gx = 0.05 * (x1 - x0) + 1e-9 * (1.0 + x0.abs().max(x1.abs()));
-    let gy = 0.05 * (y1 - y0) + 1e-9 * (1.0 + y0.abs().max(y1.abs()));
-    Some(PhaseBox {
-        x: (x0 - gx, x1 + gx),
-        xd: (y0 - gy, y1 + gy),
-    })
+    PhaseBox::around(rows.iter().map(|r| [r.x, r.xd]))
 }
 
 /// Write `x,xd,stable` rows (1 or 0) in input order, echoing the input fields as written.

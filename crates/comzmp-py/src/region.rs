@@ -83,31 +83,6 @@ fn region_error(e: impl std::error::Error) -> PyErr {
     errors::setting(errors::chain(&e))
 }
 
-/// The union of a box and the bounding box of finite states, with the 5 % margin of
-/// `comzmp region --classify`.
-fn covering(domain: &PhaseBox, x: &[f64], xd: &[f64]) -> PhaseBox {
-    let (mut x0, mut x1, mut y0, mut y1) = (domain.x.0, domain.x.1, domain.xd.0, domain.xd.1);
-    let mut grew = false;
-    for (&a, &b) in x.iter().zip(xd) {
-        if a.is_finite() && b.is_finite() && (a < x0 || a > x1 || b < y0 || b > y1) {
-            grew = true;
-            x0 = x0.min(a);
-            x1 = x1.max(a);
-            y0 = y0.min(b);
-            y1 = y1.max(b);
-        }
-    }
-    if !grew {
-        return *domain;
-    }
-    let gx = 0.05 * (x1 - x0);
-    let gy = 0.05 * (y1 - y0);
-    PhaseBox {
-        x: (x0 - gx, x1 + gx),
-        xd: (y0 - gy, y1 + gy),
-    }
-}
-
 fn polylines<'py>(
     py: Python<'py>,
     lines: &[Vec<[f64; 2]>],
@@ -184,8 +159,15 @@ impl StableRegion {
         let xs = as_f64(pair.get_item(0)?)?;
         let xds = as_f64(pair.get_item(1)?)?;
         let (sx, sxd) = (xs.as_slice()?, xds.as_slice()?);
-        // The region must be exact for every state: widened (once) to the states' bounding box.
-        let domain = covering(self.region.domain(), sx, sxd);
+        // The region must be exact for every state: where one lies outside its box, the box grows
+        // to hold them all, with the margin of `comzmp region --classify` (PhaseBox::around).
+        let states = || sx.iter().zip(sxd).map(|(&a, &b)| [a, b]);
+        let own = *self.region.domain();
+        let outside = states().any(|p| p[0].is_finite() && p[1].is_finite() && !own.contains(p));
+        let domain = match PhaseBox::around(states()) {
+            Some(around) if outside => own.union(&around),
+            _ => own,
+        };
         let wider = if domain == *self.region.domain() {
             None
         } else {

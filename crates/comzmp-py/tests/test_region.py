@@ -95,3 +95,21 @@ def test_portrait_is_svg_and_saves_png(tmp_path):
     assert (tmp_path / "p.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     with pytest.raises(comzmp.SettingError):
         p.save(tmp_path / "p.jpg")
+
+
+def test_states_beyond_the_regions_box_classify_as_the_command_line_does(comzmp_bin, tmp_path):
+    # The default box holds x within 3 half-widths of the support centre: these states reach 10.
+    r = comzmp.StableRegion(2.27, -0.22, 0.21, k1=2.03, k2=0.67)
+    rng = np.random.default_rng(7)
+    x = rng.uniform(-2.0, 2.0, 20_000)
+    xd = rng.uniform(-6.0, 6.0, 20_000)
+    assert not all(r.box[0][0] <= v <= r.box[0][1] for v in (x.min(), x.max()))
+    states = tmp_path / "states.csv"
+    np.savetxt(states, np.column_stack([x, xd]), delimiter=",", header="x,xd", comments="", fmt="%.17g")
+    cli = subprocess.run(
+        [str(comzmp_bin), "region", "--omega", "2.27", "--zmp-min", "-0.22", "--zmp-max", "0.21", "--gains", "2.03,0.67", "--classify", str(states)],
+        check=True, capture_output=True, text=True,
+    )
+    expected = np.array([line.rsplit(",", 1)[1] == "1" for line in cli.stdout.splitlines()[1:]])
+    got = r.contains(x, xd)
+    assert got.any() and np.array_equal(got, expected), f"{np.sum(got != expected)} states differ"
