@@ -180,7 +180,28 @@ pub struct ProcessedTrial {
     pub warnings: Vec<String>,
 }
 
+/// One time series of a processed trial.
+pub type Series = fn(&ProcessedTrial) -> &Vec<f64>;
+
 impl ProcessedTrial {
+    /// The time series by name (the columns of the `process` CSV files and of the Python
+    /// package's `ProcessedTrial.arrays`), in that order.
+    pub const SERIES: [(&'static str, Series); 13] = [
+        ("time_s", |t| &t.time_s),
+        ("x_m", |t| &t.x_m),
+        ("xd_m_s", |t| &t.xd_m_s),
+        ("xdd_m_s2", |t| &t.xdd_m_s2),
+        ("z_m", |t| &t.z_m),
+        ("zd_m_s", |t| &t.zd_m_s),
+        ("zdd_m_s2", |t| &t.zdd_m_s2),
+        ("zmp_m", |t| &t.zmp_m),
+        ("fz_n", |t| &t.fz_n),
+        ("omega2_phys", |t| &t.omega2_phys),
+        ("assist_n", |t| &t.assist_n),
+        ("fx_feet_n", |t| &t.fx_feet_n),
+        ("zmp_lp20_m", |t| &t.zmp_lp20_m),
+    ];
+
     /// The valid start (s).
     pub fn valid_start_s(&self) -> f64 {
         self.valid_start as f64 / self.rate_hz

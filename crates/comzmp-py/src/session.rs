@@ -207,26 +207,6 @@ pub struct ProcessedTrial {
     output_stem: String,
 }
 
-/// One series of a processed trial.
-type Column = fn(&CoreTrial) -> &Vec<f64>;
-
-/// The columns of `ProcessedTrial.arrays`, named as in the `process` CSV files.
-const COLUMNS: [(&str, Column); 13] = [
-    ("time_s", |t| &t.time_s),
-    ("x_m", |t| &t.x_m),
-    ("xd_m_s", |t| &t.xd_m_s),
-    ("xdd_m_s2", |t| &t.xdd_m_s2),
-    ("z_m", |t| &t.z_m),
-    ("zd_m_s", |t| &t.zd_m_s),
-    ("zdd_m_s2", |t| &t.zdd_m_s2),
-    ("zmp_m", |t| &t.zmp_m),
-    ("fz_n", |t| &t.fz_n),
-    ("omega2_phys", |t| &t.omega2_phys),
-    ("assist_n", |t| &t.assist_n),
-    ("fx_feet_n", |t| &t.fx_feet_n),
-    ("zmp_lp20_m", |t| &t.zmp_lp20_m),
-];
-
 #[pymethods]
 impl ProcessedTrial {
     /// The time series as a dict of 1-D arrays (the columns of the `process` CSV files): `time_s`,
@@ -236,8 +216,8 @@ impl ProcessedTrial {
     #[getter]
     fn arrays<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
-        for (name, column) in COLUMNS {
-            d.set_item(name, vector(py, column(&self.inner).clone()))?;
+        for (name, series) in CoreTrial::SERIES {
+            d.set_item(name, vector(py, series(&self.inner).clone()))?;
         }
         let t = &self.inner;
         let valid: Vec<bool> = (0..t.time_s.len())

@@ -126,32 +126,20 @@ pub fn process_session(
         .collect()
 }
 
-/// The per-trial CSV: `time_s,x_m,xd_m_s,xdd_m_s2,z_m,zd_m_s,zdd_m_s2,zmp_m,fz_n,omega2_phys,
-/// assist_n,fx_feet_n,zmp_lp20_m,valid` (valid = 1 from the valid start to the trim).
+/// The per-trial CSV: the series of [`ProcessedTrial::SERIES`] (`time_s,x_m,xd_m_s,xdd_m_s2,z_m,
+/// zd_m_s,zdd_m_s2,zmp_m,fz_n,omega2_phys,assist_n,fx_feet_n,zmp_lp20_m`), then `valid` (1 from the
+/// valid start to the trim).
 pub fn trial_csv(t: &ProcessedTrial) -> String {
     use std::fmt::Write as _;
-    let mut o = String::from(
-        "time_s,x_m,xd_m_s,xdd_m_s2,z_m,zd_m_s,zdd_m_s2,zmp_m,fz_n,omega2_phys,assist_n,fx_feet_n,zmp_lp20_m,valid\n",
-    );
+    let series = ProcessedTrial::SERIES;
+    let mut o: String = series.iter().map(|(name, _)| format!("{name},")).collect();
+    o.push_str("valid\n");
+    let columns: Vec<&Vec<f64>> = series.iter().map(|(_, s)| s(t)).collect();
     for i in 0..t.time_s.len() {
-        let _ = writeln!(
-            o,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
-            t.time_s[i],
-            t.x_m[i],
-            t.xd_m_s[i],
-            t.xdd_m_s2[i],
-            t.z_m[i],
-            t.zd_m_s[i],
-            t.zdd_m_s2[i],
-            t.zmp_m[i],
-            t.fz_n[i],
-            t.omega2_phys[i],
-            t.assist_n[i],
-            t.fx_feet_n[i],
-            t.zmp_lp20_m[i],
-            u8::from(i >= t.valid_start && i < t.valid_end)
-        );
+        for c in &columns {
+            let _ = write!(o, "{},", c[i]);
+        }
+        let _ = writeln!(o, "{}", u8::from(i >= t.valid_start && i < t.valid_end));
     }
     o
 }
