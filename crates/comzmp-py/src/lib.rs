@@ -19,9 +19,10 @@
 mod arrays;
 mod c3d;
 mod errors;
-mod misc;
+mod filter;
 mod region;
 mod session;
+mod simulate;
 
 use pyo3::prelude::*;
 
@@ -32,11 +33,13 @@ mod native {
     #[pymodule_export]
     use super::c3d::{C3dParameters, cop, read_c3d};
     #[pymodule_export]
-    use super::misc::{butter_filtfilt, simulate};
+    use super::filter::butter_filtfilt;
     #[pymodule_export]
     use super::region::StableRegion;
     #[pymodule_export]
     use super::session::{NativeResults, ProcessedTrial, Session, identify};
+    #[pymodule_export]
+    use super::simulate::simulate;
 
     use pyo3::prelude::*;
 

@@ -14,6 +14,7 @@ use numpy::{IntoPyArray, PyArray2, PyReadonlyArrayDyn};
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict, PyString};
 use rayon::prelude::*;
+use std::borrow::Cow;
 
 /// The exact stable region of the saturated controller (paper eqs. 3-8): the states `(x, xd)`
 /// that converge to the reference. Give the gains `k1, k2` or the pole factors `poles` (the S2
@@ -93,6 +94,19 @@ fn polylines<'py>(
         .collect()
 }
 
+impl StableRegion {
+    /// The region exact in `bx`: this one where `bx` is its box, else one built for `bx`.
+    fn region_in(&self, bx: PhaseBox) -> PyResult<Cow<'_, CoreRegion>> {
+        if bx == *self.region.domain() {
+            Ok(Cow::Borrowed(&self.region))
+        } else {
+            Ok(Cow::Owned(
+                CoreRegion::new(&self.cl, bx).map_err(region_error)?,
+            ))
+        }
+    }
+}
+
 #[pymethods]
 impl StableRegion {
     #[new]
@@ -168,15 +182,8 @@ impl StableRegion {
             Some(around) if outside => own.union(&around),
             _ => own,
         };
-        let wider = if domain == *self.region.domain() {
-            None
-        } else {
-            Some(
-                py.detach(|| CoreRegion::new(&self.cl, domain))
-                    .map_err(region_error)?,
-            )
-        };
-        let region = wider.as_ref().unwrap_or(&self.region);
+        let region = py.detach(|| self.region_in(domain))?;
+        let region = region.as_ref();
         // Chunks are copied (with the GIL held) into reused buffers and classified with it
         // released: another Python thread may write into the caller's arrays meanwhile, and
         // copying everything at once costs more than the classification (fresh pages).
@@ -261,11 +268,7 @@ impl StableRegion {
         rows: usize,
     ) -> PyResult<String> {
         let bx = phase_box(r#box, *self.region.domain())?;
-        let region = if bx == *self.region.domain() {
-            self.region.clone()
-        } else {
-            CoreRegion::new(&self.cl, bx).map_err(region_error)?
-        };
+        let region = self.region_in(bx)?;
         let share = region.area_share(&bx, scan_rows(rows)?);
         Ok(RegionSummary::new(&self.cl, &region, &bx, &share).to_json_string())
     }
@@ -310,11 +313,7 @@ impl StableRegion {
             }
         };
         let bytes = py.detach(|| -> PyResult<Vec<u8>> {
-            let region = if bx == *self.region.domain() {
-                self.region.clone()
-            } else {
-                CoreRegion::new(&self.cl, bx).map_err(region_error)?
-            };
+            let region = self.region_in(bx)?;
             let mut opts = PortraitOptions::new(bx);
             opts.width_px = width;
             opts.height_px = height;

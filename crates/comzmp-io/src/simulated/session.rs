@@ -72,6 +72,17 @@ pub enum Protocol {
 }
 
 impl Protocol {
+    /// Every protocol.
+    pub const ALL: [Protocol; 4] = [
+        Protocol::Paper,
+        Protocol::Push,
+        Protocol::Full,
+        Protocol::Quiet,
+    ];
+    /// The protocol named `label` ([`Protocol::label`]), if there is one.
+    pub fn from_label(label: &str) -> Option<Protocol> {
+        Self::ALL.into_iter().find(|p| p.label() == label.trim())
+    }
     /// The name in `truth.json`.
     pub fn label(self) -> &'static str {
         match self {
