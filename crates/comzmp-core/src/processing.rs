@@ -23,7 +23,7 @@
 use crate::identify::{IdSample, IdTrial};
 use crate::model::GRAVITY_M_S2;
 use crate::protocol::Motion;
-use crate::signal::{FilterError, Padding, butter_filtfilt, derivative};
+use crate::signal::{FilterError, Padding, butter_filtfilt_many, derivative};
 
 /// The session's zero-phase low-pass: a Butterworth of `order` at the design cutoff `cutoff_hz`,
 /// run forwards and backwards with `padding`.
@@ -40,7 +40,18 @@ pub struct FilterSpec {
 impl FilterSpec {
     /// `v` sampled at `fs` Hz, filtered.
     pub fn apply(&self, v: &[f64], fs: f64) -> Result<Vec<f64>, FilterError> {
-        butter_filtfilt(v, self.order, self.cutoff_hz, fs, self.padding)
+        let [out] = self.apply_many([v], fs)?;
+        Ok(out)
+    }
+
+    /// [`FilterSpec::apply`] of `L` signals of one length at once (each result the same to the
+    /// bit, [`crate::signal::filtfilt_many`]).
+    pub fn apply_many<const L: usize>(
+        &self,
+        vs: [&[f64]; L],
+        fs: f64,
+    ) -> Result<[Vec<f64>; L], FilterError> {
+        butter_filtfilt_many(vs, self.order, self.cutoff_hz, fs, self.padding)
     }
 
     /// White-noise power gains of the filter at `rate` Hz, for the filtered signal and its
@@ -230,13 +241,9 @@ pub fn process_raw(spec: &ProcessSpec, raw: RawTrial) -> Result<ProcessedTrial, 
         file: file.clone(),
         problem,
     };
-    let filt = |v: &[f64], fs: f64| {
-        spec.filter
-            .apply(v, fs)
-            .map_err(|source| ProcessingError::Filter {
-                file: file.clone(),
-                source,
-            })
+    let filter_error = |source| ProcessingError::Filter {
+        file: file.clone(),
+        source,
     };
     let n = x.len();
     if n < 10 || n_analog < (n - 1) * spf + 1 {
@@ -244,7 +251,7 @@ pub fn process_raw(spec: &ProcessSpec, raw: RawTrial) -> Result<ProcessedTrial, 
             "{n} COM frames and {n_analog} analog samples: too short, or the plates do not cover the frames"
         )));
     }
-    let at_frames = |v: Vec<f64>| -> Vec<f64> { (0..n).map(|f| v[f * spf]).collect() };
+    let at_frames = |v: &[f64]| -> Vec<f64> { (0..n).map(|f| v[f * spf]).collect() };
     let state_noise_var = {
         let sd = noise_sd_from_second_differences(&x);
         let [g0, g1] =
@@ -256,12 +263,15 @@ pub fn process_raw(spec: &ProcessSpec, raw: RawTrial) -> Result<ProcessedTrial, 
                 })?;
         [sd * sd * g0, sd * sd * g1]
     };
-    let xf = filt(&x, rate)?;
-    let zf = filt(&z, rate)?;
-    let zmp = at_frames(filt(&zmp_a, analog_rate)?);
-    let fz = at_frames(filt(&fz_a, analog_rate)?);
-    let assist = at_frames(filt(&assist_a, analog_rate)?);
-    let fx_feet = at_frames(filt(&fx_feet_a, analog_rate)?);
+    let [xf, zf] = spec
+        .filter
+        .apply_many([&x, &z], rate)
+        .map_err(filter_error)?;
+    let [zmp, fz, assist, fx_feet] = spec
+        .filter
+        .apply_many([&zmp_a, &fz_a, &assist_a, &fx_feet_a], analog_rate)
+        .map_err(filter_error)?
+        .map(|v| at_frames(&v));
     let dt = 1.0 / rate;
     let xd = derivative(&xf, dt);
     let xdd = derivative(&xd, dt);
@@ -272,29 +282,32 @@ pub fn process_raw(spec: &ProcessSpec, raw: RawTrial) -> Result<ProcessedTrial, 
         .zip(&zf)
         .map(|(f, h)| f / (spec.mass_kg * h))
         .collect();
-    let lp20 = |v: &[f64]| {
-        butter_filtfilt(
-            v,
-            2,
-            20.0_f64.min(0.4 * analog_rate),
-            analog_rate,
-            Padding::Seconds(0.2),
+    // The 20 Hz low-passes of the ZMP, the assist force and the feet's load, for the valid start
+    // and the trim.
+    let lp20 = if analog_rate > 40.0 {
+        Some(
+            butter_filtfilt_many(
+                [&zmp_a, &assist_a, &fz_a],
+                2,
+                20.0_f64.min(0.4 * analog_rate),
+                analog_rate,
+                Padding::Seconds(0.2),
+            )
+            .map_err(filter_error)?,
         )
-        .map_err(|source| ProcessingError::Filter {
-            file: file.clone(),
-            source,
-        })
-    };
-    let zmp_lp20 = if analog_rate > 40.0 {
-        at_frames(lp20(&zmp_a)?)
-    } else {
-        zmp.clone()
-    };
-    let from_plate = if spec.assist_plate && analog_rate > 40.0 {
-        assist_release(&lp20(&assist_a)?, spec.mass_kg, analog_rate)
-            .map(|found| (found / spf + usize::from(found % spf != 0)).min(n - 1))
     } else {
         None
+    };
+    let zmp_lp20 = match &lp20 {
+        Some([zmp_lp, ..]) => at_frames(zmp_lp),
+        None => zmp.clone(),
+    };
+    let from_plate = match &lp20 {
+        Some([_, assist_lp, _]) if spec.assist_plate => {
+            assist_release(assist_lp, spec.mass_kg, analog_rate)
+                .map(|found| (found / spf + usize::from(found % spf != 0)).min(n - 1))
+        }
+        _ => None,
     };
     let from_event = valid_start_event_s.map(|time_s| {
         let frame = (time_s * rate).round() - (f64::from(first_frame) - 1.0);
@@ -315,8 +328,7 @@ pub fn process_raw(spec: &ProcessSpec, raw: RawTrial) -> Result<ProcessedTrial, 
     // not a step: with the ZMP at an edge of the support the other foot carries everything.
     let weight = spec.mass_kg * GRAVITY_M_S2;
     let mut valid_end = n;
-    if analog_rate > 40.0 {
-        let fz_lp = lp20(&fz_a)?;
+    if let Some([_, _, fz_lp]) = &lp20 {
         let hold = ((0.05 * analog_rate) as usize).max(1);
         let mut run = 0usize;
         for (i, f) in fz_lp.iter().enumerate().skip(valid_start * spf) {

@@ -343,6 +343,114 @@ pub fn filtfilt(filter: &Filter, x: &[f64], padlen: usize) -> Result<Vec<f64>, F
     Ok(y[padlen..padlen + n].to_vec())
 }
 
+/// [`filtfilt`] of `L` signals of one length at once, each result equal to [`filtfilt`]'s to the
+/// bit: the same operations in the same order per signal, with the `L` recursions interleaved so
+/// that the processor runs them side by side (one recursion waits on its previous output; `L` of
+/// them fill the wait). The backward pass runs over the forward output in place, from its end.
+pub fn filtfilt_many<const L: usize>(
+    filter: &Filter,
+    xs: [&[f64]; L],
+    padlen: usize,
+) -> Result<[Vec<f64>; L], FilterError> {
+    let n = xs.first().map_or(0, |x| x.len());
+    match filter.a.len().max(filter.b.len()) {
+        _ if xs.iter().any(|x| x.len() != n) || L == 0 => {
+            let mut out: [Vec<f64>; L] = std::array::from_fn(|_| Vec::new());
+            for (o, x) in out.iter_mut().zip(xs) {
+                *o = filtfilt(filter, x, padlen)?;
+            }
+            Ok(out)
+        }
+        _ if n <= padlen => Err(FilterError::TooShort { len: n, padlen }),
+        2 => Ok(filtfilt_lanes::<L, 2>(filter, xs, padlen)),
+        3 => Ok(filtfilt_lanes::<L, 3>(filter, xs, padlen)),
+        4 => Ok(filtfilt_lanes::<L, 4>(filter, xs, padlen)),
+        5 => Ok(filtfilt_lanes::<L, 5>(filter, xs, padlen)),
+        _ => {
+            let mut out: [Vec<f64>; L] = std::array::from_fn(|_| Vec::new());
+            for (o, x) in out.iter_mut().zip(xs) {
+                *o = filtfilt(filter, x, padlen)?;
+            }
+            Ok(out)
+        }
+    }
+}
+
+/// [`filtfilt_many`] for `N` coefficients and `L` signals of length `> padlen`: [`filtfilt`]'s
+/// padding, initial states and recursion ([`Filter::lfilter`]'s fixed-order form) lane by lane.
+fn filtfilt_lanes<const L: usize, const N: usize>(
+    filter: &Filter,
+    xs: [&[f64]; L],
+    padlen: usize,
+) -> [Vec<f64>; L] {
+    let n = xs[0].len();
+    let coef =
+        |v: &[f64]| -> [f64; N] { std::array::from_fn(|i| v.get(i).copied().unwrap_or(0.0)) };
+    let (a, b) = (coef(&filter.a), coef(&filter.b));
+    let zi = filter.lfilter_zi();
+    let zi: [f64; N] = coef(&zi[..zi.len().min(N - 1)]);
+    let mut ext: Vec<[f64; L]> = Vec::with_capacity(n + 2 * padlen);
+    for i in (1..=padlen).rev() {
+        ext.push(std::array::from_fn(|l| 2.0 * xs[l][0] - xs[l][i]));
+    }
+    ext.extend((0..n).map(|i| std::array::from_fn(|l| xs[l][i])));
+    for i in 1..=padlen {
+        ext.push(std::array::from_fn(|l| {
+            2.0 * xs[l][n - 1] - xs[l][n - 1 - i]
+        }));
+    }
+    // One step of the transposed direct form II on every lane (`lfilter_fixed`'s arithmetic).
+    let step = |z: &mut [[f64; L]; N], xi: [f64; L]| -> [f64; L] {
+        let yi: [f64; L] = std::array::from_fn(|l| b[0] * xi[l] + z[0][l]);
+        for k in 0..N - 1 {
+            for l in 0..L {
+                z[k][l] = b[k + 1] * xi[l] + z[k + 1][l] - a[k + 1] * yi[l];
+            }
+        }
+        yi
+    };
+    let start = |first: [f64; L]| -> [[f64; L]; N] {
+        std::array::from_fn(|k| std::array::from_fn(|l| zi[k] * first[l]))
+    };
+    let mut z = start(ext[0]);
+    for v in ext.iter_mut() {
+        *v = step(&mut z, *v);
+    }
+    let mut z = start(ext[ext.len() - 1]);
+    for v in ext.iter_mut().rev() {
+        *v = step(&mut z, *v);
+    }
+    std::array::from_fn(|l| ext[padlen..padlen + n].iter().map(|v| v[l]).collect())
+}
+
+/// The odd padding (samples) of [`butter_filtfilt`] for `filter` on `len` samples at
+/// `sample_rate_hz`.
+pub fn padding_samples(
+    filter: &Filter,
+    padding: Padding,
+    len: usize,
+    sample_rate_hz: f64,
+) -> usize {
+    match padding {
+        Padding::Scipy => 3 * filter.a.len().max(filter.b.len()),
+        Padding::Seconds(s) => ((s * sample_rate_hz).round() as usize).min(len.saturating_sub(1)),
+    }
+}
+
+/// [`butter_filtfilt`] of `L` signals of one length at once ([`filtfilt_many`]: each result
+/// equal to [`butter_filtfilt`]'s to the bit).
+pub fn butter_filtfilt_many<const L: usize>(
+    xs: [&[f64]; L],
+    order: usize,
+    cutoff_hz: f64,
+    sample_rate_hz: f64,
+    padding: Padding,
+) -> Result<[Vec<f64>; L], FilterError> {
+    let f = butter_lowpass(order, cutoff_hz, sample_rate_hz)?;
+    let len = xs.first().map_or(0, |x| x.len());
+    filtfilt_many(&f, xs, padding_samples(&f, padding, len, sample_rate_hz))
+}
+
 /// Zero-phase Butterworth low-pass of a signal sampled at `sample_rate_hz`.
 pub fn butter_filtfilt(
     x: &[f64],
@@ -352,13 +460,7 @@ pub fn butter_filtfilt(
     padding: Padding,
 ) -> Result<Vec<f64>, FilterError> {
     let f = butter_lowpass(order, cutoff_hz, sample_rate_hz)?;
-    let padlen = match padding {
-        Padding::Scipy => 3 * f.a.len().max(f.b.len()),
-        Padding::Seconds(s) => {
-            ((s * sample_rate_hz).round() as usize).min(x.len().saturating_sub(1))
-        }
-    };
-    filtfilt(&f, x, padlen)
+    filtfilt(&f, x, padding_samples(&f, padding, x.len(), sample_rate_hz))
 }
 
 /// Central differences (one-sided at the ends): the derivative of `x` sampled every `dt_s`, same
@@ -443,6 +545,43 @@ mod tests {
                 "order {order}"
             );
         }
+    }
+
+    #[test]
+    fn many_signals_at_once_equal_one_at_a_time_bit_for_bit() {
+        let sig = |k: usize| -> Vec<f64> {
+            (0..700)
+                .map(|i| {
+                    (i as f64 * 0.011 * (k + 1) as f64).sin() + 0.3 * k as f64 - 1e-3 * i as f64
+                })
+                .collect()
+        };
+        let (x0, x1, x2, x3) = (sig(0), sig(1), sig(2), sig(3));
+        for order in 1..=4 {
+            for padding in [
+                Padding::Scipy,
+                Padding::Seconds(0.5),
+                Padding::Seconds(100.0),
+            ] {
+                let one = |x: &[f64]| butter_filtfilt(x, order, 2.0, 200.0, padding).unwrap();
+                let same = |p: &[f64], q: &[f64]| {
+                    p.len() == q.len() && p.iter().zip(q).all(|(a, b)| a.to_bits() == b.to_bits())
+                };
+                let four =
+                    butter_filtfilt_many([&x0, &x1, &x2, &x3], order, 2.0, 200.0, padding).unwrap();
+                for (got, x) in four.iter().zip([&x0, &x1, &x2, &x3]) {
+                    assert!(same(got, &one(x)), "order {order}, {padding:?}");
+                }
+                let [single] = butter_filtfilt_many([&x2], order, 2.0, 200.0, padding).unwrap();
+                assert!(same(&single, &one(&x2)));
+            }
+        }
+        // Signals of different lengths fall back to one at a time; too short is refused.
+        let [p, q] =
+            butter_filtfilt_many([&x0, &x1[..300]], 2, 2.0, 200.0, Padding::Scipy).unwrap();
+        assert_eq!((p.len(), q.len()), (700, 300));
+        let f = butter_lowpass(2, 2.0, 200.0).unwrap();
+        assert!(filtfilt_many(&f, [&x0[..5], &x1[..5]], 9).is_err());
     }
 
     #[test]
