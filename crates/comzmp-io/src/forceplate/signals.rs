@@ -120,7 +120,6 @@ pub fn plate_signals(c3d: &C3d, info: &PlateInfo, opts: &PlateOptions) -> PlateS
     });
     let ch = &info.channels;
     let r = &info.lab_from_plate;
-    let o = info.origin_used_m;
     let v_ax = info.vertical_axis;
     // File-unit values of the plate channels, converted to N and N m.
     let fac: Vec<f64> = match info.kind {
@@ -153,49 +152,9 @@ pub fn plate_signals(c3d: &C3d, info: &PlateInfo, opts: &PlateOptions) -> PlateS
             .collect(),
         _ => vec![1.0; ch.len()],
     };
-    // The plate-frame wrench at the surface centre of one sample's channel values (N, N m), the
-    // values in N and N m (at most 8 channels: TYPE 3).
-    let wrench = |v: &[f64; 8]| -> ([f64; 3], [f64; 3]) {
-        match info.kind {
-            3 => {
-                let (a_, b_) = (o[0], o[1]);
-                let f = [v[0] + v[1], v[2] + v[3], v[4] + v[5] + v[6] + v[7]];
-                let m = [
-                    b_ * (v[4] + v[5] - v[6] - v[7]),
-                    a_ * (-v[4] + v[5] + v[6] - v[7]),
-                    b_ * (v[1] - v[0]) + a_ * (v[2] - v[3]),
-                ];
-                let d = cross(f, [0.0, 0.0, o[2]]);
-                (f, [m[0] + d[0], m[1] + d[1], m[2] + d[2]])
-            }
-            1 => {
-                let f = [v[0], v[1], v[2]];
-                let cop = [v[3], v[4], 0.0];
-                let tz = [0.0, 0.0, v[5]];
-                // Moment about the surface centre of a force at the COP plus the free moment.
-                let m = cross(cop, f);
-                (f, [m[0] + tz[0], m[1] + tz[1], m[2] + tz[2]])
-            }
-            _ => {
-                let mut x = [v[0], v[1], v[2], v[3], v[4], v[5]];
-                if let Some(cal) = &info.cal_matrix {
-                    let mut y = [0.0; 6];
-                    for (yi, row) in y.iter_mut().zip(cal) {
-                        *yi = row.iter().zip(&x).map(|(a, b)| a * b).sum();
-                    }
-                    // Moments come out in N x point unit.
-                    for yk in &mut y[3..] {
-                        *yk *= c3d.points.to_m;
-                    }
-                    x = y;
-                }
-                let f = [x[0], x[1], x[2]];
-                let d = cross(f, o);
-                (f, [x[3] + d[0], x[4] + d[1], x[5] + d[2]])
-            }
-        }
-    };
     let nk = ch.len().min(8);
+    let to_m = c3d.points.to_m;
+    let wrench = |v: &[f64; 8]| wrench_of_kind(info.kind, info, to_m, v);
     // The window's mean wrench is the wrench of its mean sample (the formulas are linear): a
     // vertical load there is the subject, not an offset.
     let (baseline, baseline_state) = match window_mean {
@@ -214,75 +173,169 @@ pub fn plate_signals(c3d: &C3d, info: &PlateInfo, opts: &PlateOptions) -> PlateS
         }
     };
     let mut out = PlateSignals {
-        force_n: Vec::with_capacity(n),
-        moment_n_m: Vec::with_capacity(n),
-        cop_m: Vec::with_capacity(n),
-        free_moment_n_m: Vec::with_capacity(n),
-        load_moment_n_m: Vec::with_capacity(n),
+        force_n: vec![[0.0; 3]; n],
+        moment_n_m: vec![[0.0; 3]; n],
+        cop_m: vec![[0.0; 3]; n],
+        free_moment_n_m: vec![0.0; n],
+        load_moment_n_m: vec![[0.0; 3]; n],
         centre_m: info.centre_m,
         vertical_axis: v_ax,
         sign: 1.0,
         baseline: baseline_state,
     };
-    // The plate-frame wrench of sample `s` (a row of analog values).
-    let sample = |s: &[f64]| {
-        let mut v = [0.0; 8];
-        for k in 0..nk {
-            v[k] = (s[ch[k]] - baseline[k]) * fac[k];
-        }
-        wrench(&v)
+    let pass = SamplePass {
+        channels: &ch[..nk],
+        baseline: &baseline[..nk],
+        factor: &fac[..nk],
+        info,
+        to_m,
+        min_fz_n,
     };
-    let rows = || a.values.chunks_exact(nch.max(1)).take(n);
-    // Convention: the largest vertical load must be an upward reaction in the lab (a first pass
-    // that keeps nothing: recomputing the wrench costs less than storing it).
-    let mut peak = 0.0f64;
-    for s in rows() {
-        let fz_lab = rotate(r, sample(s).0)[v_ax];
-        if fz_lab.abs() > peak.abs() {
-            peak = fz_lab;
-        }
-    }
-    out.sign = if peak < 0.0 { -1.0 } else { 1.0 };
-    let sign = out.sign;
-    for s in rows() {
-        let (f, m) = sample(s);
-        let fl = rotate(r, f);
-        let ml = rotate(r, m);
-        out.force_n.push([sign * fl[0], sign * fl[1], sign * fl[2]]);
-        out.moment_n_m
-            .push([sign * ml[0], sign * ml[1], sign * ml[2]]);
-        // Fv_lab (p - c)_lab = sign fv_lab R (-m_y, m_x, 0) / f_z, with fv_lab / f_z = R[v][2] for a
-        // horizontal plate.
-        let lm = rotate(r, [-m[1], m[0], 0.0]);
-        let k = out.sign * r[v_ax][2];
-        out.load_moment_n_m.push([k * lm[0], k * lm[1], k * lm[2]]);
-        if fl[v_ax].abs() < min_fz_n || f[2] == 0.0 {
-            out.cop_m.push([f64::NAN; 3]);
-            out.free_moment_n_m.push(f64::NAN);
-            continue;
-        }
-        let mut cop = [-m[1] / f[2], m[0] / f[2], 0.0];
-        if let Some(p) = &info.cop_poly {
-            // The coefficients apply to the COP in the file's length unit (mm in practice).
-            let u = c3d.points.to_m;
-            let (x, y) = (cop[0] / u, cop[1] / u);
-            let dx = (p[0] * y.powi(4) + p[1] * y * y + p[2]) * x.powi(3)
-                + (p[3] * y.powi(4) + p[4] * y * y + p[5]) * x;
-            let dy = (p[6] * x.powi(4) + p[7] * x * x + p[8]) * y.powi(3)
-                + (p[9] * x.powi(4) + p[10] * x * x + p[11]) * y;
-            cop[0] -= dx * u;
-            cop[1] -= dy * u;
-        }
-        let t = sub(m, cross(cop, f));
-        let cl = rotate(r, cop);
-        out.cop_m.push([
-            cl[0] + info.centre_m[0],
-            cl[1] + info.centre_m[1],
-            cl[2] + info.centre_m[2],
-        ]);
-        out.free_moment_n_m.push(out.sign * rotate(r, t)[v_ax]);
+    let rows = a.values.chunks_exact(nch.max(1)).take(n);
+    // One pass with the upward sign, the sign fixed after it: the largest vertical load must be
+    // an upward reaction in the lab, and flipping a sign is exact (the values equal a pass with
+    // the sign applied, to the bit).
+    let peak = match info.kind {
+        3 => pass.run::<3>(rows, &mut out),
+        1 => pass.run::<1>(rows, &mut out),
+        _ => pass.run::<2>(rows, &mut out),
+    };
+    if peak < 0.0 {
+        out.sign = -1.0;
+        let flip = |v: &mut [f64; 3]| *v = [-v[0], -v[1], -v[2]];
+        out.force_n.iter_mut().for_each(flip);
+        out.moment_n_m.iter_mut().for_each(flip);
+        out.load_moment_n_m.iter_mut().for_each(flip);
+        out.free_moment_n_m.iter_mut().for_each(|v| *v = -*v);
     }
     out
+}
+
+/// The plate-frame wrench at the surface centre (N, N m) of one sample's channel values in N and
+/// N m (at most 8 channels: TYPE 3), by the plate type `kind` (a constant where the caller's loop
+/// is one type).
+#[inline(always)]
+fn wrench_of_kind(kind: i64, info: &PlateInfo, to_m: f64, v: &[f64; 8]) -> ([f64; 3], [f64; 3]) {
+    let o = info.origin_used_m;
+    match kind {
+        3 => {
+            let (a_, b_) = (o[0], o[1]);
+            let f = [v[0] + v[1], v[2] + v[3], v[4] + v[5] + v[6] + v[7]];
+            let m = [
+                b_ * (v[4] + v[5] - v[6] - v[7]),
+                a_ * (-v[4] + v[5] + v[6] - v[7]),
+                b_ * (v[1] - v[0]) + a_ * (v[2] - v[3]),
+            ];
+            let d = cross(f, [0.0, 0.0, o[2]]);
+            (f, [m[0] + d[0], m[1] + d[1], m[2] + d[2]])
+        }
+        1 => {
+            let f = [v[0], v[1], v[2]];
+            let cop = [v[3], v[4], 0.0];
+            let tz = [0.0, 0.0, v[5]];
+            // Moment about the surface centre of a force at the COP plus the free moment.
+            let m = cross(cop, f);
+            (f, [m[0] + tz[0], m[1] + tz[1], m[2] + tz[2]])
+        }
+        _ => {
+            let mut x = [v[0], v[1], v[2], v[3], v[4], v[5]];
+            if let Some(cal) = &info.cal_matrix {
+                let mut y = [0.0; 6];
+                for (yi, row) in y.iter_mut().zip(cal) {
+                    *yi = row.iter().zip(&x).map(|(a, b)| a * b).sum();
+                }
+                // Moments come out in N x point unit.
+                for yk in &mut y[3..] {
+                    *yk *= to_m;
+                }
+                x = y;
+            }
+            let f = [x[0], x[1], x[2]];
+            let d = cross(f, o);
+            (f, [x[3] + d[0], x[4] + d[1], x[5] + d[2]])
+        }
+    }
+}
+
+/// What one plate's pass over the analog rows needs: its channels, their baselines (file values)
+/// and factors to N and N m.
+struct SamplePass<'a> {
+    channels: &'a [usize],
+    baseline: &'a [f64],
+    factor: &'a [f64],
+    info: &'a PlateInfo,
+    to_m: f64,
+    min_fz_n: f64,
+}
+
+impl SamplePass<'_> {
+    /// Fill `out` (sized to the rows) from the analog `rows`, with the upward sign (`out.sign`
+    /// 1); returns the lab vertical force of largest magnitude. `KIND` is the plate type (2
+    /// stands for 2 and 4, whose wrench is the same with or without a calibration matrix).
+    fn run<'r, const KIND: i64>(
+        &self,
+        rows: impl Iterator<Item = &'r [f64]>,
+        out: &mut PlateSignals,
+    ) -> f64 {
+        let (info, r, v_ax) = (
+            self.info,
+            &self.info.lab_from_plate,
+            self.info.vertical_axis,
+        );
+        let centre = info.centre_m;
+        let k = r[v_ax][2];
+        let mut peak = 0.0f64;
+        let outputs = out
+            .force_n
+            .iter_mut()
+            .zip(out.moment_n_m.iter_mut())
+            .zip(out.load_moment_n_m.iter_mut())
+            .zip(out.cop_m.iter_mut().zip(out.free_moment_n_m.iter_mut()));
+        for (s, (((force, moment), load), (cop_out, free))) in rows.zip(outputs) {
+            let mut v = [0.0; 8];
+            for (((vk, &c), b), f) in v
+                .iter_mut()
+                .zip(self.channels)
+                .zip(self.baseline)
+                .zip(self.factor)
+            {
+                *vk = (s[c] - b) * f;
+            }
+            let (f, m) = wrench_of_kind(KIND, info, self.to_m, &v);
+            let fl = rotate(r, f);
+            if fl[v_ax].abs() > peak.abs() {
+                peak = fl[v_ax];
+            }
+            *force = fl;
+            *moment = rotate(r, m);
+            // Fv_lab (p - c)_lab = sign fv_lab R (-m_y, m_x, 0) / f_z, with fv_lab / f_z = R[v][2]
+            // for a horizontal plate.
+            let lm = rotate(r, [-m[1], m[0], 0.0]);
+            *load = [k * lm[0], k * lm[1], k * lm[2]];
+            if fl[v_ax].abs() < self.min_fz_n || f[2] == 0.0 {
+                *cop_out = [f64::NAN; 3];
+                *free = f64::NAN;
+                continue;
+            }
+            let mut cop = [-m[1] / f[2], m[0] / f[2], 0.0];
+            if let Some(p) = &info.cop_poly {
+                // The coefficients apply to the COP in the file's length unit (mm in practice).
+                let u = self.to_m;
+                let (x, y) = (cop[0] / u, cop[1] / u);
+                let dx = (p[0] * y.powi(4) + p[1] * y * y + p[2]) * x.powi(3)
+                    + (p[3] * y.powi(4) + p[4] * y * y + p[5]) * x;
+                let dy = (p[6] * x.powi(4) + p[7] * x * x + p[8]) * y.powi(3)
+                    + (p[9] * x.powi(4) + p[10] * x * x + p[11]) * y;
+                cop[0] -= dx * u;
+                cop[1] -= dy * u;
+            }
+            let t = sub(m, cross(cop, f));
+            let cl = rotate(r, cop);
+            *cop_out = [cl[0] + centre[0], cl[1] + centre[1], cl[2] + centre[2]];
+            *free = rotate(r, t)[v_ax];
+        }
+        peak
+    }
 }
 
 /// Net COP (m, lab frame) of several coplanar plates from their summed wrench:
