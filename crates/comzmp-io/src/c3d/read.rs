@@ -316,7 +316,6 @@ pub fn read_c3d(bytes: &[u8], path: &str) -> Result<C3d, C3dError> {
         per_frame,
         n_points,
         n_channels,
-        value_bytes,
         pscale: if float_storage {
             to_m
         } else {
@@ -325,9 +324,10 @@ pub fn read_c3d(bytes: &[u8], path: &str) -> Result<C3d, C3dError> {
         rscale: scale_abs * to_m,
         wrap,
     };
-    let mut positions = Vec::with_capacity(n_frames * n_points);
-    let mut residuals = Vec::with_capacity(n_frames * n_points);
-    let mut values = Vec::with_capacity(n_frames * spf * n_channels);
+    // Fresh zeroed buffers (pages the kernel maps on first write), each value written once.
+    let mut positions = vec![[0.0; 3]; n_frames * n_points];
+    let mut residuals = vec![0.0; n_frames * n_points];
+    let mut values = vec![0.0; n_frames * spf * n_channels];
     let mut out = Decoded {
         positions: &mut positions,
         residuals: &mut residuals,
@@ -336,20 +336,28 @@ pub fn read_c3d(bytes: &[u8], path: &str) -> Result<C3d, C3dError> {
         factor: &factor,
     };
     match (float_storage, processor) {
-        (true, Processor::Intel) => frames.decode(data, &mut out, |c| {
+        (true, Processor::Intel) => frames.decode::<4, false>(data, &mut out, |c| {
             f32::from_le_bytes([c[0], c[1], c[2], c[3]])
         }),
-        (true, Processor::Mips) => frames.decode(data, &mut out, |c| {
+        (true, Processor::Mips) => frames.decode::<4, false>(data, &mut out, |c| {
             f32::from_be_bytes([c[0], c[1], c[2], c[3]])
         }),
         // VAX F float: swap the 16-bit words; the exponent is biased by 2 more than IEEE's.
-        (true, Processor::Dec) => frames.decode(data, &mut out, |c| {
+        (true, Processor::Dec) => frames.decode::<4, false>(data, &mut out, |c| {
             f32::from_le_bytes([c[2], c[3], c[0], c[1]]) / 4.0
         }),
-        (false, Processor::Mips) => {
-            frames.decode(data, &mut out, |c| i16::from_be_bytes([c[0], c[1]]) as f32)
+        (false, Processor::Mips) if wrap != 0.0 => {
+            frames.decode::<2, true>(data, &mut out, |c| i16::from_be_bytes([c[0], c[1]]) as f32)
         }
-        (false, _) => frames.decode(data, &mut out, |c| i16::from_le_bytes([c[0], c[1]]) as f32),
+        (false, Processor::Mips) => {
+            frames.decode::<2, false>(data, &mut out, |c| i16::from_be_bytes([c[0], c[1]]) as f32)
+        }
+        (false, _) if wrap != 0.0 => {
+            frames.decode::<2, true>(data, &mut out, |c| i16::from_le_bytes([c[0], c[1]]) as f32)
+        }
+        (false, _) => {
+            frames.decode::<2, false>(data, &mut out, |c| i16::from_le_bytes([c[0], c[1]]) as f32)
+        }
     }
 
     let plabels = prm.strings_continued("POINT", "LABELS");
@@ -416,55 +424,78 @@ struct FrameLayout {
     per_frame: usize,
     n_points: usize,
     n_channels: usize,
-    value_bytes: usize,
     pscale: f64,
     rscale: f64,
     wrap: f64,
 }
 
-/// Where decoded frames go, and the analog channels' offsets and factors.
+/// Where decoded frames go (sized to the frames), and the analog channels' offsets and factors.
 struct Decoded<'a> {
-    positions: &'a mut Vec<[f64; 3]>,
-    residuals: &'a mut Vec<f64>,
-    values: &'a mut Vec<f64>,
+    positions: &'a mut [[f64; 3]],
+    residuals: &'a mut [f64],
+    values: &'a mut [f64],
     offset: &'a [f64],
     factor: &'a [f64],
 }
 
 impl FrameLayout {
-    /// Decode every frame of `data` with `number` (one stored value's bytes to f32): points
+    /// Decode every frame of `data` with `number` (one stored value of `VB` bytes to f32): points
     /// scaled to m (NaN where the residual word is negative), analog samples as
-    /// `(raw - offset) * factor`.
+    /// `(raw - offset) * factor`, with `wrap` added to negative raw values where `WRAP` (UNSIGNED
+    /// integers). The outputs are written in place, a frame at a time.
     #[inline(always)]
-    fn decode(&self, data: &[u8], out: &mut Decoded<'_>, number: impl Fn(&[u8]) -> f32) {
+    fn decode<const VB: usize, const WRAP: bool>(
+        &self,
+        data: &[u8],
+        out: &mut Decoded<'_>,
+        number: impl Fn(&[u8]) -> f32,
+    ) {
         if self.per_frame == 0 {
             return;
         }
-        let vb = self.value_bytes;
-        for frame in data.chunks_exact(self.per_frame) {
-            let (pts, ana) = frame.split_at(self.n_points * 4 * vb);
-            for q in pts.chunks_exact(4 * vb) {
+        let (np, nc) = (self.n_points, self.n_channels);
+        let per_sample = nc.max(1);
+        let spf_values = if nc == 0 {
+            0
+        } else {
+            (self.per_frame - np * 4 * VB) / VB
+        };
+        for (f, frame) in data.chunks_exact(self.per_frame).enumerate() {
+            let (pts, ana) = frame.split_at(np * 4 * VB);
+            let positions = &mut out.positions[f * np..(f + 1) * np];
+            let residuals = &mut out.residuals[f * np..(f + 1) * np];
+            for ((q, pos), res) in pts.chunks_exact(4 * VB).zip(positions).zip(residuals) {
                 // The residual word: negative marks an invalid point; its low byte is the residual.
-                let r = number(&q[3 * vb..]);
+                let r = number(&q[3 * VB..]);
                 if r < 0.0 {
-                    out.positions.push([f64::NAN; 3]);
-                    out.residuals.push(-1.0);
+                    *pos = [f64::NAN; 3];
+                    *res = -1.0;
                 } else {
-                    out.positions.push([
+                    *pos = [
                         number(q) as f64 * self.pscale,
-                        number(&q[vb..]) as f64 * self.pscale,
-                        number(&q[2 * vb..]) as f64 * self.pscale,
-                    ]);
-                    out.residuals.push(((r as i32) & 0xff) as f64 * self.rscale);
+                        number(&q[VB..]) as f64 * self.pscale,
+                        number(&q[2 * VB..]) as f64 * self.pscale,
+                    ];
+                    *res = ((r as i32) & 0xff) as f64 * self.rscale;
                 }
             }
-            if self.n_channels > 0 {
-                for sample in ana.chunks_exact(self.n_channels * vb) {
-                    for ((v, o), f) in sample.chunks_exact(vb).zip(out.offset).zip(out.factor) {
-                        let x = number(v) as f64;
-                        let x = if x < 0.0 { x + self.wrap } else { x };
-                        out.values.push((x - o) * f);
-                    }
+            if nc == 0 {
+                continue;
+            }
+            let values = &mut out.values[f * spf_values..(f + 1) * spf_values];
+            for (sample, row) in ana
+                .chunks_exact(per_sample * VB)
+                .zip(values.chunks_exact_mut(per_sample))
+            {
+                for (((v, slot), o), fac) in sample
+                    .chunks_exact(VB)
+                    .zip(row)
+                    .zip(out.offset)
+                    .zip(out.factor)
+                {
+                    let x = number(v) as f64;
+                    let x = if WRAP && x < 0.0 { x + self.wrap } else { x };
+                    *slot = (x - o) * fac;
                 }
             }
         }

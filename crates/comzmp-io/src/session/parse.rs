@@ -84,8 +84,38 @@ pub(super) fn line_of(text: &str, at: usize) -> usize {
     text[..at.min(text.len())].matches('\n').count() + 1
 }
 
-/// The line of the first `key =` after the line `after` (or anywhere), for value errors.
+/// The line of the first `key =` in `[section]` (in the `nth` `[[trial]]` for `section =
+/// "trial"), for value errors; 1 where there is none.
 pub(super) fn key_line(text: &str, section: &str, key: &str, nth: usize) -> usize {
+    let mut found = 1;
+    key_lines(text, section, key, |seen, line| {
+        let hit = section != "trial" || seen == nth + 1;
+        if hit {
+            found = line;
+        }
+        hit
+    });
+    found
+}
+
+/// The line of `key =` in each `[[trial]]` in order (1 where a trial has none): one scan of the
+/// text, where [`key_line`] per trial would scan it once per trial.
+pub(super) fn trial_key_lines(text: &str, key: &str, trials: usize) -> Vec<usize> {
+    let mut lines = vec![1; trials];
+    key_lines(text, "trial", key, |seen, line| {
+        if let Some(slot) = seen.checked_sub(1).and_then(|k| lines.get_mut(k)) {
+            if *slot == 1 {
+                *slot = line;
+            }
+        }
+        false
+    });
+    lines
+}
+
+/// Call `hit(tables of [[section]] seen so far, line)` at each `key =` line inside `[section]`
+/// or `[[section]]` until it returns true.
+fn key_lines(text: &str, section: &str, key: &str, mut hit: impl FnMut(usize, usize) -> bool) {
     let mut in_section = false;
     let mut seen = 0usize;
     for (i, l) in text.lines().enumerate() {
@@ -99,11 +129,10 @@ pub(super) fn key_line(text: &str, section: &str, key: &str, nth: usize) -> usiz
             continue;
         }
         let is_key = t.split('=').next().is_some_and(|k| k.trim() == key);
-        if in_section && is_key && (!t.is_empty()) && (section != "trial" || seen == nth + 1) {
-            return i + 1;
+        if in_section && is_key && !t.is_empty() && hit(seen, i + 1) {
+            return;
         }
     }
-    1
 }
 
 pub(super) fn parse_axis(s: &str) -> Option<Axis> {
@@ -455,6 +484,7 @@ impl Manifest<'_> {
         let mut trials = Vec::with_capacity(raw_trials.len());
         let mut seen: std::collections::HashMap<PathBuf, usize> =
             std::collections::HashMap::with_capacity(raw_trials.len());
+        let file_lines = trial_key_lines(self.text, "file", raw_trials.len());
         for (i, t) in raw_trials.iter().enumerate() {
             let motion = match t.motion.as_str() {
                 "a" => Motion::A,
@@ -510,7 +540,7 @@ impl Manifest<'_> {
                 file_text: t.file.clone(),
                 motion,
                 condition: t.condition.clone().unwrap_or_else(|| "default".into()),
-                line: key_line(self.text, "trial", "file", i),
+                line: file_lines[i],
             });
         }
         // Output names: the paths without the folders every trial shares, made unique.
