@@ -383,11 +383,17 @@ pub fn noise_sd_from_second_differences(v: &[f64]) -> f64 {
         .map(|w| (w[0] - 2.0 * w[1] + w[2]).abs())
         .filter(|x| x.is_finite())
         .collect();
-    if d.is_empty() {
-        return 0.0;
+    upper_median(&mut d).map_or(0.0, |m| 1.4826 * m / 6.0f64.sqrt())
+}
+
+/// The element at `len / 2` of the values sorted by [`f64::total_cmp`] (the upper median), found
+/// by selection (the order of `v` changes); `None` when empty.
+pub fn upper_median(v: &mut [f64]) -> Option<f64> {
+    if v.is_empty() {
+        return None;
     }
-    d.sort_by(f64::total_cmp);
-    1.4826 * d[d.len() / 2] / 6.0f64.sqrt()
+    let mid = v.len() / 2;
+    Some(*v.select_nth_unstable_by(mid, f64::total_cmp).1)
 }
 
 /// The analog sample where the assist force (already 20 Hz low-passed) has fallen for good: from its
@@ -407,12 +413,9 @@ fn assist_release(lp: &[f64], mass_kg: f64, analog_rate: f64) -> Option<usize> {
     }
     // Noise SD of the last fifth (after the release), by the median absolute deviation.
     let tail = &lp[lp.len() * 4 / 5..];
-    let mut med: Vec<f64> = tail.to_vec();
-    med.sort_by(f64::total_cmp);
-    let m = med[med.len() / 2];
+    let m = upper_median(&mut tail.to_vec())?;
     let mut dev: Vec<f64> = tail.iter().map(|v| (v - m).abs()).collect();
-    dev.sort_by(f64::total_cmp);
-    let sd = 1.4826 * dev[dev.len() / 2];
+    let sd = 1.4826 * upper_median(&mut dev)?;
     let threshold = (0.005 * mass_kg * GRAVITY_M_S2).max(5.0 * sd);
     let dev: Vec<f64> = lp.iter().map(|v| (v - m).abs()).collect();
     let peak = dev

@@ -139,6 +139,70 @@ impl PlateSignals {
     }
 }
 
+/// What the net COP of several plates and a plate's forces need, per sample (analog rate, lab
+/// frame): the part of [`PlateSignals`] that [`plate_loads`] computes without the plate's own
+/// COP, moment and free moment (the same values to the bit).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct PlateLoads {
+    /// Ground reaction force on the subject (N, lab frame).
+    pub force_n: Vec<[f64; 3]>,
+    /// $F_v (p - c)$ in the lab frame (N m), as [`PlateSignals::load_moment_n_m`].
+    pub load_moment_n_m: Vec<[f64; 3]>,
+    /// Surface centre (m, lab frame).
+    pub centre_m: [f64; 3],
+    /// The lab's vertical axis for this plate ([`PlateInfo::vertical_axis`]).
+    pub vertical_axis: usize,
+    /// +1 when the file stores the reaction, -1 when it stores the action on the plate.
+    pub sign: f64,
+    /// What became of the `FORCE_PLATFORM:ZERO` baseline.
+    pub baseline: Baseline,
+}
+
+impl PlateLoads {
+    /// The vertical reaction at sample `i` (N, positive up when loaded).
+    pub fn vertical_n(&self, i: usize) -> f64 {
+        self.force_n[i][self.vertical_axis]
+    }
+}
+
+/// A plate's load series, as [`net_cop_wrench`] reads them ([`PlateSignals`] and [`PlateLoads`]).
+pub trait PlateWrench {
+    /// Samples.
+    fn samples(&self) -> usize;
+    /// The lab's vertical axis for this plate.
+    fn vertical_axis(&self) -> usize;
+    /// Surface centre (m, lab frame).
+    fn centre_m(&self) -> [f64; 3];
+    /// The vertical reaction at sample `i` (N).
+    fn vertical_at(&self, i: usize) -> f64;
+    /// $F_v (p - c)$ at sample `i` (N m, lab frame).
+    fn load_moment_at(&self, i: usize) -> [f64; 3];
+}
+
+macro_rules! plate_wrench_of {
+    ($t:ty) => {
+        impl PlateWrench for $t {
+            fn samples(&self) -> usize {
+                self.force_n.len()
+            }
+            fn vertical_axis(&self) -> usize {
+                self.vertical_axis
+            }
+            fn centre_m(&self) -> [f64; 3] {
+                self.centre_m
+            }
+            fn vertical_at(&self, i: usize) -> f64 {
+                self.force_n[i][self.vertical_axis]
+            }
+            fn load_moment_at(&self, i: usize) -> [f64; 3] {
+                self.load_moment_n_m[i]
+            }
+        }
+    };
+}
+plate_wrench_of!(PlateSignals);
+plate_wrench_of!(PlateLoads);
+
 /// The two lab axes across vertical axis `vertical`, in lab order (`[0, 1]` for a Z-up lab, `[0, 2]`
 /// for a Y-up one).
 pub fn horizontal_axes(vertical: usize) -> [usize; 2] {

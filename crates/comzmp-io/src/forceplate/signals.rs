@@ -107,6 +107,47 @@ pub fn zero_window(c3d: &C3d, policy: ZeroPolicy) -> Option<(usize, usize)> {
 
 /// Compute the signals of one plate; COP is NaN where `|Fz| < min_fz_n`.
 pub fn plate_signals(c3d: &C3d, info: &PlateInfo, opts: &PlateOptions) -> PlateSignals {
+    let n = c3d.analog.n_samples();
+    let mut full = FullOutputs {
+        moment_n_m: vec![[0.0; 3]; n],
+        cop_m: vec![[0.0; 3]; n],
+        free_moment_n_m: vec![0.0; n],
+    };
+    let loads = loads_and(c3d, info, opts, Some(&mut full));
+    PlateSignals {
+        force_n: loads.force_n,
+        moment_n_m: full.moment_n_m,
+        cop_m: full.cop_m,
+        free_moment_n_m: full.free_moment_n_m,
+        load_moment_n_m: loads.load_moment_n_m,
+        centre_m: loads.centre_m,
+        vertical_axis: loads.vertical_axis,
+        sign: loads.sign,
+        baseline: loads.baseline,
+    }
+}
+
+/// The loads of one plate ([`PlateLoads`]: its force and load moment, equal to
+/// [`plate_signals`]'s to the bit), without its COP, moment and free moment: what the net COP of
+/// the feet and the assist force need, at about half the cost.
+pub fn plate_loads(c3d: &C3d, info: &PlateInfo, opts: &PlateOptions) -> PlateLoads {
+    loads_and(c3d, info, opts, None)
+}
+
+/// The outputs of [`plate_signals`] beyond [`PlateLoads`], sized to the samples.
+struct FullOutputs {
+    moment_n_m: Vec<[f64; 3]>,
+    cop_m: Vec<[f64; 3]>,
+    free_moment_n_m: Vec<f64>,
+}
+
+/// [`plate_loads`], and the rest of [`plate_signals`] into `full` where given.
+fn loads_and(
+    c3d: &C3d,
+    info: &PlateInfo,
+    opts: &PlateOptions,
+    mut full: Option<&mut FullOutputs>,
+) -> PlateLoads {
     let min_fz_n = opts.min_fz_n;
     let a = &c3d.analog;
     let nch = a.channels.len();
@@ -172,11 +213,8 @@ pub fn plate_signals(c3d: &C3d, info: &PlateInfo, opts: &PlateOptions) -> PlateS
             }
         }
     };
-    let mut out = PlateSignals {
+    let mut out = PlateLoads {
         force_n: vec![[0.0; 3]; n],
-        moment_n_m: vec![[0.0; 3]; n],
-        cop_m: vec![[0.0; 3]; n],
-        free_moment_n_m: vec![0.0; n],
         load_moment_n_m: vec![[0.0; 3]; n],
         centre_m: info.centre_m,
         vertical_axis: v_ax,
@@ -195,20 +233,35 @@ pub fn plate_signals(c3d: &C3d, info: &PlateInfo, opts: &PlateOptions) -> PlateS
     // One pass with the upward sign, the sign fixed after it: the largest vertical load must be
     // an upward reaction in the lab, and flipping a sign is exact (the values equal a pass with
     // the sign applied, to the bit).
-    let peak = match info.kind {
-        3 => pass.run::<3>(rows, &mut out),
-        1 => pass.run::<1>(rows, &mut out),
-        _ => pass.run::<2>(rows, &mut out),
+    let peak = match (info.kind, full.as_deref_mut()) {
+        (3, Some(f)) => pass.run::<3, true>(rows, &mut out, f),
+        (1, Some(f)) => pass.run::<1, true>(rows, &mut out, f),
+        (_, Some(f)) => pass.run::<2, true>(rows, &mut out, f),
+        (3, None) => pass.run::<3, false>(rows, &mut out, &mut FullOutputs::empty()),
+        (1, None) => pass.run::<1, false>(rows, &mut out, &mut FullOutputs::empty()),
+        (_, None) => pass.run::<2, false>(rows, &mut out, &mut FullOutputs::empty()),
     };
     if peak < 0.0 {
         out.sign = -1.0;
         let flip = |v: &mut [f64; 3]| *v = [-v[0], -v[1], -v[2]];
         out.force_n.iter_mut().for_each(flip);
-        out.moment_n_m.iter_mut().for_each(flip);
         out.load_moment_n_m.iter_mut().for_each(flip);
-        out.free_moment_n_m.iter_mut().for_each(|v| *v = -*v);
+        if let Some(f) = full {
+            f.moment_n_m.iter_mut().for_each(flip);
+            f.free_moment_n_m.iter_mut().for_each(|v| *v = -*v);
+        }
     }
     out
+}
+
+impl FullOutputs {
+    fn empty() -> Self {
+        FullOutputs {
+            moment_n_m: Vec::new(),
+            cop_m: Vec::new(),
+            free_moment_n_m: Vec::new(),
+        }
+    }
 }
 
 /// The plate-frame wrench at the surface centre (N, N m) of one sample's channel values in N and
@@ -269,13 +322,15 @@ struct SamplePass<'a> {
 }
 
 impl SamplePass<'_> {
-    /// Fill `out` (sized to the rows) from the analog `rows`, with the upward sign (`out.sign`
-    /// 1); returns the lab vertical force of largest magnitude. `KIND` is the plate type (2
-    /// stands for 2 and 4, whose wrench is the same with or without a calibration matrix).
-    fn run<'r, const KIND: i64>(
+    /// Fill `out` (sized to the rows), and `full` where `FULL` (sized likewise), from the
+    /// analog `rows`, with the upward sign (`out.sign` 1); returns the lab vertical force of
+    /// largest magnitude. `KIND` is the plate type (2 stands for 2 and 4, whose wrench is the
+    /// same with or without a calibration matrix).
+    fn run<'r, const KIND: i64, const FULL: bool>(
         &self,
         rows: impl Iterator<Item = &'r [f64]>,
-        out: &mut PlateSignals,
+        out: &mut PlateLoads,
+        full: &mut FullOutputs,
     ) -> f64 {
         let (info, r, v_ax) = (
             self.info,
@@ -285,13 +340,8 @@ impl SamplePass<'_> {
         let centre = info.centre_m;
         let k = r[v_ax][2];
         let mut peak = 0.0f64;
-        let outputs = out
-            .force_n
-            .iter_mut()
-            .zip(out.moment_n_m.iter_mut())
-            .zip(out.load_moment_n_m.iter_mut())
-            .zip(out.cop_m.iter_mut().zip(out.free_moment_n_m.iter_mut()));
-        for (s, (((force, moment), load), (cop_out, free))) in rows.zip(outputs) {
+        let outputs = out.force_n.iter_mut().zip(out.load_moment_n_m.iter_mut());
+        for (i, (s, (force, load))) in rows.zip(outputs).enumerate() {
             let mut v = [0.0; 8];
             for (((vk, &c), b), f) in v
                 .iter_mut()
@@ -307,14 +357,17 @@ impl SamplePass<'_> {
                 peak = fl[v_ax];
             }
             *force = fl;
-            *moment = rotate(r, m);
             // Fv_lab (p - c)_lab = sign fv_lab R (-m_y, m_x, 0) / f_z, with fv_lab / f_z = R[v][2]
             // for a horizontal plate.
             let lm = rotate(r, [-m[1], m[0], 0.0]);
             *load = [k * lm[0], k * lm[1], k * lm[2]];
+            if !FULL {
+                continue;
+            }
+            full.moment_n_m[i] = rotate(r, m);
             if fl[v_ax].abs() < self.min_fz_n || f[2] == 0.0 {
-                *cop_out = [f64::NAN; 3];
-                *free = f64::NAN;
+                full.cop_m[i] = [f64::NAN; 3];
+                full.free_moment_n_m[i] = f64::NAN;
                 continue;
             }
             let mut cop = [-m[1] / f[2], m[0] / f[2], 0.0];
@@ -331,8 +384,8 @@ impl SamplePass<'_> {
             }
             let t = sub(m, cross(cop, f));
             let cl = rotate(r, cop);
-            *cop_out = [cl[0] + centre[0], cl[1] + centre[1], cl[2] + centre[2]];
-            *free = rotate(r, t)[v_ax];
+            full.cop_m[i] = [cl[0] + centre[0], cl[1] + centre[1], cl[2] + centre[2]];
+            full.free_moment_n_m[i] = rotate(r, t)[v_ax];
         }
         peak
     }
@@ -346,14 +399,14 @@ impl SamplePass<'_> {
 /// where [`net_cop`] drops it and jumps); NaN where the plates together carry under
 /// `min_total_fz_n`, and throughout when the plates disagree on the vertical
 /// ([`common_vertical_axis`] says which).
-pub fn net_cop_wrench(plates: &[&PlateSignals], min_total_fz_n: f64) -> Vec<[f64; 3]> {
-    let n = plates.iter().map(|p| p.force_n.len()).min().unwrap_or(0);
+pub fn net_cop_wrench<P: PlateWrench>(plates: &[&P], min_total_fz_n: f64) -> Vec<[f64; 3]> {
+    let n = plates.iter().map(|p| p.samples()).min().unwrap_or(0);
     weighted_mean(
         plates,
         n,
         |p, i| {
-            let (fv, lm) = (p.vertical_n(i), p.load_moment_n_m[i]);
-            Some((fv, std::array::from_fn(|j| fv * p.centre_m[j] + lm[j])))
+            let (fv, lm, c) = (p.vertical_at(i), p.load_moment_at(i), p.centre_m());
+            Some((fv, std::array::from_fn(|j| fv * c[j] + lm[j])))
         },
         |sw| sw >= min_total_fz_n && sw.is_finite(),
     )
@@ -362,16 +415,16 @@ pub fn net_cop_wrench(plates: &[&PlateSignals], min_total_fz_n: f64) -> Vec<[f64
 /// Per sample `i < n`, the sum of the plates' `term(p, i) = (weight, weighted point)` over the sum
 /// of their weights (plates whose term is `None` left out), where `keep(total weight)` holds; NaN
 /// elsewhere, and throughout when the plates disagree on the vertical.
-fn weighted_mean(
-    plates: &[&PlateSignals],
+fn weighted_mean<P: PlateWrench>(
+    plates: &[&P],
     n: usize,
-    term: impl Fn(&PlateSignals, usize) -> Option<(f64, [f64; 3])>,
+    term: impl Fn(&P, usize) -> Option<(f64, [f64; 3])>,
     keep: impl Fn(f64) -> bool,
 ) -> Vec<[f64; 3]> {
     let numbered = plates
         .iter()
         .enumerate()
-        .map(|(k, p)| (k + 1, p.vertical_axis));
+        .map(|(k, p)| (k + 1, p.vertical_axis()));
     if super::common_vertical_axis(numbered).is_err() {
         return vec![[f64::NAN; 3]; n];
     }

@@ -41,7 +41,7 @@
 
 use crate::c3d::C3d;
 use crate::forceplate::{
-    AXIS_NAMES, PlateOptions, common_vertical_axis, net_cop_wrench, plate_info, plate_signals,
+    AXIS_NAMES, PlateOptions, common_vertical_axis, net_cop_wrench, plate_info, plate_loads,
 };
 use crate::session::{Axis, ComSource, Session, Sex, Trial};
 use crate::table::read_storage;

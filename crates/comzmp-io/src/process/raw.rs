@@ -119,11 +119,7 @@ pub(super) fn com_plausibility(
 ) {
     let median = |mut v: Vec<f64>| -> Option<f64> {
         v.retain(|a| a.is_finite());
-        if v.is_empty() {
-            return None;
-        }
-        v.sort_by(f64::total_cmp);
-        Some(v[v.len() / 2])
+        comzmp_core::processing::upper_median(&mut v)
     };
     if let Some(h) = median(z.to_vec()) {
         match session.height_m {
@@ -210,7 +206,7 @@ pub fn raw_trial_from_c3d(
     }
     let feet: Vec<_> = feet_info
         .iter()
-        .map(|(_, info)| plate_signals(c, info, &opts))
+        .map(|(_, info)| plate_loads(c, info, &opts))
         .collect();
     for (k, s) in session.feet.iter().zip(&feet) {
         warnings.extend(
@@ -235,7 +231,7 @@ pub fn raw_trial_from_c3d(
         .collect();
     let assist_a: Vec<f64> = match session.assist {
         Some(k) => {
-            let s = plate_signals(c, &plate_info(c, k, &file)?, &opts);
+            let s = plate_loads(c, &plate_info(c, k, &file)?, &opts);
             s.force_n.iter().map(|f| lat.sign * f[lat.index]).collect()
         }
         None => vec![0.0; n_analog],

@@ -3,7 +3,8 @@
 
 use comzmp_io::c3d::C3d;
 use comzmp_io::forceplate::{
-    PlateOptions, PlateSignals, ZeroPolicy, net_cop, plate_count, plate_info, plate_signals,
+    PlateOptions, PlateSignals, ZeroPolicy, net_cop, plate_count, plate_info, plate_loads,
+    plate_signals,
 };
 use std::path::PathBuf;
 
@@ -315,7 +316,33 @@ fn every_sample_file_reads() {
         let Some(c) = read(rel) else { return };
         assert!(c.points.n_frames() > 0 || c.analog.n_samples() > 0, "{rel}");
         for k in 1..=plate_count(&c) {
-            plate_info(&c, k, rel).unwrap_or_else(|e| panic!("{e}"));
+            let info = plate_info(&c, k, rel).unwrap_or_else(|e| panic!("{e}"));
+            // The loads alone equal the full signals' to the bit, whatever the plate type.
+            for zero in ZeroPolicy::ALL {
+                let opts = PlateOptions {
+                    zero,
+                    ..PlateOptions::default()
+                };
+                let (full, loads) = (
+                    plate_signals(&c, &info, &opts),
+                    plate_loads(&c, &info, &opts),
+                );
+                let bits = |v: &[[f64; 3]]| -> Vec<[u64; 3]> {
+                    v.iter().map(|q| q.map(f64::to_bits)).collect()
+                };
+                assert_eq!(bits(&full.force_n), bits(&loads.force_n), "{rel} plate {k}");
+                assert_eq!(
+                    bits(&full.load_moment_n_m),
+                    bits(&loads.load_moment_n_m),
+                    "{rel}"
+                );
+                assert_eq!(
+                    (full.sign, full.baseline),
+                    (loads.sign, loads.baseline),
+                    "{rel}"
+                );
+                assert_eq!(full.force_n.len(), c.analog.n_samples(), "{rel}");
+            }
         }
     }
 }
