@@ -221,10 +221,13 @@ fn loads_and(
         sign: 1.0,
         baseline: baseline_state,
     };
+    let padded =
+        |v: &[f64]| -> [f64; 8] { std::array::from_fn(|k| v.get(k).copied().unwrap_or(0.0)) };
     let pass = SamplePass {
-        channels: &ch[..nk],
-        baseline: &baseline[..nk],
-        factor: &fac[..nk],
+        channels: std::array::from_fn(|k| ch.get(k).copied().unwrap_or(0)),
+        n_channels: nk,
+        baseline: padded(&baseline[..nk]),
+        factor: padded(&fac[..nk]),
         info,
         to_m,
         min_fz_n,
@@ -233,13 +236,9 @@ fn loads_and(
     // One pass with the upward sign, the sign fixed after it: the largest vertical load must be
     // an upward reaction in the lab, and flipping a sign is exact (the values equal a pass with
     // the sign applied, to the bit).
-    let peak = match (info.kind, full.as_deref_mut()) {
-        (3, Some(f)) => pass.run::<3, true>(rows, &mut out, f),
-        (1, Some(f)) => pass.run::<1, true>(rows, &mut out, f),
-        (_, Some(f)) => pass.run::<2, true>(rows, &mut out, f),
-        (3, None) => pass.run::<3, false>(rows, &mut out, &mut FullOutputs::empty()),
-        (1, None) => pass.run::<1, false>(rows, &mut out, &mut FullOutputs::empty()),
-        (_, None) => pass.run::<2, false>(rows, &mut out, &mut FullOutputs::empty()),
+    let peak = match full.as_deref_mut() {
+        Some(f) => pass.run_kind::<true>(rows, &mut out, f),
+        None => pass.run_kind::<false>(rows, &mut out, &mut FullOutputs::empty()),
     };
     if peak < 0.0 {
         out.sign = -1.0;
@@ -313,20 +312,41 @@ fn wrench_of_kind(kind: i64, info: &PlateInfo, to_m: f64, v: &[f64; 8]) -> ([f64
 /// What one plate's pass over the analog rows needs: its channels, their baselines (file values)
 /// and factors to N and N m.
 struct SamplePass<'a> {
-    channels: &'a [usize],
-    baseline: &'a [f64],
-    factor: &'a [f64],
+    /// The plate's channels (the first `n_channels`; at most 8).
+    channels: [usize; 8],
+    n_channels: usize,
+    baseline: [f64; 8],
+    factor: [f64; 8],
     info: &'a PlateInfo,
     to_m: f64,
     min_fz_n: f64,
 }
 
 impl SamplePass<'_> {
+    /// [`SamplePass::run`] with the plate's type and channel count as constants where they are
+    /// the type's own (6, or 8 for TYPE 3).
+    fn run_kind<'r, const FULL: bool>(
+        &self,
+        rows: impl Iterator<Item = &'r [f64]>,
+        out: &mut PlateLoads,
+        full: &mut FullOutputs,
+    ) -> f64 {
+        match (self.info.kind, self.n_channels) {
+            (3, 8) => self.run::<3, 8, FULL>(rows, out, full),
+            (3, _) => self.run::<3, 0, FULL>(rows, out, full),
+            (1, 6) => self.run::<1, 6, FULL>(rows, out, full),
+            (1, _) => self.run::<1, 0, FULL>(rows, out, full),
+            (_, 6) => self.run::<2, 6, FULL>(rows, out, full),
+            _ => self.run::<2, 0, FULL>(rows, out, full),
+        }
+    }
+
     /// Fill `out` (sized to the rows), and `full` where `FULL` (sized likewise), from the
     /// analog `rows`, with the upward sign (`out.sign` 1); returns the lab vertical force of
     /// largest magnitude. `KIND` is the plate type (2 stands for 2 and 4, whose wrench is the
-    /// same with or without a calibration matrix).
-    fn run<'r, const KIND: i64, const FULL: bool>(
+    /// same with or without a calibration matrix); `NK` the number of channels, 0 for
+    /// `self.n_channels`.
+    fn run<'r, const KIND: i64, const NK: usize, const FULL: bool>(
         &self,
         rows: impl Iterator<Item = &'r [f64]>,
         out: &mut PlateLoads,
@@ -343,13 +363,9 @@ impl SamplePass<'_> {
         let outputs = out.force_n.iter_mut().zip(out.load_moment_n_m.iter_mut());
         for (i, (s, (force, load))) in rows.zip(outputs).enumerate() {
             let mut v = [0.0; 8];
-            for (((vk, &c), b), f) in v
-                .iter_mut()
-                .zip(self.channels)
-                .zip(self.baseline)
-                .zip(self.factor)
-            {
-                *vk = (s[c] - b) * f;
+            let nk = if NK > 0 { NK } else { self.n_channels };
+            for k in 0..nk.min(8) {
+                v[k] = (s[self.channels[k]] - self.baseline[k]) * self.factor[k];
             }
             let (f, m) = wrench_of_kind(KIND, info, self.to_m, &v);
             let fl = rotate(r, f);
