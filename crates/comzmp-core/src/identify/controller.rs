@@ -90,26 +90,30 @@ pub(super) struct MStep {
     pub(super) eiv_shift: [f64; 2],
 }
 
-/// Weighted M-step: limits as weighted mean ZMPs, gains by weighted least squares with shared or
-/// per-trial intercepts (within-trial transformation). `w[j][i]` are the weights of (S1, S2, S3).
-#[allow(clippy::type_complexity)]
-pub(super) fn m_step(
-    trials: &[&IdTrial],
-    delay: &[usize],
-    w: &[Vec<[f64; 3]>],
-    per_trial: bool,
-    prev: Option<(f64, f64)>,
-) -> Result<MStep, IdError> {
-    let mut warnings = Vec::new();
-    // The saturated modes' ZMP levels with their weights: each limit is their weighted median.
-    let (mut up, mut down): (Vec<(f64, f64)>, Vec<(f64, f64)>) = (Vec::new(), Vec::new());
-    let (mut zlo, mut zhi) = (f64::INFINITY, f64::NEG_INFINITY);
-    // Per-trial weighted means of (x, xd, zmp) over S2, and the pooled ones.
-    let mut means = vec![[0.0; 4]; trials.len()];
-    for (j, t) in trials.iter().enumerate() {
-        for (i, s) in t.samples.iter().enumerate().skip(delay[j]) {
-            let ww = w[j][i];
-            let p = &t.samples[i - delay[j]];
+/// What one trial gives the M-step under its weights (`w[i]`: of S1, S2, S3): its saturated
+/// samples' ZMP levels with their weights, the weighted sums of (x, xd, zmp, 1) over S2 (x and xd
+/// a delay earlier), the S2 regression's normal equations about the trial's own S2 means, and the
+/// range of its ZMP. The M-step is a function of these alone, so a trial drawn several times (the
+/// bootstrap) or left out (leave-one-trial-out) is a count, not a pass over its samples.
+#[derive(Debug, Clone, PartialEq)]
+pub(super) struct TrialStats {
+    up: Vec<(f64, f64)>,
+    down: Vec<(f64, f64)>,
+    sums: [f64; 4],
+    normal: Normal<2>,
+    zlo: f64,
+    zhi: f64,
+}
+
+impl TrialStats {
+    /// The statistics of trial `t` with delay `delay` (samples) under weights `w`.
+    pub(super) fn of(t: &IdTrial, delay: usize, w: &[[f64; 3]]) -> Self {
+        let (mut up, mut down) = (Vec::new(), Vec::new());
+        let (mut zlo, mut zhi) = (f64::INFINITY, f64::NEG_INFINITY);
+        let mut m = [0.0; 4];
+        for (i, s) in t.samples.iter().enumerate().skip(delay) {
+            let ww = w[i];
+            let p = &t.samples[i - delay];
             if ww[0] > 0.0 {
                 up.push((s.zmp_level_m, ww[0]));
             }
@@ -118,13 +122,87 @@ pub(super) fn m_step(
             }
             zlo = zlo.min(s.zmp_m);
             zhi = zhi.max(s.zmp_m);
-            let m = &mut means[j];
             m[0] += ww[1] * p.x_m;
             m[1] += ww[1] * p.xd_m_s;
             m[2] += ww[1] * s.zmp_m;
             m[3] += ww[1];
         }
+        let mut normal = Normal::<2>::default();
+        if m[3] > 0.0 {
+            let c = centre(&m);
+            for (i, s) in t.samples.iter().enumerate().skip(delay) {
+                let ww = w[i][1];
+                if ww > 0.0 {
+                    let p = &t.samples[i - delay];
+                    normal.add([p.x_m - c[0], p.xd_m_s - c[1]], s.zmp_m - c[2], ww);
+                }
+            }
+        }
+        TrialStats {
+            up,
+            down,
+            sums: m,
+            normal,
+            zlo,
+            zhi,
+        }
     }
+}
+
+/// The weighted means (x, xd, zmp) of weighted sums (x, xd, zmp, weight).
+fn centre(m: &[f64; 4]) -> [f64; 3] {
+    [m[0] / m[3], m[1] / m[3], m[2] / m[3]]
+}
+
+/// Weighted M-step: limits as weighted medians of their modes' ZMP levels, gains by weighted least
+/// squares with shared or per-trial intercepts (within-trial transformation). `w[j][i]` are the
+/// weights of (S1, S2, S3).
+pub(super) fn m_step(
+    trials: &[&IdTrial],
+    delay: &[usize],
+    w: &[Vec<[f64; 3]>],
+    per_trial: bool,
+    prev: Option<(f64, f64)>,
+) -> Result<MStep, IdError> {
+    let stats: Vec<TrialStats> = trials
+        .iter()
+        .enumerate()
+        .map(|(j, t)| TrialStats::of(t, delay[j], &w[j]))
+        .collect();
+    let parts: Vec<(&IdTrial, &TrialStats, f64)> = trials
+        .iter()
+        .zip(&stats)
+        .map(|(t, st)| (*t, st, 1.0))
+        .collect();
+    m_step_of(&parts, per_trial, prev)
+}
+
+/// The M-step of trials given by their statistics, each counted `count` times (`(trial, stats,
+/// count)`); intercepts and reference weights come one per part. The normal equations of a trial
+/// about another centre than its own add its weight times the centres' offset (the parallel-axis
+/// shift): the same sums as over its samples, to rounding.
+pub(super) fn m_step_of(
+    parts: &[(&IdTrial, &TrialStats, f64)],
+    per_trial: bool,
+    prev: Option<(f64, f64)>,
+) -> Result<MStep, IdError> {
+    let mut warnings = Vec::new();
+    // The saturated modes' ZMP levels with their weights: each limit is their weighted median.
+    // A trial counted k times weighs k times (the same median as k copies of its samples).
+    let mut up: Vec<(f64, f64)> = Vec::new();
+    let mut down: Vec<(f64, f64)> = Vec::new();
+    let (mut zlo, mut zhi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for (_, st, k) in parts {
+        up.extend(st.up.iter().map(|&(z, w)| (z, w * k)));
+        down.extend(st.down.iter().map(|&(z, w)| (z, w * k)));
+        zlo = zlo.min(st.zlo);
+        zhi = zhi.max(st.zhi);
+    }
+    // Per-trial weighted sums of (x, xd, zmp, 1) over S2, counted.
+    let means: Vec<[f64; 4]> = parts
+        .iter()
+        .map(|(_, st, k)| st.sums.map(|v| v * k))
+        .collect();
     let add = |a: [f64; 4], m: &[f64; 4]| [a[0] + m[0], a[1] + m[1], a[2] + m[2], a[3] + m[3]];
     let pooled = means.iter().fold([0.0; 4], add);
     if pooled[3] < 10.0 {
@@ -135,17 +213,15 @@ pub(super) fn m_step(
     }
     // A trial gets its own intercept where it has enough linear-mode samples to fix it; the others
     // share one, fitted on them alone (a dummy-variable regression, by centring).
-    let own: Vec<bool> = trials
+    let own: Vec<bool> = parts
         .iter()
-        .zip(&means)
-        .map(|(t, m)| per_trial && m[3] * t.dt_s >= MIN_OWN_INTERCEPT_S)
+        .map(|(t, st, _)| per_trial && st.sums[3] * t.dt_s >= MIN_OWN_INTERCEPT_S)
         .collect();
     let rest = means
         .iter()
         .zip(&own)
         .filter(|(_, o)| !**o)
         .fold([0.0; 4], |a, (m, _)| add(a, m));
-    let centre = |m: &[f64; 4]| [m[0] / m[3], m[1] / m[3], m[2] / m[3]];
     let pc = if rest[3] > 1e-9 {
         centre(&rest)
     } else {
@@ -153,14 +229,24 @@ pub(super) fn m_step(
     };
     let mut n = Normal::<2>::default();
     let mut eiv = [0.0; 2];
-    for (j, t) in trials.iter().enumerate() {
-        let c = if own[j] { centre(&means[j]) } else { pc };
-        for (i, s) in t.samples.iter().enumerate().skip(delay[j]) {
-            let ww = w[j][i][1];
-            if ww > 0.0 {
-                let p = &t.samples[i - delay[j]];
-                n.add([p.x_m - c[0], p.xd_m_s - c[1]], s.zmp_m - c[2], ww);
+    for (j, (t, st, k)) in parts.iter().enumerate() {
+        if st.sums[3] > 0.0 {
+            // About the trial's own centre, shifted to the shared one where it has none of its
+            // own: sum w (u - c)(v - c') = sum w (u - m)(v - m') + W (m - c)(m' - c').
+            let own_c = centre(&st.sums);
+            let d = if own[j] {
+                [0.0; 3]
+            } else {
+                [own_c[0] - pc[0], own_c[1] - pc[1], own_c[2] - pc[2]]
+            };
+            let sw = st.sums[3];
+            for a in 0..2 {
+                for b in 0..2 {
+                    n.xtx[a][b] += k * (st.normal.xtx[a][b] + sw * d[a] * d[b]);
+                }
+                n.xty[a] += k * (st.normal.xty[a] + sw * d[a] * d[2]);
             }
+            n.weight += k * st.normal.weight;
         }
         // Errors in variables: the noise in the regressors inflates their sums of squares.
         eiv[0] += means[j][3] * t.state_noise_var[0];
@@ -175,12 +261,12 @@ pub(super) fn m_step(
         )
     })?;
     let pooled_c = pc[2] - k1 * pc[0] - k2 * pc[1];
-    let intercepts: Vec<f64> = means
+    let intercepts: Vec<f64> = parts
         .iter()
         .zip(&own)
-        .map(|(m, own)| {
+        .map(|((_, st, _), own)| {
             if *own {
-                let c = centre(m);
+                let c = centre(&st.sums);
                 c[2] - k1 * c[0] - k2 * c[1]
             } else {
                 pooled_c
@@ -219,7 +305,7 @@ pub(super) fn m_step(
     let reference_weights: Vec<f64> = if own.iter().any(|o| *o) {
         own.iter().map(|o| f64::from(u8::from(*o))).collect()
     } else {
-        vec![1.0; trials.len()]
+        vec![1.0; parts.len()]
     };
     Ok(MStep {
         zmin,
