@@ -1,5 +1,6 @@
 //! Trial-level stratified bootstrap: trials are resampled with replacement within each (motion type,
-//! side) stratum and the whole fit, labelling included, is rerun on each replicate (on all cores).
+//! side) stratum and the whole fit, labelling included, is rerun on each replicate (on all cores;
+//! the hard-labelled methods from per-trial statistics, [`super::refit`]).
 //! Per-sample least-squares errors would be too small (the 2 Hz filter correlates neighbouring
 //! samples); bootstraps do not cover systematic bias.
 //!
@@ -8,6 +9,7 @@
 //! by 7 %. [`interval`] widens the percentiles about the point estimate by $\sqrt{n/(n-1)}$, with $n$
 //! the mean stratum size ([`stratum_size`]).
 
+use super::refit::Refitter;
 use super::{Fit, IdError, IdTrial, Options, Start, identify};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -121,6 +123,9 @@ pub fn bootstrap(
     let mut warm = opts.clone();
     warm.start = Some(Start::from_fit(&full));
     let opts = &warm;
+    // The hard-labelled methods refit from per-trial statistics (a replicate is a count per
+    // trial); the others over the drawn trials' samples.
+    let refitter = Refitter::new(trials, opts);
     let results: Vec<Option<Fit>> = (0..n)
         .into_par_iter()
         .map(|b| {
@@ -129,10 +134,22 @@ pub fn bootstrap(
             let mut pick = Vec::with_capacity(trials.len());
             for members in strata.values() {
                 for _ in 0..members.len() {
-                    pick.push(&trials[members[rng.random_range(0..members.len())]]);
+                    pick.push(members[rng.random_range(0..members.len())]);
                 }
             }
-            let r = identify(&pick, opts).ok();
+            let r = match &refitter {
+                Some(r) => {
+                    let mut counts = vec![0; trials.len()];
+                    for &j in &pick {
+                        counts[j] += 1;
+                    }
+                    r.fit(&counts).ok()
+                }
+                None => {
+                    let drawn: Vec<&IdTrial> = pick.iter().map(|&j| &trials[j]).collect();
+                    identify(&drawn, opts).ok()
+                }
+            };
             progress();
             r
         })

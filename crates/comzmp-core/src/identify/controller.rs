@@ -403,6 +403,41 @@ pub(super) fn guarded_weights(labels: &[Option<Mode>], guard: usize) -> Vec<[f64
     w
 }
 
+/// The weights of a hard labelling: [`guarded_weights`] times the samples' own
+/// ([`sample_weights`]).
+pub(super) fn hard_weights(t: &IdTrial, labels: &[Option<Mode>], guard: usize) -> Vec<[f64; 3]> {
+    let mut w = guarded_weights(labels, guard);
+    sample_weights(&mut w, t);
+    w
+}
+
+/// Mode weights times the samples' own: the level weight for the saturated modes, the fit weight
+/// for S2.
+pub(super) fn sample_weights(w: &mut [[f64; 3]], t: &IdTrial) {
+    for (w, s) in w.iter_mut().zip(&t.samples) {
+        w[0] *= s.level_weight;
+        w[1] *= s.fit_weight;
+        w[2] *= s.level_weight;
+    }
+}
+
+/// The mode of the lowest of three scores (of S1, S2, S3; the first of equal ones).
+fn lowest(scores: &[f64; 3]) -> Mode {
+    let k = (0..3)
+        .min_by(|&a, &b| scores[a].total_cmp(&scores[b]))
+        .unwrap_or(1);
+    [Mode::S1, Mode::S2, Mode::S3][k]
+}
+
+/// A sample's mode by a hard labeller: the partition of the command `cmd` against the limits, or
+/// (k-means) the mode whose model leaves the smallest residual `res` (of S1, S2, S3).
+pub(super) fn hard_label(labeler: Labeler, cmd: f64, zmin: f64, zmax: f64, res: &[f64; 3]) -> Mode {
+    match labeler {
+        Labeler::Residual => lowest(&res.map(f64::abs)),
+        _ => label_partition(cmd, zmin, zmax),
+    }
+}
+
 pub(super) fn label_partition(c: f64, zmin: f64, zmax: f64) -> Mode {
     if c >= zmax {
         Mode::S1
@@ -557,20 +592,14 @@ pub(super) fn fit_controller(
                 let cmd = intercepts[j] + k1 * p.x_m + k2 * p.xd_m_s;
                 let res = [s.zmp_m - zmax, s.zmp_m - cmd, s.zmp_m - zmin];
                 let m = match labeler {
-                    Labeler::Partition => label_partition(cmd, zmin, zmax),
-                    Labeler::Residual | Labeler::Em => {
-                        let score = |k: usize| {
-                            if labeler == Labeler::Em {
-                                res[k].powi(2) / var[k] + ln_var[k] - two_ln_pi[k]
-                            } else {
-                                res[k].abs()
-                            }
-                        };
-                        let scores = [score(0), score(1), score(2)];
-                        let k = (0..3)
-                            .min_by(|&a, &b| scores[a].total_cmp(&scores[b]))
-                            .unwrap_or(1);
-                        [Mode::S1, Mode::S2, Mode::S3][k]
+                    Labeler::Partition | Labeler::Residual => {
+                        hard_label(labeler, cmd, zmin, zmax, &res)
+                    }
+                    Labeler::Em => {
+                        let scores: [f64; 3] = std::array::from_fn(|k| {
+                            res[k].powi(2) / var[k] + ln_var[k] - two_ln_pi[k]
+                        });
+                        lowest(&scores)
                     }
                 };
                 lab.push(Some(m));
@@ -583,13 +612,10 @@ pub(super) fn fit_controller(
                     ws.push([dens[0] / tot, dens[1] / tot, dens[2] / tot]);
                 }
             }
-            if labeler != Labeler::Em {
-                ws = guarded_weights(&lab, guard[j]);
-            }
-            for (w, s) in ws.iter_mut().zip(&t.samples) {
-                w[0] *= s.level_weight;
-                w[1] *= s.fit_weight;
-                w[2] *= s.level_weight;
+            if labeler == Labeler::Em {
+                sample_weights(&mut ws, t);
+            } else {
+                ws = hard_weights(t, &lab, guard[j]);
             }
             new_labels.push(lab);
             new_w.push(ws);

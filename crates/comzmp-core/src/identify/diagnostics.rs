@@ -616,16 +616,27 @@ pub fn leave_one_trial_out(trials: &[IdTrial], opts: &Options, fit: &Fit) -> Res
         o.delays_s = vec![fit.delay_s];
     }
     o.start = Some(Start::from_fit(fit));
+    // The hard-labelled methods refit from per-trial statistics ([`super::refit`]).
+    let refitter = super::refit::Refitter::new(trials, &o);
     let parts: Vec<Result<(f64, usize), IdError>> = (0..trials.len())
         .into_par_iter()
         .map(|j| {
-            let rest: Vec<&IdTrial> = trials
-                .iter()
-                .enumerate()
-                .filter(|(k, _)| *k != j)
-                .map(|(_, t)| t)
-                .collect();
-            let f = identify(&rest, &o)?;
+            let f = match &refitter {
+                Some(r) => {
+                    let mut counts = vec![1; trials.len()];
+                    counts[j] = 0;
+                    r.fit(&counts)?
+                }
+                None => {
+                    let rest: Vec<&IdTrial> = trials
+                        .iter()
+                        .enumerate()
+                        .filter(|(k, _)| *k != j)
+                        .map(|(_, t)| t)
+                        .collect();
+                    identify(&rest, &o)?
+                }
+            };
             let c = f.intercepts_m.iter().sum::<f64>() / f.intercepts_m.len() as f64;
             let t = &trials[j];
             let d = f.delay_samples(t.dt_s);

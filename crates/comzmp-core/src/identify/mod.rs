@@ -47,6 +47,7 @@ mod diagnostics;
 pub mod lsq;
 mod omega;
 mod recursive;
+mod refit;
 mod residual_map;
 mod types;
 

@@ -85,7 +85,10 @@ pub fn plant_omega<T: Borrow<IdTrial>>(trials: &[T], mode: OmegaMode) -> Result<
 }
 
 /// [`plant_omega`] of trials given by their sums, each counted `k` times.
-pub(super) fn plant_omega_of(parts: &[(&OmegaStats, f64)], mode: OmegaMode) -> Result<f64, IdError> {
+pub(super) fn plant_omega_of(
+    parts: &[(&OmegaStats, f64)],
+    mode: OmegaMode,
+) -> Result<f64, IdError> {
     let mode = resolve_of(mode, parts);
     let w2 = match mode {
         OmegaMode::Fit => {

@@ -553,3 +553,108 @@ fn the_weighted_median_by_selection_is_the_sorted_definition() {
         );
     }
 }
+
+#[test]
+fn refits_from_statistics_equal_refits_over_samples() {
+    use rand::{RngExt, SeedableRng};
+    // Process noise, references that vary by trial and a feedback delay: labels that move between
+    // the passes of a replicate, and trials with their own intercepts beside shared ones.
+    let effects = Effects {
+        ou_sd_m_s2: 0.02,
+        reference_sd_m: 0.004,
+        delay_s: 0.05,
+        ..Effects::default()
+    };
+    let trials = session(&Subject::table_iii(), &effects, 3);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+    let methods = [
+        Options::default(),
+        Options {
+            method: Method::KMeans,
+            ..Options::default()
+        },
+        Options {
+            method: Method::Robust,
+            delays_s: vec![0.05],
+            ..Options::default()
+        },
+        Options {
+            omega: OmegaMode::Fit,
+            max_iterations: 2,
+            ..Options::default()
+        },
+    ];
+    let mut moved = 0;
+    for base in methods {
+        let full = identify(&trials, &base).unwrap();
+        let warm = Options {
+            start: Some(Start::from_fit(&full)),
+            ..base.clone()
+        };
+        let r = refit::Refitter::new(&trials, &warm).expect("a hard-labelled method");
+        for draw in 0..12 {
+            let counts: Vec<usize> = if draw < 3 {
+                // Leave-one-trial-out.
+                (0..trials.len())
+                    .map(|j| usize::from(j != draw * 7))
+                    .collect()
+            } else {
+                let mut c = vec![0; trials.len()];
+                for _ in 0..trials.len() {
+                    c[rng.random_range(0..trials.len())] += 1;
+                }
+                c
+            };
+            let drawn: Vec<&IdTrial> = counts
+                .iter()
+                .enumerate()
+                .flat_map(|(j, &c)| std::iter::repeat_n(&trials[j], c))
+                .collect();
+            let (a, b) = (r.fit(&counts).unwrap(), identify(&drawn, &warm).unwrap());
+            let m = format!("{:?} draw {draw}", base.method);
+            assert_eq!(
+                (a.iterations, a.converged),
+                (b.iterations, b.converged),
+                "{m}"
+            );
+            moved += usize::from(a.iterations > 2);
+            let close = |x: f64, y: f64| (x - y).abs() <= 1e-10 * y.abs().max(1e-3);
+            for p in Param::ALL {
+                assert!(
+                    close(p.value(&a), p.value(&b)),
+                    "{m} {p:?}: {} vs {}",
+                    p.value(&a),
+                    p.value(&b)
+                );
+            }
+            assert_eq!(a.omega_mode, b.omega_mode, "{m}");
+            match (a.omega_by_direction, b.omega_by_direction) {
+                (Some(x), Some(y)) => assert!(close(x.0, y.0) && close(x.1, y.1), "{m}"),
+                (x, y) => assert_eq!(x.is_some(), y.is_some(), "{m}"),
+            }
+            let mut ca = a.intercepts_m.clone();
+            let mut cb = b.intercepts_m.clone();
+            ca.sort_by(f64::total_cmp);
+            cb.sort_by(f64::total_cmp);
+            assert!(ca.iter().zip(&cb).all(|(x, y)| close(*x, *y)), "{m}");
+            assert!(a.labels.is_empty());
+        }
+    }
+    // Some replicates relabelled beyond the first pass (the loop, not only its start, was run).
+    assert!(moved > 0);
+    // EM and robust's delay search refit over the samples.
+    for method in [Method::Em, Method::Robust] {
+        let o = Options {
+            method,
+            start: Some(Start {
+                zmp_min_m: -0.1,
+                zmp_max_m: 0.1,
+                k1: 1.5,
+                k2: 0.5,
+                intercept_m: 0.0,
+            }),
+            ..Options::default()
+        };
+        assert!(refit::Refitter::new(&trials, &o).is_none());
+    }
+}

@@ -1,0 +1,298 @@
+//! Refits on resampled trials from per-trial statistics: the bootstrap's replicates and
+//! leave-one-trial-out.
+//!
+//! A replicate draws trials with replacement and leave-one-trial-out drops one; both rerun the
+//! warm-started labelling loop of the fit ([`fit_controller`]) on the trials drawn, where a trial
+//! drawn k times adds k times its samples. Here a replicate is a count per trial, and the loop runs
+//! on per-trial sums:
+//! - $\omega$ from each trial's sums ([`OmegaStats`]), counted;
+//! - the loop's first pass labels every trial at the start (the fit of all trials, one intercept),
+//!   which is the same for every replicate: those labels and each trial's M-step statistics
+//!   ([`TrialStats`]) are computed once, here;
+//! - each later pass relabels every trial drawn once (not once per draw) from a compact copy of
+//!   its state, and recomputes the statistics only of the trials whose labels changed (a switching
+//!   line that moved across some of their samples);
+//! - the M-step is [`m_step_of`] on the statistics with their counts: linear in the trials, not in
+//!   the samples.
+//!
+//! The labels, iterations and parameters are those of the refit over the samples (the same loop
+//! and the same labelling arithmetic); sums in another order move the parameters by rounding only
+//! (a few 1e-14 relative on the demo session; `refits_from_statistics_equal_refits_over_samples`
+//! checks it against [`identify`] on the drawn trials). The refits carry no labels
+//! ([`Fit::labels`] is empty: a replicate's labels are the resampled trials' and nothing reads
+//! them) and only the fit's own warnings (not the sample-count checks of [`identify`]).
+//!
+//! Hard-labelled methods only: the structured and k-means fits, and the robust fit with its delay
+//! fixed. EM's soft weights change every sample every pass, and robust's delay search scans lags
+//! over the samples; their refits run [`identify`] on the drawn trials.
+
+use super::*;
+use omega::{OmegaStats, omega_by_direction_of, plant_omega_of, resolve_of};
+
+/// What the refits of one set of trials share: each trial's compact state, its statistics at the
+/// start, and the settings.
+pub(super) struct Refitter<'a> {
+    trials: &'a [IdTrial],
+    opts: &'a Options,
+    start: Start,
+    labeler: Labeler,
+    delay_s: f64,
+    delay: Vec<usize>,
+    guard: Vec<usize>,
+    n_fit: Vec<usize>,
+    /// Per trial, from its sample `delay` on: (x and xd a delay earlier, zmp).
+    state: Vec<Vec<[f64; 3]>>,
+    omega: Vec<OmegaStats>,
+    first_labels: Vec<Vec<Option<Mode>>>,
+    first_stats: Vec<TrialStats>,
+}
+
+impl<'a> Refitter<'a> {
+    /// The refitter of `trials` with `opts` (whose start must be set: the refits are
+    /// warm-started); `None` where the method's refits need the samples (EM, robust's delay
+    /// search) or without a start.
+    pub(super) fn new(trials: &'a [IdTrial], opts: &'a Options) -> Option<Self> {
+        let start = opts.start?;
+        let (labeler, delay_s) = match (opts.method, opts.delays_s.as_slice()) {
+            (Method::Structured, _) => (Labeler::Partition, 0.0),
+            (Method::KMeans, _) => (Labeler::Residual, 0.0),
+            (Method::Robust, [only]) => (Labeler::Partition, *only),
+            _ => return None,
+        };
+        let delay: Vec<usize> = trials
+            .iter()
+            .map(|t| (delay_s / t.dt_s).round() as usize)
+            .collect();
+        let guard: Vec<usize> = trials
+            .iter()
+            .map(|t| (opts.guard_s / t.dt_s).round() as usize)
+            .collect();
+        let state: Vec<Vec<[f64; 3]>> = trials
+            .iter()
+            .zip(&delay)
+            .map(|(t, &d)| {
+                (d..t.samples.len())
+                    .map(|i| {
+                        let p = &t.samples[i - d];
+                        [p.x_m, p.xd_m_s, t.samples[i].zmp_m]
+                    })
+                    .collect()
+            })
+            .collect();
+        let mut r = Refitter {
+            trials,
+            opts,
+            start,
+            labeler,
+            delay_s,
+            n_fit: trials
+                .iter()
+                .map(|t| t.samples.iter().filter(|s| s.fit_weight > 0.0).count())
+                .collect(),
+            omega: trials.iter().map(OmegaStats::of).collect(),
+            delay,
+            guard,
+            state,
+            first_labels: Vec::new(),
+            first_stats: Vec::new(),
+        };
+        let p = Params {
+            zmin: start.zmp_min_m,
+            zmax: start.zmp_max_m,
+            k1: start.k1,
+            k2: start.k2,
+        };
+        let mut first_labels = Vec::with_capacity(trials.len());
+        let mut first_stats = Vec::with_capacity(trials.len());
+        for j in 0..trials.len() {
+            let mut lab = Vec::new();
+            r.label(j, start.intercept_m, &p, &mut lab);
+            first_stats.push(r.stats(j, &lab));
+            first_labels.push(lab);
+        }
+        r.first_labels = first_labels;
+        r.first_stats = first_stats;
+        Some(r)
+    }
+
+    /// Labels of trial `j` under `p` with intercept `c`, into `out` (`None` where its delay
+    /// leaves no earlier state): the labelling of [`fit_controller`].
+    fn label(&self, j: usize, c: f64, p: &Params, out: &mut Vec<Option<Mode>>) {
+        out.clear();
+        out.resize(self.delay[j], None);
+        out.extend(self.state[j].iter().map(|&[x, xd, zmp]| {
+            let cmd = c + p.k1 * x + p.k2 * xd;
+            let res = [zmp - p.zmax, zmp - cmd, zmp - p.zmin];
+            Some(hard_label(self.labeler, cmd, p.zmin, p.zmax, &res))
+        }));
+    }
+
+    /// The M-step statistics of trial `j` under `labels`.
+    fn stats(&self, j: usize, labels: &[Option<Mode>]) -> TrialStats {
+        let t = &self.trials[j];
+        TrialStats::of(t, self.delay[j], &hard_weights(t, labels, self.guard[j]))
+    }
+
+    /// The fit of the trials drawn `counts[j]` times each (the counts sum to the trials of the
+    /// refit; 0 leaves a trial out): [`identify`]'s result on them, without labels.
+    pub(super) fn fit(&self, counts: &[usize]) -> Result<Fit, IdError> {
+        let drawn: Vec<usize> = (0..self.trials.len().min(counts.len()))
+            .filter(|&j| counts[j] > 0)
+            .collect();
+        if drawn.is_empty() {
+            return Err(IdError::TooLittle("no trials to identify".into()));
+        }
+        let k: Vec<f64> = drawn.iter().map(|&j| counts[j] as f64).collect();
+        let omega_parts: Vec<(&OmegaStats, f64)> = drawn
+            .iter()
+            .zip(&k)
+            .map(|(&j, &k)| (&self.omega[j], k))
+            .collect();
+        let omega_mode = resolve_of(self.opts.omega, &omega_parts);
+        let omega = plant_omega_of(&omega_parts, omega_mode)?;
+        let n_fit: usize = drawn.iter().map(|&j| counts[j] * self.n_fit[j]).sum();
+        let n_drawn: usize = drawn.iter().map(|&j| counts[j]).sum();
+        if n_fit < 20 {
+            return Err(IdError::TooLittle(format!(
+                "{n_fit} samples in {n_drawn} trials: too few to identify"
+            )));
+        }
+        // The labelling loop of fit_controller, warm-started: labels and statistics of the
+        // trials whose labels differ from the first pass's kept here, the others read there.
+        let mut p = Params {
+            zmin: self.start.zmp_min_m,
+            zmax: self.start.zmp_max_m,
+            k1: self.start.k1,
+            k2: self.start.k2,
+        };
+        let mut intercepts = vec![self.start.intercept_m; drawn.len()];
+        let mut own: Vec<Option<(Vec<Option<Mode>>, TrialStats)>> = vec![None; drawn.len()];
+        let mut scratch = Vec::new();
+        let mut step: Option<MStep> = None;
+        let (mut iterations, mut converged) = (0, false);
+        while iterations < self.opts.max_iterations {
+            iterations += 1;
+            if iterations > 1 {
+                let mut changed = false;
+                for (d, &j) in drawn.iter().enumerate() {
+                    self.label(j, intercepts[d], &p, &mut scratch);
+                    let now = own[d].as_ref().map_or(&self.first_labels[j], |o| &o.0);
+                    if scratch != *now {
+                        changed = true;
+                        let st = self.stats(j, &scratch);
+                        own[d] = Some((std::mem::take(&mut scratch), st));
+                    }
+                }
+                if !changed {
+                    converged = true;
+                    break;
+                }
+            }
+            let parts: Vec<(&IdTrial, &TrialStats, f64)> = drawn
+                .iter()
+                .enumerate()
+                .map(|(d, &j)| {
+                    let st = own[d].as_ref().map_or(&self.first_stats[j], |o| &o.1);
+                    (&self.trials[j], st, k[d])
+                })
+                .collect();
+            let m = m_step_of(&parts, true, Some((p.zmin, p.zmax)))?;
+            p = Params {
+                zmin: m.zmin,
+                zmax: m.zmax,
+                k1: m.k1,
+                k2: m.k2,
+            };
+            intercepts.clone_from(&m.intercepts);
+            step = Some(m);
+        }
+        let Some(m) = step else {
+            return Err(IdError::TooLittle(
+                "no labelling iteration allowed (max_iterations = 0)".into(),
+            ));
+        };
+        let mut warnings = m.warnings;
+        if !converged {
+            warnings.push(Warning::new(
+                "labels_not_settled",
+                &Param::CONTROLLER,
+                Status::PoorlyDetermined,
+                format!(
+                    "the mode labels did not settle in {} iterations: the fit may sit between two labellings",
+                    self.opts.max_iterations
+                ),
+            ));
+        }
+        if !(p.zmin < p.zmax && p.k1.is_finite() && p.k2.is_finite()) {
+            return Err(IdError::Singular(format!(
+                "the {} fit ended with limits [{:.4}, {:.4}] m and gains k1 = {:.3}, k2 = {:.3}: its modes are not separated by these data",
+                self.opts.method.label(),
+                p.zmin,
+                p.zmax,
+                p.k1,
+                p.k2
+            )));
+        }
+        let weight: f64 = m.reference_weights.iter().zip(&k).map(|(w, k)| w * k).sum();
+        let mean_c = m
+            .intercepts
+            .iter()
+            .zip(&m.reference_weights)
+            .zip(&k)
+            .map(|((c, w), k)| c * w * k)
+            .sum::<f64>()
+            / weight.max(1e-12);
+        let reference_m = if (1.0 - p.k1).abs() > 1e-9 {
+            mean_c / (1.0 - p.k1)
+        } else {
+            warnings.push(Warning::new(
+                "reference_not_identifiable",
+                &[Param::Reference],
+                Status::NotIdentifiable,
+                "k1 = 1: the reference position is not identifiable",
+            ));
+            f64::NAN
+        };
+        // One intercept and reference weight per trial drawn, as a refit over the drawn list has.
+        let expand = |v: &[f64]| -> Vec<f64> {
+            drawn
+                .iter()
+                .zip(v)
+                .flat_map(|(&j, &x)| std::iter::repeat_n(x, counts[j]))
+                .collect()
+        };
+        Ok(Fit {
+            method: self.opts.method,
+            omega_mode,
+            controller: ControllerParams {
+                omega,
+                zmp_min_m: p.zmin,
+                zmp_max_m: p.zmax,
+                k1: p.k1,
+                k2: p.k2,
+                reference_m,
+            },
+            intercepts_m: expand(&m.intercepts),
+            reference_weights: expand(&m.reference_weights),
+            delay_s: self.delay_s,
+            labels: Vec::new(),
+            iterations,
+            converged,
+            omega_by_direction: (omega_mode == OmegaMode::Fit)
+                .then(|| omega_by_direction_of(&omega_parts))
+                .flatten(),
+            warnings,
+            delay_evidence: None,
+            eiv_shift: m.eiv_shift,
+            lag_split_spread: [0.0; 2],
+        })
+    }
+}
+
+/// The controller's parameters during the loop.
+struct Params {
+    zmin: f64,
+    zmax: f64,
+    k1: f64,
+    k2: f64,
+}
