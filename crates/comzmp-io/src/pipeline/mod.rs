@@ -341,9 +341,20 @@ pub fn identify_conditions(
     progress: &dyn Progress,
 ) -> Result<Vec<ConditionResult>, PipelineError> {
     st.validate()?;
+    use rayon::prelude::*;
     let (opts, n_boot, seed) = (&st.opts, st.bootstrap, st.seed);
+    // The conditions' fits and diagnostics side by side (each is one thread's work); then each
+    // condition's intervals, which use every core themselves.
+    let fitted: Vec<_> = groups
+        .into_par_iter()
+        .map(|(label, trials)| {
+            let fit = identify(&trials, opts);
+            let diagnostics = fit.as_ref().ok().map(|f| diagnose(&trials, f));
+            (label, trials, fit, diagnostics)
+        })
+        .collect();
     let mut out = Vec::new();
-    for (k, (label, trials)) in groups.into_iter().enumerate() {
+    for (k, (label, trials, fit, diagnostics)) in fitted.into_iter().enumerate() {
         let failed = |source| PipelineError::Identify {
             condition: label.clone(),
             source,
@@ -370,8 +381,8 @@ pub fn identify_conditions(
                 ));
             }
         }
-        let fit = identify(&trials, opts).map_err(failed)?;
-        let diagnostics = diagnose(&trials, &fit);
+        let fit = fit.map_err(failed)?;
+        let diagnostics = diagnostics.unwrap_or_else(|| diagnose(&trials, &fit));
         let loto_m = if st.loto {
             leave_one_trial_out(&trials, opts, &fit).ok()
         } else {
