@@ -245,11 +245,20 @@ pub fn delay_evidence(scan: &[LagPoint]) -> Option<DelayEvidence> {
 /// is evidence of a delay. Samples within 0.2 s of a mode switch are left out (the filter mixes
 /// the modes there and biases the scan).
 pub fn lag_scan<T: Borrow<IdTrial>>(trials: &[T], fit: &Fit, max_lag_s: f64) -> Vec<LagPoint> {
-    let near = near_switches(trials, fit);
-    let mut rows = Vec::new();
+    let rows = lag_rows(trials, fit);
     lag_grid(max_lag_s)
         .map_while(|lag_s| {
-            lag_regression(trials, fit, &near, &mut rows, lag_s, false).map(|r| LagPoint {
+            let moments: Vec<LagMoments> = trials
+                .iter()
+                .zip(&rows)
+                .map(|(t, r)| LagMoments::of(t.borrow(), r, lag_s))
+                .collect();
+            let parts: Vec<(&LagMoments, f64, Motion)> = moments
+                .iter()
+                .zip(trials)
+                .map(|(m, t)| (m, 1.0, t.borrow().motion))
+                .collect();
+            lag_fit(&parts, false).map(|r| LagPoint {
                 lag_s,
                 rms_m: r.rms_m,
                 gains: [r.coef[0], r.coef[1]],
@@ -279,11 +288,20 @@ pub fn lag_split_spread<T: Borrow<IdTrial>>(
     max_lag_s: f64,
     gains: [f64; 2],
 ) -> Option<[f64; 2]> {
-    let near = near_switches(trials, fit);
-    let mut rows = Vec::new();
+    let rows = lag_rows(trials, fit);
     let fits: Vec<(f64, [f64; 3])> = lag_grid(max_lag_s)
         .filter_map(|l| {
-            lag_regression(trials, fit, &near, &mut rows, l, true).map(|r| (r.rms_m, r.coef))
+            let moments: Vec<LagMoments> = trials
+                .iter()
+                .zip(&rows)
+                .map(|(t, r)| LagMoments::of(t.borrow(), r, l))
+                .collect();
+            let parts: Vec<(&LagMoments, f64, Motion)> = moments
+                .iter()
+                .zip(trials)
+                .map(|(m, t)| (m, 1.0, t.borrow().motion))
+                .collect();
+            lag_fit(&parts, true).map(|r| (r.rms_m, r.coef))
         })
         .collect();
     let best = fits.iter().map(|f| f.0).fold(f64::INFINITY, f64::min);
@@ -300,130 +318,162 @@ pub fn lag_split_spread<T: Borrow<IdTrial>>(
     Some(spread)
 }
 
-/// A regression of [`lag_regression`].
+/// A regression of [`lag_fit`].
 struct LagFit {
     rms_m: f64,
     coef: [f64; 3],
     trial_mse: Vec<(f64, usize, Motion)>,
 }
 
-/// For each trial, the samples within 0.2 s of a change of the fit's labels (the lag scans leave
-/// them out); the same for every lag, so computed once per scan.
-fn near_switches<T: Borrow<IdTrial>>(trials: &[T], fit: &Fit) -> Vec<Vec<bool>> {
+/// The samples of one trial that the lag scans regress (the same at every lag): the fitted
+/// samples labelled S2, not within 0.2 s of a change of the fit's labels (the filter mixes the
+/// modes there and biases the scan), with a neighbour on each side; in increasing order, with the
+/// ZMP's central-difference rate at each.
+pub(super) struct LagRows {
+    index: Vec<usize>,
+    rate: Vec<f64>,
+}
+
+/// [`LagRows`] of each trial under the fit's labels.
+pub(super) fn lag_rows<T: Borrow<IdTrial>>(trials: &[T], fit: &Fit) -> Vec<LagRows> {
     trials
         .iter()
-        .enumerate()
-        .map(|(j, t)| {
-            let t: &IdTrial = t.borrow();
-            let guard = (0.2 / t.dt_s).round() as usize;
-            let labels = &fit.labels[j];
-            let m = t.samples.len();
-            let mut near = vec![false; m];
-            for i in 1..m {
-                if labels[i] != labels[i - 1] {
-                    for v in near
-                        .iter_mut()
-                        .take((i + guard).min(m))
-                        .skip(i.saturating_sub(guard))
-                    {
-                        *v = true;
-                    }
-                }
-            }
-            near
-        })
+        .zip(&fit.labels)
+        .map(|(t, labels)| LagRows::of(t.borrow(), labels))
         .collect()
 }
 
-/// The regression of the linear-mode ZMP on the state `lag_s` earlier (and, `with_rate`, on
-/// $-\dot x_Z$), one intercept per trial: the RMS residual (m), (k1, k2, T) and each trial's mean
-/// squared residual. `near` is [`near_switches`]; `rows` a buffer reused between lags (the rows
-/// of every trial, one after the other; each trial is centred on its own mean as it is read).
-fn lag_regression<T: Borrow<IdTrial>>(
-    trials: &[T],
-    fit: &Fit,
-    near: &[Vec<bool>],
-    rows: &mut Vec<[f64; 4]>,
-    lag_s: f64,
-    with_rate: bool,
-) -> Option<LagFit> {
-    rows.clear();
-    // Per trial: where its rows start and end, and their mean.
-    let mut spans: Vec<(usize, usize, [f64; 4])> = Vec::with_capacity(trials.len());
-    for (j, t) in trials.iter().enumerate() {
-        let t: &IdTrial = t.borrow();
-        let d = (lag_s / t.dt_s).round() as usize;
-        let labels = &fit.labels[j];
-        let m = t.samples.len();
-        let first = rows.len();
-        rows.extend(
-            (d.max(1)..m.saturating_sub(1))
-                .filter(|&i| {
-                    t.samples[i].fit_weight > 0.0 && labels[i] == Some(Mode::S2) && !near[j][i]
-                })
-                .map(|i| {
-                    let p = &t.samples[i - d];
-                    let rate = (t.samples[i + 1].zmp_m - t.samples[i - 1].zmp_m) / (2.0 * t.dt_s);
-                    [p.x_m, p.xd_m_s, -rate, t.samples[i].zmp_m]
-                }),
-        );
-        let own = &rows[first..];
-        let c = own.len().max(1) as f64;
-        let mut mean = [0.0; 4];
-        for r in own {
-            for k in 0..4 {
-                mean[k] += r[k] / c;
+impl LagRows {
+    /// The rows of trial `t` under its labels.
+    pub(super) fn of(t: &IdTrial, labels: &[Option<Mode>]) -> Self {
+        let guard = (0.2 / t.dt_s).round() as usize;
+        let m = t.samples.len().min(labels.len());
+        let mut near = vec![false; m];
+        for i in 1..m {
+            if labels[i] != labels[i - 1] {
+                for v in near
+                    .iter_mut()
+                    .take((i + guard).min(m))
+                    .skip(i.saturating_sub(guard))
+                {
+                    *v = true;
+                }
             }
         }
-        spans.push((first, rows.len(), mean));
+        let index: Vec<usize> = (1..m.saturating_sub(1))
+            .filter(|&i| t.samples[i].fit_weight > 0.0 && labels[i] == Some(Mode::S2) && !near[i])
+            .collect();
+        let rate = index
+            .iter()
+            .map(|&i| (t.samples[i + 1].zmp_m - t.samples[i - 1].zmp_m) / (2.0 * t.dt_s))
+            .collect();
+        LagRows { index, rate }
     }
-    let rows: &[[f64; 4]] = rows;
-    let spans = &spans;
-    // The rows centred on their trial's mean, in order.
-    let centred = || {
-        spans.iter().flat_map(move |&(start, end, mean)| {
-            rows[start..end].iter().map(move |r| {
-                [
-                    r[0] - mean[0],
-                    r[1] - mean[1],
-                    r[2] - mean[2],
-                    r[3] - mean[3],
-                ]
-            })
-        })
-    };
-    let b = if with_rate {
-        let mut n = super::lsq::Normal::<3>::default();
-        for r in centred() {
-            n.add([r[0], r[1], r[2]], r[3], 1.0);
+}
+
+/// One trial's sums for the regression at one lag: its rows (state `lag_s` earlier, $-\dot x_Z$,
+/// ZMP) centred on their own mean, as normal equations and the ZMP's sum of squares.
+pub(super) struct LagMoments {
+    n: usize,
+    xtx: [[f64; 3]; 3],
+    xty: [f64; 3],
+    yy: f64,
+}
+
+impl LagMoments {
+    /// The sums of trial `t` over `rows` at lag `lag_s` (rows from the lag's sample on).
+    // Sums of products index rows and columns by number.
+    #[allow(clippy::needless_range_loop)]
+    pub(super) fn of(t: &IdTrial, rows: &LagRows, lag_s: f64) -> Self {
+        let d = (lag_s / t.dt_s).round() as usize;
+        let from = rows.index.partition_point(|&i| i < d.max(1));
+        let (index, rate) = (&rows.index[from..], &rows.rate[from..]);
+        let row = |k: usize| {
+            let i = index[k];
+            let p = &t.samples[i - d];
+            [p.x_m, p.xd_m_s, -rate[k], t.samples[i].zmp_m]
+        };
+        let n = index.len();
+        let mut mean = [0.0; 4];
+        for k in 0..n {
+            let r = row(k);
+            for c in 0..4 {
+                mean[c] += r[c];
+            }
         }
+        let c = n.max(1) as f64;
+        let mean = mean.map(|v| v / c);
+        let (mut xtx, mut xty, mut yy) = ([[0.0; 3]; 3], [0.0; 3], 0.0);
+        for k in 0..n {
+            let r = row(k);
+            let x = [r[0] - mean[0], r[1] - mean[1], r[2] - mean[2]];
+            let y = r[3] - mean[3];
+            for a in 0..3 {
+                for b in 0..3 {
+                    xtx[a][b] += x[a] * x[b];
+                }
+                xty[a] += x[a] * y;
+            }
+            yy += y * y;
+        }
+        LagMoments { n, xtx, xty, yy }
+    }
+}
+
+/// The regression of the linear-mode ZMP on the state a lag earlier (and, `with_rate`, on
+/// $-\dot x_Z$), one intercept per trial, from the trials' sums at that lag, each counted `k`
+/// times (`(sums, k, motion)`): the RMS residual (m), (k1, k2, T) and each part's mean squared
+/// residual (a residual sum of squares is $y^T y - 2 b^T X^T y + b^T X^T X b$ of centred sums).
+// Sums of products index rows and columns by number.
+#[allow(clippy::needless_range_loop)]
+fn lag_fit(parts: &[(&LagMoments, f64, Motion)], with_rate: bool) -> Option<LagFit> {
+    let mut xtx = [[0.0; 3]; 3];
+    let mut xty = [0.0; 3];
+    let mut rows = 0.0;
+    for (m, k, _) in parts {
+        for a in 0..3 {
+            for b in 0..3 {
+                xtx[a][b] += k * m.xtx[a][b];
+            }
+            xty[a] += k * m.xty[a];
+        }
+        rows += k * m.n as f64;
+    }
+    let b = if with_rate {
+        let n = super::lsq::Normal::<3> {
+            xtx,
+            xty,
+            weight: rows,
+        };
         n.solve()?
     } else {
-        let mut n = super::lsq::Normal::<2>::default();
-        for r in centred() {
-            n.add([r[0], r[1]], r[3], 1.0);
-        }
+        let n = super::lsq::Normal::<2> {
+            xtx: [[xtx[0][0], xtx[0][1]], [xtx[1][0], xtx[1][1]]],
+            xty: [xty[0], xty[1]],
+            weight: rows,
+        };
         let [a, b] = n.solve()?;
         [a, b, 0.0]
     };
-    let sq = |r: &[f64; 4]| (r[3] - b[0] * r[0] - b[1] * r[1] - b[2] * r[2]).powi(2);
-    // One pass: the total over all rows in order, and each trial's own sum.
-    let mut sse = 0.0;
-    let mut trial_mse = Vec::with_capacity(spans.len());
-    let mut all = centred();
-    for (&(start, end, _), t) in spans.iter().zip(trials) {
-        let n = end - start;
-        let mut s = 0.0;
-        for r in all.by_ref().take(n) {
-            let e = sq(&r);
-            sse += e;
-            s += e;
+    let sse_of = |m: &LagMoments| {
+        let mut s = m.yy;
+        for a in 0..3 {
+            s -= 2.0 * b[a] * m.xty[a];
+            for c in 0..3 {
+                s += b[a] * b[c] * m.xtx[a][c];
+            }
         }
-        let motion = t.borrow().motion;
-        trial_mse.push((if n > 0 { s / n as f64 } else { 0.0 }, n, motion));
+        s.max(0.0)
+    };
+    let mut sse = 0.0;
+    let mut trial_mse = Vec::with_capacity(parts.len());
+    for (m, k, motion) in parts {
+        let s = sse_of(m);
+        sse += k * s;
+        trial_mse.push((if m.n > 0 { s / m.n as f64 } else { 0.0 }, m.n, *motion));
     }
     Some(LagFit {
-        rms_m: (sse / rows.len().max(1) as f64).sqrt(),
+        rms_m: (sse / rows.max(1.0)).sqrt(),
         coef: b,
         trial_mse,
     })
