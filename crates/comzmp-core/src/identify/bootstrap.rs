@@ -9,7 +9,7 @@
 //! by 7 %. [`interval`] widens the percentiles about the point estimate by $\sqrt{n/(n-1)}$, with $n$
 //! the mean stratum size ([`stratum_size`]).
 
-use super::refit::Refitter;
+use super::refit::Refits;
 use super::{Fit, IdError, IdTrial, Options, Start, identify};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -125,7 +125,7 @@ pub fn bootstrap(
     let opts = &warm;
     // The hard-labelled methods refit from per-trial statistics (a replicate is a count per
     // trial); the others over the drawn trials' samples.
-    let refitter = Refitter::new(trials, opts);
+    let refitter = Refits::new(trials, opts);
     let results: Vec<Option<Fit>> = (0..n)
         .into_par_iter()
         .map(|b| {

@@ -253,22 +253,39 @@ pub fn lag_scan<T: Borrow<IdTrial>>(trials: &[T], fit: &Fit, max_lag_s: f64) -> 
                 .zip(&rows)
                 .map(|(t, r)| LagMoments::of(t.borrow(), r, lag_s))
                 .collect();
-            let parts: Vec<(&LagMoments, f64, Motion)> = moments
+            let parts: Vec<(&LagMoments, usize, Motion)> = moments
                 .iter()
                 .zip(trials)
-                .map(|(m, t)| (m, 1.0, t.borrow().motion))
+                .map(|(m, t)| (m, 1, t.borrow().motion))
                 .collect();
-            lag_fit(&parts, false).map(|r| LagPoint {
-                lag_s,
-                rms_m: r.rms_m,
-                gains: [r.coef[0], r.coef[1]],
-                trial_mse: r.trial_mse,
-            })
+            lag_point(&parts, lag_s)
         })
         .collect()
 }
 
-fn lag_grid(max_lag_s: f64) -> impl Iterator<Item = f64> {
+/// The lag scan's point at `lag_s` from the trials' sums at that lag, each counted `k` times
+/// (`(sums, k, motion)`; a trial counted k times has k entries in [`LagPoint::trial_mse`], as it
+/// would drawn k times).
+pub(super) fn lag_point(parts: &[(&LagMoments, usize, Motion)], lag_s: f64) -> Option<LagPoint> {
+    let counted: Vec<(&LagMoments, f64, Motion)> =
+        parts.iter().map(|&(m, k, mo)| (m, k as f64, mo)).collect();
+    let r = lag_fit(&counted, false)?;
+    let trial_mse = r
+        .trial_mse
+        .iter()
+        .zip(parts)
+        .flat_map(|(e, &(_, k, _))| std::iter::repeat_n(*e, k))
+        .collect();
+    Some(LagPoint {
+        lag_s,
+        rms_m: r.rms_m,
+        gains: [r.coef[0], r.coef[1]],
+        trial_mse,
+    })
+}
+
+/// The lags of a scan up to `max_lag_s`: 0 to it in 10 ms steps.
+pub(super) fn lag_grid(max_lag_s: f64) -> impl Iterator<Item = f64> {
     let steps = (max_lag_s / 0.01).round().max(0.0) as usize;
     (0..=steps).map(|k| k as f64 * 0.01)
 }
@@ -667,7 +684,7 @@ pub fn leave_one_trial_out(trials: &[IdTrial], opts: &Options, fit: &Fit) -> Res
     }
     o.start = Some(Start::from_fit(fit));
     // The hard-labelled methods refit from per-trial statistics ([`super::refit`]).
-    let refitter = super::refit::Refitter::new(trials, &o);
+    let refitter = super::refit::Refits::new(trials, &o);
     let parts: Vec<Result<(f64, usize), IdError>> = (0..trials.len())
         .into_par_iter()
         .map(|j| {

@@ -22,18 +22,170 @@
 //! ([`Fit::labels`] is empty: a replicate's labels are the resampled trials' and nothing reads
 //! them) and only the fit's own warnings (not the sample-count checks of [`identify`]).
 //!
-//! Hard-labelled methods only: the structured and k-means fits, and the robust fit with its delay
-//! fixed. EM's soft weights change every sample every pass, and robust's delay search scans lags
-//! over the samples; their refits run [`identify`] on the drawn trials.
+//! The robust fit's delay search ([`RobustRefitter`]) is a refit without delay, the lag scan on its
+//! labels and a refit with the delay found; the scan is a sum over trials of per-trial sums per
+//! lag ([`LagMoments`]), computed once for the first pass's labels and again only for a trial
+//! whose labels moved; the refit with a delay reuses a [`Refitter`] per delay in samples.
+//!
+//! Hard-labelled methods only: the structured, k-means and robust fits. EM's soft weights change
+//! every sample every pass; its refits run [`identify`] on the drawn trials.
 
+use super::diagnostics::{LagMoments, LagRows, lag_grid, lag_point};
 use super::*;
 use omega::{OmegaStats, omega_by_direction_of, plant_omega_of, resolve_of};
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex};
+
+/// The refits of a method, hard-labelled ([`Refitter`]) or robust with its delay search
+/// ([`RobustRefitter`]).
+pub(super) enum Refits<'a> {
+    /// Structured, k-means, or robust with its delay fixed.
+    Labels(Box<Refitter<'a>>),
+    /// Robust with a delay search.
+    Robust(Box<RobustRefitter<'a>>),
+}
+
+impl<'a> Refits<'a> {
+    /// The refits of `trials` with `opts` (warm-started: the start must be set); `None` for EM
+    /// or without a start.
+    pub(super) fn new(trials: &'a [IdTrial], opts: &Options) -> Option<Self> {
+        if let Some(r) = Refitter::new(trials, opts) {
+            return Some(Refits::Labels(Box::new(r)));
+        }
+        RobustRefitter::new(trials, opts).map(|r| Refits::Robust(Box::new(r)))
+    }
+
+    /// [`Refitter::fit`] or [`RobustRefitter::fit`].
+    pub(super) fn fit(&self, counts: &[usize]) -> Result<Fit, IdError> {
+        match self {
+            Refits::Labels(r) => r.fit(counts),
+            Refits::Robust(r) => r.fit(counts),
+        }
+    }
+}
+
+/// The robust fit's refits with its delay search: [`identify`]'s (a refit without delay, the lag
+/// scan on its labels up to the largest delay asked for, [`delay_evidence`], a refit with the
+/// delay found) on per-trial sums.
+pub(super) struct RobustRefitter<'a> {
+    trials: &'a [IdTrial],
+    opts: Options,
+    max_lag_s: f64,
+    undelayed: Refitter<'a>,
+    /// Per trial, its sums at each lag of the scan under the undelayed refit's first labels.
+    first_lags: Vec<Vec<LagMoments>>,
+    /// The refitters with a delay, by the delay in samples of each trial.
+    delayed: Mutex<HashMap<Vec<usize>, Arc<Refitter<'a>>>>,
+}
+
+impl<'a> RobustRefitter<'a> {
+    /// The robust refits of `trials` with `opts` (robust with several delays, warm-started).
+    pub(super) fn new(trials: &'a [IdTrial], opts: &Options) -> Option<Self> {
+        opts.start?;
+        if opts.method != Method::Robust || opts.delays_s.len() < 2 {
+            return None;
+        }
+        let max_lag_s = opts.delays_s.iter().copied().fold(0.0, f64::max);
+        let undelayed = Refitter::new(
+            trials,
+            &Options {
+                delays_s: vec![0.0],
+                ..opts.clone()
+            },
+        )?;
+        let first_lags = (0..trials.len())
+            .map(|j| lag_sums(&trials[j], &undelayed.first_labels[j], max_lag_s))
+            .collect();
+        Some(RobustRefitter {
+            trials,
+            opts: opts.clone(),
+            max_lag_s,
+            undelayed,
+            first_lags,
+            delayed: Mutex::new(HashMap::new()),
+        })
+    }
+
+    /// The robust fit of the trials drawn `counts[j]` times each, without labels.
+    pub(super) fn fit(&self, counts: &[usize]) -> Result<Fit, IdError> {
+        let run = self.undelayed.run(counts)?;
+        // The lag scan on the undelayed refit's labels: a trial whose labels moved has its sums
+        // computed here, the others were computed once.
+        let moved: Vec<Option<Vec<LagMoments>>> = run
+            .drawn
+            .iter()
+            .zip(&run.labels)
+            .map(|(&j, l)| {
+                l.as_ref()
+                    .map(|l| lag_sums(&self.trials[j], l, self.max_lag_s))
+            })
+            .collect();
+        let scan: Vec<LagPoint> = lag_grid(self.max_lag_s)
+            .enumerate()
+            .map_while(|(g, lag_s)| {
+                let parts: Vec<(&LagMoments, usize, Motion)> = run
+                    .drawn
+                    .iter()
+                    .zip(&moved)
+                    .filter_map(|(&j, m)| {
+                        let sums = m.as_ref().unwrap_or(&self.first_lags[j]).get(g)?;
+                        Some((sums, counts[j], self.trials[j].motion))
+                    })
+                    .collect();
+                lag_point(&parts, lag_s)
+            })
+            .collect();
+        let evidence = delay_evidence(&scan);
+        let delay_s = evidence.filter(|e| e.determined()).map_or(0.0, |e| e.lag_s);
+        let key: Vec<usize> = self
+            .trials
+            .iter()
+            .map(|t| (delay_s / t.dt_s).round() as usize)
+            .collect();
+        let found = self
+            .delayed
+            .lock()
+            .map_err(|_| IdError::Singular("a refit thread failed".into()))?
+            .get(&key)
+            .cloned();
+        let refitter = match found {
+            Some(r) => r,
+            None => {
+                let o = Options {
+                    delays_s: vec![delay_s],
+                    ..self.opts.clone()
+                };
+                let r = Arc::new(Refitter::new(self.trials, &o).ok_or_else(|| {
+                    IdError::Singular("the robust refit with a delay needs a start".into())
+                })?);
+                self.delayed
+                    .lock()
+                    .map_err(|_| IdError::Singular("a refit thread failed".into()))?
+                    .entry(key)
+                    .or_insert(r)
+                    .clone()
+            }
+        };
+        let mut fit = refitter.fit(counts)?;
+        fit.delay_s = delay_s;
+        fit.delay_evidence = evidence;
+        Ok(fit)
+    }
+}
+
+/// A trial's lag-scan sums at each lag of the grid up to `max_lag_s`, under `labels`.
+fn lag_sums(t: &IdTrial, labels: &[Option<Mode>], max_lag_s: f64) -> Vec<LagMoments> {
+    let rows = LagRows::of(t, labels);
+    lag_grid(max_lag_s)
+        .map(|lag_s| LagMoments::of(t, &rows, lag_s))
+        .collect()
+}
 
 /// What the refits of one set of trials share: each trial's compact state, its statistics at the
 /// start, and the settings.
 pub(super) struct Refitter<'a> {
     trials: &'a [IdTrial],
-    opts: &'a Options,
+    opts: Options,
     start: Start,
     labeler: Labeler,
     delay_s: f64,
@@ -51,7 +203,7 @@ impl<'a> Refitter<'a> {
     /// The refitter of `trials` with `opts` (whose start must be set: the refits are
     /// warm-started); `None` where the method's refits need the samples (EM, robust's delay
     /// search) or without a start.
-    pub(super) fn new(trials: &'a [IdTrial], opts: &'a Options) -> Option<Self> {
+    pub(super) fn new(trials: &'a [IdTrial], opts: &Options) -> Option<Self> {
         let start = opts.start?;
         let (labeler, delay_s) = match (opts.method, opts.delays_s.as_slice()) {
             (Method::Structured, _) => (Labeler::Partition, 0.0),
@@ -81,7 +233,7 @@ impl<'a> Refitter<'a> {
             .collect();
         let mut r = Refitter {
             trials,
-            opts,
+            opts: opts.clone(),
             start,
             labeler,
             delay_s,
@@ -136,6 +288,11 @@ impl<'a> Refitter<'a> {
     /// The fit of the trials drawn `counts[j]` times each (the counts sum to the trials of the
     /// refit; 0 leaves a trial out): [`identify`]'s result on them, without labels.
     pub(super) fn fit(&self, counts: &[usize]) -> Result<Fit, IdError> {
+        Ok(self.run(counts)?.fit)
+    }
+
+    /// [`Refitter::fit`], with the trials drawn and their final labels (`None`: the first pass's).
+    fn run(&self, counts: &[usize]) -> Result<Run, IdError> {
         let drawn: Vec<usize> = (0..self.trials.len().min(counts.len()))
             .filter(|&j| counts[j] > 0)
             .collect();
@@ -261,7 +418,7 @@ impl<'a> Refitter<'a> {
                 .flat_map(|(&j, &x)| std::iter::repeat_n(x, counts[j]))
                 .collect()
         };
-        Ok(Fit {
+        let fit = Fit {
             method: self.opts.method,
             omega_mode,
             controller: ControllerParams {
@@ -285,8 +442,21 @@ impl<'a> Refitter<'a> {
             delay_evidence: None,
             eiv_shift: m.eiv_shift,
             lag_split_spread: [0.0; 2],
+        };
+        Ok(Run {
+            fit,
+            labels: own.into_iter().map(|o| o.map(|(l, _)| l)).collect(),
+            drawn,
         })
     }
+}
+
+/// A refit with the trials it drew (indices into the refitter's trials) and each one's final
+/// labels (`None`: the first pass's, [`Refitter::first_labels`]).
+struct Run {
+    fit: Fit,
+    drawn: Vec<usize>,
+    labels: Vec<Option<Vec<Option<Mode>>>>,
 }
 
 /// The controller's parameters during the loop.

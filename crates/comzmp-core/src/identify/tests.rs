@@ -578,20 +578,25 @@ fn refits_from_statistics_equal_refits_over_samples() {
             delays_s: vec![0.05],
             ..Options::default()
         },
+        // The delay search: the lag scan on the undelayed refit's labels.
+        Options {
+            method: Method::Robust,
+            ..Options::default()
+        },
         Options {
             omega: OmegaMode::Fit,
             max_iterations: 2,
             ..Options::default()
         },
     ];
-    let mut moved = 0;
+    let (mut moved, mut delays_found) = (0, 0);
     for base in methods {
         let full = identify(&trials, &base).unwrap();
         let warm = Options {
             start: Some(Start::from_fit(&full)),
             ..base.clone()
         };
-        let r = refit::Refitter::new(&trials, &warm).expect("a hard-labelled method");
+        let r = refit::Refits::new(&trials, &warm).expect("a hard-labelled method");
         for draw in 0..12 {
             let counts: Vec<usize> = if draw < 3 {
                 // Leave-one-trial-out.
@@ -620,12 +625,16 @@ fn refits_from_statistics_equal_refits_over_samples() {
             moved += usize::from(a.iterations > 2);
             let close = |x: f64, y: f64| (x - y).abs() <= 1e-10 * y.abs().max(1e-3);
             for p in Param::ALL {
-                assert!(
-                    close(p.value(&a), p.value(&b)),
-                    "{m} {p:?}: {} vs {}",
-                    p.value(&a),
-                    p.value(&b)
-                );
+                // The delay is the vertex of a parabola through three RMS values that differ by
+                // a few 1e-4 of their size on this clean truth, where the residual sums (from
+                // moments) hold 1e-14 of the ZMP's variance: within 10 ns, on a 10 ms grid.
+                let (x, y) = (p.value(&a), p.value(&b));
+                let tol = if p == Param::Delay {
+                    1e-8
+                } else {
+                    1e-10 * y.abs().max(1e-3)
+                };
+                assert!((x - y).abs() <= tol, "{m} {p:?}: {x} vs {y}");
             }
             assert_eq!(a.omega_mode, b.omega_mode, "{m}");
             match (a.omega_by_direction, b.omega_by_direction) {
@@ -638,14 +647,24 @@ fn refits_from_statistics_equal_refits_over_samples() {
             cb.sort_by(f64::total_cmp);
             assert!(ca.iter().zip(&cb).all(|(x, y)| close(*x, *y)), "{m}");
             assert!(a.labels.is_empty());
+            assert_eq!(
+                a.delay_evidence.is_some(),
+                b.delay_evidence.is_some(),
+                "{m}"
+            );
+            if base.method == Method::Robust && base.delays_s.len() > 1 {
+                delays_found += usize::from(a.delay_s > 0.0);
+            }
         }
     }
     // Some replicates relabelled beyond the first pass (the loop, not only its start, was run).
     assert!(moved > 0);
-    // EM and robust's delay search refit over the samples.
-    for method in [Method::Em, Method::Robust] {
+    // The delay search found the delay in the replicates (the refits with a delay were run).
+    assert!(delays_found > 0);
+    // EM refits over the samples.
+    {
         let o = Options {
-            method,
+            method: Method::Em,
             start: Some(Start {
                 zmp_min_m: -0.1,
                 zmp_max_m: 0.1,
@@ -655,6 +674,6 @@ fn refits_from_statistics_equal_refits_over_samples() {
             }),
             ..Options::default()
         };
-        assert!(refit::Refitter::new(&trials, &o).is_none());
+        assert!(refit::Refits::new(&trials, &o).is_none());
     }
 }
