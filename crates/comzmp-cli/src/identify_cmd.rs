@@ -1,12 +1,12 @@
 //! `comzmp identify`: process a session and identify the controller of each condition, with bootstrap
 //! intervals, diagnostics, and a table like the paper's Tables II and III (or `--json`).
 
-use crate::process_cmd::{Bars, processed_trials};
+use crate::process_cmd::Bars;
 use anyhow::{Context, Result};
 use clap::{Args, ValueEnum};
 use comzmp_core::identify::{Method, OmegaMode};
 pub use comzmp_io::pipeline::Settings;
-use comzmp_io::pipeline::{Choices, SessionResults, identify_processed, session_inputs};
+use comzmp_io::pipeline::{Choices, SessionResults, identify_session, session_inputs};
 use comzmp_io::session::Session;
 use std::path::PathBuf;
 
@@ -128,6 +128,15 @@ impl OmegaArg {
     }
 }
 
+/// Print the processing warnings of every trial on stderr (manifest order).
+pub fn print_processing_warnings(results: &SessionResults) {
+    for t in &results.processing_warnings {
+        for w in &t.warnings {
+            eprintln!("comzmp: warning: {}: {}", t.file, comzmp_io::printable(w));
+        }
+    }
+}
+
 /// Print the notes and warnings of every condition on stderr.
 pub fn print_conditions(results: &SessionResults) {
     for r in &results.conditions {
@@ -145,8 +154,9 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
     let mut st = a.fit.settings()?;
     st.loto = !a.no_loto;
     let session = Session::from_path(&a.session)?;
-    let processed = processed_trials(&session)?;
-    let results = identify_processed(&session, &processed, &st, &Bars::default())?;
+    // Processed and identified trial by trial: the processed series are not kept.
+    let results = identify_session(&session, &st, &Bars::default())?;
+    print_processing_warnings(&results);
     print_conditions(&results);
     if let Some(dir) = &a.out {
         std::fs::create_dir_all(dir)

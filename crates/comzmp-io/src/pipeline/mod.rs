@@ -282,22 +282,93 @@ pub fn session_trials(
     processed: &[ProcessedTrial],
     guards: &Guards,
 ) -> Vec<(String, Vec<IdTrial>)> {
+    let id_trials = session
+        .trials
+        .iter()
+        .zip(processed)
+        .map(|(trial, p)| id_trial(session, trial, p, guards));
+    by_condition(session, id_trials)
+}
+
+/// A processed trial as the identification takes it, with the guards.
+fn id_trial(
+    session: &Session,
+    trial: &crate::session::Trial,
+    p: &ProcessedTrial,
+    guards: &Guards,
+) -> IdTrial {
+    p.to_id_trial(
+        &trial.file_text,
+        trial.motion,
+        session.mass_kg,
+        guards.start_s,
+        guards.jump_s,
+        guards.end_s,
+    )
+}
+
+/// Identification trials grouped by condition: (condition, its trials in manifest order), in the
+/// order the conditions first appear.
+pub type ConditionTrials = Vec<(String, Vec<IdTrial>)>;
+
+/// The session's identification trials (manifest order) grouped by condition, in the order the
+/// conditions first appear.
+fn by_condition(
+    session: &Session,
+    id_trials: impl Iterator<Item = IdTrial>,
+) -> Vec<(String, Vec<IdTrial>)> {
     let mut groups: Vec<(String, Vec<IdTrial>)> = Vec::new();
-    for (trial, p) in session.trials.iter().zip(processed) {
-        let t = p.to_id_trial(
-            &trial.file_text,
-            trial.motion,
-            session.mass_kg,
-            guards.start_s,
-            guards.jump_s,
-            guards.end_s,
-        );
+    for (trial, t) in session.trials.iter().zip(id_trials) {
         match groups.iter_mut().find(|(c, _)| *c == trial.condition) {
             Some((_, v)) => v.push(t),
             None => groups.push((trial.condition.clone(), vec![t])),
         }
     }
     groups
+}
+
+/// The trials of a session processed and made identification trials ([`session_trials`]) one at
+/// a time on all cores, with the processing warnings of those that have any: each processed
+/// trial is dropped once converted, so memory holds the identification samples and a trial in
+/// flight per core, not every trial's processed series (213 MB at 2,048 trials). The first
+/// failing trial in manifest order is the error, as in [`process_trials`].
+pub fn session_id_trials(
+    session: &Session,
+    guards: &Guards,
+    progress: &dyn Progress,
+) -> Result<(ConditionTrials, Vec<TrialWarnings>), PipelineError> {
+    use rayon::prelude::*;
+    progress.begin("processing", session.trials.len());
+    let step = || progress.step();
+    let done: Vec<Result<(IdTrial, Vec<String>), ProcessError>> = session
+        .trials
+        .par_iter()
+        .map(|trial| {
+            let r = crate::process::process_trial(session, trial)
+                .map(|p| (id_trial(session, trial, &p, guards), p.warnings));
+            step();
+            r
+        })
+        .collect();
+    progress.end();
+    let mut id_trials = Vec::with_capacity(done.len());
+    let mut warnings = Vec::new();
+    for (trial, r) in session.trials.iter().zip(done) {
+        let (t, w) = r.map_err(|source| PipelineError::Trial {
+            manifest: session.path.clone(),
+            line: trial.line,
+            source,
+        })?;
+        if !w.is_empty() {
+            warnings.push(TrialWarnings {
+                file: trial.file_text.clone(),
+                condition: trial.condition.clone(),
+                warnings: w,
+            });
+        }
+        id_trials.push(t);
+    }
+    Ok((by_condition(session, id_trials.into_iter()), warnings))
 }
 
 /// One condition's identification.
@@ -488,8 +559,13 @@ pub fn identify_session(
     progress: &dyn Progress,
 ) -> Result<SessionResults, PipelineError> {
     st.validate()?;
-    let processed = process_trials(session, progress)?;
-    identify_processed(session, &processed, st, progress)
+    let (groups, processing_warnings) = session_id_trials(session, &st.guards, progress)?;
+    Ok(SessionResults {
+        session_path: session.path.clone(),
+        settings: st.clone(),
+        conditions: identify_conditions(groups, st, progress)?,
+        processing_warnings,
+    })
 }
 
 /// The trial files and the manifest of a session: the inputs an output must never replace.
