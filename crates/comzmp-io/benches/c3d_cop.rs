@@ -1,10 +1,16 @@
 //! Reading a C3D file and computing the net COP of its plates, in MB of file per second (one core).
 //! Uses the real recordings in ../shared/data when present (PiG_Calibration-FlatFoot-Hole: Intel
 //! float, 1.45 MB; FunctionalStatic: DEC float, 2.1 MB) and a synthetic 10 MB file always.
+//!
+//! Per file: every plate's full signals and the load-weighted net COP ([`net_cop`], what `comzmp
+//! cop` computes); `wrench_net_cop`, the pipeline's ZMP (every plate's loads and the net COP of the
+//! summed wrench, [`net_cop_wrench`], what `comzmp process` computes); `read_only`.
 #![allow(missing_docs)]
 
 use comzmp_io::c3d::{C3dWriter, WriteAnalog, WritePlate, read_c3d};
-use comzmp_io::forceplate::{PlateOptions, net_cop, plate_count, plate_info, plate_signals};
+use comzmp_io::forceplate::{
+    PlateOptions, net_cop, net_cop_wrench, plate_count, plate_info, plate_loads, plate_signals,
+};
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use std::path::PathBuf;
 
@@ -16,6 +22,17 @@ fn read_and_cop(bytes: &[u8]) -> usize {
         .collect();
     let refs: Vec<_> = sig.iter().collect();
     net_cop(&refs).len()
+}
+
+fn read_and_wrench_cop(bytes: &[u8]) -> usize {
+    let c = read_c3d(bytes, "bench.c3d").expect("read");
+    let opts = PlateOptions::default();
+    let loads: Vec<_> = (1..=plate_count(&c))
+        .filter_map(|k| plate_info(&c, k, "bench.c3d").ok())
+        .map(|i| plate_loads(&c, &i, &opts))
+        .collect();
+    let refs: Vec<_> = loads.iter().collect();
+    net_cop_wrench(&refs, opts.min_fz_n).len()
 }
 
 fn synthetic() -> Vec<u8> {
@@ -82,6 +99,9 @@ fn bench(c: &mut Criterion) {
     for (name, bytes) in &files {
         g.throughput(Throughput::Bytes(bytes.len() as u64));
         g.bench_function(name.as_str(), |b| b.iter(|| read_and_cop(bytes)));
+        g.bench_function(format!("{name}/wrench_net_cop"), |b| {
+            b.iter(|| read_and_wrench_cop(bytes))
+        });
         g.bench_function(format!("{name}/read_only"), |b| {
             b.iter(|| {
                 read_c3d(bytes, "bench.c3d")
