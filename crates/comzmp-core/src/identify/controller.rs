@@ -559,6 +559,7 @@ pub(super) fn fit_controller(
         }
     };
     let mut w: Vec<Vec<[f64; 3]>>;
+    let mut stats: Vec<Option<TrialStats>> = vec![None; trials.len()];
     let mut labels: Vec<Vec<Option<Mode>>> = Vec::new();
     let mut warnings = Vec::new();
     let mut reference_weights = vec![1.0; trials.len()];
@@ -614,8 +615,14 @@ pub(super) fn fit_controller(
             }
             if labeler == Labeler::Em {
                 sample_weights(&mut ws, t);
-            } else {
-                ws = hard_weights(t, &lab, guard[j]);
+            } else if labels.get(j) != Some(&lab) || stats[j].is_none() {
+                // A hard labelling's M-step sums are a function of the trial's labels: those of
+                // a trial whose labels did not move are kept.
+                stats[j] = Some(TrialStats::of(
+                    t,
+                    delay[j],
+                    &hard_weights(t, &lab, guard[j]),
+                ));
             }
             new_labels.push(lab);
             new_w.push(ws);
@@ -653,7 +660,16 @@ pub(super) fn fit_controller(
             converged = true;
             break;
         }
-        let m = m_step(trials, &delay, &w, per_trial, Some((zmin, zmax)))?;
+        let m = if labeler == Labeler::Em {
+            m_step(trials, &delay, &w, per_trial, Some((zmin, zmax)))?
+        } else {
+            let parts: Vec<(&IdTrial, &TrialStats, f64)> = trials
+                .iter()
+                .zip(&stats)
+                .filter_map(|(t, st)| st.as_ref().map(|st| (*t, st, 1.0)))
+                .collect();
+            m_step_of(&parts, per_trial, Some((zmin, zmax)))?
+        };
         zmin = m.zmin;
         zmax = m.zmax;
         k1 = m.k1;
