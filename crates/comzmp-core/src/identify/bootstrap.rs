@@ -101,7 +101,9 @@ pub fn percentile_interval(replicates: &[Fit], f: impl Fn(&Fit) -> f64) -> Optio
 }
 
 /// `n` bootstrap replicates of the fit of `trials` with `opts`, reproducible from `seed`. Replicates
-/// whose fit fails are dropped; their count is returned too.
+/// whose fit fails are dropped; their count is returned too. The replicates of the structured,
+/// k-means and robust fits come from per-trial statistics ([`super::refit`]) and carry no labels
+/// ([`Fit::labels`] empty) nor the sample-count warnings of [`identify`].
 pub fn bootstrap(
     trials: &[IdTrial],
     opts: &Options,

@@ -245,21 +245,39 @@ pub fn delay_evidence(scan: &[LagPoint]) -> Option<DelayEvidence> {
 /// is evidence of a delay. Samples within 0.2 s of a mode switch are left out (the filter mixes
 /// the modes there and biases the scan).
 pub fn lag_scan<T: Borrow<IdTrial>>(trials: &[T], fit: &Fit, max_lag_s: f64) -> Vec<LagPoint> {
-    let rows = lag_rows(trials, fit);
+    let sums = lag_sums_of(trials, fit, max_lag_s);
     lag_grid(max_lag_s)
-        .map_while(|lag_s| {
-            let moments: Vec<LagMoments> = trials
-                .iter()
-                .zip(&rows)
-                .map(|(t, r)| LagMoments::of(t.borrow(), r, lag_s))
-                .collect();
-            let parts: Vec<(&LagMoments, usize, Motion)> = moments
+        .enumerate()
+        .map_while(|(g, lag_s)| {
+            let parts: Vec<(&LagMoments, usize, Motion)> = sums
                 .iter()
                 .zip(trials)
-                .map(|(m, t)| (m, 1, t.borrow().motion))
+                .map(|(m, t)| (&m[g], 1, t.borrow().motion))
                 .collect();
             lag_point(&parts, lag_s)
         })
+        .collect()
+}
+
+/// Each trial's sums at every lag of the grid up to `max_lag_s` under the fit's labels: trial by
+/// trial, so that a trial's samples are read at every lag while they are in the cache.
+fn lag_sums_of<T: Borrow<IdTrial>>(
+    trials: &[T],
+    fit: &Fit,
+    max_lag_s: f64,
+) -> Vec<Vec<LagMoments>> {
+    trials
+        .iter()
+        .zip(&fit.labels)
+        .map(|(t, labels)| lag_sums(t.borrow(), labels, max_lag_s))
+        .collect()
+}
+
+/// A trial's lag-scan sums at each lag of the grid up to `max_lag_s`, under `labels`.
+pub(super) fn lag_sums(t: &IdTrial, labels: &[Option<Mode>], max_lag_s: f64) -> Vec<LagMoments> {
+    let rows = LagRows::of(t, labels);
+    lag_grid(max_lag_s)
+        .map(|lag_s| LagMoments::of(t, &rows, lag_s))
         .collect()
 }
 
@@ -305,18 +323,13 @@ pub fn lag_split_spread<T: Borrow<IdTrial>>(
     max_lag_s: f64,
     gains: [f64; 2],
 ) -> Option<[f64; 2]> {
-    let rows = lag_rows(trials, fit);
-    let fits: Vec<(f64, [f64; 3])> = lag_grid(max_lag_s)
-        .filter_map(|l| {
-            let moments: Vec<LagMoments> = trials
-                .iter()
-                .zip(&rows)
-                .map(|(t, r)| LagMoments::of(t.borrow(), r, l))
-                .collect();
-            let parts: Vec<(&LagMoments, f64, Motion)> = moments
+    let sums = lag_sums_of(trials, fit, max_lag_s);
+    let fits: Vec<(f64, [f64; 3])> = (0..lag_grid(max_lag_s).count())
+        .filter_map(|g| {
+            let parts: Vec<(&LagMoments, f64, Motion)> = sums
                 .iter()
                 .zip(trials)
-                .map(|(m, t)| (m, 1.0, t.borrow().motion))
+                .map(|(m, t)| (&m[g], 1.0, t.borrow().motion))
                 .collect();
             lag_fit(&parts, true).map(|r| (r.rms_m, r.coef))
         })
@@ -349,15 +362,6 @@ struct LagFit {
 pub(super) struct LagRows {
     index: Vec<usize>,
     rate: Vec<f64>,
-}
-
-/// [`LagRows`] of each trial under the fit's labels.
-pub(super) fn lag_rows<T: Borrow<IdTrial>>(trials: &[T], fit: &Fit) -> Vec<LagRows> {
-    trials
-        .iter()
-        .zip(&fit.labels)
-        .map(|(t, labels)| LagRows::of(t.borrow(), labels))
-        .collect()
 }
 
 impl LagRows {

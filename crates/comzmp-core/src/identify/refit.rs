@@ -30,7 +30,7 @@
 //! Hard-labelled methods only: the structured, k-means and robust fits. EM's soft weights change
 //! every sample every pass; its refits run [`identify`] on the drawn trials.
 
-use super::diagnostics::{LagMoments, LagRows, lag_grid, lag_point};
+use super::diagnostics::{LagMoments, lag_grid, lag_point, lag_sums};
 use super::*;
 use omega::{OmegaStats, omega_by_direction_of, plant_omega_of, resolve_of};
 use std::collections::HashMap;
@@ -171,14 +171,6 @@ impl<'a> RobustRefitter<'a> {
         fit.delay_evidence = evidence;
         Ok(fit)
     }
-}
-
-/// A trial's lag-scan sums at each lag of the grid up to `max_lag_s`, under `labels`.
-fn lag_sums(t: &IdTrial, labels: &[Option<Mode>], max_lag_s: f64) -> Vec<LagMoments> {
-    let rows = LagRows::of(t, labels);
-    lag_grid(max_lag_s)
-        .map(|lag_s| LagMoments::of(t, &rows, lag_s))
-        .collect()
 }
 
 /// What the refits of one set of trials share: each trial's compact state, its statistics at the

@@ -290,7 +290,8 @@ pub struct Fit {
     pub reference_weights: Vec<f64>,
     /// Feedback delay (s).
     pub delay_s: f64,
-    /// Mode of each sample of each trial (`None` where a delay leaves no earlier state).
+    /// Mode of each sample of each trial (`None` where a delay leaves no earlier state); empty in
+    /// the bootstrap's replicates of the hard-labelled methods ([`bootstrap`]).
     pub labels: Vec<Vec<Option<Mode>>>,
     /// Labelling iterations used.
     pub iterations: usize,
