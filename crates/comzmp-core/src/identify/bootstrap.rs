@@ -1,6 +1,6 @@
 //! Trial-level stratified bootstrap: trials are resampled with replacement within each (motion type,
 //! side) stratum and the whole fit, labelling included, is rerun on each replicate (on all cores;
-//! the hard-labelled methods from per-trial statistics, [`super::refit`]).
+//! the hard-labelled methods from per-trial statistics, `refit`).
 //! Per-sample least-squares errors would be too small (the 2 Hz filter correlates neighbouring
 //! samples); bootstraps do not cover systematic bias.
 //!
@@ -102,8 +102,8 @@ pub fn percentile_interval(replicates: &[Fit], f: impl Fn(&Fit) -> f64) -> Optio
 
 /// `n` bootstrap replicates of the fit of `trials` with `opts`, reproducible from `seed`. Replicates
 /// whose fit fails are dropped; their count is returned too. The replicates of the structured,
-/// k-means and robust fits come from per-trial statistics ([`super::refit`]) and carry no labels
-/// ([`Fit::labels`] empty) nor the sample-count warnings of [`identify`].
+/// k-means and robust fits are refitted from per-trial sums (the project's docs/performance.md)
+/// and carry no labels ([`Fit::labels`] empty) nor the sample-count warnings of [`identify`].
 pub fn bootstrap(
     trials: &[IdTrial],
     opts: &Options,
