@@ -456,14 +456,8 @@ pub(super) fn fit_controller(
     labeler: Labeler,
     opts: &Options,
 ) -> Result<ControllerFit, IdError> {
-    let delay: Vec<usize> = trials
-        .iter()
-        .map(|t| (delay_s / t.dt_s).round() as usize)
-        .collect();
-    let guard: Vec<usize> = trials
-        .iter()
-        .map(|t| (opts.guard_s / t.dt_s).round() as usize)
-        .collect();
+    let delay = in_samples(trials, delay_s);
+    let guard = in_samples(trials, opts.guard_s);
     let n_fit: usize = trials
         .iter()
         .map(|t| t.samples.iter().filter(|s| s.fit_weight > 0.0).count())
@@ -680,15 +674,7 @@ pub(super) fn fit_controller(
         eiv_shift = m.eiv_shift;
     }
     if !converged {
-        warnings.push(Warning::new(
-            "labels_not_settled",
-            &Param::CONTROLLER,
-            Status::PoorlyDetermined,
-            format!(
-                "the mode labels did not settle in {} iterations: the fit may sit between two labellings",
-                opts.max_iterations
-            ),
-        ));
+        warnings.push(labels_not_settled(opts.max_iterations));
     }
     Ok(ControllerFit {
         zmin,
@@ -703,6 +689,18 @@ pub(super) fn fit_controller(
         warnings,
         eiv_shift,
     })
+}
+
+/// The warning of a labelling loop that stopped at `max_iterations` with its labels still moving.
+pub(super) fn labels_not_settled(max_iterations: usize) -> Warning {
+    Warning::new(
+        "labels_not_settled",
+        &Param::CONTROLLER,
+        Status::PoorlyDetermined,
+        format!(
+            "the mode labels did not settle in {max_iterations} iterations: the fit may sit between two labellings"
+        ),
+    )
 }
 
 /// The paper's design (Tables II and III): regressions of $\ddot x$ with samples labelled by motion

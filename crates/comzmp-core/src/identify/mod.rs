@@ -115,19 +115,7 @@ pub fn identify<T: Borrow<IdTrial>>(trials: &[T], opts: &Options) -> Result<Fit,
                 c.k2
             )));
         }
-        let weight: f64 = c.reference_weights.iter().sum();
-        let mean_c = c
-            .intercepts
-            .iter()
-            .zip(&c.reference_weights)
-            .map(|(c, w)| c * w)
-            .sum::<f64>()
-            / weight.max(1e-12);
-        let reference_m = if (1.0 - c.k1).abs() > 1e-9 {
-            mean_c / (1.0 - c.k1)
-        } else {
-            f64::NAN
-        };
+        let reference_m = mean_reference(&c.intercepts, &c.reference_weights, c.k1);
         let mut warnings = c.warnings.clone();
         // The paper's method labels samples by trial type and averages each mode: it reproduces the
         // paper's tables, and it is biased wherever a stable locus starts saturated or a fall is
@@ -139,12 +127,7 @@ pub fn identify<T: Borrow<IdTrial>>(trials: &[T], opts: &Options) -> Result<Fit,
             }
         }
         if !reference_m.is_finite() {
-            warnings.push(Warning::new(
-                "reference_not_identifiable",
-                &[Param::Reference],
-                Status::NotIdentifiable,
-                "k1 = 1: the reference position is not identifiable",
-            ));
+            warnings.push(reference_not_identifiable());
         }
         Fit {
             method: opts.method,
@@ -216,6 +199,41 @@ pub fn identify<T: Borrow<IdTrial>>(trials: &[T], opts: &Options) -> Result<Fit,
         }
     }
     Ok(fit)
+}
+
+/// The mean reference of a fit (m): the intercepts' mean, each weighted by its reference weight,
+/// over $1 - k_1$; NaN where $k_1 = 1$ (see [`reference_not_identifiable`]).
+fn mean_reference(intercepts: &[f64], weights: &[f64], k1: f64) -> f64 {
+    let weight: f64 = weights.iter().sum();
+    let mean_c = intercepts
+        .iter()
+        .zip(weights)
+        .map(|(c, w)| c * w)
+        .sum::<f64>()
+        / weight.max(1e-12);
+    if (1.0 - k1).abs() > 1e-9 {
+        mean_c / (1.0 - k1)
+    } else {
+        f64::NAN
+    }
+}
+
+/// The warning of a fit with $k_1 = 1$, whose reference position is not identifiable.
+fn reference_not_identifiable() -> Warning {
+    Warning::new(
+        "reference_not_identifiable",
+        &[Param::Reference],
+        Status::NotIdentifiable,
+        "k1 = 1: the reference position is not identifiable",
+    )
+}
+
+/// Each trial's duration `s` (seconds) in samples.
+fn in_samples<T: Borrow<IdTrial>>(trials: &[T], s: f64) -> Vec<usize> {
+    trials
+        .iter()
+        .map(|t| (s / t.borrow().dt_s).round() as usize)
+        .collect()
 }
 
 #[cfg(test)]

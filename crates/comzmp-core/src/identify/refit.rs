@@ -203,14 +203,8 @@ impl<'a> Refitter<'a> {
             (Method::Robust, [only]) => (Labeler::Partition, *only),
             _ => return None,
         };
-        let delay: Vec<usize> = trials
-            .iter()
-            .map(|t| (delay_s / t.dt_s).round() as usize)
-            .collect();
-        let guard: Vec<usize> = trials
-            .iter()
-            .map(|t| (opts.guard_s / t.dt_s).round() as usize)
-            .collect();
+        let delay = in_samples(trials, delay_s);
+        let guard = in_samples(trials, opts.guard_s);
         let state: Vec<Vec<[f64; 3]>> = trials
             .iter()
             .zip(&delay)
@@ -362,15 +356,7 @@ impl<'a> Refitter<'a> {
         };
         let mut warnings = m.warnings;
         if !converged {
-            warnings.push(Warning::new(
-                "labels_not_settled",
-                &Param::CONTROLLER,
-                Status::PoorlyDetermined,
-                format!(
-                    "the mode labels did not settle in {} iterations: the fit may sit between two labellings",
-                    self.opts.max_iterations
-                ),
-            ));
+            warnings.push(labels_not_settled(self.opts.max_iterations));
         }
         if !(p.zmin < p.zmax && p.k1.is_finite() && p.k2.is_finite()) {
             return Err(IdError::Singular(format!(
@@ -382,26 +368,6 @@ impl<'a> Refitter<'a> {
                 p.k2
             )));
         }
-        let weight: f64 = m.reference_weights.iter().zip(&k).map(|(w, k)| w * k).sum();
-        let mean_c = m
-            .intercepts
-            .iter()
-            .zip(&m.reference_weights)
-            .zip(&k)
-            .map(|((c, w), k)| c * w * k)
-            .sum::<f64>()
-            / weight.max(1e-12);
-        let reference_m = if (1.0 - p.k1).abs() > 1e-9 {
-            mean_c / (1.0 - p.k1)
-        } else {
-            warnings.push(Warning::new(
-                "reference_not_identifiable",
-                &[Param::Reference],
-                Status::NotIdentifiable,
-                "k1 = 1: the reference position is not identifiable",
-            ));
-            f64::NAN
-        };
         // One intercept and reference weight per trial drawn, as a refit over the drawn list has.
         let expand = |v: &[f64]| -> Vec<f64> {
             drawn
@@ -410,6 +376,12 @@ impl<'a> Refitter<'a> {
                 .flat_map(|(&j, &x)| std::iter::repeat_n(x, counts[j]))
                 .collect()
         };
+        let (intercepts_m, reference_weights) =
+            (expand(&m.intercepts), expand(&m.reference_weights));
+        let reference_m = mean_reference(&intercepts_m, &reference_weights, p.k1);
+        if !reference_m.is_finite() {
+            warnings.push(reference_not_identifiable());
+        }
         let fit = Fit {
             method: self.opts.method,
             omega_mode,
@@ -421,8 +393,8 @@ impl<'a> Refitter<'a> {
                 k2: p.k2,
                 reference_m,
             },
-            intercepts_m: expand(&m.intercepts),
-            reference_weights: expand(&m.reference_weights),
+            intercepts_m,
+            reference_weights,
             delay_s: self.delay_s,
             labels: Vec::new(),
             iterations,
