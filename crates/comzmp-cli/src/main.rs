@@ -17,14 +17,6 @@ mod simulate_cmd;
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
-/// mimalloc as the allocator: reading and processing a trial takes buffers of megabytes (a 60 s
-/// trial at 1 kHz: 9 MB of analog samples, 1.4 MB per plate series), which glibc's malloc hands
-/// back to the kernel and then takes again page by page for the next trial (half the time of
-/// reading a 10 MB trial with its net COP went to page faults); mimalloc reuses them
-/// (`cargo bench --bench c3d_cop` runs with it too).
-#[global_allocator]
-static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
-
 /// comzmp identifies how a person controls lateral standing balance with the COM-ZMP model and a
 /// saturated piecewise-linear ZMP controller (Kaneta, Murai, Sugihara).
 #[derive(Debug, Parser)]

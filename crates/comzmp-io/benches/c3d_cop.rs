@@ -14,10 +14,6 @@ use comzmp_io::forceplate::{
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use std::path::PathBuf;
 
-/// The command line's allocator (see its main.rs): the benchmark measures what `comzmp` does.
-#[global_allocator]
-static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
-
 fn read_and_cop(bytes: &[u8]) -> usize {
     let c = read_c3d(bytes, "bench.c3d").expect("read");
     let sig: Vec<_> = (1..=plate_count(&c))

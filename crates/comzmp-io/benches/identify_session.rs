@@ -23,10 +23,6 @@ use comzmp_io::pipeline::{
 use comzmp_io::session::Session;
 use criterion::{Criterion, criterion_group, criterion_main};
 
-/// The command line's allocator (see its main.rs): the benchmark measures what `comzmp` does.
-#[global_allocator]
-static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
-
 fn choices(method: Method, bootstrap: usize, loto: bool) -> Choices {
     Choices {
         method,
