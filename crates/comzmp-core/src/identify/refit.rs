@@ -257,7 +257,7 @@ impl<'a> Refitter<'a> {
     /// leaves no earlier state): the labelling of [`fit_controller`].
     fn label(&self, j: usize, c: f64, p: &Params, out: &mut Vec<Option<Mode>>) {
         out.clear();
-        out.resize(self.delay[j], None);
+        out.resize(self.delay[j].min(self.trials[j].samples.len()), None);
         out.extend(self.state[j].iter().map(|&[x, xd, zmp]| {
             let cmd = c + p.k1 * x + p.k2 * xd;
             let res = [zmp - p.zmax, zmp - cmd, zmp - p.zmin];
