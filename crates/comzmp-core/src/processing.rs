@@ -56,7 +56,37 @@ impl FilterSpec {
 
     /// White-noise power gains of the filter at `rate` Hz, for the filtered signal and its
     /// central-difference derivative: sums of squares of their impulse responses.
+    ///
+    /// A function of the filter and the rate alone, which every trial of a session shares: each
+    /// (filter, rate) is computed once per process and remembered (the same bits as computing it
+    /// again; at most [`GAIN_CACHE_ENTRIES`] are kept).
     pub fn white_noise_gains(&self, rate: f64) -> Result<[f64; 2], FilterError> {
+        use std::sync::{Mutex, PoisonError};
+        type Key = (usize, u64, Padding, u64);
+        static CACHE: Mutex<Vec<(Key, [f64; 2])>> = Mutex::new(Vec::new());
+        let key: Key = (
+            self.order,
+            self.cutoff_hz.to_bits(),
+            self.padding,
+            rate.to_bits(),
+        );
+        let known = |cache: &[(Key, [f64; 2])]| cache.iter().find(|(k, _)| *k == key).map(|e| e.1);
+        if let Some(g) = known(&CACHE.lock().unwrap_or_else(PoisonError::into_inner)) {
+            return Ok(g);
+        }
+        let g = self.white_noise_gains_computed(rate)?;
+        let mut cache = CACHE.lock().unwrap_or_else(PoisonError::into_inner);
+        if known(&cache).is_none() {
+            if cache.len() >= GAIN_CACHE_ENTRIES {
+                cache.remove(0);
+            }
+            cache.push((key, g));
+        }
+        Ok(g)
+    }
+
+    /// [`FilterSpec::white_noise_gains`], computed: the filter run on an impulse.
+    fn white_noise_gains_computed(&self, rate: f64) -> Result<[f64; 2], FilterError> {
         let n = ((8.0 / self.cutoff_hz) * rate).round().max(64.0) as usize;
         let mut imp = vec![0.0; 2 * n + 1];
         imp[n] = 1.0;
@@ -68,6 +98,9 @@ impl FilterSpec {
         ])
     }
 }
+
+/// How many (filter, rate) pairs [`FilterSpec::white_noise_gains`] remembers.
+pub const GAIN_CACHE_ENTRIES: usize = 16;
 
 /// What processing needs to know of the session.
 #[derive(Debug, Clone, PartialEq)]
@@ -535,6 +568,35 @@ mod tests {
             valid_start_label: "Valid start".into(),
             valid_start_context: None,
         }
+    }
+
+    /// The remembered gains are the computed ones, for every filter and rate asked, also when more
+    /// pairs are asked than are kept; distinct filters do not share an entry.
+    #[test]
+    fn white_noise_gains_remembered_equal_computed() {
+        let specs = [
+            spec(false).filter,
+            FilterSpec {
+                order: 4,
+                cutoff_hz: 6.0,
+                padding: Padding::Scipy,
+            },
+        ];
+        for round in 0..2 {
+            for k in 0..GAIN_CACHE_ENTRIES + 3 {
+                let rate = 50.0 + 10.0 * k as f64;
+                for f in &specs {
+                    let computed = f.white_noise_gains_computed(rate).unwrap();
+                    assert_eq!(
+                        f.white_noise_gains(rate).unwrap().map(f64::to_bits),
+                        computed.map(f64::to_bits),
+                        "round {round} {rate} Hz {f:?}"
+                    );
+                }
+            }
+        }
+        let [a, b] = specs.map(|f| f.white_noise_gains(100.0).unwrap()[0]);
+        assert!((a - b).abs() > 1e-6 * a, "{a} {b}");
     }
 
     /// 4 s at 100 Hz (plates at 1 kHz): a lean on the assist plate (50 N) released at 1.0 s, the

@@ -111,6 +111,20 @@ pub fn bootstrap(
     seed: u64,
     progress: &(dyn Fn() + Sync),
 ) -> Result<(Vec<Fit>, usize), IdError> {
+    let full = identify(trials, opts)?;
+    Ok(bootstrap_from(trials, opts, &full, n, seed, progress))
+}
+
+/// [`bootstrap`] about `full`, the fit of all `trials` with `opts` ([`identify`]'s), where the
+/// caller has it already (the same replicates).
+pub fn bootstrap_from(
+    trials: &[IdTrial],
+    opts: &Options,
+    full: &Fit,
+    n: usize,
+    seed: u64,
+    progress: &(dyn Fn() + Sync),
+) -> (Vec<Fit>, usize) {
     use rayon::prelude::*;
     let mut strata: BTreeMap<(&str, i8), Vec<usize>> = BTreeMap::new();
     for (j, t) in trials.iter().enumerate() {
@@ -121,9 +135,8 @@ pub fn bootstrap(
     }
     // Every replicate starts its labelling loop at the fit of all trials (it converges in fewer
     // passes there; it still relabels and refits until its own labels settle).
-    let full = identify(trials, opts)?;
     let mut warm = opts.clone();
-    warm.start = Some(Start::from_fit(&full));
+    warm.start = Some(Start::from_fit(full));
     let opts = &warm;
     // The hard-labelled methods refit from per-trial statistics (a replicate is a count per
     // trial); the others over the drawn trials' samples.
@@ -157,5 +170,5 @@ pub fn bootstrap(
         })
         .collect();
     let failed = results.iter().filter(|r| r.is_none()).count();
-    Ok((results.into_iter().flatten().collect(), failed))
+    (results.into_iter().flatten().collect(), failed)
 }

@@ -53,7 +53,8 @@ mod types;
 
 pub use assess::{Assessment, Param, Status, Verdict, Warning, assess};
 pub use bootstrap::{
-    Interval, Z_975, bootstrap, interval, percentile_interval, stratum_size, student_t_975,
+    Interval, Z_975, bootstrap, bootstrap_from, interval, percentile_interval, stratum_size,
+    student_t_975,
 };
 pub use diagnostics::{
     DelayEvidence, Diagnostics, EXCLUDE_T, LagPoint, LociCrossings, PlantCorrelations,

@@ -26,8 +26,8 @@ use crate::atomic::{WriteError, write_atomic};
 use crate::process::{ProcessError, ProcessedTrial, process_session};
 use crate::session::Session;
 use comzmp_core::identify::{
-    Assessment, Diagnostics, Fit, IdError, IdTrial, Method, OmegaMode, Options, assess, bootstrap,
-    diagnose, identify, leave_one_trial_out,
+    Assessment, Diagnostics, Fit, IdError, IdTrial, Method, OmegaMode, Options, assess,
+    bootstrap_from, diagnose, identify, leave_one_trial_out,
 };
 use std::path::{Path, PathBuf};
 
@@ -461,11 +461,16 @@ pub fn identify_conditions(
         };
         let (replicates, failed_replicates) = if n_boot > 0 {
             progress.begin(&format!("bootstrap {label}"), n_boot);
-            let r = bootstrap(&trials, opts, n_boot, seed.wrapping_add(k as u64), &|| {
-                progress.step()
-            });
+            let r = bootstrap_from(
+                &trials,
+                opts,
+                &fit,
+                n_boot,
+                seed.wrapping_add(k as u64),
+                &|| progress.step(),
+            );
             progress.end();
-            r.map_err(failed)?
+            r
         } else {
             (Vec::new(), 0)
         };
