@@ -13,6 +13,7 @@ mod recordings;
 mod region_cmd;
 mod report_cmd;
 mod simulate_cmd;
+mod sway_cmd;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -47,6 +48,10 @@ enum Command {
     /// Per-plate force and COP and the net COP (lab frame, SI) of a C3D file, as CSV.
     #[command(after_help = cop_cmd::COP_EXAMPLES)]
     Cop(cop_cmd::CopArgs),
+    /// Standard sway measures of a recording's COP: per axis and in the plane, the 95 %
+    /// prediction ellipse, Welch spectra (F50, F95, centroid, dispersion).
+    #[command(after_help = sway_cmd::EXAMPLES)]
+    Sway(sway_cmd::SwayArgs),
     /// Convert a C3D file to CSV, OpenSim .trc/.mot, or an Intel float C3D.
     #[command(after_help = convert_cmd::CONVERT_EXAMPLES)]
     Convert(convert_cmd::ConvertArgs),
@@ -111,6 +116,7 @@ fn main() -> ExitCode {
         Command::Portrait(a) => portrait_cmd::run(&a),
         Command::Inspect(a) => inspect_cmd::inspect(&a),
         Command::Cop(a) => cop_cmd::cop(&a),
+        Command::Sway(a) => sway_cmd::run(&a),
         Command::Convert(a) => convert_cmd::convert(&a),
         Command::Simulate(a) => simulate_cmd::run(&a),
         Command::Process(a) => process_cmd::run(&a),

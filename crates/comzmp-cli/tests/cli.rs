@@ -441,3 +441,119 @@ fn numbers_in_any_float_syntax_and_either_controller_form() {
         "<--poles <Q1,Q2>|--gains <K1,K2>>",
     );
 }
+
+/// `comzmp sway` on a text export with named columns: a COP circling at 0.5 Hz with radius 5 mm
+/// (mm columns), raw: the closed-form measures; --out writes the JSON and the table.
+#[test]
+fn sway_of_a_named_text_export_is_the_circles() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let f = dir.path().join("circle.csv");
+    let mut text = String::from("time,copx,copy\n");
+    // 100 Hz, 200 samples per turn, 6 turns.
+    for i in 0..1200 {
+        let th = 2.0 * std::f64::consts::PI * i as f64 / 200.0;
+        text.push_str(&format!(
+            "{},{},{}\n",
+            i as f64 / 100.0,
+            5.0 * th.cos(),
+            5.0 * th.sin()
+        ));
+    }
+    std::fs::write(&f, text).expect("write");
+    let file = f.to_str().expect("path");
+    let out_dir = dir.path().join("out");
+    let args = [
+        "sway",
+        file,
+        "--ml",
+        "copx",
+        "--ap",
+        "copy",
+        "--unit",
+        "copx=mm",
+        "--unit",
+        "copy=mm",
+        "--cutoff-hz",
+        "0",
+        "--json",
+        "--out",
+        out_dir.to_str().expect("path"),
+    ];
+    let v: Value = serde_json::from_str(&run(&args)).expect("JSON");
+    let m = &v["measures"];
+    let get = |k: &str| m[k].as_f64().unwrap_or_else(|| panic!("{k}"));
+    assert!((get("mean_distance_m") - 0.005).abs() < 1e-12);
+    assert!((get("rms_ml_m") - 0.005 / 2f64.sqrt()).abs() < 1e-12);
+    assert!((get("range_ap_m") - 0.01).abs() < 1e-12);
+    assert!(v["source"].as_str().expect("source").contains("as given"));
+    assert!(out_dir.join("sway.json").exists() && out_dir.join("sway.txt").exists());
+    // No unit, unknown layout, a C3D file without its axes: exit 2 naming the fix.
+    fails_with(
+        &["sway", file, "--ml", "copx", "--ap", "copy"],
+        "--unit copx=UNIT",
+    );
+    fails_with(&["sway", file], "--ml COLUMN --ap COLUMN");
+    fails_with(
+        &[
+            "sway", file, "--ml", "copx", "--ap", "nope", "--unit", "copx=mm",
+        ],
+        "no column \"nope\"",
+    );
+    fails_with(
+        &[
+            "sway",
+            file,
+            "--ml",
+            "copx",
+            "--ap",
+            "copy",
+            "--unit",
+            "copx=mm",
+            "--unit",
+            "copy=mm",
+            "--window-s",
+            "5,2",
+        ],
+        "0 <= A < B",
+    );
+}
+
+#[test]
+fn sway_of_a_c3d_file_needs_its_lab_axes() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let sim = dir.path().join("sim");
+    run(&[
+        "simulate",
+        "--out",
+        sim.to_str().expect("path"),
+        "--seed",
+        "2",
+        "--trials-per-type",
+        "1",
+    ]);
+    let trial = std::fs::read_dir(sim.join("trials"))
+        .expect("trials")
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .find(|p| p.extension().is_some_and(|e| e == "c3d"))
+        .expect("a trial");
+    let t = trial.to_str().expect("path");
+    fails_with(&["sway", t], "--ml-axis and --ap-axis");
+    fails_with(
+        &["sway", t, "--ml-axis", "z", "--ap-axis", "x"],
+        "two different lab axes",
+    );
+    let v: Value = serde_json::from_str(&run(&[
+        "sway",
+        t,
+        "--ml-axis",
+        "x",
+        "--ap-axis",
+        "y",
+        "--plates",
+        "1,2",
+        "--json",
+    ]))
+    .expect("JSON");
+    assert!(v["measures"]["path_length_m"].as_f64().expect("path") > 0.0);
+    assert!(v["source"].as_str().expect("source").contains("plates 1,2"));
+}

@@ -194,3 +194,56 @@ fn zero_markers_are_missing_not_a_com_at_the_floor() {
         "{err}"
     );
 }
+
+/// `comzmp sway --json` of the BDS and PDS trials equals the independent numpy/scipy
+/// implementation (scripts/sway_reference.py, whose outputs are kept in tests/data) to 1e-9
+/// relative, every measure; F50 and F95 are bin frequencies and must be the same bin.
+#[test]
+fn sway_of_the_balance_data_sets_matches_the_scipy_reference() {
+    let Some(d) = data_dir() else { return };
+    for (rel, reference) in [
+        ("balance/BDS/BDS00001.txt", "sway_BDS00001.json"),
+        ("balance/PDS/PDS13OR1grf.txt", "sway_PDS13OR1grf.json"),
+    ] {
+        let out = Command::new(env!("CARGO_BIN_EXE_comzmp"))
+            .arg("sway")
+            .arg(d.join(rel))
+            .arg("--json")
+            .output()
+            .expect("run");
+        assert!(
+            out.status.success(),
+            "{rel}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let ours: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+        let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/data")
+            .join(reference);
+        let theirs: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&path).expect("reference"))
+                .expect("json");
+        let (ours, theirs) = (
+            ours["measures"].as_object().expect("measures"),
+            theirs.as_object().expect("object"),
+        );
+        assert_eq!(
+            ours.keys().collect::<Vec<_>>(),
+            theirs.keys().collect::<Vec<_>>(),
+            "{rel}: the same measures"
+        );
+        for (k, v) in theirs {
+            let (a, b) = (ours[k].as_f64().expect(k), v.as_f64().expect(k));
+            // F50 and F95 are bin frequencies: the same bin (its frequency to rounding).
+            let tol = if k.starts_with("f50") || k.starts_with("f95") {
+                1e-12
+            } else {
+                1e-9
+            };
+            assert!(
+                (a - b).abs() <= tol * b.abs(),
+                "{rel}: {k} = {a}, scipy {b}"
+            );
+        }
+    }
+}

@@ -37,6 +37,7 @@ pub mod segments;
 pub mod sensors;
 pub mod signal;
 pub mod sim;
+pub mod sway;
 
 pub use geometry::{PhaseBox, Point};
 pub use model::{

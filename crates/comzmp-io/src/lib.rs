@@ -40,6 +40,7 @@ pub mod recording;
 pub mod region_file;
 pub mod session;
 pub mod simulated;
+pub mod sway;
 pub mod table;
 
 /// The largest input file read (bytes): a C3D file of an hour at 2 kHz with 64 analog channels is
