@@ -3,10 +3,13 @@
 use crate::recordings::*;
 use anyhow::{Context, Result, bail};
 use clap::Args;
-use comzmp_core::sway::{SwayOptions, sway_measures};
+use comzmp_core::sway::SwayOptions;
 use comzmp_io::atomic::write_atomic;
 use comzmp_io::forceplate::PlateOptions;
-use comzmp_io::sway::{SwayAxes, cop_trajectory, sway_json_string, sway_table};
+use comzmp_io::sway::{
+    MarginSettings, SwayAxes, cop_trajectory, sway_json_string, sway_report, sway_series_csv,
+    sway_table,
+};
 use std::path::PathBuf;
 
 pub const EXAMPLES: &str = "\
@@ -16,7 +19,9 @@ Examples:
   # Any force-plate export: name the COP columns and their unit
   comzmp sway quiet.txt --ml CoPy --ap CoPx --unit CoPx=mm --unit CoPy=mm
   # The net COP of a C3D file's plates, 10 s to 50 s, on the raw COP
-  comzmp sway quiet.c3d --ml-axis x --ap-axis y --window-s 10,50 --cutoff-hz 0";
+  comzmp sway quiet.c3d --ml-axis x --ap-axis y --window-s 10,50 --cutoff-hz 0
+  # With the margin of stability: the COM height and the feet's lateral edges
+  comzmp sway BDS00001.txt --com-height-m 0.87 --support-ml -0.1,0.12";
 
 /// Arguments of `comzmp sway`.
 #[derive(Debug, Args)]
@@ -26,7 +31,8 @@ pub struct SwayArgs {
     /// Print the measures as JSON (SI, the unit in each key).
     #[arg(long)]
     pub json: bool,
-    /// Also write sway.json and sway.txt into this folder.
+    /// Also write sway.json, sway.txt and sway_series.csv (the window's COP, COM, extrapolated
+    /// COM and margins, per sample) into this folder.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// Low-pass cutoff (Hz) before the measures (zero-phase Butterworth); 0 for the raw COP.
@@ -59,6 +65,22 @@ pub struct SwayArgs {
     /// Vertical load (N) below which the plates together give no COP.
     #[arg(long, default_value_t = 20.0)]
     pub min_fz_n: f64,
+    /// The COM height (m): the inverted pendulum's length for the extrapolated COM.
+    #[arg(long)]
+    pub com_height_m: Option<f64>,
+    /// The body height (m), for the COM height (0.55 of it) where --com-height-m is not given.
+    #[arg(long)]
+    pub height_m: Option<f64>,
+    /// The support's medio-lateral edges LOWER,UPPER (m, the COP's frame), for the margin of
+    /// stability.
+    #[arg(long, value_parser = crate::params::parse_pair, allow_hyphen_values = true, value_name = "LOWER,UPPER")]
+    pub support_ml: Option<(f64, f64)>,
+    /// The support's antero-posterior edges LOWER,UPPER (m, the COP's frame).
+    #[arg(long, value_parser = crate::params::parse_pair, allow_hyphen_values = true, value_name = "LOWER,UPPER")]
+    pub support_ap: Option<(f64, f64)>,
+    /// Margins of stability under this (m) count as time below the threshold.
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    pub mos_threshold_m: f64,
     #[command(flatten)]
     pub text: TextArgs,
 }
@@ -92,10 +114,17 @@ pub fn run(a: &SwayArgs) -> Result<()> {
     };
     let tr = cop_trajectory(&a.file, &axes, &a.text.spec()?, &a.plates, &plate_opts)?;
     let name = a.file.display().to_string();
-    let m = sway_measures(&tr.ml_m, &tr.ap_m, tr.rate_hz, &opts)
-        .with_context(|| format!("{name}: the sway measures"))?;
-    let json = sway_json_string(&name, &tr, &m, &opts);
-    let table = sway_table(&name, &tr, &m);
+    let margin = MarginSettings {
+        com_height_m: a.com_height_m,
+        body_height_m: a.height_m,
+        support_ml_m: a.support_ml.map(|(lo, hi)| [lo, hi]),
+        support_ap_m: a.support_ap.map(|(lo, hi)| [lo, hi]),
+        threshold_m: a.mos_threshold_m,
+    };
+    let r =
+        sway_report(&tr, &opts, &margin).with_context(|| format!("{name}: the sway measures"))?;
+    let json = sway_json_string(&name, &tr, &r, &opts, &margin);
+    let table = sway_table(&name, &tr, &r);
     if let Some(dir) = &a.out {
         std::fs::create_dir_all(dir)
             .with_context(|| format!("{}: cannot create the output folder", dir.display()))?;
@@ -106,6 +135,11 @@ pub fn run(a: &SwayArgs) -> Result<()> {
             &inputs,
         )?;
         write_atomic(&dir.join("sway.txt"), table.as_bytes(), &inputs)?;
+        write_atomic(
+            &dir.join("sway_series.csv"),
+            sway_series_csv(&r, tr.rate_hz).as_bytes(),
+            &inputs,
+        )?;
     }
     if a.json {
         println!("{json}");

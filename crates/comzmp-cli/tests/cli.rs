@@ -486,6 +486,13 @@ fn sway_of_a_named_text_export_is_the_circles() {
     assert!((get("rms_ml_m") - 0.005 / 2f64.sqrt()).abs() < 1e-12);
     assert!((get("range_ap_m") - 0.01).abs() < 1e-12);
     assert!(v["source"].as_str().expect("source").contains("as given"));
+    // Named columns carry no force: no COM, and no margin, each with its reason.
+    assert_eq!(v["com"]["status"], "not_estimated");
+    assert!(v["com"]["reason"].as_str().expect("reason").contains("no ground reaction"));
+    assert_eq!(v["margin_of_stability"]["status"], "not_estimated");
+    let series = std::fs::read_to_string(out_dir.join("sway_series.csv")).expect("series");
+    assert_eq!(series.lines().count(), 1201);
+    assert!(series.lines().nth(1).expect("row").ends_with(",,,,,,,,"));
     assert!(out_dir.join("sway.json").exists() && out_dir.join("sway.txt").exists());
     // No unit, unknown layout, a C3D file without its axes: exit 2 naming the fix.
     fails_with(
@@ -556,4 +563,6 @@ fn sway_of_a_c3d_file_needs_its_lab_axes() {
     .expect("JSON");
     assert!(v["measures"]["path_length_m"].as_f64().expect("path") > 0.0);
     assert!(v["source"].as_str().expect("source").contains("plates 1,2"));
+    // A simulated motion trial is no quiet standing: the COM is not estimated, and says why.
+    assert!(v["com"]["status"].is_string(), "{}", v["com"]);
 }

@@ -197,18 +197,30 @@ fn zero_markers_are_missing_not_a_com_at_the_floor() {
 
 /// `comzmp sway --json` of the BDS and PDS trials equals the independent numpy/scipy
 /// implementation (scripts/sway_reference.py, whose outputs are kept in tests/data) to 1e-9
-/// relative, every measure; F50 and F95 are bin frequencies and must be the same bin.
+/// relative, every measure of the COP and of the COM by force integration, the body mass and the
+/// medio-lateral margin of stability; F50 and F95 are bin frequencies and must be the same bin.
+/// The COM must sway less than the COP on both axes (a force sign read wrongly would not).
 #[test]
 fn sway_of_the_balance_data_sets_matches_the_scipy_reference() {
     let Some(d) = data_dir() else { return };
-    for (rel, reference) in [
-        ("balance/BDS/BDS00001.txt", "sway_BDS00001.json"),
-        ("balance/PDS/PDS13OR1grf.txt", "sway_PDS13OR1grf.json"),
+    for (rel, reference, height, support) in [
+        (
+            "balance/BDS/BDS00001.txt",
+            "sway_BDS00001.json",
+            "0.87",
+            "-0.05,0.07",
+        ),
+        (
+            "balance/PDS/PDS13OR1grf.txt",
+            "sway_PDS13OR1grf.json",
+            "0.935",
+            "-0.12,0.1",
+        ),
     ] {
         let out = Command::new(env!("CARGO_BIN_EXE_comzmp"))
             .arg("sway")
             .arg(d.join(rel))
-            .arg("--json")
+            .args(["--json", "--com-height-m", height, "--support-ml", support])
             .output()
             .expect("run");
         assert!(
@@ -223,26 +235,52 @@ fn sway_of_the_balance_data_sets_matches_the_scipy_reference() {
         let theirs: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(&path).expect("reference"))
                 .expect("json");
-        let (ours, theirs) = (
-            ours["measures"].as_object().expect("measures"),
-            theirs.as_object().expect("object"),
-        );
+        let same = |what: &str, ours: &serde_json::Value, theirs: &serde_json::Value| {
+            let (ours, theirs) = (
+                ours.as_object().expect("ours"),
+                theirs.as_object().expect("theirs"),
+            );
+            for (k, v) in theirs {
+                let Some(b) = v.as_f64() else { continue };
+                let a = ours[k]
+                    .as_f64()
+                    .unwrap_or_else(|| panic!("{rel}: {what}.{k}"));
+                // F50 and F95 are bin frequencies: the same bin (its frequency to rounding).
+                let tol = if k.starts_with("f50") || k.starts_with("f95") {
+                    1e-12
+                } else {
+                    1e-9
+                };
+                assert!(
+                    (a - b).abs() <= tol * b.abs().max(1e-300),
+                    "{rel}: {what}.{k} = {a}, scipy {b}"
+                );
+            }
+            theirs.len()
+        };
         assert_eq!(
-            ours.keys().collect::<Vec<_>>(),
-            theirs.keys().collect::<Vec<_>>(),
-            "{rel}: the same measures"
+            same("measures", &ours["measures"], &theirs["measures"]),
+            ours["measures"].as_object().expect("measures").len(),
+            "{rel}: the same COP measures"
         );
-        for (k, v) in theirs {
-            let (a, b) = (ours[k].as_f64().expect(k), v.as_f64().expect(k));
-            // F50 and F95 are bin frequencies: the same bin (its frequency to rounding).
-            let tol = if k.starts_with("f50") || k.starts_with("f95") {
-                1e-12
-            } else {
-                1e-9
-            };
+        same(
+            "com.measures",
+            &ours["com"]["measures"],
+            &theirs["com"]["measures"],
+        );
+        same("com", &ours["com"], &theirs["com"]);
+        same(
+            "margin_of_stability.ml",
+            &ours["margin_of_stability"]["ml"],
+            &theirs["margin_of_stability_ml"],
+        );
+        for axis in ["ml", "ap"] {
+            let range =
+                |v: &serde_json::Value| v[format!("range_{axis}_m")].as_f64().expect("range");
+            let (com, cop) = (range(&ours["com"]["measures"]), range(&ours["measures"]));
             assert!(
-                (a - b).abs() <= tol * b.abs(),
-                "{rel}: {k} = {a}, scipy {b}"
+                com < cop,
+                "{rel}: COM range {com} m not below the COP's {cop} m ({axis})"
             );
         }
     }

@@ -194,8 +194,24 @@ pub fn sway_measures(
     rate_hz: f64,
     opts: &SwayOptions,
 ) -> Result<SwayMeasures, SwayError> {
-    let [ml, ap] = prepared(ml_m, ap_m, rate_hz, opts)?;
+    let [ml, ap] = prepare(ml_m, ap_m, rate_hz, opts)?;
+    measures_of(&ml, &ap, rate_hz, opts)
+}
+
+/// [`sway_measures`] of a trajectory already [`prepare`]d.
+fn measures_of(
+    ml: &[f64],
+    ap: &[f64],
+    rate_hz: f64,
+    opts: &SwayOptions,
+) -> Result<SwayMeasures, SwayError> {
     let n = ml.len();
+    if n < MIN_SAMPLES {
+        return Err(SwayError::TooShort {
+            samples: n,
+            needed: MIN_SAMPLES,
+        });
+    }
     let duration_s = (n - 1) as f64 / rate_hz;
     let segment = segment_samples(opts.segment_s, rate_hz, n);
     let axis = |v: &[f64]| -> AxisMeasures {
@@ -216,9 +232,9 @@ pub fn sway_measures(
             spectrum: spectrum_measures(&f, &p, opts.spectrum_max_hz),
         }
     };
-    let ml_measures = axis(&ml);
-    let ap_measures = axis(&ap);
-    let (mx, my) = (mean(&ml), mean(&ap));
+    let ml_measures = axis(ml);
+    let ap_measures = axis(ap);
+    let (mx, my) = (mean(ml), mean(ap));
     let x: Vec<f64> = ml.iter().map(|v| v - mx).collect();
     let y: Vec<f64> = ap.iter().map(|v| v - my).collect();
     let path_length_m: f64 = (1..n)
@@ -245,8 +261,9 @@ pub fn sway_measures(
     })
 }
 
-/// The trajectory checked, filtered over the whole recording and cut to the window.
-fn prepared(
+/// The trajectory checked, low-passed over the whole recording (the stretch of defined samples
+/// around the window) and cut to the window: what every measure is taken on.
+pub fn prepare(
     ml: &[f64],
     ap: &[f64],
     rate_hz: f64,
@@ -329,6 +346,88 @@ fn prepared(
 
 fn mean(v: &[f64]) -> f64 {
     v.iter().sum::<f64>() / v.len() as f64
+}
+
+/// The extrapolated centre of mass (Hof et al. 2005) along one axis: $x + \dot x/\omega_0$ with
+/// $\omega_0 = \sqrt{g/l}$, `com_height_m` the pendulum length $l$ and $\dot x$ by central differences
+/// (one-sided at the ends) of `com_m` sampled at `rate_hz`. It is where the COM would come to rest
+/// over a support point: the capture point of the linear inverted pendulum.
+pub fn extrapolated_com(com_m: &[f64], rate_hz: f64, com_height_m: f64) -> Vec<f64> {
+    let w0 = (crate::model::GRAVITY_M_S2 / com_height_m).sqrt();
+    let v = crate::signal::derivative(com_m, 1.0 / rate_hz);
+    com_m.iter().zip(&v).map(|(x, xd)| x + xd / w0).collect()
+}
+
+/// The margin of stability to one edge of the support.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EdgeMargin {
+    /// The edge (m).
+    pub edge_m: f64,
+    /// Smallest margin (m; negative: the extrapolated COM passed the edge).
+    pub min_m: f64,
+    /// When it was smallest (s from the window's start).
+    pub at_s: f64,
+    /// Time with the margin below the threshold (s: samples times the sample interval).
+    pub time_below_s: f64,
+}
+
+/// The margins of stability (Hof et al. 2005) of an extrapolated COM to the two edges of the
+/// support along its axis.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MarginOfStability {
+    /// To the lower edge: $x_{CoM,ext} - b_{lo}$.
+    pub lower: EdgeMargin,
+    /// To the upper edge: $b_{hi} - x_{CoM,ext}$.
+    pub upper: EdgeMargin,
+    /// The threshold of `time_below_s` (m).
+    pub threshold_m: f64,
+    /// Per sample, the margins to the lower and upper edge (m).
+    pub per_sample_m: Vec<[f64; 2]>,
+}
+
+/// The margins of stability of the extrapolated COM `xcom_m` (sampled at `rate_hz`) to the support
+/// edges `[lo, hi]` (m, the frame of `xcom_m`), positive inside; `time_below_s` counts the samples
+/// whose margin is under `threshold_m`.
+pub fn margin_of_stability(
+    xcom_m: &[f64],
+    rate_hz: f64,
+    edges_m: [f64; 2],
+    threshold_m: f64,
+) -> Result<MarginOfStability, SwayError> {
+    let [lo, hi] = edges_m;
+    if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+        return Err(SwayError::Setting(format!(
+            "support edges {lo},{hi} m: give LOWER,UPPER with LOWER < UPPER"
+        )));
+    }
+    if xcom_m.is_empty() {
+        return Err(SwayError::TooShort {
+            samples: 0,
+            needed: 1,
+        });
+    }
+    let per_sample_m: Vec<[f64; 2]> = xcom_m.iter().map(|x| [x - lo, hi - x]).collect();
+    let edge = |k: usize, edge_m: f64| {
+        let (i, min_m) = per_sample_m.iter().map(|m| m[k]).enumerate().fold(
+            (0, f64::INFINITY),
+            |(bi, bm), (i, m)| {
+                if m < bm { (i, m) } else { (bi, bm) }
+            },
+        );
+        let below = per_sample_m.iter().filter(|m| m[k] < threshold_m).count();
+        EdgeMargin {
+            edge_m,
+            min_m,
+            at_s: i as f64 / rate_hz,
+            time_below_s: below as f64 / rate_hz,
+        }
+    };
+    Ok(MarginOfStability {
+        lower: edge(0, lo),
+        upper: edge(1, hi),
+        threshold_m,
+        per_sample_m,
+    })
 }
 
 /// Welch segment length in samples: `segment_s` at `rate_hz`, at most `n`, at least 2.
@@ -683,6 +782,36 @@ mod tests {
         let t = sway_measures(&fx[89..=389], &fy[89..=389], fs, &raw()).unwrap();
         close(s.plane.path_length_m, t.plane.path_length_m, 1e-12, "path");
         close(s.ml.rms_m, t.ml.rms_m, 1e-12, "rms");
+    }
+
+    /// A COM moving at constant speed v: its extrapolated COM leads it by v/w0 exactly (central
+    /// differences are exact on a line); the margins to [lo, hi] are then linear in time, with the
+    /// minimum, its time and the time below the threshold in closed form.
+    #[test]
+    fn extrapolated_com_and_margins_of_a_ramp() {
+        let (fs, v, l) = (100.0, 0.02, 0.9);
+        let w0 = (crate::model::GRAVITY_M_S2 / l).sqrt();
+        let x: Vec<f64> = (0..501).map(|i| -0.05 + v * i as f64 / fs).collect();
+        let xc = extrapolated_com(&x, fs, l);
+        for (a, b) in xc.iter().zip(&x) {
+            assert!((a - (b + v / w0)).abs() < 1e-12);
+        }
+        let m = margin_of_stability(&xc, fs, [-0.1, 0.05], 0.01).unwrap();
+        // Upper margin 0.05 - x - v/w0 falls to its minimum at the last sample.
+        let last = x[500] + v / w0;
+        close(m.upper.min_m, 0.05 - last, 1e-12, "upper min");
+        close(m.upper.at_s, 5.0, 1e-12, "upper at");
+        close(m.lower.min_m, x[0] + v / w0 + 0.1, 1e-12, "lower min");
+        assert!(m.lower.at_s.abs() < 1e-15);
+        // Below 0.01 m while x + v/w0 > 0.04: samples i with -0.05 + v i/fs + v/w0 > 0.04.
+        let below = (0..501)
+            .filter(|&i| 0.05 - (-0.05 + v * i as f64 / fs + v / w0) < 0.01)
+            .count();
+        close(m.upper.time_below_s, below as f64 / fs, 1e-12, "time below");
+        assert!(below > 0 && below < 501);
+        assert!(m.lower.time_below_s.abs() < 1e-15);
+        assert_eq!(m.per_sample_m.len(), 501);
+        assert!(margin_of_stability(&xc, fs, [0.1, -0.1], 0.0).is_err());
     }
 
     #[test]

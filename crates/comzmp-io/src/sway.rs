@@ -14,9 +14,18 @@
 use crate::c3d::C3d;
 use crate::forceplate::{PlateOptions, net_cop_wrench};
 use crate::inspect::TableKind;
+use crate::process::{
+    COM_HEIGHT_PER_BODY_HEIGHT, FORCE_INTEGRATION_MAX_FORCE_PER_WEIGHT, FORCE_INTEGRATION_MAX_GAP_S,
+};
 use crate::recording::{self, Kind, RecordingError, plates_of};
 use crate::table::{Table, TextSpec};
-use comzmp_core::sway::{AxisMeasures, SwayMeasures, SwayOptions};
+use comzmp_core::com::com_from_force;
+use comzmp_core::model::GRAVITY_M_S2;
+use comzmp_core::signal::{Padding, butter_filtfilt};
+use comzmp_core::sway::{
+    AxisMeasures, MarginOfStability, SwayError, SwayMeasures, SwayOptions, extrapolated_com,
+    margin_of_stability, prepare, sway_measures,
+};
 use serde_json::{Value, json};
 use std::path::Path;
 
@@ -52,11 +61,24 @@ pub struct Trajectory {
     pub rate_hz: f64,
     /// What the two series are, in words (the columns or axes, and why).
     pub source: String,
+    /// The ground reaction on the subject, where the recording has it (for the COM).
+    pub forces: Option<Forces>,
+}
+
+/// The ground reaction on the subject (N), sample by sample with the COP.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Forces {
+    /// Along the medio-lateral axis.
+    pub ml_n: Vec<f64>,
+    /// Along the antero-posterior axis.
+    pub ap_n: Vec<f64>,
+    /// The vertical load's magnitude.
+    pub vertical_n: Vec<f64>,
 }
 
 /// A known layout: its name, the medio-lateral and antero-posterior columns, and the reference
 /// that fixes the axes.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Layout {
     /// The data set.
     pub name: &'static str,
@@ -68,6 +90,9 @@ pub struct Layout {
     pub unit: Option<&'static str>,
     /// Where the axes are documented.
     pub reference: &'static str,
+    /// The force columns (medio-lateral, antero-posterior, vertical), their unit when the header
+    /// gives none, and the sign that turns the horizontal ones into the reaction on the subject.
+    pub forces: ([&'static str; 3], Option<&'static str>, f64),
 }
 
 const BDS: Layout = Layout {
@@ -76,6 +101,8 @@ const BDS: Layout = Layout {
     ap: "COPx",
     unit: None,
     reference: "Santos and Duarte (2016) PeerJ 4:e2648: x antero-posterior, y medio-lateral",
+    // The plate's force on it (z down): the subject receives the opposite.
+    forces: (["Fy", "Fx", "Fz"], None, -1.0),
 };
 
 const PDS: Layout = Layout {
@@ -84,6 +111,8 @@ const PDS: Layout = Layout {
     ap: "COPNET_X",
     unit: Some("m"),
     reference: "dos Santos et al. (2017) PeerJ 5:e3626: lab X antero-posterior, Y vertical, Z medio-lateral, in m",
+    // Ground reaction forces (on the subject), in N.
+    forces: (["GRFNET_Z", "GRFNET_X", "GRFNET_Y"], Some("N"), 1.0),
 };
 
 /// The layout whose header line is `header` (its first line, exactly, up to the delimiter):
@@ -175,6 +204,16 @@ pub fn cop_trajectory(
             }
             let refs: Vec<_> = p.signals.iter().map(|(_, s)| s).collect();
             let cop = net_cop_wrench(&refs, plate_opts.min_fz_n);
+            let total = |axis: usize| -> Vec<f64> {
+                (0..cop.len())
+                    .map(|i| refs.iter().map(|s| s.force_n[i][axis]).sum())
+                    .collect()
+            };
+            let forces = Forces {
+                ml_n: total(ml),
+                ap_n: total(ap),
+                vertical_n: total(vertical).iter().map(|v| v.abs()).collect(),
+            };
             let names = crate::forceplate::AXIS_NAMES;
             Ok(Trajectory {
                 ml_m: cop.iter().map(|q| q[ml]).collect(),
@@ -190,6 +229,7 @@ pub fn cop_trajectory(
                     names[ml],
                     names[ap]
                 ),
+                forces: Some(forces),
             })
         }
         Kind::Table(TableKind::Text) => {
@@ -228,15 +268,40 @@ pub fn cop_trajectory(
                     }
                 }
             }
+            if let Some(([fml, fap, fv], Some(unit), _)) = layout.map(|l| l.forces) {
+                for c in [fml, fap, fv] {
+                    if !spec.units.iter().any(|(n, _)| n == c) {
+                        spec.units.push((c.to_string(), unit.to_string()));
+                    }
+                }
+            }
             let t = recording::read_table(path, TableKind::Text, &spec)?;
             let rate_hz = t.rate_hz().ok_or_else(|| {
                 fail("fewer than two rows, or times that do not increase: no sample rate".into())
             })?;
+            // The forces of a known layout, used as given by it (with --ml/--ap naming other
+            // columns, none: which force goes with them is not known).
+            let forces = match (axes, layout) {
+                (SwayAxes::Known, Some(l)) => {
+                    let ([fml, fap, fv], _, sign) = l.forces;
+                    let col = |n: &str, f: &dyn Fn(f64) -> f64| -> Result<Vec<f64>, SwayFileError> {
+                        let c = t.column(n).ok_or_else(|| fail(format!("no column {n:?}")))?;
+                        Ok(c.values.iter().map(|v| f(*v)).collect())
+                    };
+                    Some(Forces {
+                        ml_n: col(fml, &|v| sign * v)?,
+                        ap_n: col(fap, &|v| sign * v)?,
+                        vertical_n: col(fv, &f64::abs)?,
+                    })
+                }
+                _ => None,
+            };
             Ok(Trajectory {
                 ml_m: length_column(&t, &ml).map_err(&fail)?,
                 ap_m: length_column(&t, &ap).map_err(&fail)?,
                 rate_hz,
                 source,
+                forces,
             })
         }
         Kind::Table(_) => Err(fail(
@@ -277,9 +342,172 @@ fn length_column(t: &Table, name: &str) -> Result<Vec<f64>, String> {
     Ok(c.values.clone())
 }
 
-/// The measures as JSON: SI values with the unit in each key, per axis with `_ml`/`_ap`, and the
-/// settings and the trajectory's source.
-pub fn sway_json(file: &str, tr: &Trajectory, m: &SwayMeasures, opts: &SwayOptions) -> Value {
+/// The COM of a trajectory by force integration.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ComTrajectory {
+    /// Medio-lateral COM (m).
+    pub ml_m: Vec<f64>,
+    /// Antero-posterior COM (m).
+    pub ap_m: Vec<f64>,
+    /// The body mass used: the mean vertical load over g (kg).
+    pub mass_kg: f64,
+}
+
+/// How the COM of a quiet-standing trajectory is found, in words (for the outputs).
+pub const COM_METHOD: &str = "force integration (Zatsiorsky and King 1998): the horizontal ground reaction, low-passed at 10 Hz and less its mean (a constant offset is no force on the COM), integrated twice between the zeros where the COM lies above the COP; body mass from the mean vertical load";
+
+/// The COM of `tr` by force integration ([`COM_METHOD`]); `Err` says why not (no forces, not
+/// quiet standing, a COP that is not defined throughout).
+pub fn com_by_force_integration(tr: &Trajectory) -> Result<ComTrajectory, String> {
+    let f = tr.forces.as_ref().ok_or_else(|| {
+        "the recording gives no ground reaction with these COP columns (a C3D file's plates, or the BDS and PDS layouts, do)".to_string()
+    })?;
+    let n = tr.ml_m.len();
+    if tr.ml_m.iter().chain(&tr.ap_m).any(|v| !v.is_finite()) {
+        return Err("the COP is not defined throughout the recording (an unloaded plate): force integration needs it everywhere".into());
+    }
+    let weight_n = f.vertical_n.iter().sum::<f64>() / n.max(1) as f64;
+    if !(weight_n.is_finite() && weight_n > 0.0) {
+        return Err("no vertical load: the plates carry nobody".into());
+    }
+    let mass_kg = weight_n / GRAVITY_M_S2;
+    let axis = |force: &[f64], cop: &[f64], name: &str| -> Result<Vec<f64>, String> {
+        let lp = butter_filtfilt(
+            force,
+            2,
+            10.0_f64.min(0.4 * tr.rate_hz),
+            tr.rate_hz,
+            Padding::Seconds(1.0),
+        )
+        .map_err(|e| e.to_string())?;
+        let mean = lp.iter().sum::<f64>() / lp.len().max(1) as f64;
+        let lp: Vec<f64> = lp.iter().map(|v| v - mean).collect();
+        let peak = lp.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        if peak > FORCE_INTEGRATION_MAX_FORCE_PER_WEIGHT * weight_n {
+            return Err(format!(
+                "the {name} force reaches {:.1} % of body weight: force integration assumes quiet standing (under {:.0} %)",
+                100.0 * peak / weight_n,
+                100.0 * FORCE_INTEGRATION_MAX_FORCE_PER_WEIGHT
+            ));
+        }
+        com_from_force(
+            &lp,
+            cop,
+            mass_kg,
+            1.0 / tr.rate_hz,
+            FORCE_INTEGRATION_MAX_GAP_S,
+        )
+        .map_err(|e| format!("{name}: {e}"))
+    };
+    Ok(ComTrajectory {
+        ml_m: axis(&f.ml_n, &tr.ml_m, "medio-lateral")?,
+        ap_m: axis(&f.ap_n, &tr.ap_m, "antero-posterior")?,
+        mass_kg,
+    })
+}
+
+/// Where the margin of stability is taken.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct MarginSettings {
+    /// The inverted pendulum's length: the COM height (m); `None` takes
+    /// [`COM_HEIGHT_PER_BODY_HEIGHT`] of `body_height_m`.
+    pub com_height_m: Option<f64>,
+    /// The body height (m).
+    pub body_height_m: Option<f64>,
+    /// The support's medio-lateral edges (m, the COP's frame).
+    pub support_ml_m: Option<[f64; 2]>,
+    /// The support's antero-posterior edges (m, the COP's frame).
+    pub support_ap_m: Option<[f64; 2]>,
+    /// Margins under this count as time below (m).
+    pub threshold_m: f64,
+}
+
+/// The COM part of a sway report: its measures, extrapolated COM and margins, or why not.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ComReport {
+    /// The COM (whole recording).
+    pub com: ComTrajectory,
+    /// Its sway measures (the same processing as the COP's).
+    pub measures: SwayMeasures,
+    /// The pendulum length used for the extrapolated COM (m), or why there is none.
+    pub com_height_m: Result<f64, String>,
+    /// The COM in the window, as measured (medio-lateral, antero-posterior; m).
+    pub window_m: [Vec<f64>; 2],
+    /// The extrapolated COM in the window (medio-lateral, antero-posterior; m), where the height
+    /// is known.
+    pub xcom_m: Option<[Vec<f64>; 2]>,
+    /// The margins of stability along each axis (medio-lateral, antero-posterior), or why not.
+    pub margins: [Result<MarginOfStability, String>; 2],
+}
+
+/// Every output of `comzmp sway` for one trajectory.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SwayReport {
+    /// The COP's measures.
+    pub cop: SwayMeasures,
+    /// The COP in the window, as measured (medio-lateral, antero-posterior; m).
+    pub cop_window_m: [Vec<f64>; 2],
+    /// The COM's, or why there is none.
+    pub com: Result<ComReport, String>,
+}
+
+/// The sway report of `tr`: the COP's measures, and the COM's with the extrapolated COM and the
+/// margins of stability where the recording and `margin` allow.
+pub fn sway_report(
+    tr: &Trajectory,
+    opts: &SwayOptions,
+    margin: &MarginSettings,
+) -> Result<SwayReport, SwayError> {
+    let cop = sway_measures(&tr.ml_m, &tr.ap_m, tr.rate_hz, opts)?;
+    let cop_window_m = prepare(&tr.ml_m, &tr.ap_m, tr.rate_hz, opts)?;
+    let com = com_by_force_integration(tr).and_then(|com| {
+        let measures = sway_measures(&com.ml_m, &com.ap_m, tr.rate_hz, opts)
+            .map_err(|e| format!("the COM's measures: {e}"))?;
+        let window_m = prepare(&com.ml_m, &com.ap_m, tr.rate_hz, opts)
+            .map_err(|e| format!("the COM: {e}"))?;
+        let com_height_m = match (margin.com_height_m, margin.body_height_m) {
+            (Some(h), _) if h.is_finite() && h > 0.0 => Ok(h),
+            (Some(h), _) => Err(format!("COM height {h} m: it must be a positive length")),
+            (None, Some(b)) if b.is_finite() && b > 0.0 => Ok(COM_HEIGHT_PER_BODY_HEIGHT * b),
+            (None, Some(b)) => Err(format!("body height {b} m: it must be a positive length")),
+            (None, None) => Err(
+                "no pendulum length: give --com-height-m (or --height-m, the COM taken at 0.55 of it)"
+                    .into(),
+            ),
+        };
+        let xcom_m = com_height_m.as_ref().ok().map(|&h| {
+            [
+                extrapolated_com(&window_m[0], tr.rate_hz, h),
+                extrapolated_com(&window_m[1], tr.rate_hz, h),
+            ]
+        });
+        let margins = [(margin.support_ml_m, 0, "--support-ml"), (margin.support_ap_m, 1, "--support-ap")]
+            .map(|(edges, k, flag)| match (&xcom_m, edges, &com_height_m) {
+                (_, _, Err(why)) => Err(why.clone()),
+                (_, None, _) => Err(format!("no support edges: give {flag} LOWER,UPPER (m, the COP's frame)")),
+                (Some(x), Some(e), _) => margin_of_stability(&x[k], tr.rate_hz, e, margin.threshold_m)
+                    .map_err(|e| e.to_string()),
+                (None, Some(_), _) => Err("no extrapolated COM".into()),
+            });
+        Ok(ComReport {
+            com,
+            measures,
+            com_height_m,
+            window_m,
+            xcom_m,
+            margins,
+        })
+    });
+    Ok(SwayReport {
+        cop,
+        cop_window_m,
+        com,
+    })
+}
+
+/// One trajectory's measures as a JSON object: SI values with the unit in each key, per axis with
+/// `_ml`/`_ap`.
+pub fn measures_json(m: &SwayMeasures) -> Value {
     let axis = |a: &AxisMeasures, s: &str| {
         json!({
             format!("range_{s}_m"): a.range_m,
@@ -312,6 +540,59 @@ pub fn sway_json(file: &str, tr: &Trajectory, m: &SwayMeasures, opts: &SwayOptio
             out.extend(add);
         }
     }
+    measures
+}
+
+fn not_estimated(reason: &str) -> Value {
+    json!({ "status": "not_estimated", "reason": reason })
+}
+
+fn margin_json(m: &Result<MarginOfStability, String>) -> Value {
+    match m {
+        Err(why) => not_estimated(why),
+        Ok(m) => json!({
+            "status": "estimated",
+            "lower_edge_m": m.lower.edge_m,
+            "upper_edge_m": m.upper.edge_m,
+            "min_to_lower_m": m.lower.min_m,
+            "min_to_lower_at_s": m.lower.at_s,
+            "time_below_threshold_lower_s": m.lower.time_below_s,
+            "min_to_upper_m": m.upper.min_m,
+            "min_to_upper_at_s": m.upper.at_s,
+            "time_below_threshold_upper_s": m.upper.time_below_s,
+            "min_m": m.lower.min_m.min(m.upper.min_m),
+        }),
+    }
+}
+
+/// The report as JSON: the COP's measures ([`measures_json`]), the COM's (with how it was found)
+/// and the margins of stability, each with `status` and `reason` where it is not estimated, and
+/// the settings and the trajectory's source.
+pub fn sway_json(
+    file: &str,
+    tr: &Trajectory,
+    r: &SwayReport,
+    opts: &SwayOptions,
+    margin: &MarginSettings,
+) -> Value {
+    let (com, mos) = match &r.com {
+        Err(why) => (not_estimated(why), not_estimated(&format!("no COM: {why}"))),
+        Ok(c) => (
+            json!({
+                "status": "estimated",
+                "method": COM_METHOD,
+                "mass_kg": c.com.mass_kg,
+                "measures": measures_json(&c.measures),
+            }),
+            json!({
+                "definition": "Hof et al. 2005: the extrapolated COM x + v / sqrt(g / l) against each support edge, positive inside",
+                "com_height_m": c.com_height_m.as_ref().ok(),
+                "threshold_m": margin.threshold_m,
+                "ml": margin_json(&c.margins[0]),
+                "ap": margin_json(&c.margins[1]),
+            }),
+        ),
+    };
     json!({
         "comzmp_version": env!("CARGO_PKG_VERSION"),
         "file": file,
@@ -331,7 +612,9 @@ pub fn sway_json(file: &str, tr: &Trajectory, m: &SwayMeasures, opts: &SwayOptio
             "spectrum_max_hz": opts.spectrum_max_hz,
             "ellipse": "95 % prediction ellipse: chi-square 2 dof (5.9915) times the sample covariance",
         },
-        "measures": measures,
+        "measures": measures_json(&r.cop),
+        "com": com,
+        "margin_of_stability": mos,
     })
 }
 
@@ -339,16 +622,54 @@ pub fn sway_json(file: &str, tr: &Trajectory, m: &SwayMeasures, opts: &SwayOptio
 pub fn sway_json_string(
     file: &str,
     tr: &Trajectory,
-    m: &SwayMeasures,
+    r: &SwayReport,
     opts: &SwayOptions,
+    margin: &MarginSettings,
 ) -> String {
-    let v = sway_json(file, tr, m, opts);
+    let v = sway_json(file, tr, r, opts, margin);
     serde_json::to_string_pretty(&v).unwrap_or_else(|_| v.to_string())
 }
 
-/// The measures as a plain-text table (mm and mm/s for reading; the JSON is SI).
-pub fn sway_table(file: &str, tr: &Trajectory, m: &SwayMeasures) -> String {
+/// The window's series as CSV: time (s from the window's start), the COP, and where estimated the
+/// COM, the extrapolated COM and the margins of stability to each edge (m; empty fields where not
+/// estimated).
+pub fn sway_series_csv(r: &SwayReport, rate_hz: f64) -> String {
     use std::fmt::Write as _;
+    let mut s = String::from(
+        "time_s,cop_ml_m,cop_ap_m,com_ml_m,com_ap_m,xcom_ml_m,xcom_ap_m,mos_ml_lower_m,mos_ml_upper_m,mos_ap_lower_m,mos_ap_upper_m\n",
+    );
+    let com = r.com.as_ref().ok();
+    let field = |v: Option<f64>| v.map_or(String::new(), |x| x.to_string());
+    for i in 0..r.cop_window_m[0].len() {
+        let c = |k: usize| com.map(|c| c.window_m[k][i]);
+        let x = |k: usize| com.and_then(|c| c.xcom_m.as_ref()).map(|x| x[k][i]);
+        let m = |k: usize, e: usize| {
+            com.and_then(|c| c.margins[k].as_ref().ok())
+                .map(|m| m.per_sample_m[i][e])
+        };
+        let _ = writeln!(
+            s,
+            "{},{},{},{},{},{},{},{},{},{},{}",
+            i as f64 / rate_hz,
+            r.cop_window_m[0][i],
+            r.cop_window_m[1][i],
+            field(c(0)),
+            field(c(1)),
+            field(x(0)),
+            field(x(1)),
+            field(m(0, 0)),
+            field(m(0, 1)),
+            field(m(1, 0)),
+            field(m(1, 1)),
+        );
+    }
+    s
+}
+
+/// The measures as a plain-text table (mm and mm/s for reading; the JSON is SI).
+pub fn sway_table(file: &str, tr: &Trajectory, r: &SwayReport) -> String {
+    use std::fmt::Write as _;
+    let m = &r.cop;
     let mut s = String::new();
     let _ = writeln!(s, "file        {file}");
     let _ = writeln!(s, "signal      COP: {}", tr.source);
@@ -420,5 +741,40 @@ pub fn sway_table(file: &str, tr: &Trajectory, m: &SwayMeasures) -> String {
         "sway area (mm^2/s)",
         1e6 * p.sway_area_per_s_m2_s
     );
+    match &r.com {
+        Err(why) => {
+            let _ = writeln!(s, "\nCOM         not estimated: {why}");
+        }
+        Ok(c) => {
+            let _ = writeln!(
+                s,
+                "\nCOM         by force integration (mass {:.1} kg): RMS ML {:.4} mm, AP {:.4} mm; path length {:.4} mm",
+                c.com.mass_kg,
+                1e3 * c.measures.ml.rms_m,
+                1e3 * c.measures.ap.rms_m,
+                1e3 * c.measures.plane.path_length_m
+            );
+            for (k, name) in [(0, "ML"), (1, "AP")] {
+                match &c.margins[k] {
+                    Err(why) => {
+                        let _ = writeln!(s, "MoS {name}      not estimated: {why}");
+                    }
+                    Ok(m) => {
+                        let _ = writeln!(
+                            s,
+                            "MoS {name}      min {:.4} mm to the lower edge (at {:.2} s), {:.4} mm to the upper (at {:.2} s); below {} mm for {:.2} s and {:.2} s",
+                            1e3 * m.lower.min_m,
+                            m.lower.at_s,
+                            1e3 * m.upper.min_m,
+                            m.upper.at_s,
+                            1e3 * m.threshold_m,
+                            m.lower.time_below_s,
+                            m.upper.time_below_s
+                        );
+                    }
+                }
+            }
+        }
+    }
     s
 }
