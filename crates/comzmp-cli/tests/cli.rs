@@ -488,7 +488,12 @@ fn sway_of_a_named_text_export_is_the_circles() {
     assert!(v["source"].as_str().expect("source").contains("as given"));
     // Named columns carry no force: no COM, and no margin, each with its reason.
     assert_eq!(v["com"]["status"], "not_estimated");
-    assert!(v["com"]["reason"].as_str().expect("reason").contains("no ground reaction"));
+    assert!(
+        v["com"]["reason"]
+            .as_str()
+            .expect("reason")
+            .contains("no ground reaction")
+    );
     assert_eq!(v["margin_of_stability"]["status"], "not_estimated");
     let series = std::fs::read_to_string(out_dir.join("sway_series.csv")).expect("series");
     assert_eq!(series.lines().count(), 1201);

@@ -70,6 +70,25 @@ pub fn recording(e: RecordingError) -> PyErr {
     }
 }
 
+/// Sway errors: settings out of range, or data that cannot give the measures.
+pub fn sway(e: comzmp_core::sway::SwayError, file: &str) -> PyErr {
+    let message = format!("{file}: {}", chain(&e));
+    match e {
+        comzmp_core::sway::SwayError::Setting(_) | comzmp_core::sway::SwayError::Filter(_) => {
+            SettingError::new_err(message)
+        }
+        _ => DataError::new_err(message),
+    }
+}
+
+/// Errors reading a COP trajectory: the recording's, or COP columns and axes not named.
+pub fn sway_file(e: comzmp_io::sway::SwayFileError) -> PyErr {
+    match e {
+        comzmp_io::sway::SwayFileError::Recording(r) => recording(r),
+        e @ comzmp_io::sway::SwayFileError::Axes { .. } => SettingError::new_err(chain(&e)),
+    }
+}
+
 /// Manifest errors.
 pub fn session(e: SessionError) -> PyErr {
     match &e {

@@ -23,6 +23,7 @@ mod filter;
 mod region;
 mod session;
 mod simulate;
+mod sway;
 
 use pyo3::prelude::*;
 
@@ -40,6 +41,8 @@ mod native {
     use super::session::{NativeResults, ProcessedTrial, Session, identify};
     #[pymodule_export]
     use super::simulate::simulate;
+    #[pymodule_export]
+    use super::sway::{sway, sway_measures};
 
     use pyo3::prelude::*;
 

@@ -61,6 +61,8 @@ __all__ = [
     "portrait",
     "read_c3d",
     "simulate",
+    "sway",
+    "sway_measures",
 ]
 
 
@@ -582,6 +584,82 @@ def butter_filtfilt(
     import numpy as np
 
     return _native.butter_filtfilt(np.asarray(x, dtype=np.float64), float(fs_hz), float(cutoff_hz), int(order), padding, int(axis))
+
+
+def sway(
+    path: "PathLike",
+    ml: Optional[str] = None,
+    ap: Optional[str] = None,
+    ml_axis: Optional[str] = None,
+    ap_axis: Optional[str] = None,
+    units: Optional[Dict[str, str]] = None,
+    plates: Sequence[int] = (),
+    min_fz_n: float = 20.0,
+    cutoff_hz: float = 10.0,
+    window_s: Optional[Tuple[float, float]] = None,
+    segment_s: float = 20.0,
+    spectrum_max_hz: float = 5.0,
+    com_height_m: Optional[float] = None,
+    height_m: Optional[float] = None,
+    support_ml: Optional[Tuple[float, float]] = None,
+    support_ap: Optional[Tuple[float, float]] = None,
+    mos_threshold_m: float = 0.0,
+) -> Dict[str, Any]:
+    """The sway report of a recording, as ``comzmp sway --json`` prints it (docs/sway.md): the COP's
+    measures under "measures", the COM by force integration under "com" and the margins of
+    stability under "margin_of_stability" (each with "status" and, where not estimated, "reason"),
+    the settings and the trajectory's "source".
+
+    Which axis is medio-lateral is never assumed: name a text file's COP columns (``ml``, ``ap``,
+    with ``units`` such as ``{"CoPx": "mm"}`` where its header gives none), or a C3D file's lab
+    axes (``ml_axis``, ``ap_axis``: "x", "y" or "z"); the BDS and PDS layouts are known.
+
+    Raises:
+        FileError: the file cannot be read. FormatError: it is not a readable recording.
+        SettingError: axes not named, or an option out of range. DataError: too few samples, or
+        undefined samples in the window.
+    """
+    import json
+    import os
+
+    text = _native.sway(
+        os.fspath(path), ml, ap, ml_axis, ap_axis, list((units or {}).items()), [int(p) for p in plates],
+        float(min_fz_n), float(cutoff_hz), None if window_s is None else (float(window_s[0]), float(window_s[1])),
+        float(segment_s), float(spectrum_max_hz), com_height_m, height_m,
+        None if support_ml is None else (float(support_ml[0]), float(support_ml[1])),
+        None if support_ap is None else (float(support_ap[0]), float(support_ap[1])),
+        float(mos_threshold_m),
+    )
+    return json.loads(text)
+
+
+def sway_measures(
+    ml_m: Any,
+    ap_m: Any,
+    fs_hz: float,
+    cutoff_hz: float = 10.0,
+    window_s: Optional[Tuple[float, float]] = None,
+    segment_s: float = 20.0,
+    spectrum_max_hz: float = 5.0,
+) -> Dict[str, Any]:
+    """The sway measures of a trajectory given as arrays (m, medio-lateral and antero-posterior,
+    sampled at ``fs_hz``): the keys of ``sway(...)["measures"]`` (SI, the unit in each key).
+
+    Raises:
+        SettingError: an option out of range. DataError: too few samples, axes of different
+        lengths, or undefined samples in the window.
+    """
+    import json
+
+    import numpy as np
+
+    return json.loads(
+        _native.sway_measures(
+            np.ascontiguousarray(ml_m, dtype=np.float64), np.ascontiguousarray(ap_m, dtype=np.float64), float(fs_hz),
+            float(cutoff_hz), None if window_s is None else (float(window_s[0]), float(window_s[1])),
+            float(segment_s), float(spectrum_max_hz),
+        )
+    )
 
 
 def _pandas() -> Any:

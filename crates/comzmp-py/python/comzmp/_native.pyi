@@ -45,6 +45,35 @@ def butter_filtfilt(
     axis: int = 0,
 ) -> npt.NDArray[np.float64]: ...
 
+def sway(
+    path: str,
+    ml: Optional[str],
+    ap: Optional[str],
+    ml_axis: Optional[str],
+    ap_axis: Optional[str],
+    units: List[Tuple[str, str]],
+    plates: List[int],
+    min_fz_n: float,
+    cutoff_hz: float,
+    window_s: Optional[Tuple[float, float]],
+    segment_s: float,
+    spectrum_max_hz: float,
+    com_height_m: Optional[float],
+    height_m: Optional[float],
+    support_ml: Optional[Tuple[float, float]],
+    support_ap: Optional[Tuple[float, float]],
+    mos_threshold_m: float,
+) -> str: ...
+def sway_measures(
+    ml_m: npt.NDArray[np.float64],
+    ap_m: npt.NDArray[np.float64],
+    fs_hz: float,
+    cutoff_hz: float,
+    window_s: Optional[Tuple[float, float]],
+    segment_s: float,
+    spectrum_max_hz: float,
+) -> str: ...
+
 class C3dParameters:
     """Every parameter of a C3D file (``read_c3d``'s "parameters"), converted on request."""
 
