@@ -6,9 +6,10 @@ use clap::Args;
 use comzmp_core::sway::SwayOptions;
 use comzmp_io::atomic::write_atomic;
 use comzmp_io::forceplate::PlateOptions;
+use comzmp_io::session::Session;
 use comzmp_io::sway::{
-    MarginSettings, SwayAxes, cop_trajectory, sway_json_string, sway_report, sway_series_csv,
-    sway_table,
+    MarginSettings, SwayAxes, cop_trajectory, session_sway, session_sway_json, sway_json_string,
+    sway_report, sway_series_csv, sway_table,
 };
 use std::path::PathBuf;
 
@@ -26,7 +27,8 @@ Examples:
 /// Arguments of `comzmp sway`.
 #[derive(Debug, Args)]
 pub struct SwayArgs {
-    /// The recording: delimited text with COP columns, or a C3D file with force plates.
+    /// The recording (delimited text with COP columns, or a C3D file with force plates), or a
+    /// session manifest (.toml): every trial, by the manifest's lab axes and `[text]` columns.
     pub file: PathBuf,
     /// Print the measures as JSON (SI, the unit in each key).
     #[arg(long)]
@@ -86,6 +88,12 @@ pub struct SwayArgs {
 }
 
 pub fn run(a: &SwayArgs) -> Result<()> {
+    if a.file
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("toml"))
+    {
+        return run_session(a);
+    }
     let axes = match (&a.ml, &a.ap, a.ml_axis, a.ap_axis) {
         (Some(ml), Some(ap), None, None) => SwayAxes::Named {
             ml: ml.clone(),
@@ -100,27 +108,13 @@ pub fn run(a: &SwayArgs) -> Result<()> {
             "give either --ml and --ap (columns of a text file) or --ml-axis and --ap-axis (lab axes of a C3D file), not both"
         ),
     };
-    let window_s = a.window_s.map(|(lo, hi)| [lo, hi]);
-    let opts = SwayOptions {
-        cutoff_hz: a.cutoff_hz,
-        window_s,
-        segment_s: a.segment_s,
-        spectrum_max_hz: a.spectrum_max_hz,
-        ..SwayOptions::default()
-    };
+    let (opts, margin) = settings(a);
     let plate_opts = PlateOptions {
         min_fz_n: a.min_fz_n,
         ..PlateOptions::default()
     };
     let tr = cop_trajectory(&a.file, &axes, &a.text.spec()?, &a.plates, &plate_opts)?;
     let name = a.file.display().to_string();
-    let margin = MarginSettings {
-        com_height_m: a.com_height_m,
-        body_height_m: a.height_m,
-        support_ml_m: a.support_ml.map(|(lo, hi)| [lo, hi]),
-        support_ap_m: a.support_ap.map(|(lo, hi)| [lo, hi]),
-        threshold_m: a.mos_threshold_m,
-    };
     let r =
         sway_report(&tr, &opts, &margin).with_context(|| format!("{name}: the sway measures"))?;
     let json = sway_json_string(&name, &tr, &r, &opts, &margin);
@@ -145,6 +139,81 @@ pub fn run(a: &SwayArgs) -> Result<()> {
         println!("{json}");
     } else {
         print!("{table}");
+    }
+    Ok(())
+}
+
+/// The measures' settings and the margin's from the arguments.
+fn settings(a: &SwayArgs) -> (SwayOptions, MarginSettings) {
+    let window_s = a.window_s.map(|(lo, hi)| [lo, hi]);
+    let opts = SwayOptions {
+        cutoff_hz: a.cutoff_hz,
+        window_s,
+        segment_s: a.segment_s,
+        spectrum_max_hz: a.spectrum_max_hz,
+        ..SwayOptions::default()
+    };
+    let margin = MarginSettings {
+        com_height_m: a.com_height_m,
+        body_height_m: a.height_m,
+        support_ml_m: a.support_ml.map(|(lo, hi)| [lo, hi]),
+        support_ap_m: a.support_ap.map(|(lo, hi)| [lo, hi]),
+        threshold_m: a.mos_threshold_m,
+    };
+    (opts, margin)
+}
+
+/// `comzmp sway SESSION.toml`: every trial's report; a trial that cannot give one is reported
+/// (on stderr and in the JSON) and the others go on.
+fn run_session(a: &SwayArgs) -> Result<()> {
+    if a.ml.is_some() || a.ml_axis.is_some() || !a.plates.is_empty() {
+        bail!(
+            "{}: a session's trials take their axes and columns from the manifest ([lab], [plates], [text]): leave out --ml, --ml-axis and --plates",
+            a.file.display()
+        );
+    }
+    let session = Session::from_path(&a.file)?;
+    let (opts, margin) = settings(a);
+    let trials = session_sway(&session, &opts, &margin);
+    let mut table = String::new();
+    let mut failed = 0;
+    for t in &trials {
+        let trial = &session.trials[t.trial];
+        let name = trial.file.display().to_string();
+        match &t.result {
+            Ok((tr, r)) => {
+                table.push_str(&sway_table(&name, tr, r));
+                table.push('\n');
+            }
+            Err(message) => {
+                failed += 1;
+                eprintln!("comzmp sway: warning: {message}");
+                table.push_str(&format!("file        {name}\nfailed      {message}\n\n"));
+            }
+        }
+    }
+    let json = session_sway_json(&session, &trials, &opts, &margin);
+    if let Some(dir) = &a.out {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("{}: cannot create the output folder", dir.display()))?;
+        let inputs = comzmp_io::pipeline::session_inputs(&session);
+        write_atomic(
+            &dir.join("sway.json"),
+            format!("{json}\n").as_bytes(),
+            &inputs,
+        )?;
+        write_atomic(&dir.join("sway.txt"), table.as_bytes(), &inputs)?;
+    }
+    if a.json {
+        println!("{json}");
+    } else {
+        print!("{table}");
+    }
+    if failed > 0 && failed == trials.len() {
+        bail!(
+            "{}: no trial gave sway measures ({failed} failed)",
+            a.file.display()
+        );
     }
     Ok(())
 }

@@ -570,4 +570,25 @@ fn sway_of_a_c3d_file_needs_its_lab_axes() {
     assert!(v["source"].as_str().expect("source").contains("plates 1,2"));
     // A simulated motion trial is no quiet standing: the COM is not estimated, and says why.
     assert!(v["com"]["status"].is_string(), "{}", v["com"]);
+    // The session: every trial by the manifest's axes and foot plates; a broken trial is
+    // reported and the others are measured.
+    let manifest = sim.join("session.toml");
+    let m = manifest.to_str().expect("path");
+    let all: Value = serde_json::from_str(&run(&["sway", m, "--json"])).expect("JSON");
+    let trials = all["trials"].as_array().expect("trials");
+    assert!(trials.len() >= 4);
+    assert!(trials.iter().all(|t| t["status"] == "measured"), "{all}");
+    std::fs::write(&trial, b"not a c3d file").expect("break");
+    let out = comzmp(&["sway", m, "--json"]);
+    assert!(out.status.success());
+    let all: Value = serde_json::from_slice(&out.stdout).expect("JSON");
+    let failed: Vec<&Value> = all["trials"]
+        .as_array()
+        .expect("trials")
+        .iter()
+        .filter(|t| t["status"] == "failed")
+        .collect();
+    assert_eq!(failed.len(), 1, "{all}");
+    assert!(String::from_utf8_lossy(&out.stderr).contains("not a readable C3D file"));
+    fails_with(&["sway", m, "--ml-axis", "x", "--ap-axis", "y"], "leave out --ml");
 }

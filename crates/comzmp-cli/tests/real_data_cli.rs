@@ -285,3 +285,72 @@ fn sway_of_the_balance_data_sets_matches_the_scipy_reference() {
         }
     }
 }
+
+/// The BDS and PDS files as trials of sessions (`[text] layout`): `process`, `identify` and `sway`
+/// of the session work; identification flags what quiet standing cannot give (the limits are
+/// never reached: not identifiable), and the session's sway equals the file's.
+#[test]
+fn the_balance_data_sets_work_as_trials_of_a_session() {
+    let Some(d) = data_dir() else { return };
+    let dir = tempfile::tempdir().expect("tmp");
+    for (rel, layout, mass, height) in [
+        ("balance/BDS/BDS00001.txt", "bds", "54.2", "1.575"),
+        ("balance/PDS/PDS13OR1grf.txt", "pds", "65.0", "1.70"),
+    ] {
+        let file = d.join(rel);
+        let manifest = dir.path().join(format!("{layout}.toml"));
+        std::fs::write(
+            &manifest,
+            format!(
+                "[subject]\nmass_kg = {mass}\nheight_m = {height}\n\n[text]\nlayout = \"{layout}\"\n\n[[trial]]\nfile = {:?}\nmotion = \"quiet\"\n",
+                file.display().to_string()
+            ),
+        )
+        .expect("manifest");
+        let m = manifest.to_str().expect("path");
+        let run = |args: &[&str]| {
+            let out = Command::new(env!("CARGO_BIN_EXE_comzmp"))
+                .args(args)
+                .output()
+                .expect("run");
+            assert!(
+                out.status.success(),
+                "{args:?}: {}",
+                String::from_utf8_lossy(&out.stderr)
+            );
+            String::from_utf8_lossy(&out.stdout).into_owned()
+        };
+        let out_dir = dir.path().join(format!("{layout}-processed"));
+        run(&["process", m, "--out", out_dir.to_str().expect("path")]);
+        let stem = file
+            .file_stem()
+            .expect("stem")
+            .to_string_lossy()
+            .into_owned();
+        assert!(out_dir.join(format!("{stem}.csv")).exists(), "{rel}");
+        let v: serde_json::Value =
+            serde_json::from_str(&run(&["identify", m, "--bootstrap", "20", "--json"]))
+                .expect("json");
+        let c = &v["conditions"]["default"];
+        for limit in ["zmp_min_m", "zmp_max_m"] {
+            assert_eq!(c[limit]["status"], "not_identifiable", "{rel}: {limit}");
+        }
+        let session: serde_json::Value =
+            serde_json::from_str(&run(&["sway", m, "--json"])).expect("json");
+        let single: serde_json::Value = serde_json::from_str(&run(&[
+            "sway",
+            file.to_str().expect("path"),
+            "--json",
+            "--height-m",
+            height,
+        ]))
+        .expect("json");
+        let t = &session["trials"][0];
+        assert_eq!(t["status"], "measured", "{rel}");
+        assert_eq!(t["report"]["measures"], single["measures"], "{rel}");
+        assert_eq!(
+            t["report"]["com"]["measures"], single["com"]["measures"],
+            "{rel}"
+        );
+    }
+}

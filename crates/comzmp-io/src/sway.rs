@@ -95,7 +95,8 @@ pub struct Layout {
     pub forces: ([&'static str; 3], Option<&'static str>, f64),
 }
 
-const BDS: Layout = Layout {
+/// The BDS data set's layout (Santos and Duarte 2016).
+pub const BDS: Layout = Layout {
     name: "BDS",
     ml: "COPy",
     ap: "COPx",
@@ -105,7 +106,8 @@ const BDS: Layout = Layout {
     forces: (["Fy", "Fx", "Fz"], None, -1.0),
 };
 
-const PDS: Layout = Layout {
+/// The PDS data set's ground-reaction files (dos Santos et al. 2017).
+pub const PDS: Layout = Layout {
     name: "PDS",
     ml: "COPNET_Z",
     ap: "COPNET_X",
@@ -232,82 +234,153 @@ pub fn cop_trajectory(
                 forces: Some(forces),
             })
         }
-        Kind::Table(TableKind::Text) => {
-            let header = first_line(path).map_err(|e| fail(format!("cannot read: {e}")))?;
-            let layout = known_layout(&header);
-            let (ml, ap, source) = match (axes, layout) {
-                (SwayAxes::Named { ml, ap }, _) => (
-                    ml.clone(),
-                    ap.clone(),
-                    format!("columns {ml} (medio-lateral) and {ap} (antero-posterior), as given"),
-                ),
-                (SwayAxes::Known, Some(l)) => (
-                    l.ml.to_string(),
-                    l.ap.to_string(),
-                    format!(
-                        "{} layout: {} medio-lateral, {} antero-posterior ({})",
-                        l.name, l.ml, l.ap, l.reference
+        Kind::Table(TableKind::Text) => match axes {
+            SwayAxes::Named { ml, ap } => {
+                let t = recording::read_table(path, TableKind::Text, spec)?;
+                let rate_hz = t.rate_hz().ok_or_else(|| {
+                    fail("fewer than two rows, or times that do not increase: no sample rate".into())
+                })?;
+                Ok(Trajectory {
+                    ml_m: length_column(&t, ml).map_err(&fail)?,
+                    ap_m: length_column(&t, ap).map_err(&fail)?,
+                    rate_hz,
+                    source: format!(
+                        "columns {ml} (medio-lateral) and {ap} (antero-posterior), as given"
                     ),
-                ),
-                (SwayAxes::Known, None) => {
-                    return Err(fail(
-                        "not a known data-set layout: name the COP columns with --ml COLUMN --ap COLUMN (and their unit with --unit COLUMN=UNIT where the header has none)".into(),
-                    ));
-                }
-                (SwayAxes::Lab { .. }, _) => {
-                    return Err(fail(
-                        "a table's COP is two of its columns: name them with --ml COLUMN --ap COLUMN".into(),
-                    ));
-                }
-            };
-            let mut spec = spec.clone();
-            if let Some(unit) = layout.and_then(|l| l.unit) {
-                for c in [&ml, &ap] {
-                    if !spec.units.iter().any(|(n, _)| n == c) {
-                        spec.units.push((c.clone(), unit.to_string()));
-                    }
-                }
+                    forces: None,
+                })
             }
-            if let Some(([fml, fap, fv], Some(unit), _)) = layout.map(|l| l.forces) {
-                for c in [fml, fap, fv] {
-                    if !spec.units.iter().any(|(n, _)| n == c) {
-                        spec.units.push((c.to_string(), unit.to_string()));
-                    }
-                }
+            SwayAxes::Known => {
+                let header = first_line(path).map_err(|e| fail(format!("cannot read: {e}")))?;
+                let l = known_layout(&header).ok_or_else(|| {
+                    fail("not a known data-set layout: name the COP columns with --ml COLUMN --ap COLUMN (and their unit with --unit COLUMN=UNIT where the header has none)".into())
+                })?;
+                let mut cols = crate::session::TextColumns::of_layout(&l.name.to_lowercase())
+                    .ok_or_else(|| fail(format!("layout {} has no columns", l.name)))?;
+                cols.units.extend(spec.units.iter().cloned());
+                let mut tr = text_trajectory(path, &cols)?;
+                tr.source = format!(
+                    "{} layout: {} medio-lateral, {} antero-posterior ({})",
+                    l.name, l.ml, l.ap, l.reference
+                );
+                Ok(tr)
             }
-            let t = recording::read_table(path, TableKind::Text, &spec)?;
-            let rate_hz = t.rate_hz().ok_or_else(|| {
-                fail("fewer than two rows, or times that do not increase: no sample rate".into())
-            })?;
-            // The forces of a known layout, used as given by it (with --ml/--ap naming other
-            // columns, none: which force goes with them is not known).
-            let forces = match (axes, layout) {
-                (SwayAxes::Known, Some(l)) => {
-                    let ([fml, fap, fv], _, sign) = l.forces;
-                    let col = |n: &str, f: &dyn Fn(f64) -> f64| -> Result<Vec<f64>, SwayFileError> {
-                        let c = t.column(n).ok_or_else(|| fail(format!("no column {n:?}")))?;
-                        Ok(c.values.iter().map(|v| f(*v)).collect())
-                    };
-                    Some(Forces {
-                        ml_n: col(fml, &|v| sign * v)?,
-                        ap_n: col(fap, &|v| sign * v)?,
-                        vertical_n: col(fv, &f64::abs)?,
-                    })
-                }
-                _ => None,
-            };
-            Ok(Trajectory {
-                ml_m: length_column(&t, &ml).map_err(&fail)?,
-                ap_m: length_column(&t, &ap).map_err(&fail)?,
-                rate_hz,
-                source,
-                forces,
-            })
-        }
+            SwayAxes::Lab { .. } => Err(fail(
+                "a table's COP is two of its columns: name them with --ml COLUMN --ap COLUMN".into(),
+            )),
+        },
         Kind::Table(_) => Err(fail(
             "sway reads delimited text (a force-plate export) and C3D files; for an OpenSim file, export the COP columns as text".into(),
         )),
     }
+}
+
+/// An error's message with its causes (a reading error inside a processing error).
+pub fn error_text(e: &dyn std::error::Error) -> String {
+    let mut text = e.to_string();
+    let mut source = e.source();
+    while let Some(s) = source {
+        let c = s.to_string();
+        if !text.contains(&c) {
+            text.push_str(": ");
+            text.push_str(&c);
+        }
+        source = s.source();
+    }
+    text
+}
+
+/// The COP trajectory (with the ground reaction) of a force-plate text export whose columns `cols`
+/// names: the lateral COP column is medio-lateral.
+pub fn text_trajectory(
+    path: &Path,
+    cols: &crate::session::TextColumns,
+) -> Result<Trajectory, SwayFileError> {
+    recording::check(path).map_err(SwayFileError::from)?;
+    let file = path.display().to_string();
+    let fail = |problem: String| SwayFileError::Axes {
+        file: file.clone(),
+        problem,
+    };
+    let spec = TextSpec {
+        units: cols.units.clone(),
+        ..TextSpec::default()
+    };
+    let t = recording::read_table(path, TableKind::Text, &spec)?;
+    let rate_hz = t.rate_hz().ok_or_else(|| {
+        fail("fewer than two rows, or times that do not increase: no sample rate".into())
+    })?;
+    let sign = if cols.force_on_subject { 1.0 } else { -1.0 };
+    let force = |name: &str, f: &dyn Fn(f64) -> f64| -> Result<Vec<f64>, SwayFileError> {
+        let c = t
+            .column(name)
+            .ok_or_else(|| fail(format!("no column {name:?}; check [text] force")))?;
+        if c.unit != "N" {
+            return Err(fail(if c.source_unit.is_empty() {
+                format!(
+                    "column {name} has no unit in the header: give it under [text] units, e.g. units = {{ {name} = \"N\" }}"
+                )
+            } else {
+                format!(
+                    "column {name} is in {:?}, not a force: check [text] force",
+                    c.source_unit
+                )
+            }));
+        }
+        Ok(c.values.iter().map(|v| f(*v)).collect())
+    };
+    let source = match &cols.layout {
+        Some(l) => format!(
+            "{} layout: {} medio-lateral, {} antero-posterior",
+            l.to_uppercase(),
+            cols.cop[0],
+            cols.cop[1]
+        ),
+        None => format!(
+            "columns {} (medio-lateral) and {} (antero-posterior), as the manifest's [text] names them",
+            cols.cop[0], cols.cop[1]
+        ),
+    };
+    Ok(Trajectory {
+        ml_m: length_column(&t, &cols.cop[0]).map_err(&fail)?,
+        ap_m: length_column(&t, &cols.cop[1]).map_err(&fail)?,
+        rate_hz,
+        source,
+        forces: Some(Forces {
+            ml_n: force(&cols.force[0], &|v| sign * v)?,
+            ap_n: force(&cols.force[1], &|v| sign * v)?,
+            vertical_n: force(&cols.force[2], &f64::abs)?,
+        }),
+    })
+}
+
+/// The COP trajectory of a session's trial: a text export by the session's `[text]` columns
+/// ([`text_trajectory`]), a C3D file by the net COP of its foot plates along the lab's lateral
+/// axis (medio-lateral) and the remaining horizontal axis (antero-posterior), in the lab frame.
+pub fn trial_trajectory(
+    session: &crate::session::Session,
+    trial: &crate::session::Trial,
+) -> Result<Trajectory, SwayFileError> {
+    if !crate::session::is_c3d(&trial.file) {
+        let cols = session.text.as_ref().ok_or_else(|| SwayFileError::Axes {
+            file: trial.file.display().to_string(),
+            problem: "a force-plate text export needs the session's [text] section".into(),
+        })?;
+        return text_trajectory(&trial.file, cols);
+    }
+    let (ml, v) = (session.lateral.index, session.vertical.index);
+    let ap = 3 - ml - v;
+    let opts = PlateOptions {
+        zero: session.zero,
+        ..PlateOptions::default()
+    };
+    cop_trajectory(
+        &trial.file,
+        &SwayAxes::Lab { ml, ap },
+        &TextSpec::default(),
+        &session.feet,
+        &opts,
+    )
 }
 
 fn first_line(path: &Path) -> std::io::Result<String> {
@@ -616,6 +689,86 @@ pub fn sway_json(
         "com": com,
         "margin_of_stability": mos,
     })
+}
+
+/// One trial of a session's sway: its report, or why it has none.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrialSway {
+    /// The trial (its index in the manifest).
+    pub trial: usize,
+    /// The trajectory and its report, or the error's message (naming the file).
+    pub result: Result<(Trajectory, SwayReport), String>,
+}
+
+/// The sway of every trial of `session` (on all cores, in the manifest's order): a trial that
+/// cannot give a report is one with its message, the others go on. The margin's body height is
+/// the session's where `margin` gives none.
+pub fn session_sway(
+    session: &crate::session::Session,
+    opts: &SwayOptions,
+    margin: &MarginSettings,
+) -> Vec<TrialSway> {
+    use rayon::prelude::*;
+    let mut margin = *margin;
+    margin.body_height_m = margin.body_height_m.or(session.height_m);
+    session
+        .trials
+        .par_iter()
+        .enumerate()
+        .map(|(k, trial)| TrialSway {
+            trial: k,
+            result: trial_trajectory(session, trial)
+                .map_err(|e| error_text(&e))
+                .and_then(|tr| {
+                    let r = sway_report(&tr, opts, &margin)
+                        .map_err(|e| format!("{}: {}", trial.file.display(), error_text(&e)))?;
+                    Ok((tr, r))
+                }),
+        })
+        .collect()
+}
+
+/// A session's sway as JSON: per trial its file, motion, condition and `status` (`measured`, with
+/// the [`sway_json`] report, or `failed`, with the error).
+pub fn session_sway_json(
+    session: &crate::session::Session,
+    trials: &[TrialSway],
+    opts: &SwayOptions,
+    margin: &MarginSettings,
+) -> String {
+    let mut margin = *margin;
+    margin.body_height_m = margin.body_height_m.or(session.height_m);
+    let entries: Vec<Value> = trials
+        .iter()
+        .map(|t| {
+            let trial = &session.trials[t.trial];
+            let mut e = json!({
+                "file": trial.file_text,
+                "motion": trial.motion.label(),
+                "condition": trial.condition,
+            });
+            if let Some(o) = e.as_object_mut() {
+                match &t.result {
+                    Ok((tr, r)) => {
+                        o.insert("status".into(), "measured".into());
+                        let name = trial.file.display().to_string();
+                        o.insert("report".into(), sway_json(&name, tr, r, opts, &margin));
+                    }
+                    Err(message) => {
+                        o.insert("status".into(), "failed".into());
+                        o.insert("error".into(), message.clone().into());
+                    }
+                }
+            }
+            e
+        })
+        .collect();
+    let v = json!({
+        "comzmp_version": env!("CARGO_PKG_VERSION"),
+        "session": session.path.display().to_string(),
+        "trials": entries,
+    });
+    serde_json::to_string_pretty(&v).unwrap_or_else(|_| v.to_string())
 }
 
 /// [`sway_json`], pretty-printed.

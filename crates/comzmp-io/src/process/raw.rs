@@ -165,8 +165,61 @@ pub const COM_HEIGHT_PER_BODY_HEIGHT: f64 = 0.55;
 
 /// Read one trial's raw signals (see [`RawTrial`]); the same checks as [`process_trial`].
 pub fn read_raw_trial(session: &Session, trial: &Trial) -> Result<RawTrial, ProcessError> {
+    if !crate::session::is_c3d(&trial.file) {
+        return raw_trial_from_text(session, trial);
+    }
     let c = C3d::from_path(&trial.file)?;
     raw_trial_from_c3d(session, trial, &c)
+}
+
+/// [`read_raw_trial`] of a force-plate text export (`[text]` names its columns): the ZMP is the
+/// lateral COP column, the COM comes from force integration of the lateral force
+/// ([`crate::sway::com_by_force_integration`]: quiet standing only), at 0.55 of the body height;
+/// the file's rate is both the frame and the analog rate; no assist plate, no events.
+pub fn raw_trial_from_text(session: &Session, trial: &Trial) -> Result<RawTrial, ProcessError> {
+    let file = trial.file.display().to_string();
+    let data = |problem: String| ProcessError::Data {
+        file: file.clone(),
+        problem,
+    };
+    let cols = session.text.as_ref().ok_or_else(|| {
+        data(
+            "a force-plate text export needs a [text] section naming its columns (docs/session.md)"
+                .into(),
+        )
+    })?;
+    let height = session.height_m.ok_or_else(|| {
+        data("a text trial's COM comes from force integration: add [subject] height_m (the COM is taken at 0.55 of it)".into())
+    })?;
+    let tr = crate::sway::text_trajectory(&trial.file, cols)
+        .map_err(|e| data(crate::sway::error_text(&e)))?;
+    let rate_hz = tr.rate_hz;
+    let com = crate::sway::com_by_force_integration(&tr).map_err(data)?;
+    let n = tr.ml_m.len();
+    let forces = tr.forces.unwrap_or_else(|| crate::sway::Forces {
+        ml_n: vec![0.0; n],
+        ap_n: vec![0.0; n],
+        vertical_n: vec![0.0; n],
+    });
+    Ok(RawTrial {
+        file: file.clone(),
+        rate_hz,
+        analog_rate_hz: rate_hz,
+        samples_per_frame: 1,
+        first_frame: 1,
+        x_m: com.ml_m,
+        z_m: vec![COM_HEIGHT_PER_BODY_HEIGHT * height; n],
+        zmp_analog_m: tr.ml_m,
+        fz_analog_n: forces.vertical_n,
+        assist_analog_n: vec![0.0; n],
+        fx_feet_analog_n: forces.ml_n,
+        valid_start_event_s: None,
+        warnings: vec![format!(
+            "COM by force integration of the text export's lateral force (body mass from its vertical load: {:.1} kg); its height is constant ({:.3} m = 0.55 x height_m)",
+            com.mass_kg,
+            COM_HEIGHT_PER_BODY_HEIGHT * height
+        )],
+    })
 }
 
 /// [`read_raw_trial`] of a C3D file already read (`trial` names it and gives its COM file).

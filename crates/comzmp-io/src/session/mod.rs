@@ -234,8 +234,62 @@ pub struct Session {
     pub valid_start_event: EventName,
     /// What to do with the plates' `FORCE_PLATFORM:ZERO` baseline (`[plates] zero`).
     pub zero: ZeroPolicy,
+    /// How the columns of force-plate text exports map to the signals (`[text]`), for trials
+    /// whose file is not a C3D file.
+    pub text: Option<TextColumns>,
     /// Trials.
     pub trials: Vec<Trial>,
+}
+
+/// True when `path` names a C3D file (by its extension, as [`crate::recording::Kind::of`]).
+pub fn is_c3d(path: &Path) -> bool {
+    matches!(
+        crate::recording::Kind::of(path),
+        crate::recording::Kind::C3d
+    )
+}
+
+/// The columns of a force-plate text export (a trial whose file is not `.c3d`; `[text]`): the
+/// trial's ZMP is its lateral COP column, its COM comes from force integration of its lateral
+/// force (quiet standing only), its height from `[subject] height_m`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TextColumns {
+    /// The data-set layout named (`"bds"`, `"pds"`), whose columns the fields below are.
+    pub layout: Option<String>,
+    /// The lateral (medio-lateral) and antero-posterior COP columns.
+    pub cop: [String; 2],
+    /// The lateral, antero-posterior and vertical force columns.
+    pub force: [String; 3],
+    /// Whether the forces are the reaction on the subject (`true`) or the force on the plate.
+    pub force_on_subject: bool,
+    /// Units of columns whose header gives none (column, unit).
+    pub units: Vec<(String, String)>,
+}
+
+impl TextColumns {
+    /// The columns of a known data-set layout ([`crate::sway::known_layout`]'s): `"bds"` or `"pds"`.
+    pub fn of_layout(name: &str) -> Option<Self> {
+        let l = match name {
+            "bds" => crate::sway::BDS,
+            "pds" => crate::sway::PDS,
+            _ => return None,
+        };
+        let (force, unit, sign) = l.forces;
+        let mut units = Vec::new();
+        if let Some(u) = l.unit {
+            units.extend([l.ml, l.ap].map(|c| (c.to_string(), u.to_string())));
+        }
+        if let Some(u) = unit {
+            units.extend(force.map(|c| (c.to_string(), u.to_string())));
+        }
+        Some(Self {
+            layout: Some(name.to_string()),
+            cop: [l.ml.to_string(), l.ap.to_string()],
+            force: force.map(str::to_string),
+            force_on_subject: sign > 0.0,
+            units,
+        })
+    }
 }
 
 /// A C3D event by label and, optionally, context (`EVENT:LABELS`, `EVENT:CONTEXTS`; Nexus writes

@@ -9,9 +9,10 @@ pub(super) struct Raw {
     subject: RawSubject,
     lab: Option<RawLab>,
     com: Option<RawCom>,
-    plates: RawPlates,
+    plates: Option<RawPlates>,
     filter: Option<RawFilter>,
     events: Option<RawEvents>,
+    text: Option<RawText>,
     #[serde(default)]
     trial: Vec<RawTrial>,
 }
@@ -53,6 +54,17 @@ pub(super) struct RawPlates {
     feet: Vec<i64>,
     assist: Option<i64>,
     zero: Option<String>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawText {
+    layout: Option<String>,
+    cop: Option<Vec<String>>,
+    force: Option<Vec<String>>,
+    force_on: Option<String>,
+    #[serde(default)]
+    units: std::collections::BTreeMap<String, String>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -176,11 +188,44 @@ impl Session {
         let sex = m.subject(&raw)?;
         let (lateral, vertical) = m.lab(raw.lab.as_ref())?;
         let com = m.com(raw.com.as_ref())?;
-        let (feet, assist, zero) = m.plates(&raw.plates)?;
+        let (feet, assist, zero) = match &raw.plates {
+            Some(p) => m.plates(p)?,
+            None => (Vec::new(), None, ZeroPolicy::Auto),
+        };
         let (order, cutoff_hz, padding) = m.filter(raw.filter.as_ref())?;
         let valid_start_event = m.events(raw.events.as_ref())?;
+        let text_columns = m.text(raw.text.as_ref())?;
         let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
         let trials = m.trials(&raw.trial, &com, &dir)?;
+        let c3d_trials = trials.iter().filter(|t| is_c3d(&t.file)).count();
+        if c3d_trials > 0 && feet.is_empty() {
+            return Err(m.value(
+                "plates",
+                "feet",
+                0,
+                format!("{c3d_trials} trials are C3D files: name their foot plates under [plates], e.g. feet = [1, 2]"),
+            ));
+        }
+        if c3d_trials < trials.len() && text_columns.is_none() {
+            let first = trials.iter().position(|t| !is_c3d(&t.file)).unwrap_or(0);
+            return Err(m.value(
+                "trial",
+                "file",
+                first,
+                format!(
+                    "file = {:?} is no C3D file: a force-plate text export needs a [text] section naming its columns (layout = \"bds\" or \"pds\", or cop = [LATERAL, AP] and force = [LATERAL, AP, VERTICAL]; docs/session.md)",
+                    trials[first].file_text
+                ),
+            ));
+        }
+        if c3d_trials < trials.len() && raw.subject.height_m.is_none() {
+            return Err(m.value(
+                "subject",
+                "mass_kg",
+                0,
+                "text trials take their COM from force integration, whose height is 0.55 of the body's: add height_m under [subject]".into(),
+            ));
+        }
         Ok(Session {
             path: path.to_path_buf(),
             mass_kg: raw.subject.mass_kg,
@@ -196,6 +241,7 @@ impl Session {
             padding,
             valid_start_event,
             zero,
+            text: text_columns,
             trials,
         })
     }
@@ -413,6 +459,85 @@ impl Manifest<'_> {
             }
         };
         Ok((feet, assist, zero))
+    }
+
+    /// `[text]`: the columns of force-plate text exports.
+    fn text(&self, raw: Option<&RawText>) -> Result<Option<TextColumns>, SessionError> {
+        let Some(t) = raw else { return Ok(None) };
+        let units: Vec<(String, String)> = t
+            .units
+            .iter()
+            .map(|(k, v)| (k.clone(), v.clone()))
+            .collect();
+        let mut columns = match (&t.layout, &t.cop, &t.force) {
+            (Some(name), None, None) => TextColumns::of_layout(name).ok_or_else(|| {
+                self.value(
+                    "text",
+                    "layout",
+                    0,
+                    format!("layout = {name:?}: use \"bds\" or \"pds\", or name the columns with cop and force instead"),
+                )
+            })?,
+            (Some(_), _, _) => {
+                return Err(self.value(
+                    "text",
+                    "layout",
+                    0,
+                    "give either layout or cop and force, not both".into(),
+                ));
+            }
+            (None, Some(cop), Some(force)) => {
+                let (Ok(cop), Ok(force)) = (
+                    <[String; 2]>::try_from(cop.clone()),
+                    <[String; 3]>::try_from(force.clone()),
+                ) else {
+                    return Err(self.value(
+                        "text",
+                        "cop",
+                        0,
+                        "cop = [LATERAL, ANTERO_POSTERIOR] and force = [LATERAL, ANTERO_POSTERIOR, VERTICAL]: column names".into(),
+                    ));
+                };
+                let force_on_subject = match t.force_on.as_deref() {
+                    Some("subject") => true,
+                    Some("plate") => false,
+                    other => {
+                        return Err(self.value(
+                            "text",
+                            "force_on",
+                            0,
+                            format!("force_on = {other:?}: say whether the force columns are the reaction on the subject (\"subject\") or the force on the plate (\"plate\")"),
+                        ));
+                    }
+                };
+                TextColumns {
+                    layout: None,
+                    cop,
+                    force,
+                    force_on_subject,
+                    units: Vec::new(),
+                }
+            }
+            _ => {
+                return Err(self.value(
+                    "text",
+                    "cop",
+                    0,
+                    "name the columns: layout = \"bds\" or \"pds\", or cop = [LATERAL, AP] and force = [LATERAL, AP, VERTICAL] with force_on".into(),
+                ));
+            }
+        };
+        if t.layout.is_some() && t.force_on.is_some() {
+            return Err(self.value(
+                "text",
+                "force_on",
+                0,
+                "a layout fixes force_on: leave it out".into(),
+            ));
+        }
+        // The manifest's units come after the layout's: they win.
+        columns.units.extend(units);
+        Ok(Some(columns))
     }
 
     /// `[filter]`: order, cutoff and padding of the zero-phase filter.

@@ -63,12 +63,59 @@ impl Session {
                 );
             }
         }
-        let feet: Vec<String> = self.feet.iter().map(usize::to_string).collect();
-        let _ = writeln!(o, "\n[plates]\nfeet = [{}]", feet.join(", "));
-        if let Some(a) = self.assist {
-            let _ = writeln!(o, "assist = {a}");
+        // Without foot plates (a session of text exports) there is no [plates] section.
+        if !self.feet.is_empty() {
+            let feet: Vec<String> = self.feet.iter().map(usize::to_string).collect();
+            let _ = writeln!(o, "\n[plates]\nfeet = [{}]", feet.join(", "));
+            if let Some(a) = self.assist {
+                let _ = writeln!(o, "assist = {a}");
+            }
+            let _ = writeln!(o, "zero = \"{}\"", self.zero.label());
         }
-        let _ = writeln!(o, "zero = \"{}\"", self.zero.label());
+        if let Some(t) = &self.text {
+            o.push_str("\n[text]\n");
+            let list = |v: &[String]| v.iter().map(|c| quoted(c)).collect::<Vec<_>>().join(", ");
+            match t.layout.as_deref().and_then(TextColumns::of_layout) {
+                Some(layout) => {
+                    let _ = writeln!(
+                        o,
+                        "layout = {}",
+                        quoted(layout.layout.as_deref().unwrap_or(""))
+                    );
+                    // The layout's own units are implied by it; only the manifest's are written.
+                    let extra: Vec<&(String, String)> =
+                        t.units.iter().skip(layout.units.len()).collect();
+                    if !extra.is_empty() {
+                        let u: Vec<String> = extra
+                            .iter()
+                            .map(|(c, u)| format!("{} = {}", quoted(c), quoted(u)))
+                            .collect();
+                        let _ = writeln!(o, "units = {{ {} }}", u.join(", "));
+                    }
+                }
+                None => {
+                    let _ = writeln!(
+                        o,
+                        "cop = [{}]\nforce = [{}]\nforce_on = \"{}\"",
+                        list(&t.cop),
+                        list(&t.force),
+                        if t.force_on_subject {
+                            "subject"
+                        } else {
+                            "plate"
+                        }
+                    );
+                    if !t.units.is_empty() {
+                        let u: Vec<String> = t
+                            .units
+                            .iter()
+                            .map(|(c, u)| format!("{} = {}", quoted(c), quoted(u)))
+                            .collect();
+                        let _ = writeln!(o, "units = {{ {} }}", u.join(", "));
+                    }
+                }
+            }
+        }
         let padding = match self.padding {
             Padding::Scipy => "scipy",
             // The only padding in seconds a manifest can give.
@@ -167,5 +214,57 @@ com_file = "s2/com.sto"
         .expect("manifest");
         let d = Session::parse(&c.to_toml(), &dir.join("s.toml")).expect("written");
         assert_eq!(without_lines(&c), without_lines(&d));
+    }
+
+    /// Sessions of force-plate text exports, by a layout and by named columns, read back the same;
+    /// a text trial without [text], a C3D trial without [plates], and both column styles at once
+    /// are refused with the fix.
+    #[test]
+    fn text_sessions_read_back_and_bad_ones_say_why() {
+        let dir = Path::new("/data/lab");
+        for text_section in [
+            "[text]\nlayout = \"bds\"\n",
+            "[text]\nlayout = \"pds\"\nunits = { COPNET_X = \"mm\" }\n",
+            "[text]\ncop = [\"CoPy\", \"CoPx\"]\nforce = [\"Fy\", \"Fx\", \"Fz\"]\nforce_on = \"plate\"\nunits = { CoPx = \"mm\", CoPy = \"mm\" }\n",
+        ] {
+            let text = format!(
+                "[subject]\nmass_kg = 60\nheight_m = 1.6\n{text_section}[[trial]]\nfile = \"q.txt\"\nmotion = \"quiet\"\n"
+            );
+            let a = Session::parse(&text, &dir.join("s.toml")).expect("text session");
+            assert!(a.text.is_some() && a.feet.is_empty());
+            let b = Session::parse(&a.to_toml(), &dir.join("s.toml")).expect("written");
+            assert_eq!(without_lines(&a), without_lines(&b), "{}", a.to_toml());
+        }
+        let bad = |text: &str, needle: &str| {
+            let e = Session::parse(text, &dir.join("s.toml"))
+                .expect_err(needle)
+                .to_string();
+            assert!(e.contains(needle), "{e}");
+        };
+        let trial = "[[trial]]\nfile = \"q.txt\"\nmotion = \"quiet\"\n";
+        bad(
+            &format!("[subject]\nmass_kg = 60\nheight_m = 1.6\n{trial}"),
+            "needs a [text] section",
+        );
+        bad(
+            "[subject]\nmass_kg = 60\n[[trial]]\nfile = \"t.c3d\"\nmotion = \"a\"\n",
+            "name their foot plates",
+        );
+        bad(
+            &format!(
+                "[subject]\nmass_kg = 60\nheight_m = 1.6\n[text]\nlayout = \"bds\"\ncop = [\"a\", \"b\"]\n{trial}"
+            ),
+            "not both",
+        );
+        bad(
+            &format!("[subject]\nmass_kg = 60\n[text]\nlayout = \"bds\"\n{trial}"),
+            "add height_m",
+        );
+        bad(
+            &format!(
+                "[subject]\nmass_kg = 60\nheight_m = 1.6\n[text]\ncop = [\"a\", \"b\"]\nforce = [\"f\", \"g\", \"h\"]\n{trial}"
+            ),
+            "force_on",
+        );
     }
 }
