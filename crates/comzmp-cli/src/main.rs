@@ -1,6 +1,7 @@
 //! `comzmp`: the command-line program. Raw arguments -> validated configuration -> library calls ->
 //! output and exit code (0 success, 2 bad input or failure, broken pipe treated as success).
 
+mod batch_cmd;
 mod convert_cmd;
 mod cop_cmd;
 mod identify_cmd;
@@ -48,6 +49,10 @@ enum Command {
     /// Per-plate force and COP and the net COP (lab frame, SI) of a C3D file, as CSV.
     #[command(after_help = cop_cmd::COP_EXAMPLES)]
     Cop(cop_cmd::CopArgs),
+    /// Many sessions: each processed, identified and its quiet trials measured into its own
+    /// folder, and one long table (batch.csv); finished sessions are skipped on a rerun.
+    #[command(after_help = batch_cmd::EXAMPLES)]
+    Batch(batch_cmd::BatchArgs),
     /// Standard sway measures of a recording's COP: per axis and in the plane, the 95 %
     /// prediction ellipse, Welch spectra (F50, F95, centroid, dispersion).
     #[command(after_help = sway_cmd::EXAMPLES)]
@@ -117,6 +122,7 @@ fn main() -> ExitCode {
         Command::Inspect(a) => inspect_cmd::inspect(&a),
         Command::Cop(a) => cop_cmd::cop(&a),
         Command::Sway(a) => sway_cmd::run(&a),
+        Command::Batch(a) => batch_cmd::run(&a),
         Command::Convert(a) => convert_cmd::convert(&a),
         Command::Simulate(a) => simulate_cmd::run(&a),
         Command::Process(a) => process_cmd::run(&a),

@@ -590,5 +590,8 @@ fn sway_of_a_c3d_file_needs_its_lab_axes() {
         .collect();
     assert_eq!(failed.len(), 1, "{all}");
     assert!(String::from_utf8_lossy(&out.stderr).contains("not a readable C3D file"));
-    fails_with(&["sway", m, "--ml-axis", "x", "--ap-axis", "y"], "leave out --ml");
+    fails_with(
+        &["sway", m, "--ml-axis", "x", "--ap-axis", "y"],
+        "leave out --ml",
+    );
 }

@@ -354,3 +354,75 @@ fn the_balance_data_sets_work_as_trials_of_a_session() {
         );
     }
 }
+
+/// `comzmp batch` over three simulated sessions, a session of the BDS file and a broken manifest:
+/// one table with all four sessions; the broken one reported and skipped.
+#[test]
+fn a_batch_with_the_bds_file_gives_one_table() {
+    let Some(d) = data_dir() else { return };
+    let dir = tempfile::tempdir().expect("tmp");
+    let run = |args: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_comzmp"))
+            .args(args)
+            .output()
+            .expect("run")
+    };
+    let mut manifests = Vec::new();
+    for seed in 1..=3 {
+        let sim = dir.path().join(format!("sim{seed}"));
+        let s = sim.to_str().expect("path").to_string();
+        assert!(
+            run(&[
+                "simulate",
+                "--out",
+                &s,
+                "--seed",
+                &seed.to_string(),
+                "--trials-per-type",
+                "1"
+            ])
+            .status
+            .success()
+        );
+        manifests.push(sim.join("session.toml").display().to_string());
+    }
+    let bds = dir.path().join("bds.toml");
+    std::fs::write(
+        &bds,
+        format!(
+            "[subject]\nid = \"BDS subject 1\"\nmass_kg = 54.2\nheight_m = 1.575\n\n[text]\nlayout = \"bds\"\n\n[[trial]]\nfile = {:?}\nmotion = \"quiet\"\ncondition = \"open firm\"\n",
+            d.join("balance/BDS/BDS00001.txt").display().to_string()
+        ),
+    )
+    .expect("manifest");
+    let broken = dir.path().join("broken.toml");
+    std::fs::write(
+        &broken,
+        "[subject]\nmass_kg = 70\n[[trial]]\nfile = \"missing.c3d\"\nmotion = \"a\"\n",
+    )
+    .expect("manifest");
+    manifests.push(bds.display().to_string());
+    manifests.push(broken.display().to_string());
+    let out = dir.path().join("out");
+    let mut args: Vec<&str> = vec!["batch"];
+    args.extend(manifests.iter().map(String::as_str));
+    let o = out.display().to_string();
+    args.extend(["--out", &o, "--bootstrap", "20"]);
+    let r = run(&args);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(r.status.success(), "{err}");
+    assert!(
+        err.contains("4 sessions done") && err.contains("1 failed"),
+        "{err}"
+    );
+    let table = std::fs::read_to_string(out.join("batch.csv")).expect("table");
+    for s in ["sim1,", "sim2,", "sim3,", "BDS subject 1,"] {
+        assert!(table.lines().any(|l| l.starts_with(s)), "{s}: {table}");
+    }
+    assert!(table.contains(",BDS00001.txt,") || table.contains("BDS00001.txt"));
+    assert!(
+        table
+            .lines()
+            .any(|l| l.starts_with("BDS subject 1,") && l.contains(",f95_ml_hz,"))
+    );
+}

@@ -30,6 +30,7 @@
 //! Kaneta, Murai, Sugihara, section III (the loci of COM in the phase plane).
 
 pub mod atomic;
+pub mod batch;
 pub mod c3d;
 pub mod forceplate;
 pub mod inspect;

@@ -208,6 +208,8 @@ pub fn trial_stems(files: &[&str]) -> Vec<String> {
 pub struct Session {
     /// The manifest's path.
     pub path: PathBuf,
+    /// The subject's identifier (`[subject] id`), if given (batches label their rows with it).
+    pub subject_id: Option<String>,
     /// Body mass (kg).
     pub mass_kg: f64,
     /// Body height (m), if given.

@@ -27,6 +27,7 @@ pub(super) struct RawEvents {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(super) struct RawSubject {
+    id: Option<String>,
     mass_kg: f64,
     height_m: Option<f64>,
     sex: Option<String>,
@@ -228,6 +229,7 @@ impl Session {
         }
         Ok(Session {
             path: path.to_path_buf(),
+            subject_id: raw.subject.id.clone(),
             mass_kg: raw.subject.mass_kg,
             height_m: raw.subject.height_m,
             sex,

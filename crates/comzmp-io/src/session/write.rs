@@ -25,7 +25,11 @@ impl Session {
     /// as written, so that it reads back from the same folder to this session.
     pub fn to_toml(&self) -> String {
         let mut o = String::new();
-        let _ = writeln!(o, "[subject]\nmass_kg = {}", self.mass_kg);
+        o.push_str("[subject]\n");
+        if let Some(id) = &self.subject_id {
+            let _ = writeln!(o, "id = {}", quoted(id));
+        }
+        let _ = writeln!(o, "mass_kg = {}", self.mass_kg);
         if let Some(h) = self.height_m {
             let _ = writeln!(o, "height_m = {h}");
         }
@@ -168,6 +172,7 @@ mod tests {
         let dir = Path::new("/data/lab");
         let text = r#"
 [subject]
+id = "S01 \"left\""
 mass_kg = 61.5
 height_m = 1.70
 sex = "female"
