@@ -5,6 +5,7 @@ mod batch_cmd;
 mod convert_cmd;
 mod cop_cmd;
 mod identify_cmd;
+mod import_cmd;
 mod inspect_cmd;
 mod live_cmd;
 mod params;
@@ -49,6 +50,9 @@ enum Command {
     /// Per-plate force and COP and the net COP (lab frame, SI) of a C3D file, as CSV.
     #[command(after_help = cop_cmd::COP_EXAMPLES)]
     Cop(cop_cmd::CopArgs),
+    /// Session manifests from a public data set's own metadata (one per subject).
+    #[command(after_help = import_cmd::EXAMPLES)]
+    Import(import_cmd::ImportArgs),
     /// Many sessions: each processed, identified and its quiet trials measured into its own
     /// folder, and one long table (batch.csv); finished sessions are skipped on a rerun.
     #[command(after_help = batch_cmd::EXAMPLES)]
@@ -123,6 +127,7 @@ fn main() -> ExitCode {
         Command::Cop(a) => cop_cmd::cop(&a),
         Command::Sway(a) => sway_cmd::run(&a),
         Command::Batch(a) => batch_cmd::run(&a),
+        Command::Import(a) => import_cmd::run(&a),
         Command::Convert(a) => convert_cmd::convert(&a),
         Command::Simulate(a) => simulate_cmd::run(&a),
         Command::Process(a) => process_cmd::run(&a),

@@ -426,3 +426,46 @@ fn a_batch_with_the_bds_file_gives_one_table() {
             .any(|l| l.starts_with("BDS subject 1,") && l.contains(",f95_ml_hz,"))
     );
 }
+
+/// `comzmp import bds` of the data set's metadata and the one trial file here: a manifest for
+/// subject 1 (its mass, height and the trial's conditions), which `comzmp batch` runs.
+#[test]
+fn import_bds_writes_manifests_that_batch_runs() {
+    let Some(d) = data_dir() else { return };
+    let dir = tempfile::tempdir().expect("tmp");
+    let bds = d.join("balance/BDS");
+    let out = dir.path().join("sessions");
+    let r = Command::new(env!("CARGO_BIN_EXE_comzmp"))
+        .arg("import")
+        .arg("bds")
+        .arg(bds.join("BDSinfo.txt"))
+        .arg(&bds)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .expect("run");
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let manifest = out.join("bds-subject-001/session.toml");
+    let text = std::fs::read_to_string(&manifest).expect("manifest");
+    assert!(
+        text.contains("mass_kg = 54.2") && text.contains("height_m = 1.575"),
+        "{text}"
+    );
+    assert!(text.contains("condition = \"open-firm\""), "{text}");
+    let res = dir.path().join("results");
+    let r = Command::new(env!("CARGO_BIN_EXE_comzmp"))
+        .arg("batch")
+        .arg(&manifest)
+        .arg("--out")
+        .arg(&res)
+        .args(["--bootstrap", "10"])
+        .output()
+        .expect("run");
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let table = std::fs::read_to_string(res.join("batch.csv")).expect("table");
+    assert!(
+        table
+            .lines()
+            .any(|l| l.starts_with("BDS subject 1,") && l.contains(",path_length_m,"))
+    );
+}

@@ -33,6 +33,7 @@ pub mod atomic;
 pub mod batch;
 pub mod c3d;
 pub mod forceplate;
+pub mod import;
 pub mod inspect;
 pub mod phase_csv;
 pub mod pipeline;
