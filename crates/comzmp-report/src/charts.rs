@@ -149,6 +149,24 @@ pub fn overlay_svg(
     width_px: u32,
     height_px: u32,
 ) -> Result<String, PlotError> {
+    lines_svg(
+        title,
+        ("x - reference [m]", "xd [m/s]"),
+        groups,
+        width_px,
+        height_px,
+    )
+}
+
+/// Polylines of several groups in one plane with the axis names `(x, y)`, one colour per group,
+/// each group's name in the legend.
+pub fn lines_svg(
+    title: &str,
+    axes: (&str, &str),
+    groups: &[(String, Vec<Vec<Point>>)],
+    width_px: u32,
+    height_px: u32,
+) -> Result<String, PlotError> {
     register_font();
     let pts = || groups.iter().flat_map(|g| g.1.iter().flatten());
     let (x0, x1) = finite_range(pts().map(|p| p[0])).unwrap_or((-1.0, 1.0));
@@ -172,8 +190,8 @@ pub fn overlay_svg(
         );
         chart
             .configure_mesh()
-            .x_desc("x - reference [m]")
-            .y_desc("xd [m/s]")
+            .x_desc(axes.0)
+            .y_desc(axes.1)
             .x_label_formatter(&fx)
             .y_label_formatter(&fv)
             .draw()

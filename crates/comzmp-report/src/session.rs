@@ -4,7 +4,7 @@
 //! maps, bootstrap distributions, the loci of all conditions overlaid (Fig. 9), the warnings, and
 //! the provenance; figures also as files beside the report.
 
-use crate::charts::{Histogram, heatmap_svg, histograms_svg, overlay_svg};
+use crate::charts::{Histogram, heatmap_svg, histograms_svg, lines_svg, overlay_svg};
 use crate::html::{Report, Section, Table, render};
 use crate::portrait::{PlotError, PortraitOptions, portrait_png, portrait_svg};
 use crate::series::{Series, series_png, series_svg};
@@ -331,6 +331,9 @@ pub fn write_session_report(
             ..Section::default()
         });
     }
+    if let Some(section) = sway_section(session, &figures, &inputs)? {
+        sections.push(section);
+    }
     let mut csv = String::from("condition,parameter,value,ci95_lo,ci95_hi,status\n");
     for (label, c) in &results_file.conditions {
         for p in Param::ALL {
@@ -603,4 +606,244 @@ fn utc_now() -> String {
         rem / 3600,
         rem % 3600 / 60
     )
+}
+
+/// Quiet trials drawn in the report's sway section (all are in its table).
+pub const SWAY_FIGURE_TRIALS: usize = 4;
+
+/// The sway section of a session with quiet-standing trials (docs/sway.md): the table of the
+/// standard measures of every quiet trial, and for the first [`SWAY_FIGURE_TRIALS`] the COP (and
+/// COM) trajectory with the 95 % prediction ellipse and the Welch spectra; `None` without quiet
+/// trials. A trial that cannot be measured is listed with its reason.
+pub fn sway_section(
+    session: &Session,
+    figures: &Path,
+    inputs: &[&Path],
+) -> Result<Option<Section>, ReportError> {
+    use comzmp_core::sway::{SwayOptions, segment_samples, welch_psd};
+    use comzmp_io::session::Motion;
+    use comzmp_io::sway::{MarginSettings, session_sway};
+    let mut quiet = session.clone();
+    quiet.trials.retain(|t| matches!(t.motion, Motion::Quiet));
+    if quiet.trials.is_empty() {
+        return Ok(None);
+    }
+    let opts = SwayOptions::default();
+    let trials = session_sway(&quiet, &opts, &MarginSettings::default());
+    let mm = |v: f64| fnum(Some(1e3 * v), 2);
+    let mut rows = Vec::new();
+    let mut warnings = Vec::new();
+    let mut figs = Vec::new();
+    for t in &trials {
+        let trial = &quiet.trials[t.trial];
+        let (tr, r) = match &t.result {
+            Ok(ok) => ok,
+            Err(why) => {
+                warnings.push(format!("{}: no sway measures: {why}", trial.file_text));
+                continue;
+            }
+        };
+        let m = &r.cop;
+        rows.push(vec![
+            trial.file_text.clone(),
+            trial.condition.clone(),
+            fnum(Some(m.duration_s), 1),
+            mm(m.plane.path_length_m),
+            mm(m.plane.mean_velocity_m_s),
+            mm(m.ml.rms_m),
+            mm(m.ap.rms_m),
+            fnum(Some(1e6 * m.plane.ellipse95.area_m2), 1),
+            fnum(Some(m.ml.spectrum.f95_hz), 2),
+            fnum(Some(m.ap.spectrum.f95_hz), 2),
+            match &r.com {
+                Ok(c) => mm(c.measures.ml.rms_m),
+                Err(_) => "-".into(),
+            },
+        ]);
+        if figs.len() >= 2 * SWAY_FIGURE_TRIALS {
+            continue;
+        }
+        // The trajectory about its mean, with the ellipse.
+        let [x, y] = &r.cop_window_m;
+        let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+        let (mx, my) = (mean(x), mean(y));
+        let path: Vec<Point> = x
+            .iter()
+            .zip(y)
+            .map(|(a, b)| [1e3 * (a - mx), 1e3 * (b - my)])
+            .collect();
+        let e = m.plane.ellipse95;
+        let (c, s) = (e.angle_rad.cos(), e.angle_rad.sin());
+        let ellipse: Vec<Point> = (0..=180)
+            .map(|k| {
+                let th = 2.0 * std::f64::consts::PI * k as f64 / 180.0;
+                let (u, v) = (e.semi_major_m * th.cos(), e.semi_minor_m * th.sin());
+                [1e3 * (u * c - v * s), 1e3 * (u * s + v * c)]
+            })
+            .collect();
+        let mut groups = vec![
+            ("COP".to_string(), vec![path]),
+            ("95 % prediction ellipse".to_string(), vec![ellipse]),
+        ];
+        if let Ok(com) = &r.com {
+            let [cx, cy] = &com.window_m;
+            groups.push((
+                "COM (force integration)".to_string(),
+                vec![
+                    cx.iter()
+                        .zip(cy)
+                        .map(|(a, b)| [1e3 * (a - mx), 1e3 * (b - my)])
+                        .collect(),
+                ],
+            ));
+        }
+        let stem = trial.output_stem.clone();
+        let svg = lines_svg(
+            &format!("{}: COP in the plane", trial.file_text),
+            ("medio-lateral [mm]", "antero-posterior [mm]"),
+            &groups,
+            640,
+            560,
+        )?;
+        write_atomic(
+            &figures.join(format!("sway_{stem}.svg")),
+            svg.as_bytes(),
+            inputs,
+        )?;
+        figs.push((
+            format!(
+                "{}: the COP about its mean, the 95 % prediction ellipse ({} mm^2) and the COM; {}.",
+                trial.file_text,
+                fnum(Some(1e6 * e.area_m2), 1),
+                tr.source
+            ),
+            svg,
+        ));
+        let seg = segment_samples(opts.segment_s, tr.rate_hz, x.len());
+        let spectrum = |v: &[f64]| -> Vec<Point> {
+            let (f, p) = welch_psd(v, tr.rate_hz, seg);
+            f.iter()
+                .zip(&p)
+                .filter(|(f, _)| **f > 0.0 && **f <= opts.spectrum_max_hz)
+                .map(|(f, p)| [*f, 1e6 * p])
+                .collect()
+        };
+        let svg = lines_svg(
+            &format!("{}: COP power spectra (Welch)", trial.file_text),
+            ("frequency [Hz]", "power density [mm^2/Hz]"),
+            &[
+                ("medio-lateral".to_string(), vec![spectrum(x)]),
+                ("antero-posterior".to_string(), vec![spectrum(y)]),
+            ],
+            640,
+            400,
+        )?;
+        write_atomic(
+            &figures.join(format!("spectra_{stem}.svg")),
+            svg.as_bytes(),
+            inputs,
+        )?;
+        figs.push((
+            format!(
+                "{}: Welch spectra (periodic Hann, {} s segments, half overlap); F95 {} Hz medio-lateral, {} Hz antero-posterior.",
+                trial.file_text,
+                opts.segment_s,
+                fnum(Some(m.ml.spectrum.f95_hz), 2),
+                fnum(Some(m.ap.spectrum.f95_hz), 2)
+            ),
+            svg,
+        ));
+    }
+    Ok(Some(Section {
+        title: "Quiet standing: sway measures".into(),
+        paragraphs: vec![format!(
+            "The standard posturography measures of the {} quiet trial(s) (docs/sway.md): the COP low-passed at {} Hz, the 95 % prediction ellipse (chi-square, 2 degrees of freedom), Welch spectra up to {} Hz; the COM by force integration where the trial allows it. The margin of stability needs the support's edges, which a recording does not hold: comzmp sway --support-ml gives it.",
+            quiet.trials.len(),
+            opts.cutoff_hz,
+            opts.spectrum_max_hz
+        )],
+        tables: vec![Table {
+            caption: "Sway measures of the quiet trials (mm, mm/s, mm^2, Hz)".into(),
+            header: [
+                "Trial",
+                "Condition",
+                "Duration (s)",
+                "Path length",
+                "Mean velocity",
+                "RMS ML",
+                "RMS AP",
+                "Ellipse area",
+                "F95 ML",
+                "F95 AP",
+                "COM RMS ML",
+            ]
+            .map(String::from)
+            .to_vec(),
+            rows,
+        }],
+        figures: figs,
+        warnings,
+    }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A session of one quiet text trial (an inverted pendulum's COP and ground reaction) and one
+    /// that cannot be measured: the sway section has a row for the first and a warning for the
+    /// second, its two figures written and inlined; a session without quiet trials has none.
+    #[test]
+    fn quiet_trials_get_a_sway_section() {
+        let dir = tempfile::tempdir().expect("tmp");
+        let (m, w2, fs) = (60.0, 9.8 / 0.88, 100.0);
+        let mut text = String::from("time\tml[m]\tap[m]\tfml[N]\tfap[N]\tfz[N]\n");
+        for i in 0..3000 {
+            let t = i as f64 / fs;
+            let om = 2.0 * std::f64::consts::PI * 0.4;
+            let x = 0.004 * (om * t).sin();
+            let xdd = -om * om * x;
+            let y = 0.006 * (0.5 * om * t).cos();
+            let ydd = -0.25 * om * om * y;
+            text.push_str(&format!(
+                "{t}\t{}\t{}\t{}\t{}\t{}\n",
+                x - xdd / w2,
+                y - ydd / w2,
+                m * xdd,
+                m * ydd,
+                m * 9.8
+            ));
+        }
+        std::fs::write(dir.path().join("q.txt"), text).expect("trial");
+        std::fs::write(dir.path().join("short.txt"), "time\tml[m]\tap[m]\tfml[N]\tfap[N]\tfz[N]\n0\t0\t0\t0\t0\t600\n0.01\t0\t0\t0\t0\t600\n").expect("trial");
+        let manifest = "[subject]\nmass_kg = 60\nheight_m = 1.6\n[text]\ncop = [\"ml\", \"ap\"]\nforce = [\"fml\", \"fap\", \"fz\"]\nforce_on = \"subject\"\n[[trial]]\nfile = \"q.txt\"\nmotion = \"quiet\"\n[[trial]]\nfile = \"short.txt\"\nmotion = \"quiet\"\n";
+        let session = Session::parse(manifest, &dir.path().join("s.toml")).expect("session");
+        let figures = dir.path().join("figures");
+        std::fs::create_dir_all(&figures).expect("dir");
+        let s = sway_section(&session, &figures, &[])
+            .expect("section")
+            .expect("quiet trials");
+        assert_eq!(s.tables[0].rows.len(), 1);
+        assert_eq!(s.tables[0].rows[0][0], "q.txt");
+        assert_eq!(s.warnings.len(), 1, "{:?}", s.warnings);
+        assert!(s.warnings[0].contains("short.txt"));
+        assert_eq!(s.figures.len(), 2);
+        assert!(
+            s.figures[0].1.contains("<svg") && s.figures[0].1.contains("95 % prediction ellipse")
+        );
+        assert!(figures.join("sway_q.svg").exists() && figures.join("spectra_q.svg").exists());
+        // The pendulum's COM sways less than its COP: its RMS is in the last column.
+        let rms: f64 = s.tables[0].rows[0][5].parse().expect("rms");
+        let com: f64 = s.tables[0].rows[0][10].parse().expect("com rms");
+        assert!(com < rms, "{com} {rms}");
+        let mut none = session.clone();
+        for t in &mut none.trials {
+            t.motion = comzmp_io::session::Motion::A;
+        }
+        assert!(
+            sway_section(&none, &figures, &[])
+                .expect("section")
+                .is_none()
+        );
+    }
 }
