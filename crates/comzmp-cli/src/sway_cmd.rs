@@ -120,19 +120,15 @@ pub fn run(a: &SwayArgs) -> Result<()> {
     let json = sway_json_string(&name, &tr, &r, &opts, &margin);
     let table = sway_table(&name, &tr, &r);
     if let Some(dir) = &a.out {
-        std::fs::create_dir_all(dir)
-            .with_context(|| format!("{}: cannot create the output folder", dir.display()))?;
-        let inputs = [a.file.as_path()];
-        write_atomic(
-            &dir.join("sway.json"),
-            format!("{json}\n").as_bytes(),
-            &inputs,
-        )?;
-        write_atomic(&dir.join("sway.txt"), table.as_bytes(), &inputs)?;
-        write_atomic(
-            &dir.join("sway_series.csv"),
-            sway_series_csv(&r, tr.rate_hz).as_bytes(),
-            &inputs,
+        let series = sway_series_csv(&r, tr.rate_hz);
+        write_outputs(
+            dir,
+            &[
+                ("sway.json", &format!("{json}\n")),
+                ("sway.txt", &table),
+                ("sway_series.csv", &series),
+            ],
+            &[a.file.as_path()],
         )?;
     }
     if a.json {
@@ -194,15 +190,11 @@ fn run_session(a: &SwayArgs) -> Result<()> {
     }
     let json = session_sway_json(&session, &trials, &opts, &margin);
     if let Some(dir) = &a.out {
-        std::fs::create_dir_all(dir)
-            .with_context(|| format!("{}: cannot create the output folder", dir.display()))?;
-        let inputs = comzmp_io::pipeline::session_inputs(&session);
-        write_atomic(
-            &dir.join("sway.json"),
-            format!("{json}\n").as_bytes(),
-            &inputs,
+        write_outputs(
+            dir,
+            &[("sway.json", &format!("{json}\n")), ("sway.txt", &table)],
+            &comzmp_io::pipeline::session_inputs(&session),
         )?;
-        write_atomic(&dir.join("sway.txt"), table.as_bytes(), &inputs)?;
     }
     if a.json {
         println!("{json}");
@@ -214,6 +206,20 @@ fn run_session(a: &SwayArgs) -> Result<()> {
             "{}: no trial gave sway measures ({failed} failed)",
             a.file.display()
         );
+    }
+    Ok(())
+}
+
+/// Write `files` (name, text) into `dir` (created), atomically and never over an input.
+fn write_outputs(
+    dir: &std::path::Path,
+    files: &[(&str, &str)],
+    inputs: &[&std::path::Path],
+) -> Result<()> {
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("{}: cannot create the output folder", dir.display()))?;
+    for (name, text) in files {
+        write_atomic(&dir.join(name), text.as_bytes(), inputs)?;
     }
     Ok(())
 }

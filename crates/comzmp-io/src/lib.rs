@@ -62,6 +62,22 @@ pub fn read_input(path: &std::path::Path) -> std::io::Result<Vec<u8>> {
     Ok(bytes)
 }
 
+/// The message of an error and of each of its sources, joined by ": " (sources whose text the
+/// message already holds are left out).
+pub fn error_text(e: &dyn std::error::Error) -> String {
+    let mut text = e.to_string();
+    let mut source = e.source();
+    while let Some(s) = source {
+        let c = s.to_string();
+        if !text.contains(&c) {
+            text.push_str(": ");
+            text.push_str(&c);
+        }
+        source = s.source();
+    }
+    text
+}
+
 /// The identity of a file path: its canonical path where it exists, else the path with `.` and
 /// `..` resolved. Computed once per path, it finds duplicates in linear time.
 pub fn file_identity(p: &std::path::Path) -> std::path::PathBuf {

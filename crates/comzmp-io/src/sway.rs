@@ -275,20 +275,7 @@ pub fn cop_trajectory(
     }
 }
 
-/// An error's message with its causes (a reading error inside a processing error).
-pub fn error_text(e: &dyn std::error::Error) -> String {
-    let mut text = e.to_string();
-    let mut source = e.source();
-    while let Some(s) = source {
-        let c = s.to_string();
-        if !text.contains(&c) {
-            text.push_str(": ");
-            text.push_str(&c);
-        }
-        source = s.source();
-    }
-    text
-}
+pub use crate::error_text;
 
 /// The COP trajectory (with the ground reaction) of a force-plate text export whose columns `cols`
 /// names: the lateral COP column is medio-lateral.

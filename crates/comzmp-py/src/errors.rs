@@ -22,17 +22,7 @@ use py::{DataError, FileError, FormatError, SessionError as PySessionError, Sett
 /// The message of an error and of each of its sources, joined by ": " (sources whose text the
 /// message already holds are left out).
 pub fn chain(e: &dyn std::error::Error) -> String {
-    let mut out = e.to_string();
-    let mut source = e.source();
-    while let Some(s) = source {
-        let t = s.to_string();
-        if !out.contains(&t) {
-            out.push_str(": ");
-            out.push_str(&t);
-        }
-        source = s.source();
-    }
-    out
+    comzmp_io::error_text(e)
 }
 
 /// A setting out of its range.
