@@ -595,3 +595,67 @@ fn sway_of_a_c3d_file_needs_its_lab_axes() {
         "leave out --ml",
     );
 }
+
+/// An OpenSim .mot of a quiet-standing pendulum (Y up, lateral z): `sway` of the file with its
+/// axes, and the file as a trial of a session (`[lab]` gives the axes): `process`, `identify`
+/// and `sway` read it, the COM by force integration swaying less than the COP.
+#[test]
+fn a_quiet_mot_file_is_a_sway_input_and_a_trial() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let (m, w2, fs, n) = (70.0, 9.8 / 0.95, 100.0, 3000);
+    let mut text = format!(
+        "quiet.mot\nversion=1\nnRows={n}\nnColumns=7\ninDegrees=yes\nendheader\ntime\tground_force_vx\tground_force_vy\tground_force_vz\tground_force_px\tground_force_py\tground_force_pz\n"
+    );
+    for i in 0..n {
+        let t = i as f64 / fs;
+        let om = 2.0 * std::f64::consts::PI * 0.3;
+        let (z, zdd) = (0.005 * (om * t).sin(), -om * om * 0.005 * (om * t).sin());
+        let (x, xdd) = (
+            0.1 + 0.008 * (0.7 * om * t).cos(),
+            -0.49 * om * om * 0.008 * (0.7 * om * t).cos(),
+        );
+        text.push_str(&format!(
+            "{t}\t{}\t{}\t{}\t{}\t0\t{}\n",
+            m * xdd,
+            m * 9.8,
+            m * zdd,
+            x - xdd / w2,
+            z - zdd / w2
+        ));
+    }
+    let mot = dir.path().join("quiet.mot");
+    std::fs::write(&mot, text).expect("mot");
+    let f = mot.to_str().expect("path");
+    let v: Value = serde_json::from_str(&run(&[
+        "sway",
+        f,
+        "--ml-axis",
+        "z",
+        "--ap-axis",
+        "x",
+        "--json",
+    ]))
+    .expect("JSON");
+    assert_eq!(v["com"]["status"], "estimated", "{}", v["com"]);
+    let rms = |o: &Value, k: &str| o[k].as_f64().unwrap_or_else(|| panic!("{k}"));
+    assert!(rms(&v["com"]["measures"], "rms_ml_m") < rms(&v["measures"], "rms_ml_m"));
+    fails_with(&["sway", f], "--ml-axis and --ap-axis");
+    let manifest = dir.path().join("s.toml");
+    std::fs::write(
+        &manifest,
+        "[subject]\nmass_kg = 70\nheight_m = 1.73\n[lab]\nlateral_axis = \"z\"\nvertical_axis = \"y\"\n[[trial]]\nfile = \"quiet.mot\"\nmotion = \"quiet\"\n",
+    )
+    .expect("manifest");
+    let s = manifest.to_str().expect("path");
+    let out = dir.path().join("p");
+    run(&["process", s, "--out", out.to_str().expect("path")]);
+    assert!(out.join("quiet.csv").exists());
+    let id: Value =
+        serde_json::from_str(&run(&["identify", s, "--bootstrap", "10", "--json"])).expect("JSON");
+    assert_eq!(
+        id["conditions"]["default"]["zmp_max_m"]["status"],
+        "not_identifiable"
+    );
+    let sw: Value = serde_json::from_str(&run(&["sway", s, "--json"])).expect("JSON");
+    assert_eq!(sw["trials"][0]["report"]["measures"], v["measures"]);
+}

@@ -269,8 +269,21 @@ pub fn cop_trajectory(
                 "a table's COP is two of its columns: name them with --ml COLUMN --ap COLUMN".into(),
             )),
         },
+        Kind::Table(TableKind::Storage) => {
+            let &SwayAxes::Lab { ml, ap } = axes else {
+                return Err(fail(
+                    "an OpenSim file's ground reactions lie in its ground frame: name its axes with --ml-axis and --ap-axis (x, y or z; OpenSim's vertical is y)".into(),
+                ));
+            };
+            if ml == ap || ml > 2 || ap > 2 {
+                return Err(fail(
+                    "the medio-lateral and antero-posterior axes must be two different axes (x, y or z)".into(),
+                ));
+            }
+            mot_trajectory(path, ml, 3 - ml - ap, plate_opts.min_fz_n)
+        }
         Kind::Table(_) => Err(fail(
-            "sway reads delimited text (a force-plate export) and C3D files; for an OpenSim file, export the COP columns as text".into(),
+            "sway reads delimited text (a force-plate export), OpenSim .mot ground reactions and C3D files".into(),
         )),
     }
 }
@@ -341,13 +354,95 @@ pub fn text_trajectory(
     })
 }
 
-/// The COP trajectory of a session's trial: a text export by the session's `[text]` columns
-/// ([`text_trajectory`]), a C3D file by the net COP of its foot plates along the lab's lateral
+/// The COP trajectory (with the ground reaction) of an OpenSim `.mot` file's ground reactions
+/// (every `*_vx ... *_pz` group, [`crate::table::ground_reactions`]): the net COP of the reactions
+/// carrying `min_fz_n` or more ([`crate::table::net_cop_of`]) along the `lateral` axis
+/// (medio-lateral) and the remaining horizontal one (antero-posterior), `vertical` the ground
+/// frame's vertical axis; the reactions summed.
+pub fn mot_trajectory(
+    path: &Path,
+    lateral: usize,
+    vertical: usize,
+    min_fz_n: f64,
+) -> Result<Trajectory, SwayFileError> {
+    recording::check(path).map_err(SwayFileError::from)?;
+    let file = path.display().to_string();
+    let fail = |problem: String| SwayFileError::Axes {
+        file: file.clone(),
+        problem,
+    };
+    if lateral == vertical || lateral > 2 || vertical > 2 {
+        return Err(fail(
+            "the lateral and vertical axes must be two different axes".into(),
+        ));
+    }
+    let t = recording::read_table(path, TableKind::Storage, &TextSpec::default())?;
+    let grf = crate::table::ground_reactions(&t);
+    if grf.is_empty() {
+        return Err(fail(
+            "no ground reaction columns (names ending in force_vx, force_vy, force_vz, force_px, ...)".into(),
+        ));
+    }
+    let rate_hz = t.rate_hz().ok_or_else(|| {
+        fail("fewer than two rows, or times that do not increase: no sample rate".into())
+    })?;
+    let ap = 3 - lateral - vertical;
+    // net_cop_of gives the two horizontal axes in increasing order.
+    let (first, _) = match vertical {
+        0 => (1, 2),
+        1 => (0, 2),
+        _ => (0, 1),
+    };
+    let cop = crate::table::net_cop_of(&t, &grf, vertical, min_fz_n);
+    let pick = |axis: usize| -> Vec<f64> {
+        cop.iter()
+            .map(|c| if axis == first { c[0] } else { c[1] })
+            .collect()
+    };
+    let total = |axis: usize| -> Vec<f64> {
+        (0..t.time_s.len())
+            .map(|i| grf.iter().map(|g| t.columns[g.force[axis]].values[i]).sum())
+            .collect()
+    };
+    let names = crate::forceplate::AXIS_NAMES;
+    Ok(Trajectory {
+        ml_m: pick(lateral),
+        ap_m: pick(ap),
+        rate_hz,
+        source: format!(
+            "net COP of the ground reactions {} (ground {} medio-lateral, {} antero-posterior, {} vertical, as given)",
+            grf.iter()
+                .map(|g| g.prefix.trim_end_matches('_'))
+                .collect::<Vec<_>>()
+                .join(", "),
+            names[lateral],
+            names[ap],
+            names[vertical]
+        ),
+        forces: Some(Forces {
+            ml_n: total(lateral),
+            ap_n: total(ap),
+            vertical_n: total(vertical).iter().map(|v| v.abs()).collect(),
+        }),
+    })
+}
+
+/// The COP trajectory of a session's trial: an OpenSim `.mot` file by its ground reactions along
+/// the session's `[lab]` axes ([`mot_trajectory`]), a text export by the session's `[text]`
+/// columns ([`text_trajectory`]), a C3D file by the net COP of its foot plates along the lab's lateral
 /// axis (medio-lateral) and the remaining horizontal axis (antero-posterior), in the lab frame.
 pub fn trial_trajectory(
     session: &crate::session::Session,
     trial: &crate::session::Trial,
 ) -> Result<Trajectory, SwayFileError> {
+    if matches!(Kind::of(&trial.file), Kind::Table(TableKind::Storage)) {
+        return mot_trajectory(
+            &trial.file,
+            session.lateral.index,
+            session.vertical.index,
+            PlateOptions::default().min_fz_n,
+        );
+    }
     if !crate::session::is_c3d(&trial.file) {
         let cols = session.text.as_ref().ok_or_else(|| SwayFileError::Axes {
             file: trial.file.display().to_string(),

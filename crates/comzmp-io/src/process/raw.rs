@@ -165,6 +165,12 @@ pub const COM_HEIGHT_PER_BODY_HEIGHT: f64 = 0.55;
 
 /// Read one trial's raw signals (see [`RawTrial`]); the same checks as [`process_trial`].
 pub fn read_raw_trial(session: &Session, trial: &Trial) -> Result<RawTrial, ProcessError> {
+    if matches!(
+        crate::recording::Kind::of(&trial.file),
+        crate::recording::Kind::Table(crate::inspect::TableKind::Storage)
+    ) {
+        return raw_trial_from_mot(session, trial);
+    }
     if !crate::session::is_c3d(&trial.file) {
         return raw_trial_from_text(session, trial);
     }
@@ -193,6 +199,44 @@ pub fn raw_trial_from_text(session: &Session, trial: &Trial) -> Result<RawTrial,
     })?;
     let tr = crate::sway::text_trajectory(&trial.file, cols)
         .map_err(|e| data(crate::sway::error_text(&e)))?;
+    raw_trial_of_trajectory(trial, tr, height, "the text export's")
+}
+
+/// [`read_raw_trial`] of an OpenSim `.mot` file's ground reactions
+/// ([`crate::sway::mot_trajectory`] along the session's `[lab]` axes): as a text export, the ZMP
+/// their net lateral COP and the COM by force integration.
+pub fn raw_trial_from_mot(session: &Session, trial: &Trial) -> Result<RawTrial, ProcessError> {
+    let file = trial.file.display().to_string();
+    let data = |problem: String| ProcessError::Data {
+        file: file.clone(),
+        problem,
+    };
+    let height = session.height_m.ok_or_else(|| {
+        data("a .mot trial's COM comes from force integration: add [subject] height_m (the COM is taken at 0.55 of it)".into())
+    })?;
+    let tr = crate::sway::mot_trajectory(
+        &trial.file,
+        session.lateral.index,
+        session.vertical.index,
+        crate::forceplate::PlateOptions::default().min_fz_n,
+    )
+    .map_err(|e| data(crate::sway::error_text(&e)))?;
+    raw_trial_of_trajectory(trial, tr, height, "the ground reactions'")
+}
+
+/// The raw trial of a COP trajectory with its ground reaction: the ZMP its medio-lateral COP, the
+/// COM by force integration at 0.55 of `height` (m).
+fn raw_trial_of_trajectory(
+    trial: &Trial,
+    tr: crate::sway::Trajectory,
+    height: f64,
+    whose: &str,
+) -> Result<RawTrial, ProcessError> {
+    let file = trial.file.display().to_string();
+    let data = |problem: String| ProcessError::Data {
+        file: file.clone(),
+        problem,
+    };
     let rate_hz = tr.rate_hz;
     let com = crate::sway::com_by_force_integration(&tr).map_err(data)?;
     let n = tr.ml_m.len();
@@ -215,7 +259,7 @@ pub fn raw_trial_from_text(session: &Session, trial: &Trial) -> Result<RawTrial,
         fx_feet_analog_n: forces.ml_n,
         valid_start_event_s: None,
         warnings: vec![format!(
-            "COM by force integration of the text export's lateral force (body mass from its vertical load: {:.1} kg); its height is constant ({:.3} m = 0.55 x height_m)",
+            "COM by force integration of {whose} lateral force (body mass from its vertical load: {:.1} kg); its height is constant ({:.3} m = 0.55 x height_m)",
             com.mass_kg,
             COM_HEIGHT_PER_BODY_HEIGHT * height
         )],

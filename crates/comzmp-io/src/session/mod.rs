@@ -251,6 +251,15 @@ pub fn is_c3d(path: &Path) -> bool {
     )
 }
 
+/// True when `path` names an OpenSim `.mot` or `.sto` file (by its extension): a trial of ground
+/// reactions.
+pub fn is_mot(path: &Path) -> bool {
+    matches!(
+        crate::recording::Kind::of(path),
+        crate::recording::Kind::Table(crate::inspect::TableKind::Storage)
+    )
+}
+
 /// The columns of a force-plate text export (a trial whose file is not `.c3d`; `[text]`): the
 /// trial's ZMP is its lateral COP column, its COM comes from force integration of its lateral
 /// force (quiet standing only), its height from `[subject] height_m`.

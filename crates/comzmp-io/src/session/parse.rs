@@ -207,8 +207,9 @@ impl Session {
                 format!("{c3d_trials} trials are C3D files: name their foot plates under [plates], e.g. feet = [1, 2]"),
             ));
         }
-        if c3d_trials < trials.len() && text_columns.is_none() {
-            let first = trials.iter().position(|t| !is_c3d(&t.file)).unwrap_or(0);
+        let is_text = |t: &Trial| !is_c3d(&t.file) && !is_mot(&t.file);
+        if trials.iter().any(is_text) && text_columns.is_none() {
+            let first = trials.iter().position(is_text).unwrap_or(0);
             return Err(m.value(
                 "trial",
                 "file",
@@ -224,7 +225,7 @@ impl Session {
                 "subject",
                 "mass_kg",
                 0,
-                "text trials take their COM from force integration, whose height is 0.55 of the body's: add height_m under [subject]".into(),
+                "text and .mot trials take their COM from force integration, whose height is 0.55 of the body's: add height_m under [subject]".into(),
             ));
         }
         Ok(Session {
