@@ -613,7 +613,8 @@ pub const SWAY_FIGURE_TRIALS: usize = 4;
 
 /// The sway section of a session with quiet-standing trials (docs/sway.md): the table of the
 /// standard measures of every quiet trial, and for the first [`SWAY_FIGURE_TRIALS`] the COP (and
-/// COM) trajectory with the 95 % prediction ellipse and the Welch spectra; `None` without quiet
+/// COM) trajectory with the 95 % prediction ellipse, the medio-lateral COP, COM and extrapolated
+/// COM over time, and the Welch spectra; `None` without quiet
 /// trials. A trial that cannot be measured is listed with its reason.
 pub fn sway_section(
     session: &Session,
@@ -660,7 +661,7 @@ pub fn sway_section(
                 Err(_) => "-".into(),
             },
         ]);
-        if figs.len() >= 2 * SWAY_FIGURE_TRIALS {
+        if figs.len() >= 3 * SWAY_FIGURE_TRIALS {
             continue;
         }
         // The trajectory about its mean, with the ellipse.
@@ -719,6 +720,49 @@ pub fn sway_section(
             ),
             svg,
         ));
+        // The medio-lateral COP, COM and extrapolated COM over time (the margin of stability is
+        // the extrapolated COM's distance to the support's edges).
+        if let Ok(com) = &r.com {
+            let time = |v: &[f64]| -> Vec<Point> {
+                v.iter()
+                    .enumerate()
+                    .map(|(i, p)| [i as f64 / tr.rate_hz, 1e3 * (p - mx)])
+                    .collect()
+            };
+            let mut groups = vec![
+                ("COP".to_string(), vec![time(x)]),
+                ("COM".to_string(), vec![time(&com.window_m[0])]),
+            ];
+            if let Some(xc) = &com.xcom_m {
+                groups.push(("extrapolated COM".to_string(), vec![time(&xc[0])]));
+            }
+            let svg = lines_svg(
+                &format!(
+                    "{}: medio-lateral COP, COM and extrapolated COM",
+                    trial.file_text
+                ),
+                ("time [s]", "medio-lateral, about the COP's mean [mm]"),
+                &groups,
+                900,
+                360,
+            )?;
+            write_atomic(
+                &figures.join(format!("xcom_{stem}.svg")),
+                svg.as_bytes(),
+                inputs,
+            )?;
+            figs.push((
+                format!(
+                    "{}: the extrapolated COM (Hof 2005: x + v / sqrt(g / l), l {}), whose distance to the support's edges is the margin of stability.",
+                    trial.file_text,
+                    match &com.com_height_m {
+                        Ok(h) => format!("{} m", fnum(Some(*h), 3)),
+                        Err(why) => format!("unknown: {why}"),
+                    }
+                ),
+                svg,
+            ));
+        }
         let seg = segment_samples(opts.segment_s, tr.rate_hz, x.len());
         let spectrum = |v: &[f64]| -> Vec<Point> {
             let (f, p) = welch_psd(v, tr.rate_hz, seg);
@@ -827,11 +871,17 @@ mod tests {
         assert_eq!(s.tables[0].rows[0][0], "q.txt");
         assert_eq!(s.warnings.len(), 1, "{:?}", s.warnings);
         assert!(s.warnings[0].contains("short.txt"));
-        assert_eq!(s.figures.len(), 2);
+        assert_eq!(s.figures.len(), 3);
+        assert!(
+            s.figures[1].1.contains("extrapolated COM"),
+            "the session's height gives it"
+        );
         assert!(
             s.figures[0].1.contains("<svg") && s.figures[0].1.contains("95 % prediction ellipse")
         );
-        assert!(figures.join("sway_q.svg").exists() && figures.join("spectra_q.svg").exists());
+        for f in ["sway_q.svg", "xcom_q.svg", "spectra_q.svg"] {
+            assert!(figures.join(f).exists(), "{f}");
+        }
         // The pendulum's COM sways less than its COP: its RMS is in the last column.
         let rms: f64 = s.tables[0].rows[0][5].parse().expect("rms");
         let com: f64 = s.tables[0].rows[0][10].parse().expect("com rms");
