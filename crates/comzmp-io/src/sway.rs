@@ -934,48 +934,20 @@ pub fn sway_table(file: &str, tr: &Trajectory, r: &SwayReport) -> String {
     row(&mut s, "frequency dispersion", &|a| a.spectrum.dispersion);
     let p = &m.plane;
     let _ = writeln!(s, "\nin the plane");
-    let _ = writeln!(
-        s,
-        "{:<28}{:>12.4}",
-        "path length (mm)",
-        1e3 * p.path_length_m
-    );
-    let _ = writeln!(
-        s,
-        "{:<28}{:>12.4}",
-        "mean velocity (mm/s)",
-        1e3 * p.mean_velocity_m_s
-    );
-    let _ = writeln!(
-        s,
-        "{:<28}{:>12.4}",
-        "mean distance (mm)",
-        1e3 * p.mean_distance_m
-    );
-    let _ = writeln!(
-        s,
-        "{:<28}{:>12.4}",
-        "RMS distance (mm)",
-        1e3 * p.rms_distance_m
-    );
-    let _ = writeln!(
-        s,
-        "{:<28}{:>12.4}",
-        "95% ellipse area (mm^2)",
-        1e6 * p.ellipse95.area_m2
-    );
-    let _ = writeln!(
-        s,
-        "{:<28}{:>12.2}",
-        "95% ellipse angle (deg)",
-        p.ellipse95.angle_rad.to_degrees()
-    );
-    let _ = writeln!(
-        s,
-        "{:<28}{:>12.4}",
-        "sway area (mm^2/s)",
-        1e6 * p.sway_area_per_s_m2_s
-    );
+    for (name, v) in [
+        ("path length (mm)", 1e3 * p.path_length_m),
+        ("mean velocity (mm/s)", 1e3 * p.mean_velocity_m_s),
+        ("mean distance (mm)", 1e3 * p.mean_distance_m),
+        ("RMS distance (mm)", 1e3 * p.rms_distance_m),
+        ("95% ellipse area (mm^2)", 1e6 * p.ellipse95.area_m2),
+        (
+            "95% ellipse angle (deg)",
+            p.ellipse95.angle_rad.to_degrees(),
+        ),
+        ("sway area (mm^2/s)", 1e6 * p.sway_area_per_s_m2_s),
+    ] {
+        let _ = writeln!(s, "{name:<28}{v:>12.4}");
+    }
     match &r.com {
         Err(why) => {
             let _ = writeln!(s, "\nCOM         not estimated: {why}");
