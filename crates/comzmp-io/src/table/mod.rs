@@ -184,7 +184,7 @@ pub struct TextSpec {
     pub delimiter: Option<Delimiter>,
     /// The time column's name; `None` takes the first column whose name starts with `time`.
     pub time_column: Option<String>,
-    /// Units per column name, overriding those in the header.
+    /// Units per column name, overriding those in the header (the last one given for a column wins).
     pub units: Vec<(String, String)>,
     /// Lines to skip before the header.
     pub skip_lines: usize,
@@ -284,9 +284,11 @@ fn build(
         if i == time_idx {
             continue;
         }
+        // The last unit given for a column wins (a manifest's over its layout's).
         let unit = spec
             .units
             .iter()
+            .rev()
             .find(|(n, _)| n.eq_ignore_ascii_case(name))
             .map(|(_, u)| u.clone())
             .unwrap_or_else(|| unit.clone());
@@ -583,6 +585,17 @@ pub fn net_cop_of(t: &Table, grf: &[GroundReaction], vertical: usize, min_n: f64
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Of two units given for one column, the last wins (a manifest's over its layout's).
+    #[test]
+    fn the_last_unit_given_wins() {
+        let spec = TextSpec {
+            units: vec![("a".into(), "m".into()), ("A".into(), "mm".into())],
+            ..TextSpec::default()
+        };
+        let t = read_text("time,a\n0,1000\n0.01,2000\n", "u.csv", &spec).unwrap();
+        assert!((t.column("a").unwrap().values[0] - 1.0).abs() < 1e-12);
+    }
 
     #[test]
     fn text_with_units_in_brackets_and_parentheses() {
