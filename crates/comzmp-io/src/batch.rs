@@ -10,7 +10,8 @@
 //! on the next run.
 //!
 //! The long table (`batch.csv`): `subject,session,condition,trial,quantity,value,ci95_lo,ci95_hi,status`,
-//! one row per identified parameter of each condition (`trial` empty; `status` the parameter's) and
+//! one row per identified parameter of each condition (`trial` empty; `status` the parameter's; the
+//! values of results.json, so the limits relative to the condition's reference) and
 //! one per sway measure of each quiet trial (`condition` the trial's, `quantity` the JSON key, with
 //! a `com_` prefix for the COM's; `status` `measured`). Values are SI, as the keys say.
 

@@ -485,7 +485,7 @@ fn length_column(t: &Table, name: &str) -> Result<Vec<f64>, String> {
     if c.unit != "m" {
         return Err(if c.source_unit.is_empty() {
             format!(
-                "column {name} has no unit in the header: give it with --unit {name}=UNIT (e.g. mm, cm or m)"
+                "column {name} has no unit in the header: give it with --unit {name}=UNIT (e.g. mm, cm or m), or in a manifest under [text] units"
             )
         } else {
             format!(
