@@ -658,4 +658,22 @@ fn a_quiet_mot_file_is_a_sway_input_and_a_trial() {
     );
     let sw: Value = serde_json::from_str(&run(&["sway", s, "--json"])).expect("JSON");
     assert_eq!(sw["trials"][0]["report"]["measures"], v["measures"]);
+    // lateral_axis = "-z" mirrors the processed ZMP, as for C3D trials.
+    let flipped = dir.path().join("flipped.toml");
+    let text = std::fs::read_to_string(&manifest).expect("manifest");
+    std::fs::write(&flipped, text.replace("\"z\"", "\"-z\"")).expect("manifest");
+    let out2 = dir.path().join("p2");
+    run(&[
+        "process",
+        flipped.to_str().expect("path"),
+        "--out",
+        out2.to_str().expect("path"),
+    ]);
+    let zmp = |dir: &Path| -> f64 {
+        csv(&dir.join("quiet.csv"))[100]["zmp_m"]
+            .parse()
+            .expect("zmp")
+    };
+    let (a, b) = (zmp(&out), zmp(&out2));
+    assert!(a.abs() > 1e-4 && (a + b).abs() < 1e-12, "{a} {b}");
 }

@@ -214,13 +214,19 @@ pub fn raw_trial_from_mot(session: &Session, trial: &Trial) -> Result<RawTrial, 
     let height = session.height_m.ok_or_else(|| {
         data("a .mot trial's COM comes from force integration: add [subject] height_m (the COM is taken at 0.55 of it)".into())
     })?;
-    let tr = crate::sway::mot_trajectory(
+    let mut tr = crate::sway::mot_trajectory(
         &trial.file,
         session.lateral.index,
         session.vertical.index,
         crate::forceplate::PlateOptions::default().min_fz_n,
     )
     .map_err(|e| data(crate::sway::error_text(&e)))?;
+    // A flipped lateral axis ("-z") flips the lateral COP and force, as for a C3D trial.
+    let sign = session.lateral.sign;
+    tr.ml_m.iter_mut().for_each(|v| *v *= sign);
+    if let Some(f) = tr.forces.as_mut() {
+        f.ml_n.iter_mut().for_each(|v| *v *= sign);
+    }
     raw_trial_of_trajectory(trial, tr, height, "the ground reactions'")
 }
 
