@@ -195,11 +195,12 @@ pub fn sway_measures(
     opts: &SwayOptions,
 ) -> Result<SwayMeasures, SwayError> {
     let [ml, ap] = prepare(ml_m, ap_m, rate_hz, opts)?;
-    measures_of(&ml, &ap, rate_hz, opts)
+    prepared_measures(&ml, &ap, rate_hz, opts)
 }
 
-/// [`sway_measures`] of a trajectory already [`prepare`]d.
-fn measures_of(
+/// [`sway_measures`] of a trajectory already [`prepare`]d with `opts` (a caller that needs the
+/// prepared samples too prepares them once).
+pub fn prepared_measures(
     ml: &[f64],
     ap: &[f64],
     rate_hz: f64,
