@@ -6,8 +6,8 @@
 //!   leave-one-trial-out);
 //! - `bootstrap_1000`: `--bootstrap 1000`;
 //! - `robust_defaults`: `--method robust` (its delay search in every replicate);
-//! - `em_point_fit`: `--method em --bootstrap 0 --no-loto` (EM's defaults take tens of seconds:
-//!   time them with `comzmp identify --method em` itself).
+//! - `em_point_fit`: `--method em --bootstrap 0 --no-loto`;
+//! - `em_defaults`: `--method em`.
 //!
 //! `identified_conditions` times the identification alone on processed trials (both conditions).
 //! With `COMZMP_BENCH_SESSION=path/to/session.toml` the point fit also runs on that session (e.g.
@@ -43,6 +43,7 @@ fn bench(c: &mut Criterion) {
         ("bootstrap_1000", choices(Method::Structured, 1000, true)),
         ("robust_defaults", choices(Method::Robust, 200, true)),
         ("em_point_fit", choices(Method::Em, 0, false)),
+        ("em_defaults", choices(Method::Em, 200, true)),
     ];
     for (name, ch) in runs {
         let st = ch.settings().expect("settings");

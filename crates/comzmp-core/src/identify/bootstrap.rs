@@ -1,6 +1,6 @@
 //! Trial-level stratified bootstrap: trials are resampled with replacement within each (motion type,
 //! side) stratum and the whole fit, labelling included, is rerun on each replicate (on all cores;
-//! the hard-labelled methods from per-trial statistics, `refit`).
+//! from per-trial statistics, `refit`).
 //! Per-sample least-squares errors would be too small (the 2 Hz filter correlates neighbouring
 //! samples); bootstraps do not cover systematic bias.
 //!
@@ -102,8 +102,9 @@ pub fn percentile_interval(replicates: &[Fit], f: impl Fn(&Fit) -> f64) -> Optio
 
 /// `n` bootstrap replicates of the fit of `trials` with `opts`, reproducible from `seed`. Replicates
 /// whose fit fails are dropped; their count is returned too. The replicates of the structured,
-/// k-means and robust fits are refitted from per-trial sums (the project's docs/performance.md)
-/// and carry no labels ([`Fit::labels`] empty) nor the sample-count warnings of [`identify`].
+/// k-means and robust fits are refitted from per-trial sums, those of EM with one E-step per trial
+/// drawn (the project's docs/performance.md); they carry no labels ([`Fit::labels`] empty) nor
+/// the sample-count warnings of [`identify`].
 pub fn bootstrap(
     trials: &[IdTrial],
     opts: &Options,
@@ -138,8 +139,8 @@ pub fn bootstrap_from(
     let mut warm = opts.clone();
     warm.start = Some(Start::from_fit(full));
     let opts = &warm;
-    // The hard-labelled methods refit from per-trial statistics (a replicate is a count per
-    // trial); the others over the drawn trials' samples.
+    // Refits from per-trial statistics (a replicate is a count per trial); the paper's method
+    // (no labelling loop) over the drawn trials' samples.
     let refitter = Refits::new(trials, opts);
     let results: Vec<Option<Fit>> = (0..n)
         .into_par_iter()

@@ -95,7 +95,7 @@ pub(super) struct MStep {
 /// a delay earlier), the S2 regression's normal equations about the trial's own S2 means, and the
 /// range of its ZMP. The M-step is a function of these alone, so a trial drawn several times (the
 /// bootstrap) or left out (leave-one-trial-out) is a count, not a pass over its samples.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, Default, PartialEq)]
 pub(super) struct TrialStats {
     up: Vec<(f64, f64)>,
     down: Vec<(f64, f64)>,
@@ -448,6 +448,415 @@ pub(super) fn label_partition(c: f64, zmin: f64, zmax: f64) -> Mode {
     }
 }
 
+/// The controller's parameters during a labelling loop.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct Params {
+    pub(super) zmin: f64,
+    pub(super) zmax: f64,
+    pub(super) k1: f64,
+    pub(super) k2: f64,
+}
+
+/// The EM fit's mixture: the mixing weights and residual variances of (S1, S2, S3).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct Mixture {
+    pi: [f64; 3],
+    var: [f64; 3],
+}
+
+impl Mixture {
+    /// The start for a ZMP range of `range` (m): weights 1/4, 1/2, 1/4, each residual's standard
+    /// deviation a hundredth of the range.
+    pub(super) fn start(range: f64) -> Self {
+        Mixture {
+            pi: [0.25, 0.5, 0.25],
+            var: [(0.01 * range).powi(2).max(1e-10); 3],
+        }
+    }
+
+    /// The terms of the E-step that do not depend on the sample.
+    pub(super) fn terms(&self) -> MixtureTerms {
+        MixtureTerms {
+            log_scale: std::array::from_fn(|k| {
+                self.pi[k].ln() - 0.5 * (2.0 * std::f64::consts::PI * self.var[k]).ln()
+            }),
+            half_inv_var: self.var.map(|v| 0.5 / v),
+        }
+    }
+}
+
+/// [`Mixture::terms`]: a mode's log-density at residual `r` is `log_scale - r^2 half_inv_var`.
+pub(super) struct MixtureTerms {
+    log_scale: [f64; 3],
+    half_inv_var: [f64; 3],
+}
+
+/// An E-step's sums for the mixture's update: the log-likelihood and, per mode, the
+/// responsibilities (times the samples' own weights) and their squared residuals.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub(super) struct EmSums {
+    pub(super) ll: f64,
+    sw: [f64; 3],
+    sr: [f64; 3],
+}
+
+impl EmSums {
+    /// Add `e`, counted `k` times.
+    pub(super) fn add(&mut self, e: &EmSums, k: f64) {
+        self.ll += k * e.ll;
+        for m in 0..3 {
+            self.sw[m] += k * e.sw[m];
+            self.sr[m] += k * e.sr[m];
+        }
+    }
+
+    /// The mixture these sums give: the responsibilities' shares and the weighted residual
+    /// variances.
+    pub(super) fn mixture(&self) -> Mixture {
+        let total: f64 = self.sw.iter().sum();
+        Mixture {
+            pi: std::array::from_fn(|m| (self.sw[m] / total).max(1e-6)),
+            var: std::array::from_fn(|m| (self.sr[m] / self.sw[m].max(1e-12)).max(1e-12)),
+        }
+    }
+
+    /// True when `self`'s log-likelihood is within 1e-9 (relative) of `last`: the EM loop's
+    /// stopping rule.
+    pub(super) fn settled(&self, last: f64) -> bool {
+        (self.ll - last).abs() <= 1e-9 * self.ll.abs().max(1.0)
+    }
+}
+
+/// Below this log-ratio to the most likely mode's density a mode's responsibility is taken as
+/// 0: $e^{-36.74} < 2^{-53}$, under the rounding of the densities' sum.
+const NEGLIGIBLE_LOG_RATIO: f64 = -36.74;
+
+/// Samples per logarithm of the running product in [`em_e_step`]'s likelihood: each factor lies
+/// in [1, 3], so 256 of them stay under 1e123.
+const LOG_BLOCK: usize = 256;
+
+/// One trial's E-step under the parameters `p`, intercept `c` and the mixture `mix`, with `delay`
+/// samples of feedback delay: its sums for the mixture's update, its M-step statistics into
+/// `out` (whose buffers are reused), and each sample's most likely mode into `labels` where
+/// given.
+///
+/// One pass over the samples. The densities are taken relative to the most likely mode's (no
+/// underflow, and one `exp` fewer); a mode under [`NEGLIGIBLE_LOG_RATIO`] gets no `exp` and no
+/// weight. The log-likelihood is the sum of the top log-densities plus the logarithm of the
+/// product of the relative sums (one `ln` per [`LOG_BLOCK`] samples). The S2 normal equations are
+/// summed about the previous pass's centre and moved to this pass's (parallel axes).
+pub(super) fn em_e_step(
+    t: &IdTrial,
+    delay: usize,
+    c: f64,
+    p: &Params,
+    mix: &MixtureTerms,
+    mut labels: Option<&mut Vec<Option<Mode>>>,
+    out: &mut TrialStats,
+) -> EmSums {
+    let mut e = EmSums::default();
+    if let Some(l) = labels.as_deref_mut() {
+        l.clear();
+        l.resize(delay.min(t.samples.len()), None);
+    }
+    let shift = if out.sums[3] > 0.0 {
+        centre(&out.sums)
+    } else {
+        t.samples
+            .first()
+            .map_or([0.0; 3], |s| [s.x_m, s.xd_m_s, s.zmp_m])
+    };
+    out.up.clear();
+    out.down.clear();
+    let (mut zlo, mut zhi) = (f64::INFINITY, f64::NEG_INFINITY);
+    let mut m = [0.0; 4];
+    let mut normal = Normal::<2>::default();
+    let (mut product, mut in_product) = (1.0, 0);
+    for (i, s) in t.samples.iter().enumerate().skip(delay) {
+        let q = &t.samples[i - delay];
+        let cmd = c + p.k1 * q.x_m + p.k2 * q.xd_m_s;
+        let res = [s.zmp_m - p.zmax, s.zmp_m - cmd, s.zmp_m - p.zmin];
+        let lg: [f64; 3] =
+            std::array::from_fn(|k| mix.log_scale[k] - res[k] * res[k] * mix.half_inv_var[k]);
+        // The most likely mode, the first of equal ones.
+        let top = if lg[0] >= lg[1] && lg[0] >= lg[2] {
+            0
+        } else if lg[1] >= lg[2] {
+            1
+        } else {
+            2
+        };
+        if let Some(l) = labels.as_deref_mut() {
+            l.push(Some([Mode::S1, Mode::S2, Mode::S3][top]));
+        }
+        let rel: [f64; 3] = std::array::from_fn(|k| {
+            let d = lg[k] - lg[top];
+            if k == top {
+                1.0
+            } else if d < NEGLIGIBLE_LOG_RATIO {
+                0.0
+            } else {
+                d.exp()
+            }
+        });
+        let tot = rel[0] + rel[1] + rel[2];
+        e.ll += lg[top];
+        product *= tot;
+        in_product += 1;
+        if in_product == LOG_BLOCK {
+            e.ll += product.ln();
+            (product, in_product) = (1.0, 0);
+        }
+        let inv = 1.0 / tot;
+        let ww = [
+            rel[0] * inv * s.level_weight,
+            rel[1] * inv * s.fit_weight,
+            rel[2] * inv * s.level_weight,
+        ];
+        for k in 0..3 {
+            e.sw[k] += ww[k];
+            e.sr[k] += ww[k] * res[k] * res[k];
+        }
+        if ww[0] > 0.0 {
+            out.up.push((s.zmp_level_m, ww[0]));
+        }
+        if ww[2] > 0.0 {
+            out.down.push((s.zmp_level_m, ww[2]));
+        }
+        zlo = zlo.min(s.zmp_m);
+        zhi = zhi.max(s.zmp_m);
+        m[0] += ww[1] * q.x_m;
+        m[1] += ww[1] * q.xd_m_s;
+        m[2] += ww[1] * s.zmp_m;
+        m[3] += ww[1];
+        if ww[1] > 0.0 {
+            normal.add(
+                [q.x_m - shift[0], q.xd_m_s - shift[1]],
+                s.zmp_m - shift[2],
+                ww[1],
+            );
+        }
+    }
+    e.ll += product.ln();
+    if m[3] > 0.0 {
+        // About the pass's own centre: sum w (u - m)(v - m') = sum w (u - s)(v - s')
+        // - W (m - s)(m' - s').
+        let cm = centre(&m);
+        let d = [cm[0] - shift[0], cm[1] - shift[1], cm[2] - shift[2]];
+        for a in 0..2 {
+            for b in 0..2 {
+                normal.xtx[a][b] -= m[3] * d[a] * d[b];
+            }
+            normal.xty[a] -= m[3] * d[a] * d[2];
+        }
+    }
+    out.sums = m;
+    out.normal = normal;
+    out.zlo = zlo;
+    out.zhi = zhi;
+    e
+}
+
+/// Where an EM loop is: the controller, each trial's intercept and the mixture.
+#[derive(Debug, Clone, PartialEq)]
+pub(super) struct EmState {
+    pub(super) p: Params,
+    pub(super) intercepts: Vec<f64>,
+    pub(super) mixture: Mixture,
+}
+
+/// The passes of an EM loop over a set of trials.
+pub(super) trait EmPasses {
+    /// The E-step at `s` over every trial: the mixture's sums; each trial's M-step statistics are
+    /// kept for [`EmPasses::m_step`].
+    fn e_step(&mut self, s: &EmState) -> EmSums;
+    /// The M-step on the last E-step's statistics; `prev` are the limits before it.
+    fn m_step(&mut self, prev: (f64, f64)) -> Result<MStep, IdError>;
+}
+
+/// Where an EM loop ended: its state (the last E-step's), the M-step that gave it (`None`: the
+/// start), the passes run and whether the likelihood settled.
+pub(super) struct EmEnd {
+    pub(super) state: EmState,
+    pub(super) step: Option<MStep>,
+    pub(super) iterations: usize,
+    pub(super) converged: bool,
+}
+
+/// The state an M-step and the E-step's mixture give.
+fn em_next(m: &MStep, e: &EmSums) -> EmState {
+    EmState {
+        p: Params {
+            zmin: m.zmin,
+            zmax: m.zmax,
+            k1: m.k1,
+            k2: m.k2,
+        },
+        intercepts: m.intercepts.clone(),
+        mixture: e.mixture(),
+    }
+}
+
+/// The smooth coordinates of an EM state that the loop extrapolates: the gains, the intercepts,
+/// the mixing weights and the logarithms of the residual variances. The limits are weighted
+/// medians (they move in steps between sample values): not extrapolated.
+fn em_coords(s: &EmState) -> Vec<f64> {
+    let mut v = Vec::with_capacity(s.intercepts.len() + 8);
+    v.extend([s.p.k1, s.p.k2]);
+    v.extend(&s.intercepts);
+    v.extend(s.mixture.pi);
+    v.extend(s.mixture.var.map(f64::ln));
+    v
+}
+
+/// The squared iterative extrapolation of three EM states (SQUAREM, Varadhan and Roland 2008,
+/// step length SqS3): `x0 - 2 a r + a^2 v` with `r = x1 - x0`, `v = x2 - 2 x1 + x0` and
+/// `a = -|r|/|v|`, limited to `[-max_step, -1]` (`a = -1` is `x2`, two plain passes). The
+/// limits are `x2`'s; the weights are kept above 1e-6 and renormalised. `None` where the step
+/// is that of two plain passes.
+fn em_extrapolate(
+    x0: &EmState,
+    x1: &EmState,
+    x2: &EmState,
+    max_step: f64,
+) -> Option<(EmState, f64)> {
+    let (c0, c1, c2) = (em_coords(x0), em_coords(x1), em_coords(x2));
+    let (mut rr, mut vv) = (0.0, 0.0);
+    for i in 0..c0.len() {
+        let r = c1[i] - c0[i];
+        let v = c2[i] - 2.0 * c1[i] + c0[i];
+        rr += r * r;
+        vv += v * v;
+    }
+    // NaN (no change) or no longer than two plain passes: no jump.
+    let a = -(rr / vv).sqrt();
+    if a.is_nan() || a >= -1.0 {
+        return None;
+    }
+    let a = a.max(-max_step);
+    let c: Vec<f64> = (0..c0.len())
+        .map(|i| c0[i] - 2.0 * a * (c1[i] - c0[i]) + a * a * (c2[i] - 2.0 * c1[i] + c0[i]))
+        .collect();
+    let n = x2.intercepts.len();
+    if c.len() != n + 8 || c.iter().any(|v| !v.is_finite()) {
+        return None;
+    }
+    let mut pi: [f64; 3] = std::array::from_fn(|m| c[2 + n + m].max(1e-6));
+    let total: f64 = pi.iter().sum();
+    pi = pi.map(|w| w / total);
+    Some((
+        EmState {
+            p: Params {
+                zmin: x2.p.zmin,
+                zmax: x2.p.zmax,
+                k1: c[0],
+                k2: c[1],
+            },
+            intercepts: c[2..2 + n].to_vec(),
+            mixture: Mixture {
+                pi,
+                var: std::array::from_fn(|m| c[5 + n + m].exp().max(1e-12)),
+            },
+        },
+        a,
+    ))
+}
+
+/// The distance between two EM states in [`em_coords`].
+fn em_distance(a: &EmState, b: &EmState) -> f64 {
+    let (a, b) = (em_coords(a), em_coords(b));
+    a.iter()
+        .zip(&b)
+        .map(|(x, y)| (x - y) * (x - y))
+        .sum::<f64>()
+        .sqrt()
+}
+
+/// The EM loop from `start`, at most `max_iterations` E-steps: converged when a plain pass (an
+/// E-step and the M-step on it) moves the log-likelihood by under 1e-9 of itself
+/// ([`EmSums::settled`]).
+///
+/// The passes converge linearly, and slowly where the modes overlap (a rate of 0.87 per pass on
+/// a session with a broad saturated mode: a hundred passes to settle). The loop is accelerated
+/// with SQUAREM ([`em_extrapolate`]): two plain passes, then a jump along their path. The
+/// M-step is not the likelihood's maximiser (the limits are weighted medians, the gains
+/// corrected for errors in variables), so the likelihood need not rise from pass to pass and
+/// cannot guard a jump; the pass's own step does: a jump is kept where the pass from it moves
+/// the state by no more than the second plain pass did, else the loop goes on from that pass's
+/// state (two plain passes, one E-step lost) and the step limit falls back to its start. The
+/// limit starts at 4 and grows fourfold each time a kept jump reached it. The fixed point is
+/// the passes': the loop only takes longer strides to it.
+pub(super) fn em_loop(
+    start: EmState,
+    max_iterations: usize,
+    passes: &mut impl EmPasses,
+) -> Result<EmEnd, IdError> {
+    const START_STEP: f64 = 4.0;
+    let mut x0 = start;
+    let mut e0 = passes.e_step(&x0);
+    let mut step0: Option<MStep> = None;
+    let mut iterations = 1;
+    let mut max_step = START_STEP;
+    // After a jump: the plain state it replaced, its M-step, the second plain pass's step and
+    // whether the jump reached the step limit.
+    let mut fallback: Option<(EmState, MStep, f64, bool)> = None;
+    let end = |state, step, iterations, converged| {
+        Ok(EmEnd {
+            state,
+            step,
+            iterations,
+            converged,
+        })
+    };
+    loop {
+        if iterations >= max_iterations {
+            return end(x0, step0, iterations, false);
+        }
+        let m0 = passes.m_step((x0.p.zmin, x0.p.zmax))?;
+        let x1 = em_next(&m0, &e0);
+        if let Some((x2, m1, plain, at_limit)) = fallback.take() {
+            if em_distance(&x0, &x1) > plain {
+                // The jump overshot: back to the plain passes' state.
+                x0 = x2;
+                e0 = passes.e_step(&x0);
+                iterations += 1;
+                step0 = Some(m1);
+                max_step = START_STEP;
+                continue;
+            }
+            if at_limit {
+                max_step *= 4.0;
+            }
+        }
+        let e1 = passes.e_step(&x1);
+        iterations += 1;
+        if e1.settled(e0.ll) {
+            return end(x1, Some(m0), iterations, true);
+        }
+        if iterations >= max_iterations {
+            return end(x1, Some(m0), iterations, false);
+        }
+        let m1 = passes.m_step((x1.p.zmin, x1.p.zmax))?;
+        let x2 = em_next(&m1, &e1);
+        // A jump costs an E-step and, where it overshoots, another for the plain state.
+        let jump = if iterations + 2 < max_iterations {
+            em_extrapolate(&x0, &x1, &x2, max_step)
+        } else {
+            None
+        };
+        (x0, step0) = match jump {
+            Some((xe, a)) => {
+                let plain = em_distance(&x1, &x2);
+                fallback = Some((x2, m1.clone(), plain, a <= -max_step));
+                (xe, Some(m1))
+            }
+            None => (x2, Some(m1)),
+        };
+        e0 = passes.e_step(&x0);
+        iterations += 1;
+    }
+}
+
 /// The labelling loop shared by the structured, robust, k-means and EM fits.
 pub(super) fn fit_controller(
     trials: &[&IdTrial],
@@ -552,7 +961,19 @@ pub(super) fn fit_controller(
             (lo, hi, m.k1, m.k2, m.intercepts, r)
         }
     };
-    let mut w: Vec<Vec<[f64; 3]>>;
+    if labeler == Labeler::Em {
+        return fit_em(
+            trials,
+            &delay,
+            per_trial,
+            opts,
+            EmState {
+                p: Params { zmin, zmax, k1, k2 },
+                intercepts,
+                mixture: Mixture::start(r),
+            },
+        );
+    }
     let mut stats: Vec<Option<TrialStats>> = vec![None; trials.len()];
     let mut labels: Vec<Vec<Option<Mode>>> = Vec::new();
     let mut warnings = Vec::new();
@@ -560,58 +981,24 @@ pub(super) fn fit_controller(
     let mut eiv_shift = [0.0; 2];
     let mut converged = false;
     let mut iterations = 0;
-    // EM state: mixing weights and residual variances of (S1, S2, S3).
-    let mut pi: [f64; 3] = [0.25, 0.5, 0.25];
-    let mut var = [(0.01 * r).powi(2).max(1e-10); 3];
-    let mut last_ll = f64::NEG_INFINITY;
     while iterations < opts.max_iterations {
         iterations += 1;
         let mut new_labels = Vec::with_capacity(trials.len());
-        let mut new_w = Vec::with_capacity(trials.len());
-        let mut ll = 0.0;
-        // The EM terms that do not depend on the sample, computed once per iteration (the same
-        // operations per sample as before, in the same order).
-        let ln_var = var.map(f64::ln);
-        let two_ln_pi = pi.map(|p| 2.0 * p.ln());
-        let density_scale = var.map(|v| (2.0 * std::f64::consts::PI * v).sqrt());
         for (j, t) in trials.iter().enumerate() {
             let mut lab = Vec::with_capacity(t.samples.len());
-            let mut ws = Vec::with_capacity(t.samples.len());
             for (i, s) in t.samples.iter().enumerate() {
                 if i < delay[j] {
                     lab.push(None);
-                    ws.push([0.0; 3]);
                     continue;
                 }
-                let p = &t.samples[i - delay[j]];
-                let cmd = intercepts[j] + k1 * p.x_m + k2 * p.xd_m_s;
+                let q = &t.samples[i - delay[j]];
+                let cmd = intercepts[j] + k1 * q.x_m + k2 * q.xd_m_s;
                 let res = [s.zmp_m - zmax, s.zmp_m - cmd, s.zmp_m - zmin];
-                let m = match labeler {
-                    Labeler::Partition | Labeler::Residual => {
-                        hard_label(labeler, cmd, zmin, zmax, &res)
-                    }
-                    Labeler::Em => {
-                        let scores: [f64; 3] = std::array::from_fn(|k| {
-                            res[k].powi(2) / var[k] + ln_var[k] - two_ln_pi[k]
-                        });
-                        lowest(&scores)
-                    }
-                };
-                lab.push(Some(m));
-                if labeler == Labeler::Em {
-                    let dens: [f64; 3] = std::array::from_fn(|k| {
-                        pi[k] * (-0.5 * res[k].powi(2) / var[k]).exp() / density_scale[k]
-                    });
-                    let tot: f64 = dens.iter().sum::<f64>().max(1e-300);
-                    ll += tot.ln();
-                    ws.push([dens[0] / tot, dens[1] / tot, dens[2] / tot]);
-                }
+                lab.push(Some(hard_label(labeler, cmd, zmin, zmax, &res)));
             }
-            if labeler == Labeler::Em {
-                sample_weights(&mut ws, t);
-            } else if labels.get(j) != Some(&lab) || stats[j].is_none() {
-                // A hard labelling's M-step sums are a function of the trial's labels: those of
-                // a trial whose labels did not move are kept.
+            if labels.get(j) != Some(&lab) || stats[j].is_none() {
+                // A hard labelling's M-step sums are a function of the trial's labels:
+                // those of a trial whose labels did not move are kept.
                 stats[j] = Some(TrialStats::of(
                     t,
                     delay[j],
@@ -619,51 +1006,19 @@ pub(super) fn fit_controller(
                 ));
             }
             new_labels.push(lab);
-            new_w.push(ws);
         }
         let same = new_labels == labels;
         labels = new_labels;
-        w = new_w;
-        if labeler == Labeler::Em {
-            // Residual variances and mixing weights from the responsibilities.
-            let mut sw = [0.0; 3];
-            let mut sr = [0.0; 3];
-            for (j, t) in trials.iter().enumerate() {
-                for (i, s) in t.samples.iter().enumerate().skip(delay[j]) {
-                    let p = &t.samples[i - delay[j]];
-                    let cmd = intercepts[j] + k1 * p.x_m + k2 * p.xd_m_s;
-                    let res = [s.zmp_m - zmax, s.zmp_m - cmd, s.zmp_m - zmin];
-                    for k in 0..3 {
-                        sw[k] += w[j][i][k];
-                        sr[k] += w[j][i][k] * res[k] * res[k];
-                    }
-                }
-            }
-            let total: f64 = sw.iter().sum();
-            for k in 0..3 {
-                pi[k] = (sw[k] / total).max(1e-6);
-                var[k] = (sr[k] / sw[k].max(1e-12)).max(1e-12);
-            }
-            let done = (ll - last_ll).abs() <= 1e-9 * ll.abs().max(1.0);
-            last_ll = ll;
-            if done {
-                converged = true;
-                break;
-            }
-        } else if same {
+        if same {
             converged = true;
             break;
         }
-        let m = if labeler == Labeler::Em {
-            m_step(trials, &delay, &w, per_trial, Some((zmin, zmax)))?
-        } else {
-            let parts: Vec<(&IdTrial, &TrialStats, f64)> = trials
-                .iter()
-                .zip(&stats)
-                .filter_map(|(t, st)| st.as_ref().map(|st| (*t, st, 1.0)))
-                .collect();
-            m_step_of(&parts, per_trial, Some((zmin, zmax)))?
-        };
+        let parts: Vec<(&IdTrial, &TrialStats, f64)> = trials
+            .iter()
+            .zip(&stats)
+            .filter_map(|(t, st)| st.as_ref().map(|st| (*t, st, 1.0)))
+            .collect();
+        let m = m_step_of(&parts, per_trial, Some((zmin, zmax)))?;
         zmin = m.zmin;
         zmax = m.zmax;
         k1 = m.k1;
@@ -686,6 +1041,85 @@ pub(super) fn fit_controller(
         labels,
         iterations,
         converged,
+        warnings,
+        eiv_shift,
+    })
+}
+
+/// [`EmPasses`] over every sample of `trials`, each sample's most likely mode kept.
+struct SamplePasses<'a, 'b> {
+    trials: &'a [&'b IdTrial],
+    delay: &'a [usize],
+    per_trial: bool,
+    stats: Vec<TrialStats>,
+    labels: Vec<Vec<Option<Mode>>>,
+}
+
+impl EmPasses for SamplePasses<'_, '_> {
+    fn e_step(&mut self, s: &EmState) -> EmSums {
+        let terms = s.mixture.terms();
+        let mut sums = EmSums::default();
+        for (j, t) in self.trials.iter().enumerate() {
+            let e = em_e_step(
+                t,
+                self.delay[j],
+                s.intercepts[j],
+                &s.p,
+                &terms,
+                Some(&mut self.labels[j]),
+                &mut self.stats[j],
+            );
+            sums.add(&e, 1.0);
+        }
+        sums
+    }
+
+    fn m_step(&mut self, prev: (f64, f64)) -> Result<MStep, IdError> {
+        let parts: Vec<(&IdTrial, &TrialStats, f64)> = self
+            .trials
+            .iter()
+            .zip(&self.stats)
+            .map(|(t, st)| (*t, st, 1.0))
+            .collect();
+        m_step_of(&parts, self.per_trial, Some(prev))
+    }
+}
+
+/// The EM fit: [`em_loop`] over the samples of `trials` from `start`, each sample labelled with
+/// its most likely mode at the end.
+pub(super) fn fit_em(
+    trials: &[&IdTrial],
+    delay: &[usize],
+    per_trial: bool,
+    opts: &Options,
+    start: EmState,
+) -> Result<ControllerFit, IdError> {
+    let mut passes = SamplePasses {
+        trials,
+        delay,
+        per_trial,
+        stats: vec![TrialStats::default(); trials.len()],
+        labels: vec![Vec::new(); trials.len()],
+    };
+    let end = em_loop(start, opts.max_iterations, &mut passes)?;
+    let (reference_weights, mut warnings, eiv_shift) = end.step.map_or_else(
+        || (vec![1.0; trials.len()], Vec::new(), [0.0; 2]),
+        |m| (m.reference_weights, m.warnings, m.eiv_shift),
+    );
+    if !end.converged {
+        warnings.push(labels_not_settled(opts.max_iterations));
+    }
+    let p = end.state.p;
+    Ok(ControllerFit {
+        zmin: p.zmin,
+        zmax: p.zmax,
+        k1: p.k1,
+        k2: p.k2,
+        intercepts: end.state.intercepts,
+        reference_weights,
+        labels: passes.labels,
+        iterations: end.iterations,
+        converged: end.converged,
         warnings,
         eiv_shift,
     })

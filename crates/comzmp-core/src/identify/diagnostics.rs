@@ -687,7 +687,7 @@ pub fn leave_one_trial_out(trials: &[IdTrial], opts: &Options, fit: &Fit) -> Res
         o.delays_s = vec![fit.delay_s];
     }
     o.start = Some(Start::from_fit(fit));
-    // The hard-labelled methods refit from per-trial statistics ([`super::refit`]).
+    // The methods with a labelling loop refit from per-trial statistics ([`super::refit`]).
     let refitter = super::refit::Refits::new(trials, &o);
     let parts: Vec<Result<(f64, usize), IdError>> = (0..trials.len())
         .into_par_iter()

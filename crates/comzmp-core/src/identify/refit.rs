@@ -27,8 +27,11 @@
 //! lag ([`LagMoments`]), computed once for the first pass's labels and again only for a trial
 //! whose labels moved; the refit with a delay reuses a [`Refitter`] per delay in samples.
 //!
-//! Hard-labelled methods only: the structured, k-means and robust fits. EM's soft weights change
-//! every sample every pass; its refits run [`identify`] on the drawn trials.
+//! EM ([`EmRefitter`]): its soft weights change at every sample in every pass, so a refit's
+//! E-step visits the samples of each trial drawn, once however often it is drawn, its sums and
+//! M-step statistics counted; the loop is [`em_loop`], from the loop's end on all trials. The
+//! passes and parameters are those of the loop over the drawn trials' samples from that state
+//! (`em_refits_from_statistics_equal_the_loop_over_samples`).
 
 use super::diagnostics::{LagMoments, lag_grid, lag_point, lag_sums};
 use super::*;
@@ -36,30 +39,36 @@ use omega::{OmegaStats, omega_by_direction_of, plant_omega_of, resolve_of};
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 
-/// The refits of a method, hard-labelled ([`Refitter`]) or robust with its delay search
-/// ([`RobustRefitter`]).
+/// The refits of a method: hard-labelled ([`Refitter`]), robust with its delay search
+/// ([`RobustRefitter`]) or EM ([`EmRefitter`]).
 pub(super) enum Refits<'a> {
     /// Structured, k-means, or robust with its delay fixed.
     Labels(Box<Refitter<'a>>),
     /// Robust with a delay search.
     Robust(Box<RobustRefitter<'a>>),
+    /// EM.
+    Em(Box<EmRefitter<'a>>),
 }
 
 impl<'a> Refits<'a> {
-    /// The refits of `trials` with `opts` (warm-started: the start must be set); `None` for EM
-    /// or without a start.
+    /// The refits of `trials` with `opts` (warm-started: the start must be set); `None` for the
+    /// paper's method or without a start.
     pub(super) fn new(trials: &'a [IdTrial], opts: &Options) -> Option<Self> {
         if let Some(r) = Refitter::new(trials, opts) {
             return Some(Refits::Labels(Box::new(r)));
         }
-        RobustRefitter::new(trials, opts).map(|r| Refits::Robust(Box::new(r)))
+        if let Some(r) = RobustRefitter::new(trials, opts) {
+            return Some(Refits::Robust(Box::new(r)));
+        }
+        EmRefitter::new(trials, opts).map(|r| Refits::Em(Box::new(r)))
     }
 
-    /// [`Refitter::fit`] or [`RobustRefitter::fit`].
+    /// [`Refitter::fit`], [`RobustRefitter::fit`] or [`EmRefitter::fit`].
     pub(super) fn fit(&self, counts: &[usize]) -> Result<Fit, IdError> {
         match self {
             Refits::Labels(r) => r.fit(counts),
             Refits::Robust(r) => r.fit(counts),
+            Refits::Em(r) => r.fit(counts),
         }
     }
 }
@@ -279,27 +288,8 @@ impl<'a> Refitter<'a> {
 
     /// [`Refitter::fit`], with the trials drawn and their final labels (`None`: the first pass's).
     fn run(&self, counts: &[usize]) -> Result<Run, IdError> {
-        let drawn: Vec<usize> = (0..self.trials.len().min(counts.len()))
-            .filter(|&j| counts[j] > 0)
-            .collect();
-        if drawn.is_empty() {
-            return Err(IdError::TooLittle("no trials to identify".into()));
-        }
-        let k: Vec<f64> = drawn.iter().map(|&j| counts[j] as f64).collect();
-        let omega_parts: Vec<(&OmegaStats, f64)> = drawn
-            .iter()
-            .zip(&k)
-            .map(|(&j, &k)| (&self.omega[j], k))
-            .collect();
-        let omega_mode = resolve_of(self.opts.omega, &omega_parts);
-        let omega = plant_omega_of(&omega_parts, omega_mode)?;
-        let n_fit: usize = drawn.iter().map(|&j| counts[j] * self.n_fit[j]).sum();
-        let n_drawn: usize = drawn.iter().map(|&j| counts[j]).sum();
-        if n_fit < 20 {
-            return Err(IdError::TooLittle(format!(
-                "{n_fit} samples in {n_drawn} trials: too few to identify"
-            )));
-        }
+        let draw = Draw::of(self.trials, &self.omega, &self.n_fit, &self.opts, counts)?;
+        let (drawn, k) = (&draw.drawn, &draw.k);
         // The labelling loop of fit_controller, warm-started: labels and statistics of the
         // trials whose labels differ from the first pass's kept here, the others read there.
         let mut p = Params {
@@ -349,68 +339,11 @@ impl<'a> Refitter<'a> {
             intercepts.clone_from(&m.intercepts);
             step = Some(m);
         }
-        let Some(m) = step else {
-            return Err(IdError::TooLittle(
-                "no labelling iteration allowed (max_iterations = 0)".into(),
-            ));
-        };
-        let mut warnings = m.warnings;
-        if !converged {
-            warnings.push(labels_not_settled(self.opts.max_iterations));
-        }
-        if !(p.zmin < p.zmax && p.k1.is_finite() && p.k2.is_finite()) {
-            return Err(IdError::Singular(format!(
-                "the {} fit ended with limits [{:.4}, {:.4}] m and gains k1 = {:.3}, k2 = {:.3}: its modes are not separated by these data",
-                self.opts.method.label(),
-                p.zmin,
-                p.zmax,
-                p.k1,
-                p.k2
-            )));
-        }
-        // One intercept and reference weight per trial drawn, as a refit over the drawn list has.
-        let expand = |v: &[f64]| -> Vec<f64> {
-            drawn
-                .iter()
-                .zip(v)
-                .flat_map(|(&j, &x)| std::iter::repeat_n(x, counts[j]))
-                .collect()
-        };
-        let (intercepts_m, reference_weights) =
-            (expand(&m.intercepts), expand(&m.reference_weights));
-        let reference_m = mean_reference(&intercepts_m, &reference_weights, p.k1);
-        if !reference_m.is_finite() {
-            warnings.push(reference_not_identifiable());
-        }
-        let fit = Fit {
-            method: self.opts.method,
-            omega_mode,
-            controller: ControllerParams {
-                omega,
-                zmp_min_m: p.zmin,
-                zmp_max_m: p.zmax,
-                k1: p.k1,
-                k2: p.k2,
-                reference_m,
-            },
-            intercepts_m,
-            reference_weights,
-            delay_s: self.delay_s,
-            labels: Vec::new(),
-            iterations,
-            converged,
-            omega_by_direction: (omega_mode == OmegaMode::Fit)
-                .then(|| omega_by_direction_of(&omega_parts))
-                .flatten(),
-            warnings,
-            delay_evidence: None,
-            eiv_shift: m.eiv_shift,
-            lag_split_spread: [0.0; 2],
-        };
+        let fit = draw.finish(&self.opts, self.delay_s, p, step, iterations, converged)?;
         Ok(Run {
             fit,
             labels: own.into_iter().map(|o| o.map(|(l, _)| l)).collect(),
-            drawn,
+            drawn: draw.drawn,
         })
     }
 }
@@ -423,10 +356,309 @@ struct Run {
     labels: Vec<Option<Vec<Option<Mode>>>>,
 }
 
-/// The controller's parameters during the loop.
-struct Params {
-    zmin: f64,
-    zmax: f64,
-    k1: f64,
-    k2: f64,
+/// The trials a refit draws (indices into the refitter's trials, each with its count) and the
+/// plant's omega of the draw.
+struct Draw {
+    drawn: Vec<usize>,
+    /// Per trial drawn, its count.
+    k: Vec<f64>,
+    /// Per trial of the refitter, its count (0: not drawn).
+    counts: Vec<usize>,
+    omega_mode: OmegaMode,
+    omega: f64,
+    omega_by_direction: Option<(f64, f64)>,
+}
+
+impl Draw {
+    /// The draw of `counts` (per trial, how often it is drawn; 0 leaves it out) of `trials`
+    /// with their omega sums and fitted samples: [`identify`]'s omega and its check of the
+    /// samples.
+    fn of(
+        trials: &[IdTrial],
+        omega: &[OmegaStats],
+        n_fit: &[usize],
+        opts: &Options,
+        counts: &[usize],
+    ) -> Result<Self, IdError> {
+        let drawn: Vec<usize> = (0..trials.len().min(counts.len()))
+            .filter(|&j| counts[j] > 0)
+            .collect();
+        if drawn.is_empty() {
+            return Err(IdError::TooLittle("no trials to identify".into()));
+        }
+        let k: Vec<f64> = drawn.iter().map(|&j| counts[j] as f64).collect();
+        let omega_parts: Vec<(&OmegaStats, f64)> = drawn
+            .iter()
+            .zip(&k)
+            .map(|(&j, &k)| (&omega[j], k))
+            .collect();
+        let omega_mode = resolve_of(opts.omega, &omega_parts);
+        let omega_value = plant_omega_of(&omega_parts, omega_mode)?;
+        let n_fit: usize = drawn.iter().map(|&j| counts[j] * n_fit[j]).sum();
+        let n_drawn: usize = drawn.iter().map(|&j| counts[j]).sum();
+        if n_fit < 20 {
+            return Err(IdError::TooLittle(format!(
+                "{n_fit} samples in {n_drawn} trials: too few to identify"
+            )));
+        }
+        let omega_by_direction = (omega_mode == OmegaMode::Fit)
+            .then(|| omega_by_direction_of(&omega_parts))
+            .flatten();
+        Ok(Draw {
+            counts: counts[..trials.len().min(counts.len())].to_vec(),
+            drawn,
+            k,
+            omega_mode,
+            omega: omega_value,
+            omega_by_direction,
+        })
+    }
+
+    /// The refit's [`Fit`] from its loop's last parameters `p` and M-step `step` (`None`: no
+    /// iteration ran), as [`identify`] gives it, without labels.
+    fn finish(
+        &self,
+        opts: &Options,
+        delay_s: f64,
+        p: Params,
+        step: Option<MStep>,
+        iterations: usize,
+        converged: bool,
+    ) -> Result<Fit, IdError> {
+        let Some(m) = step else {
+            return Err(IdError::TooLittle(
+                "no labelling iteration allowed (max_iterations = 0)".into(),
+            ));
+        };
+        let mut warnings = m.warnings;
+        if !converged {
+            warnings.push(labels_not_settled(opts.max_iterations));
+        }
+        if !(p.zmin < p.zmax && p.k1.is_finite() && p.k2.is_finite()) {
+            return Err(IdError::Singular(format!(
+                "the {} fit ended with limits [{:.4}, {:.4}] m and gains k1 = {:.3}, k2 = {:.3}: its modes are not separated by these data",
+                opts.method.label(),
+                p.zmin,
+                p.zmax,
+                p.k1,
+                p.k2
+            )));
+        }
+        // One intercept and reference weight per trial drawn, as a refit over the drawn list has.
+        let expand = |v: &[f64]| -> Vec<f64> {
+            self.drawn
+                .iter()
+                .zip(v)
+                .flat_map(|(&j, &x)| std::iter::repeat_n(x, self.counts[j]))
+                .collect()
+        };
+        let (intercepts_m, reference_weights) =
+            (expand(&m.intercepts), expand(&m.reference_weights));
+        let reference_m = mean_reference(&intercepts_m, &reference_weights, p.k1);
+        if !reference_m.is_finite() {
+            warnings.push(reference_not_identifiable());
+        }
+        Ok(Fit {
+            method: opts.method,
+            omega_mode: self.omega_mode,
+            controller: ControllerParams {
+                omega: self.omega,
+                zmp_min_m: p.zmin,
+                zmp_max_m: p.zmax,
+                k1: p.k1,
+                k2: p.k2,
+                reference_m,
+            },
+            intercepts_m,
+            reference_weights,
+            delay_s,
+            labels: Vec::new(),
+            iterations,
+            converged,
+            omega_by_direction: self.omega_by_direction,
+            warnings,
+            delay_evidence: None,
+            eiv_shift: m.eiv_shift,
+            lag_split_spread: [0.0; 2],
+        })
+    }
+}
+
+/// The EM fit's refits: [`fit_controller`]'s EM loop ([`em_loop`]) on the trials drawn, each
+/// E-step run once per trial drawn (not once per draw) with its sums and M-step statistics
+/// counted.
+///
+/// Each refit starts where the loop run on all trials from the fit's start ends: each trial's
+/// own intercept and the converged mixture, not one shared intercept and the mixture's cold
+/// start (which would cost every refit the passes that move them there). A refit's first E-step
+/// is then the same for every refit and is computed once, here. EM's soft weights change every
+/// sample every pass, so each later pass visits the drawn trials' samples.
+pub(super) struct EmRefitter<'a> {
+    trials: &'a [IdTrial],
+    opts: Options,
+    n_fit: Vec<usize>,
+    omega: Vec<OmegaStats>,
+    /// Where each refit starts; its intercepts are per trial of the refitter.
+    warm: EmState,
+    /// Per trial, its first E-step at `warm`.
+    first: Vec<(EmSums, TrialStats)>,
+}
+
+/// [`EmPasses`] over the trials of a draw, from the refitter's warm state.
+struct DrawPasses<'r, 'a> {
+    r: &'r EmRefitter<'a>,
+    draw: &'r Draw,
+    /// Per trial drawn, its M-step statistics.
+    stats: Vec<TrialStats>,
+    /// The next E-step is the first, at the warm state: the refitter's own.
+    first: bool,
+}
+
+impl EmPasses for DrawPasses<'_, '_> {
+    fn e_step(&mut self, s: &EmState) -> EmSums {
+        let mut sums = EmSums::default();
+        if std::mem::take(&mut self.first) {
+            for (d, (&j, &k)) in self.draw.drawn.iter().zip(&self.draw.k).enumerate() {
+                sums.add(&self.r.first[j].0, k);
+                self.stats[d].clone_from(&self.r.first[j].1);
+            }
+            return sums;
+        }
+        let terms = s.mixture.terms();
+        for (d, (&j, &k)) in self.draw.drawn.iter().zip(&self.draw.k).enumerate() {
+            let t = &self.r.trials[j];
+            let e = em_e_step(
+                t,
+                0,
+                s.intercepts[d],
+                &s.p,
+                &terms,
+                None,
+                &mut self.stats[d],
+            );
+            sums.add(&e, k);
+        }
+        sums
+    }
+
+    fn m_step(&mut self, prev: (f64, f64)) -> Result<MStep, IdError> {
+        let parts: Vec<(&IdTrial, &TrialStats, f64)> = self
+            .draw
+            .drawn
+            .iter()
+            .zip(&self.stats)
+            .zip(&self.draw.k)
+            .map(|((&j, st), &k)| (&self.r.trials[j], st, k))
+            .collect();
+        m_step_of(&parts, true, Some(prev))
+    }
+}
+
+impl<'a> EmRefitter<'a> {
+    /// The EM refits of `trials` with `opts` (EM, warm-started: the start must be set).
+    pub(super) fn new(trials: &'a [IdTrial], opts: &Options) -> Option<Self> {
+        let start = opts.start?;
+        if opts.method != Method::Em {
+            return None;
+        }
+        let p = Params {
+            zmin: start.zmp_min_m,
+            zmax: start.zmp_max_m,
+            k1: start.k1,
+            k2: start.k2,
+        };
+        let mut r = EmRefitter {
+            trials,
+            opts: opts.clone(),
+            n_fit: trials
+                .iter()
+                .map(|t| t.samples.iter().filter(|s| s.fit_weight > 0.0).count())
+                .collect(),
+            omega: trials.iter().map(OmegaStats::of).collect(),
+            warm: EmState {
+                p,
+                intercepts: vec![start.intercept_m; trials.len()],
+                mixture: Mixture::start(p.zmax - p.zmin),
+            },
+            first: Vec::new(),
+        };
+        r.first = r.first_steps();
+        if let Ok((_, end)) = r.run(&vec![1; trials.len()]) {
+            r.warm = end;
+            r.first = r.first_steps();
+        }
+        Some(r)
+    }
+
+    /// The warm state for the trials drawn `counts[j]` times each, in order, one intercept per
+    /// draw: where the loop over their samples starts as a refit does.
+    #[cfg(test)]
+    pub(super) fn warm_state_of(&self, counts: &[usize]) -> EmState {
+        EmState {
+            p: self.warm.p,
+            intercepts: counts
+                .iter()
+                .zip(&self.warm.intercepts)
+                .flat_map(|(&k, &c)| std::iter::repeat_n(c, k))
+                .collect(),
+            mixture: self.warm.mixture,
+        }
+    }
+
+    /// Each trial's E-step at the warm state.
+    fn first_steps(&self) -> Vec<(EmSums, TrialStats)> {
+        let terms = self.warm.mixture.terms();
+        self.trials
+            .iter()
+            .zip(&self.warm.intercepts)
+            .map(|(t, &c)| {
+                let mut st = TrialStats::default();
+                let e = em_e_step(t, 0, c, &self.warm.p, &terms, None, &mut st);
+                (e, st)
+            })
+            .collect()
+    }
+
+    /// The EM fit of the trials drawn `counts[j]` times each: [`identify`]'s on them, without
+    /// labels.
+    pub(super) fn fit(&self, counts: &[usize]) -> Result<Fit, IdError> {
+        Ok(self.run(counts)?.0)
+    }
+
+    /// [`EmRefitter::fit`] from the warm state, with the state where its loop ended (its
+    /// intercepts per trial of the refitter; the warm state's for a trial not drawn).
+    fn run(&self, counts: &[usize]) -> Result<(Fit, EmState), IdError> {
+        let draw = Draw::of(self.trials, &self.omega, &self.n_fit, &self.opts, counts)?;
+        let start = EmState {
+            p: self.warm.p,
+            intercepts: draw
+                .drawn
+                .iter()
+                .map(|&j| self.warm.intercepts[j])
+                .collect(),
+            mixture: self.warm.mixture,
+        };
+        let mut passes = DrawPasses {
+            r: self,
+            draw: &draw,
+            stats: vec![TrialStats::default(); draw.drawn.len()],
+            first: true,
+        };
+        let end = em_loop(start, self.opts.max_iterations, &mut passes)?;
+        let mut warm = self.warm.clone();
+        warm.p = end.state.p;
+        warm.mixture = end.state.mixture;
+        for (d, &j) in draw.drawn.iter().enumerate() {
+            warm.intercepts[j] = end.state.intercepts[d];
+        }
+        let fit = draw.finish(
+            &self.opts,
+            0.0,
+            end.state.p,
+            end.step,
+            end.iterations,
+            end.converged,
+        )?;
+        Ok((fit, warm))
+    }
 }

@@ -596,7 +596,7 @@ fn refits_from_statistics_equal_refits_over_samples() {
             start: Some(Start::from_fit(&full)),
             ..base.clone()
         };
-        let r = refit::Refits::new(&trials, &warm).expect("a hard-labelled method");
+        let r = refit::Refits::new(&trials, &warm).expect("a method with refits");
         for draw in 0..12 {
             let counts: Vec<usize> = if draw < 3 {
                 // Leave-one-trial-out.
@@ -661,19 +661,145 @@ fn refits_from_statistics_equal_refits_over_samples() {
     assert!(moved > 0);
     // The delay search found the delay in the replicates (the refits with a delay were run).
     assert!(delays_found > 0);
-    // EM refits over the samples.
-    {
-        let o = Options {
-            method: Method::Em,
-            start: Some(Start {
-                zmp_min_m: -0.1,
-                zmp_max_m: 0.1,
-                k1: 1.5,
-                k2: 0.5,
-                intercept_m: 0.0,
-            }),
-            ..Options::default()
-        };
-        assert!(refit::Refits::new(&trials, &o).is_none());
+}
+
+/// Bootstrap-like draws of `n` trials: three leave-one-trial-out draws, then draws with
+/// replacement (a count per trial).
+fn draws(n: usize, seed: u64) -> Vec<Vec<usize>> {
+    use rand::{RngExt, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    (0..12)
+        .map(|draw| {
+            if draw < 3 {
+                (0..n).map(|j| usize::from(j != draw * 7)).collect()
+            } else {
+                let mut c = vec![0; n];
+                for _ in 0..n {
+                    c[rng.random_range(0..n)] += 1;
+                }
+                c
+            }
+        })
+        .collect()
+}
+
+/// The trials drawn `counts[j]` times each, in order.
+fn drawn_by<'a>(trials: &'a [IdTrial], counts: &[usize]) -> Vec<&'a IdTrial> {
+    counts
+        .iter()
+        .enumerate()
+        .flat_map(|(j, &c)| std::iter::repeat_n(&trials[j], c))
+        .collect()
+}
+
+/// [`session`] of Table III with process noise, references that vary by trial and measured ZMP
+/// noise of 1 mm (which keeps EM's variances off their floor: on noise-free plateaus a saturated
+/// mode's variance collapses, and EM's fixed points then differ with the path).
+fn noisy_em_session() -> Vec<IdTrial> {
+    use rand::SeedableRng;
+    use rand_distr::Distribution;
+    let effects = Effects {
+        ou_sd_m_s2: 0.02,
+        reference_sd_m: 0.004,
+        ..Effects::default()
+    };
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+    let normal = rand_distr::Normal::new(0.0, 1.0).unwrap();
+    let mut trials = session(&Subject::table_iii(), &effects, 3);
+    for t in &mut trials {
+        for s in &mut t.samples {
+            let e = 0.001 * normal.sample(&mut rng);
+            s.zmp_m += e;
+            s.zmp_level_m += e;
+        }
+    }
+    trials
+}
+
+#[test]
+fn em_refits_from_statistics_equal_the_loop_over_samples() {
+    // EM's refits count each drawn trial's E-step: the loop over the drawn trials' samples (a
+    // trial drawn twice visited twice) from the same state runs the same passes to the same
+    // parameters, to rounding.
+    let trials = noisy_em_session();
+    let base = Options {
+        method: Method::Em,
+        ..Options::default()
+    };
+    let full = identify(&trials, &base).unwrap();
+    let warm = Options {
+        start: Some(Start::from_fit(&full)),
+        ..base.clone()
+    };
+    let Some(refit::Refits::Em(r)) = refit::Refits::new(&trials, &warm) else {
+        panic!("EM has refits");
+    };
+    let mut moved = 0;
+    for (draw, counts) in draws(trials.len(), 5).iter().enumerate() {
+        let a = r.fit(counts).unwrap();
+        let drawn = drawn_by(&trials, counts);
+        let start = r.warm_state_of(counts);
+        let b = controller::fit_em(&drawn, &vec![0; drawn.len()], true, &warm, start).unwrap();
+        let m = format!("draw {draw}");
+        assert_eq!(
+            (a.iterations, a.converged),
+            (b.iterations, b.converged),
+            "{m}"
+        );
+        moved += usize::from(a.iterations > 3);
+        let close = |x: f64, y: f64| (x - y).abs() <= 1e-10 * y.abs().max(1e-3);
+        let c = &a.controller;
+        for (x, y) in [
+            (c.zmp_min_m, b.zmin),
+            (c.zmp_max_m, b.zmax),
+            (c.k1, b.k1),
+            (c.k2, b.k2),
+        ] {
+            assert!(close(x, y), "{m}: {x} vs {y}");
+        }
+        // An intercept is a difference of terms of the ZMP's size (0.1 m): rounding relative
+        // to that.
+        assert!(
+            a.intercepts_m
+                .iter()
+                .zip(&b.intercepts)
+                .all(|(x, y)| (x - y).abs() <= 1e-11),
+            "{m}"
+        );
+        assert!(a.labels.is_empty());
+    }
+    // Some refits jumped (four passes: the start, a plain pass, the jump, the pass from it).
+    assert!(moved > 0);
+}
+
+#[test]
+fn em_refits_reach_the_fixed_point_of_identify_on_the_drawn_trials() {
+    // The refit from the fit's end and identify from the fit's start meet, to the loop's
+    // tolerance.
+    let trials = noisy_em_session();
+    let base = Options {
+        method: Method::Em,
+        ..Options::default()
+    };
+    let full = identify(&trials, &base).unwrap();
+    let warm = Options {
+        start: Some(Start::from_fit(&full)),
+        ..base.clone()
+    };
+    let r = refit::Refits::new(&trials, &warm).unwrap();
+    for (draw, counts) in draws(trials.len(), 6).iter().enumerate() {
+        let (a, b) = (
+            r.fit(counts).unwrap(),
+            identify(&drawn_by(&trials, counts), &warm).unwrap(),
+        );
+        assert!(a.converged && b.converged);
+        for p in Param::ALL {
+            // Within 4e-8 relative where measured.
+            let (x, y) = (p.value(&a), p.value(&b));
+            assert!(
+                (x - y).abs() <= 1e-6 * y.abs().max(1e-3),
+                "draw {draw} {p:?}: {x} vs {y}"
+            );
+        }
     }
 }

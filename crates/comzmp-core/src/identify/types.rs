@@ -291,7 +291,7 @@ pub struct Fit {
     /// Feedback delay (s).
     pub delay_s: f64,
     /// Mode of each sample of each trial (`None` where a delay leaves no earlier state); empty in
-    /// the bootstrap's replicates of the hard-labelled methods ([`bootstrap`]).
+    /// the bootstrap's replicates of the methods with a labelling loop ([`bootstrap`]).
     pub labels: Vec<Vec<Option<Mode>>>,
     /// Labelling iterations used.
     pub iterations: usize,
