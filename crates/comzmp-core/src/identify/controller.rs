@@ -34,8 +34,10 @@ pub(super) enum Labeler {
     Em,
 }
 
-/// The weighted median of (value, weight) pairs; `None` when the weights sum to (nearly) 0. The
-/// limits are medians, not means, of their mode's ZMP: where labels lead the real saturation (a
+/// The weighted median of (value, weight) pairs `v`, those of a window about it where `outside`
+/// holds the weights below and above the window (`[0, 0]`: every pair): `Ok(None)` when all
+/// weights sum to (nearly) 0, `Err(())` when the median lies outside the window (the pairs there
+/// are needed). The limits are medians, not means, of their mode's ZMP: where labels lead the real saturation (a
 /// feedback delay, a ZMP lag) the first samples of a plateau still rise towards it, and a mean
 /// follows them inwards (2.5 mm at 180 ms + 30 ms lag), a median does not.
 ///
@@ -43,15 +45,23 @@ pub(super) enum Labeler {
 /// the total. It is found by selection, not by sorting: each step partitions the range still in
 /// question about its middle element and keeps the half that holds the median (linear time; the
 /// EM fit's soft weights put every sample in both saturated modes).
-pub(super) fn weighted_median(v: &mut [(f64, f64)]) -> Option<f64> {
-    let total: f64 = v.iter().map(|p| p.1).sum();
+pub(super) fn weighted_median_within(
+    v: &mut [(f64, f64)],
+    outside: [f64; 2],
+) -> Result<Option<f64>, ()> {
+    let inside: f64 = v.iter().map(|p| p.1).sum();
+    let total = outside[0] + inside + outside[1];
     if total <= 1e-9 {
-        return None;
+        return Ok(None);
     }
     let half = 0.5 * total;
+    if outside[0] >= half || outside[0] + inside < half {
+        return Err(());
+    }
     let by_value = |a: &(f64, f64), b: &(f64, f64)| a.0.total_cmp(&b.0);
-    // The median's index (in sorted order) lies in lo..hi; `below` is the weight of v[..lo].
-    let (mut lo, mut hi, mut below) = (0, v.len(), 0.0);
+    // The median's index (in sorted order) lies in lo..hi; `below` is the weight of v[..lo] and
+    // of the pairs below the window.
+    let (mut lo, mut hi, mut below) = (0, v.len(), outside[0]);
     while hi - lo > 32 {
         let mid = lo + (hi - lo) / 2;
         v[lo..hi].select_nth_unstable_by(mid - lo, by_value);
@@ -69,10 +79,10 @@ pub(super) fn weighted_median(v: &mut [(f64, f64)]) -> Option<f64> {
     for p in rest.iter() {
         acc += p.1;
         if acc >= half {
-            return Some(p.0);
+            return Ok(Some(p.0));
         }
     }
-    rest.last().map(|p| p.0)
+    Ok(rest.last().map(|p| p.0))
 }
 
 /// The result of one M-step.
@@ -99,6 +109,10 @@ pub(super) struct MStep {
 pub(super) struct TrialStats {
     up: Vec<(f64, f64)>,
     down: Vec<(f64, f64)>,
+    /// The weights of the saturated modes' levels left out of `up` and `down`: below and above
+    /// the E-step's window about each limit ([`em_e_step`]); 0 where every level is kept.
+    up_outside: [f64; 2],
+    down_outside: [f64; 2],
     sums: [f64; 4],
     normal: Normal<2>,
     zlo: f64,
@@ -141,6 +155,8 @@ impl TrialStats {
         TrialStats {
             up,
             down,
+            up_outside: [0.0; 2],
+            down_outside: [0.0; 2],
             sums: m,
             normal,
             zlo,
@@ -186,18 +202,41 @@ pub(super) fn m_step_of(
     per_trial: bool,
     prev: Option<(f64, f64)>,
 ) -> Result<MStep, IdError> {
+    m_step_within(parts, per_trial, prev)?.ok_or_else(|| {
+        IdError::Singular("a limit's median fell outside the levels kept for it".into())
+    })
+}
+
+/// [`m_step_of`] on statistics whose levels may be kept in windows about the limits
+/// ([`em_e_step`]): `Ok(None)` where a limit's median lies outside its window.
+pub(super) fn m_step_within(
+    parts: &[(&IdTrial, &TrialStats, f64)],
+    per_trial: bool,
+    prev: Option<(f64, f64)>,
+) -> Result<Option<MStep>, IdError> {
     let mut warnings = Vec::new();
     // The saturated modes' ZMP levels with their weights: each limit is their weighted median.
     // A trial counted k times weighs k times (the same median as k copies of its samples).
     let mut up: Vec<(f64, f64)> = Vec::new();
     let mut down: Vec<(f64, f64)> = Vec::new();
+    let (mut up_outside, mut down_outside) = ([0.0; 2], [0.0; 2]);
     let (mut zlo, mut zhi) = (f64::INFINITY, f64::NEG_INFINITY);
     for (_, st, k) in parts {
         up.extend(st.up.iter().map(|&(z, w)| (z, w * k)));
         down.extend(st.down.iter().map(|&(z, w)| (z, w * k)));
+        for a in 0..2 {
+            up_outside[a] += k * st.up_outside[a];
+            down_outside[a] += k * st.down_outside[a];
+        }
         zlo = zlo.min(st.zlo);
         zhi = zhi.max(st.zhi);
     }
+    let Ok(zmax_median) = weighted_median_within(&mut up, up_outside) else {
+        return Ok(None);
+    };
+    let Ok(zmin_median) = weighted_median_within(&mut down, down_outside) else {
+        return Ok(None);
+    };
     // Per-trial weighted sums of (x, xd, zmp, 1) over S2, counted.
     let means: Vec<[f64; 4]> = parts
         .iter()
@@ -273,7 +312,7 @@ pub(super) fn m_step_of(
             }
         })
         .collect();
-    let zmax = if let Some(v) = weighted_median(&mut up) {
+    let zmax = if let Some(v) = zmax_median {
         v
     } else {
         warnings.push(Warning::new(
@@ -286,7 +325,7 @@ pub(super) fn m_step_of(
         ));
         prev.map_or(zhi, |p| p.1.max(zhi))
     };
-    let zmin = if let Some(v) = weighted_median(&mut down) {
+    let zmin = if let Some(v) = zmin_median {
         v
     } else {
         warnings.push(Warning::new(
@@ -307,7 +346,7 @@ pub(super) fn m_step_of(
     } else {
         vec![1.0; parts.len()]
     };
-    Ok(MStep {
+    Ok(Some(MStep {
         zmin,
         zmax,
         k1,
@@ -316,7 +355,7 @@ pub(super) fn m_step_of(
         reference_weights,
         warnings,
         eiv_shift: plain.map_or([0.0; 2], |[a, b]| [k1 - a, k2 - b]),
-    })
+    }))
 }
 
 /// Flag each controller parameter of the paper's method that differs from the structured fit's by
@@ -523,7 +562,8 @@ impl EmSums {
     /// True when `self`'s log-likelihood is within 1e-9 (relative) of `last`: the EM loop's
     /// stopping rule.
     pub(super) fn settled(&self, last: f64) -> bool {
-        (self.ll - last).abs() <= 1e-9 * self.ll.abs().max(1.0)
+        let tight = std::env::var_os("EMTIGHT").is_some();
+        (self.ll - last).abs() <= if tight { 1e-15 } else { 1e-9 } * self.ll.abs().max(1.0)
     }
 }
 
@@ -535,10 +575,62 @@ const NEGLIGIBLE_LOG_RATIO: f64 = -36.74;
 /// in [1, 3], so 256 of them stay under 1e123.
 const LOG_BLOCK: usize = 256;
 
-/// One trial's E-step under the parameters `p`, intercept `c` and the mixture `mix`, with `delay`
-/// samples of feedback delay: its sums for the mixture's update, its M-step statistics into
-/// `out` (whose buffers are reused), and each sample's most likely mode into `labels` where
+/// A sample as [`em_e_step`] reads it: the COM state a feedback delay earlier, the ZMP, its
+/// level and the sample's weights, in 48 bytes (an [`IdSample`] holds 72: the passes stream a
+/// third less memory).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct EmSample {
+    x_m: f64,
+    xd_m_s: f64,
+    zmp_m: f64,
+    level_m: f64,
+    fit_weight: f64,
+    level_weight: f64,
+}
+
+/// The samples of `t` from `delay` on, as [`em_e_step`] reads them.
+pub(super) fn em_samples(t: &IdTrial, delay: usize) -> Vec<EmSample> {
+    t.samples
+        .iter()
+        .zip(t.samples.iter().skip(delay))
+        .map(|(q, s)| EmSample {
+            x_m: q.x_m,
+            xd_m_s: q.xd_m_s,
+            zmp_m: s.zmp_m,
+            level_m: s.zmp_level_m,
+            fit_weight: s.fit_weight,
+            level_weight: s.level_weight,
+        })
+        .collect()
+}
+
+/// A saturated level `level` with weight `w`: kept in `kept` where it lies in `window`, else
+/// its weight added to `outside` (below, above).
+fn keep_level(
+    level: f64,
+    w: f64,
+    window: (f64, f64),
+    outside: &mut [f64; 2],
+    kept: &mut Vec<(f64, f64)>,
+) {
+    if level < window.0 {
+        outside[0] += w;
+    } else if level > window.1 {
+        outside[1] += w;
+    } else {
+        kept.push((level, w));
+    }
+}
+
+/// One trial's E-step on its `samples` ([`em_samples`]) under the parameters `p`, intercept `c`
+/// and the mixture `mix`: its sums for the mixture's update, its M-step statistics into `out`
+/// (whose buffers are reused), and each sample's most likely mode appended to `labels` where
 /// given.
+///
+/// With `window_m`, a saturated mode's level is kept (for its limit's weighted median) only
+/// within `window_m` of the limit, the weights below and above it summed: the median moves
+/// little from pass to pass near the fixed point, and the M-step asks for every level where it
+/// leaves the window ([`m_step_within`]).
 ///
 /// One pass over the samples. The densities are taken relative to the most likely mode's (no
 /// underflow, and one `exp` fewer); a mode under [`NEGLIGIBLE_LOG_RATIO`] gets no `exp` and no
@@ -546,35 +638,34 @@ const LOG_BLOCK: usize = 256;
 /// product of the relative sums (one `ln` per [`LOG_BLOCK`] samples). The S2 normal equations are
 /// summed about the previous pass's centre and moved to this pass's (parallel axes).
 pub(super) fn em_e_step(
-    t: &IdTrial,
-    delay: usize,
+    samples: &[EmSample],
     c: f64,
     p: &Params,
     mix: &MixtureTerms,
+    window_m: Option<f64>,
     mut labels: Option<&mut Vec<Option<Mode>>>,
     out: &mut TrialStats,
 ) -> EmSums {
     let mut e = EmSums::default();
-    if let Some(l) = labels.as_deref_mut() {
-        l.clear();
-        l.resize(delay.min(t.samples.len()), None);
-    }
     let shift = if out.sums[3] > 0.0 {
         centre(&out.sums)
     } else {
-        t.samples
+        samples
             .first()
             .map_or([0.0; 3], |s| [s.x_m, s.xd_m_s, s.zmp_m])
     };
     out.up.clear();
     out.down.clear();
+    let (mut up_outside, mut down_outside) = ([0.0; 2], [0.0; 2]);
+    let w = window_m.unwrap_or(f64::INFINITY);
+    let up_window = (p.zmax - w, p.zmax + w);
+    let down_window = (p.zmin - w, p.zmin + w);
     let (mut zlo, mut zhi) = (f64::INFINITY, f64::NEG_INFINITY);
     let mut m = [0.0; 4];
     let mut normal = Normal::<2>::default();
-    let (mut product, mut in_product) = (1.0, 0);
-    for (i, s) in t.samples.iter().enumerate().skip(delay) {
-        let q = &t.samples[i - delay];
-        let cmd = c + p.k1 * q.x_m + p.k2 * q.xd_m_s;
+    let (mut product, mut in_product) = (1.0f64, 0);
+    for s in samples {
+        let cmd = c + p.k1 * s.x_m + p.k2 * s.xd_m_s;
         let res = [s.zmp_m - p.zmax, s.zmp_m - cmd, s.zmp_m - p.zmin];
         let lg: [f64; 3] =
             std::array::from_fn(|k| mix.log_scale[k] - res[k] * res[k] * mix.half_inv_var[k]);
@@ -588,6 +679,51 @@ pub(super) fn em_e_step(
         };
         if let Some(l) = labels.as_deref_mut() {
             l.push(Some([Mode::S1, Mode::S2, Mode::S3][top]));
+        }
+        zlo = zlo.min(s.zmp_m);
+        zhi = zhi.max(s.zmp_m);
+        let (a, b) = match top {
+            0 => (1, 2),
+            1 => (0, 2),
+            _ => (0, 1),
+        };
+        if lg[a] - lg[top] < NEGLIGIBLE_LOG_RATIO && lg[b] - lg[top] < NEGLIGIBLE_LOG_RATIO {
+            // One mode only: its weight is the sample's own, the others' 0 (the same sums as
+            // below, without the terms that add 0).
+            e.ll += lg[top];
+            in_product += 1;
+            if in_product == LOG_BLOCK {
+                e.ll += product.ln();
+                (product, in_product) = (1.0, 0);
+            }
+            let w = if top == 1 {
+                s.fit_weight
+            } else {
+                s.level_weight
+            };
+            e.sw[top] += w;
+            e.sr[top] += w * res[top] * res[top];
+            match top {
+                0 if w > 0.0 => keep_level(s.level_m, w, up_window, &mut up_outside, &mut out.up),
+                2 if w > 0.0 => {
+                    keep_level(s.level_m, w, down_window, &mut down_outside, &mut out.down);
+                }
+                1 => {
+                    m[0] += w * s.x_m;
+                    m[1] += w * s.xd_m_s;
+                    m[2] += w * s.zmp_m;
+                    m[3] += w;
+                    if w > 0.0 {
+                        normal.add(
+                            [s.x_m - shift[0], s.xd_m_s - shift[1]],
+                            s.zmp_m - shift[2],
+                            w,
+                        );
+                    }
+                }
+                _ => {}
+            }
+            continue;
         }
         let rel: [f64; 3] = std::array::from_fn(|k| {
             let d = lg[k] - lg[top];
@@ -618,20 +754,24 @@ pub(super) fn em_e_step(
             e.sr[k] += ww[k] * res[k] * res[k];
         }
         if ww[0] > 0.0 {
-            out.up.push((s.zmp_level_m, ww[0]));
+            keep_level(s.level_m, ww[0], up_window, &mut up_outside, &mut out.up);
         }
         if ww[2] > 0.0 {
-            out.down.push((s.zmp_level_m, ww[2]));
+            keep_level(
+                s.level_m,
+                ww[2],
+                down_window,
+                &mut down_outside,
+                &mut out.down,
+            );
         }
-        zlo = zlo.min(s.zmp_m);
-        zhi = zhi.max(s.zmp_m);
-        m[0] += ww[1] * q.x_m;
-        m[1] += ww[1] * q.xd_m_s;
+        m[0] += ww[1] * s.x_m;
+        m[1] += ww[1] * s.xd_m_s;
         m[2] += ww[1] * s.zmp_m;
         m[3] += ww[1];
         if ww[1] > 0.0 {
             normal.add(
-                [q.x_m - shift[0], q.xd_m_s - shift[1]],
+                [s.x_m - shift[0], s.xd_m_s - shift[1]],
                 s.zmp_m - shift[2],
                 ww[1],
             );
@@ -650,6 +790,8 @@ pub(super) fn em_e_step(
             normal.xty[a] -= m[3] * d[a] * d[2];
         }
     }
+    out.up_outside = up_outside;
+    out.down_outside = down_outside;
     out.sums = m;
     out.normal = normal;
     out.zlo = zlo;
@@ -668,10 +810,25 @@ pub(super) struct EmState {
 /// The passes of an EM loop over a set of trials.
 pub(super) trait EmPasses {
     /// The E-step at `s` over every trial: the mixture's sums; each trial's M-step statistics are
-    /// kept for [`EmPasses::m_step`].
-    fn e_step(&mut self, s: &EmState) -> EmSums;
-    /// The M-step on the last E-step's statistics; `prev` are the limits before it.
-    fn m_step(&mut self, prev: (f64, f64)) -> Result<MStep, IdError>;
+    /// kept for [`EmPasses::m_step`], every saturated level with them where `keep_all` (else
+    /// they may be kept in windows about the limits, [`em_e_step`]).
+    fn e_step(&mut self, s: &EmState, keep_all: bool) -> EmSums;
+    /// The M-step on the last E-step's statistics; `prev` are the limits before it. `None` where
+    /// a limit's median left its window: the E-step is then run again keeping every level.
+    fn m_step(&mut self, prev: (f64, f64)) -> Result<Option<MStep>, IdError>;
+}
+
+/// The M-step after the E-step at `s`, that E-step rerun keeping every level where a limit's
+/// median left its window (the sums are the same).
+fn em_m_step(passes: &mut impl EmPasses, s: &EmState) -> Result<MStep, IdError> {
+    let prev = (s.p.zmin, s.p.zmax);
+    if let Some(m) = passes.m_step(prev)? {
+        return Ok(m);
+    }
+    passes.e_step(s, true);
+    passes.m_step(prev)?.ok_or_else(|| {
+        IdError::Singular("a limit's median fell outside the levels kept for it".into())
+    })
 }
 
 /// Where an EM loop ended: its state (the last E-step's), the M-step that gave it (`None`: the
@@ -772,34 +929,88 @@ fn em_distance(a: &EmState, b: &EmState) -> f64 {
         .sqrt()
 }
 
-/// The EM loop from `start`, at most `max_iterations` E-steps: converged when a plain pass (an
-/// E-step and the M-step on it) moves the log-likelihood by under 1e-9 of itself
-/// ([`EmSums::settled`]).
+/// When an EM loop has converged; either rule is tested after a plain pass (an E-step and the
+/// M-step on it).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum EmStop {
+    /// The pass moved the log-likelihood by under 1e-9 of itself ([`EmSums::settled`]): the
+    /// point fit's rule, whose labels (each sample's most likely mode) rest on the mixture too.
+    Likelihood,
+    /// That, or the pass's M-step moved no controller parameter (limits, gains, intercepts) by
+    /// more than [`EM_PARAMETER_TOL`] of itself (the intercepts and limits of the ZMP's range)
+    /// and the mixture by no more than [`EM_MIXTURE_TOL`]: the rule of the refits, which give
+    /// the controller alone. It is tested before the E-step at the new state, which is then not
+    /// run (the likelihood's rule needs it).
+    Parameters,
+}
+
+/// [`EmStop::Parameters`]'s tolerance for the controller, relative.
+pub(super) const EM_PARAMETER_TOL: f64 = 1e-7;
+
+/// [`EmStop::Parameters`]'s tolerance for the mixture: of each mixing weight, and of each
+/// residual variance relative to itself. Under it a refit's limits (weighted medians, which hold
+/// still for a pass and then step to a neighbouring sample's level as the weights drift) came
+/// within 0.03 of their bootstrap standard error of the fully converged refit's (0.7 um) on the
+/// 128-trial session; without it a pass that left the limits still stopped refits 1.7 standard
+/// errors short (docs/performance.md).
+pub(super) const EM_MIXTURE_TOL: f64 = 1e-3;
+
+/// True when the controller parameters of `b` are within [`EM_PARAMETER_TOL`] of `a`'s and its
+/// mixture within [`EM_MIXTURE_TOL`].
+fn em_parameters_settled(a: &EmState, b: &EmState) -> bool {
+    if std::env::var_os("EMTIGHT").is_some() {
+        return false;
+    }
+    let range = (a.p.zmax - a.p.zmin).abs().max(1e-3);
+    let tol_m = EM_PARAMETER_TOL * range;
+    (a.p.zmin - b.p.zmin).abs() <= tol_m
+        && (a.p.zmax - b.p.zmax).abs() <= tol_m
+        && (a.p.k1 - b.p.k1).abs() <= EM_PARAMETER_TOL * a.p.k1.abs().max(1e-3)
+        && (a.p.k2 - b.p.k2).abs() <= EM_PARAMETER_TOL * a.p.k2.abs().max(1e-3)
+        && (0..3).all(|m| {
+            (a.mixture.pi[m] - b.mixture.pi[m]).abs() <= EM_MIXTURE_TOL
+                && (a.mixture.var[m] - b.mixture.var[m]).abs() <= EM_MIXTURE_TOL * a.mixture.var[m]
+        })
+        && a.intercepts.len() == b.intercepts.len()
+        && a.intercepts
+            .iter()
+            .zip(&b.intercepts)
+            .all(|(x, y)| (x - y).abs() <= tol_m)
+}
+
+/// The EM loop from `start`, at most `max_iterations` E-steps, until `stop` holds.
 ///
 /// The passes converge linearly, and slowly where the modes overlap (a rate of 0.87 per pass on
-/// a session with a broad saturated mode: a hundred passes to settle). The loop is accelerated
-/// with SQUAREM ([`em_extrapolate`]): two plain passes, then a jump along their path. The
+/// a session with a broad saturated mode: a hundred passes to settle). With `accelerate` the
+/// loop takes SQUAREM's strides ([`em_extrapolate`]): two plain passes, then a jump along their
+/// path. The
 /// M-step is not the likelihood's maximiser (the limits are weighted medians, the gains
 /// corrected for errors in variables), so the likelihood need not rise from pass to pass and
 /// cannot guard a jump; the pass's own step does: a jump is kept where the pass from it moves
 /// the state by no more than the second plain pass did, else the loop goes on from that pass's
 /// state (two plain passes, one E-step lost) and the step limit falls back to its start. The
-/// limit starts at 4 and grows fourfold each time a kept jump reached it. The fixed point is
-/// the passes': the loop only takes longer strides to it.
+/// limit starts at 4 and grows fourfold each time a kept jump reached it. A fixed point is the
+/// passes', but EM has many: from far (a cold start) a jump may land in another's basin, so the
+/// point fit does not jump; the refits start at a fixed point and move little.
 pub(super) fn em_loop(
     start: EmState,
     max_iterations: usize,
+    stop: EmStop,
+    accelerate: bool,
     passes: &mut impl EmPasses,
 ) -> Result<EmEnd, IdError> {
     const START_STEP: f64 = 4.0;
     let mut x0 = start;
-    let mut e0 = passes.e_step(&x0);
+    let mut e0 = passes.e_step(&x0, false);
     let mut step0: Option<MStep> = None;
     let mut iterations = 1;
     let mut max_step = START_STEP;
     // After a jump: the plain state it replaced, its M-step, the second plain pass's step and
     // whether the jump reached the step limit.
     let mut fallback: Option<(EmState, MStep, f64, bool)> = None;
+    // The parameters' rule needs no E-step at the new state: tested before it.
+    let parameters_settled =
+        |a: &EmState, b: &EmState| stop == EmStop::Parameters && em_parameters_settled(a, b);
     let end = |state, step, iterations, converged| {
         Ok(EmEnd {
             state,
@@ -812,13 +1023,13 @@ pub(super) fn em_loop(
         if iterations >= max_iterations {
             return end(x0, step0, iterations, false);
         }
-        let m0 = passes.m_step((x0.p.zmin, x0.p.zmax))?;
+        let m0 = em_m_step(passes, &x0)?;
         let x1 = em_next(&m0, &e0);
         if let Some((x2, m1, plain, at_limit)) = fallback.take() {
             if em_distance(&x0, &x1) > plain {
                 // The jump overshot: back to the plain passes' state.
                 x0 = x2;
-                e0 = passes.e_step(&x0);
+                e0 = passes.e_step(&x0, false);
                 iterations += 1;
                 step0 = Some(m1);
                 max_step = START_STEP;
@@ -828,7 +1039,10 @@ pub(super) fn em_loop(
                 max_step *= 4.0;
             }
         }
-        let e1 = passes.e_step(&x1);
+        if parameters_settled(&x0, &x1) {
+            return end(x1, Some(m0), iterations, true);
+        }
+        let e1 = passes.e_step(&x1, false);
         iterations += 1;
         if e1.settled(e0.ll) {
             return end(x1, Some(m0), iterations, true);
@@ -836,14 +1050,18 @@ pub(super) fn em_loop(
         if iterations >= max_iterations {
             return end(x1, Some(m0), iterations, false);
         }
-        let m1 = passes.m_step((x1.p.zmin, x1.p.zmax))?;
+        let m1 = em_m_step(passes, &x1)?;
         let x2 = em_next(&m1, &e1);
+        if parameters_settled(&x1, &x2) {
+            return end(x2, Some(m1), iterations, true);
+        }
         // A jump costs an E-step and, where it overshoots, another for the plain state.
-        let jump = if iterations + 2 < max_iterations {
+        let jump = if accelerate && iterations + 2 < max_iterations {
             em_extrapolate(&x0, &x1, &x2, max_step)
         } else {
             None
         };
+        let jumped = jump.is_some();
         (x0, step0) = match jump {
             Some((xe, a)) => {
                 let plain = em_distance(&x1, &x2);
@@ -852,8 +1070,12 @@ pub(super) fn em_loop(
             }
             None => (x2, Some(m1)),
         };
-        e0 = passes.e_step(&x0);
+        e0 = passes.e_step(&x0, false);
         iterations += 1;
+        if !jumped && e0.settled(e1.ll) {
+            // A second plain pass that settled.
+            return end(x0, step0, iterations, true);
+        }
     }
 }
 
@@ -972,6 +1194,7 @@ pub(super) fn fit_controller(
                 intercepts,
                 mixture: Mixture::start(r),
             },
+            EmStop::Likelihood,
         );
     }
     let mut stats: Vec<Option<TrialStats>> = vec![None; trials.len()];
@@ -1050,38 +1273,40 @@ pub(super) fn fit_controller(
 struct SamplePasses<'a, 'b> {
     trials: &'a [&'b IdTrial],
     delay: &'a [usize],
+    samples: Vec<Vec<EmSample>>,
     per_trial: bool,
     stats: Vec<TrialStats>,
     labels: Vec<Vec<Option<Mode>>>,
 }
 
 impl EmPasses for SamplePasses<'_, '_> {
-    fn e_step(&mut self, s: &EmState) -> EmSums {
+    fn e_step(&mut self, s: &EmState, _keep_all: bool) -> EmSums {
         let terms = s.mixture.terms();
         let mut sums = EmSums::default();
-        for (j, t) in self.trials.iter().enumerate() {
-            let e = em_e_step(
-                t,
-                self.delay[j],
-                s.intercepts[j],
-                &s.p,
-                &terms,
-                Some(&mut self.labels[j]),
-                &mut self.stats[j],
-            );
+        let trials = self
+            .samples
+            .iter()
+            .zip(self.delay)
+            .zip(&s.intercepts)
+            .zip(self.labels.iter_mut().zip(&mut self.stats));
+        for (((samples, &delay), &c), (labels, stats)) in trials {
+            // No earlier state for the first `delay` samples: no label.
+            labels.clear();
+            labels.resize(delay, None);
+            let e = em_e_step(samples, c, &s.p, &terms, None, Some(labels), stats);
             sums.add(&e, 1.0);
         }
         sums
     }
 
-    fn m_step(&mut self, prev: (f64, f64)) -> Result<MStep, IdError> {
+    fn m_step(&mut self, prev: (f64, f64)) -> Result<Option<MStep>, IdError> {
         let parts: Vec<(&IdTrial, &TrialStats, f64)> = self
             .trials
             .iter()
             .zip(&self.stats)
             .map(|(t, st)| (*t, st, 1.0))
             .collect();
-        m_step_of(&parts, self.per_trial, Some(prev))
+        m_step_within(&parts, self.per_trial, Some(prev))
     }
 }
 
@@ -1093,15 +1318,25 @@ pub(super) fn fit_em(
     per_trial: bool,
     opts: &Options,
     start: EmState,
+    stop: EmStop,
 ) -> Result<ControllerFit, IdError> {
     let mut passes = SamplePasses {
         trials,
         delay,
+        samples: trials
+            .iter()
+            .zip(delay)
+            .map(|(t, &d)| em_samples(t, d))
+            .collect(),
         per_trial,
         stats: vec![TrialStats::default(); trials.len()],
         labels: vec![Vec::new(); trials.len()],
     };
-    let end = em_loop(start, opts.max_iterations, &mut passes)?;
+    // The refits' loop is accelerated; the point fit's, from a cold start, is not: jumps there
+    // could carry it into another basin of EM's many fixed points (they did on a session of the
+    // independent generator: a linear mode whose variance collapsed on a few samples).
+    let accelerate = stop == EmStop::Parameters;
+    let end = em_loop(start, opts.max_iterations, stop, accelerate, &mut passes)?;
     let (reference_weights, mut warnings, eiv_shift) = end.step.map_or_else(
         || (vec![1.0; trials.len()], Vec::new(), [0.0; 2]),
         |m| (m.reference_weights, m.warnings, m.eiv_shift),

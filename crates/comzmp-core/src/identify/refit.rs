@@ -29,9 +29,10 @@
 //!
 //! EM ([`EmRefitter`]): its soft weights change at every sample in every pass, so a refit's
 //! E-step visits the samples of each trial drawn, once however often it is drawn, its sums and
-//! M-step statistics counted; the loop is [`em_loop`], from the loop's end on all trials. The
-//! passes and parameters are those of the loop over the drawn trials' samples from that state
-//! (`em_refits_from_statistics_equal_the_loop_over_samples`).
+//! M-step statistics counted, each limit's levels kept within a window about it; the loop is
+//! [`em_loop`], from the loop's end on all trials, stopping on the parameters
+//! ([`EmStop::Parameters`]). The passes and parameters are those of the loop over the drawn
+//! trials' samples from that state (`em_refits_from_statistics_equal_the_loop_over_samples`).
 
 use super::diagnostics::{LagMoments, lag_grid, lag_point, lag_sums};
 use super::*;
@@ -502,7 +503,15 @@ pub(super) struct EmRefitter<'a> {
     warm: EmState,
     /// Per trial, its first E-step at `warm`.
     first: Vec<(EmSums, TrialStats)>,
+    /// The half-width of the E-steps' windows about the limits ([`em_e_step`]).
+    window_m: f64,
+    /// Per trial, its samples as the E-step reads them.
+    samples: Vec<Vec<EmSample>>,
 }
+
+/// The half-width of a refit's windows about the limits, as a share of the ZMP's range between
+/// them: 4 mm for a 0.4 m support, where a refit's limits moved by under 0.3 mm per pass.
+const EM_WINDOW_SHARE: f64 = 0.01;
 
 /// [`EmPasses`] over the trials of a draw, from the refitter's warm state.
 struct DrawPasses<'r, 'a> {
@@ -515,9 +524,9 @@ struct DrawPasses<'r, 'a> {
 }
 
 impl EmPasses for DrawPasses<'_, '_> {
-    fn e_step(&mut self, s: &EmState) -> EmSums {
+    fn e_step(&mut self, s: &EmState, keep_all: bool) -> EmSums {
         let mut sums = EmSums::default();
-        if std::mem::take(&mut self.first) {
+        if std::mem::take(&mut self.first) && !keep_all {
             for (d, (&j, &k)) in self.draw.drawn.iter().zip(&self.draw.k).enumerate() {
                 sums.add(&self.r.first[j].0, k);
                 self.stats[d].clone_from(&self.r.first[j].1);
@@ -525,14 +534,14 @@ impl EmPasses for DrawPasses<'_, '_> {
             return sums;
         }
         let terms = s.mixture.terms();
+        let window = (!keep_all).then_some(self.r.window_m);
         for (d, (&j, &k)) in self.draw.drawn.iter().zip(&self.draw.k).enumerate() {
-            let t = &self.r.trials[j];
             let e = em_e_step(
-                t,
-                0,
+                &self.r.samples[j],
                 s.intercepts[d],
                 &s.p,
                 &terms,
+                window,
                 None,
                 &mut self.stats[d],
             );
@@ -541,7 +550,7 @@ impl EmPasses for DrawPasses<'_, '_> {
         sums
     }
 
-    fn m_step(&mut self, prev: (f64, f64)) -> Result<MStep, IdError> {
+    fn m_step(&mut self, prev: (f64, f64)) -> Result<Option<MStep>, IdError> {
         let parts: Vec<(&IdTrial, &TrialStats, f64)> = self
             .draw
             .drawn
@@ -550,7 +559,7 @@ impl EmPasses for DrawPasses<'_, '_> {
             .zip(&self.draw.k)
             .map(|((&j, st), &k)| (&self.r.trials[j], st, k))
             .collect();
-        m_step_of(&parts, true, Some(prev))
+        m_step_within(&parts, true, Some(prev))
     }
 }
 
@@ -581,6 +590,8 @@ impl<'a> EmRefitter<'a> {
                 mixture: Mixture::start(p.zmax - p.zmin),
             },
             first: Vec::new(),
+            window_m: EM_WINDOW_SHARE * (p.zmax - p.zmin).abs(),
+            samples: trials.iter().map(|t| em_samples(t, 0)).collect(),
         };
         r.first = r.first_steps();
         if let Ok((_, end)) = r.run(&vec![1; trials.len()]) {
@@ -608,12 +619,20 @@ impl<'a> EmRefitter<'a> {
     /// Each trial's E-step at the warm state.
     fn first_steps(&self) -> Vec<(EmSums, TrialStats)> {
         let terms = self.warm.mixture.terms();
-        self.trials
+        self.samples
             .iter()
             .zip(&self.warm.intercepts)
-            .map(|(t, &c)| {
+            .map(|(samples, &c)| {
                 let mut st = TrialStats::default();
-                let e = em_e_step(t, 0, c, &self.warm.p, &terms, None, &mut st);
+                let e = em_e_step(
+                    samples,
+                    c,
+                    &self.warm.p,
+                    &terms,
+                    Some(self.window_m),
+                    None,
+                    &mut st,
+                );
                 (e, st)
             })
             .collect()
@@ -644,7 +663,13 @@ impl<'a> EmRefitter<'a> {
             stats: vec![TrialStats::default(); draw.drawn.len()],
             first: true,
         };
-        let end = em_loop(start, self.opts.max_iterations, &mut passes)?;
+        let end = em_loop(
+            start,
+            self.opts.max_iterations,
+            EmStop::Parameters,
+            true,
+            &mut passes,
+        )?;
         let mut warm = self.warm.clone();
         warm.p = end.state.p;
         warm.mixture = end.state.mixture;

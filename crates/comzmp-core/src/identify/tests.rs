@@ -530,6 +530,7 @@ fn the_weighted_median_by_selection_is_the_sorted_definition() {
         s.last().map(|p| p.0)
     }
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+    let (mut windowed, mut outside_window) = (0, 0);
     for case in 0..2000 {
         let n = rng.random_range(0..400usize);
         let levels = rng.random_range(1..50u32);
@@ -545,13 +546,38 @@ fn the_weighted_median_by_selection_is_the_sorted_definition() {
             })
             .collect();
         let want = by_sorting(&v);
-        let got = controller::weighted_median(&mut v);
+        // Windowed: the values in [lo, hi] kept, the weights below and above summed; the same
+        // median where it lies in the window, else asked for every value.
+        let lo = f64::from(rng.random_range(0..levels)) * 0.001;
+        let hi = lo + f64::from(rng.random_range(0..levels)) * 0.001;
+        let mut inside: Vec<(f64, f64)> = v
+            .iter()
+            .copied()
+            .filter(|p| p.0 >= lo && p.0 <= hi)
+            .collect();
+        let outside = [
+            v.iter().filter(|p| p.0 < lo).map(|p| p.1).sum(),
+            v.iter().filter(|p| p.0 > hi).map(|p| p.1).sum(),
+        ];
+        match controller::weighted_median_within(&mut inside, outside) {
+            Ok(got) => {
+                windowed += 1;
+                assert_eq!(got.map(f64::to_bits), want.map(f64::to_bits), "case {case}");
+            }
+            Err(()) => {
+                outside_window += 1;
+                let m = want.expect("a median outside the window is a median");
+                assert!(m < lo || m > hi, "case {case}: {m} in [{lo}, {hi}]");
+            }
+        }
+        let got = controller::weighted_median_within(&mut v, [0.0; 2]);
         assert_eq!(
-            got.map(f64::to_bits),
-            want.map(f64::to_bits),
+            got.map(|m| m.map(f64::to_bits)),
+            Ok(want.map(f64::to_bits)),
             "case {case}: n {n}"
         );
     }
+    assert!(windowed > 100 && outside_window > 100);
 }
 
 #[test]
@@ -739,7 +765,15 @@ fn em_refits_from_statistics_equal_the_loop_over_samples() {
         let a = r.fit(counts).unwrap();
         let drawn = drawn_by(&trials, counts);
         let start = r.warm_state_of(counts);
-        let b = controller::fit_em(&drawn, &vec![0; drawn.len()], true, &warm, start).unwrap();
+        let b = controller::fit_em(
+            &drawn,
+            &vec![0; drawn.len()],
+            true,
+            &warm,
+            start,
+            controller::EmStop::Parameters,
+        )
+        .unwrap();
         let m = format!("draw {draw}");
         assert_eq!(
             (a.iterations, a.converged),
