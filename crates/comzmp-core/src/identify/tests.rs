@@ -742,21 +742,26 @@ fn noisy_em_session() -> Vec<IdTrial> {
     trials
 }
 
+/// The EM options of the refits of `trials`: started at the EM fit of them all.
+fn em_warm_start(trials: &[IdTrial]) -> Options {
+    let base = Options {
+        method: Method::Em,
+        ..Options::default()
+    };
+    let full = identify(trials, &base).unwrap();
+    Options {
+        start: Some(Start::from_fit(&full)),
+        ..base
+    }
+}
+
 #[test]
 fn em_refits_from_statistics_equal_the_loop_over_samples() {
     // EM's refits count each drawn trial's E-step: the loop over the drawn trials' samples (a
     // trial drawn twice visited twice) from the same state runs the same passes to the same
     // parameters, to rounding.
     let trials = noisy_em_session();
-    let base = Options {
-        method: Method::Em,
-        ..Options::default()
-    };
-    let full = identify(&trials, &base).unwrap();
-    let warm = Options {
-        start: Some(Start::from_fit(&full)),
-        ..base.clone()
-    };
+    let warm = em_warm_start(&trials);
     let Some(refit::Refits::Em(r)) = refit::Refits::new(&trials, &warm) else {
         panic!("EM has refits");
     };
@@ -811,15 +816,7 @@ fn em_refits_reach_the_fixed_point_of_identify_on_the_drawn_trials() {
     // The refit from the fit's end and identify from the fit's start meet, to the loop's
     // tolerance.
     let trials = noisy_em_session();
-    let base = Options {
-        method: Method::Em,
-        ..Options::default()
-    };
-    let full = identify(&trials, &base).unwrap();
-    let warm = Options {
-        start: Some(Start::from_fit(&full)),
-        ..base.clone()
-    };
+    let warm = em_warm_start(&trials);
     let r = refit::Refits::new(&trials, &warm).unwrap();
     for (draw, counts) in draws(trials.len(), 6).iter().enumerate() {
         let (a, b) = (
