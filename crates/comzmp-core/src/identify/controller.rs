@@ -37,9 +37,9 @@ pub(super) enum Labeler {
 /// The weighted median of (value, weight) pairs `v`, those of a window about it where `outside`
 /// holds the weights below and above the window (`[0, 0]`: every pair): `Ok(None)` when all
 /// weights sum to (nearly) 0, `Err(())` when the median lies outside the window (the pairs there
-/// are needed). The limits are medians, not means, of their mode's ZMP: where labels lead the real saturation (a
-/// feedback delay, a ZMP lag) the first samples of a plateau still rise towards it, and a mean
-/// follows them inwards (2.5 mm at 180 ms + 30 ms lag), a median does not.
+/// are needed). The limits are medians, not means, of their mode's ZMP: where labels lead the
+/// real saturation (a feedback delay, a ZMP lag) the first samples of a plateau still rise
+/// towards it, and a mean follows them inwards (2.5 mm at 180 ms + 30 ms lag), a median does not.
 ///
 /// The median is the first value, in increasing order, at which the running weight reaches half
 /// the total. It is found by selection, not by sorting: each step partitions the range still in
