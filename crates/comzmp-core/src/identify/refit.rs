@@ -616,6 +616,15 @@ impl<'a> EmRefitter<'a> {
         }
     }
 
+    /// The refitter with windows of `window_m` about the limits (0: every median leaves its
+    /// window, every M-step asks for every level).
+    #[cfg(test)]
+    pub(super) fn with_window(mut self, window_m: f64) -> Self {
+        self.window_m = window_m;
+        self.first = self.first_steps();
+        self
+    }
+
     /// Each trial's E-step at the warm state.
     fn first_steps(&self) -> Vec<(EmSums, TrialStats)> {
         let terms = self.warm.mixture.terms();

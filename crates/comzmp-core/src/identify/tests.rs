@@ -809,6 +809,23 @@ fn em_refits_from_statistics_equal_the_loop_over_samples() {
     }
     // Some refits jumped (four passes: the start, a plain pass, the jump, the pass from it).
     assert!(moved > 0);
+    // Without windows about the limits (every M-step asks for every level and the E-step is
+    // rerun): the same refits.
+    let narrow = r.with_window(0.0);
+    let Some(refit::Refits::Em(wide)) = refit::Refits::new(&trials, &warm) else {
+        panic!("EM has refits");
+    };
+    for counts in &draws(trials.len(), 7) {
+        let (a, b) = (narrow.fit(counts).unwrap(), wide.fit(counts).unwrap());
+        assert_eq!(a.iterations, b.iterations);
+        for p in Param::ALL {
+            let (x, y) = (p.value(&a), p.value(&b));
+            assert!(
+                (x - y).abs() <= 1e-12 * y.abs().max(1e-3),
+                "{p:?}: {x} vs {y}"
+            );
+        }
+    }
 }
 
 #[test]
