@@ -562,8 +562,7 @@ impl EmSums {
     /// True when `self`'s log-likelihood is within 1e-9 (relative) of `last`: the EM loop's
     /// stopping rule.
     pub(super) fn settled(&self, last: f64) -> bool {
-        let tight = std::env::var_os("EMTIGHT").is_some();
-        (self.ll - last).abs() <= if tight { 1e-15 } else { 1e-9 } * self.ll.abs().max(1.0)
+        (self.ll - last).abs() <= 1e-9 * self.ll.abs().max(1.0)
     }
 }
 
@@ -619,6 +618,22 @@ fn keep_level(
         outside[1] += w;
     } else {
         kept.push((level, w));
+    }
+}
+
+/// Sample `s` with weight `w` in the linear mode: into the weighted sums `m` of (x, xd, zmp, 1)
+/// and the normal equations about `shift`.
+fn add_linear(s: &EmSample, w: f64, shift: &[f64; 3], m: &mut [f64; 4], normal: &mut Normal<2>) {
+    m[0] += w * s.x_m;
+    m[1] += w * s.xd_m_s;
+    m[2] += w * s.zmp_m;
+    m[3] += w;
+    if w > 0.0 {
+        normal.add(
+            [s.x_m - shift[0], s.xd_m_s - shift[1]],
+            s.zmp_m - shift[2],
+            w,
+        );
     }
 }
 
@@ -708,19 +723,7 @@ pub(super) fn em_e_step(
                 2 if w > 0.0 => {
                     keep_level(s.level_m, w, down_window, &mut down_outside, &mut out.down);
                 }
-                1 => {
-                    m[0] += w * s.x_m;
-                    m[1] += w * s.xd_m_s;
-                    m[2] += w * s.zmp_m;
-                    m[3] += w;
-                    if w > 0.0 {
-                        normal.add(
-                            [s.x_m - shift[0], s.xd_m_s - shift[1]],
-                            s.zmp_m - shift[2],
-                            w,
-                        );
-                    }
-                }
+                1 => add_linear(s, w, &shift, &mut m, &mut normal),
                 _ => {}
             }
             continue;
@@ -765,17 +768,7 @@ pub(super) fn em_e_step(
                 &mut out.down,
             );
         }
-        m[0] += ww[1] * s.x_m;
-        m[1] += ww[1] * s.xd_m_s;
-        m[2] += ww[1] * s.zmp_m;
-        m[3] += ww[1];
-        if ww[1] > 0.0 {
-            normal.add(
-                [s.x_m - shift[0], s.xd_m_s - shift[1]],
-                s.zmp_m - shift[2],
-                ww[1],
-            );
-        }
+        add_linear(s, ww[1], &shift, &mut m, &mut normal);
     }
     e.ll += product.ln();
     if m[3] > 0.0 {
@@ -958,9 +951,6 @@ pub(super) const EM_MIXTURE_TOL: f64 = 1e-3;
 /// True when the controller parameters of `b` are within [`EM_PARAMETER_TOL`] of `a`'s and its
 /// mixture within [`EM_MIXTURE_TOL`].
 fn em_parameters_settled(a: &EmState, b: &EmState) -> bool {
-    if std::env::var_os("EMTIGHT").is_some() {
-        return false;
-    }
     let range = (a.p.zmax - a.p.zmin).abs().max(1e-3);
     let tol_m = EM_PARAMETER_TOL * range;
     (a.p.zmin - b.p.zmin).abs() <= tol_m

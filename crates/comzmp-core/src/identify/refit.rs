@@ -193,10 +193,9 @@ pub(super) struct Refitter<'a> {
     delay_s: f64,
     delay: Vec<usize>,
     guard: Vec<usize>,
-    n_fit: Vec<usize>,
+    sums: DrawSums,
     /// Per trial, from its sample `delay` on: (x and xd a delay earlier, zmp).
     state: Vec<Vec<[f64; 3]>>,
-    omega: Vec<OmegaStats>,
     first_labels: Vec<Vec<Option<Mode>>>,
     first_stats: Vec<TrialStats>,
 }
@@ -233,11 +232,7 @@ impl<'a> Refitter<'a> {
             start,
             labeler,
             delay_s,
-            n_fit: trials
-                .iter()
-                .map(|t| t.samples.iter().filter(|s| s.fit_weight > 0.0).count())
-                .collect(),
-            omega: trials.iter().map(OmegaStats::of).collect(),
+            sums: DrawSums::of(trials),
             delay,
             guard,
             state,
@@ -289,7 +284,7 @@ impl<'a> Refitter<'a> {
 
     /// [`Refitter::fit`], with the trials drawn and their final labels (`None`: the first pass's).
     fn run(&self, counts: &[usize]) -> Result<Run, IdError> {
-        let draw = Draw::of(self.trials, &self.omega, &self.n_fit, &self.opts, counts)?;
+        let draw = self.sums.draw(&self.opts, counts)?;
         let (drawn, k) = (&draw.drawn, &draw.k);
         // The labelling loop of fit_controller, warm-started: labels and statistics of the
         // trials whose labels differ from the first pass's kept here, the others read there.
@@ -370,18 +365,29 @@ struct Draw {
     omega_by_direction: Option<(f64, f64)>,
 }
 
-impl Draw {
-    /// The draw of `counts` (per trial, how often it is drawn; 0 leaves it out) of `trials`
-    /// with their omega sums and fitted samples: [`identify`]'s omega and its check of the
-    /// samples.
-    fn of(
-        trials: &[IdTrial],
-        omega: &[OmegaStats],
-        n_fit: &[usize],
-        opts: &Options,
-        counts: &[usize],
-    ) -> Result<Self, IdError> {
-        let drawn: Vec<usize> = (0..trials.len().min(counts.len()))
+/// What a draw needs of each trial of a refitter: its omega sums and its count of fitted samples.
+struct DrawSums {
+    omega: Vec<OmegaStats>,
+    n_fit: Vec<usize>,
+}
+
+impl DrawSums {
+    /// Those of `trials`.
+    fn of(trials: &[IdTrial]) -> Self {
+        DrawSums {
+            omega: trials.iter().map(OmegaStats::of).collect(),
+            n_fit: trials
+                .iter()
+                .map(|t| t.samples.iter().filter(|s| s.fit_weight > 0.0).count())
+                .collect(),
+        }
+    }
+
+    /// The draw of `counts` (per trial, how often it is drawn; 0 leaves it out): [`identify`]'s
+    /// omega and its check of the samples.
+    fn draw(&self, opts: &Options, counts: &[usize]) -> Result<Draw, IdError> {
+        let (omega, n_fit) = (&self.omega, &self.n_fit);
+        let drawn: Vec<usize> = (0..omega.len().min(counts.len()))
             .filter(|&j| counts[j] > 0)
             .collect();
         if drawn.is_empty() {
@@ -406,7 +412,7 @@ impl Draw {
             .then(|| omega_by_direction_of(&omega_parts))
             .flatten();
         Ok(Draw {
-            counts: counts[..trials.len().min(counts.len())].to_vec(),
+            counts: counts[..omega.len().min(counts.len())].to_vec(),
             drawn,
             k,
             omega_mode,
@@ -414,7 +420,9 @@ impl Draw {
             omega_by_direction,
         })
     }
+}
 
+impl Draw {
     /// The refit's [`Fit`] from its loop's last parameters `p` and M-step `step` (`None`: no
     /// iteration ran), as [`identify`] gives it, without labels.
     fn finish(
@@ -497,8 +505,7 @@ impl Draw {
 pub(super) struct EmRefitter<'a> {
     trials: &'a [IdTrial],
     opts: Options,
-    n_fit: Vec<usize>,
-    omega: Vec<OmegaStats>,
+    sums: DrawSums,
     /// Where each refit starts; its intercepts are per trial of the refitter.
     warm: EmState,
     /// Per trial, its first E-step at `warm`.
@@ -579,11 +586,7 @@ impl<'a> EmRefitter<'a> {
         let mut r = EmRefitter {
             trials,
             opts: opts.clone(),
-            n_fit: trials
-                .iter()
-                .map(|t| t.samples.iter().filter(|s| s.fit_weight > 0.0).count())
-                .collect(),
-            omega: trials.iter().map(OmegaStats::of).collect(),
+            sums: DrawSums::of(trials),
             warm: EmState {
                 p,
                 intercepts: vec![start.intercept_m; trials.len()],
@@ -656,7 +659,7 @@ impl<'a> EmRefitter<'a> {
     /// [`EmRefitter::fit`] from the warm state, with the state where its loop ended (its
     /// intercepts per trial of the refitter; the warm state's for a trial not drawn).
     fn run(&self, counts: &[usize]) -> Result<(Fit, EmState), IdError> {
-        let draw = Draw::of(self.trials, &self.omega, &self.n_fit, &self.opts, counts)?;
+        let draw = self.sums.draw(&self.opts, counts)?;
         let start = EmState {
             p: self.warm.p,
             intercepts: draw
