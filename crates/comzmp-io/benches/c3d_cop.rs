@@ -3,13 +3,16 @@
 //! float, 1.45 MB; FunctionalStatic: DEC float, 2.1 MB) and a synthetic 10 MB file always.
 //!
 //! Per file: every plate's full signals and the load-weighted net COP ([`net_cop`], what `comzmp
-//! cop` computes); `wrench_net_cop`, the pipeline's ZMP (every plate's loads and the net COP of the
-//! summed wrench, [`net_cop_wrench`], what `comzmp process` computes); `read_only`.
+//! cop` computes); `wrench_net_cop`, every plate's loads and the net COP of the summed wrench
+//! ([`net_cop_wrench`]); `lateral_zmp`, the pipeline's ZMP (every plate's loads along one axis and
+//! that component of the same net COP, [`net_cop_along`], what `comzmp process` computes);
+//! `read_only`.
 #![allow(missing_docs)]
 
 use comzmp_io::c3d::{C3dWriter, WriteAnalog, WritePlate, read_c3d};
 use comzmp_io::forceplate::{
-    PlateOptions, net_cop, net_cop_wrench, plate_count, plate_info, plate_loads, plate_signals,
+    PlateOptions, net_cop, net_cop_along, net_cop_wrench, plate_count, plate_info, plate_loads,
+    plate_loads_along, plate_signals,
 };
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use std::path::PathBuf;
@@ -33,6 +36,17 @@ fn read_and_wrench_cop(bytes: &[u8]) -> usize {
         .collect();
     let refs: Vec<_> = loads.iter().collect();
     net_cop_wrench(&refs, opts.min_fz_n).len()
+}
+
+fn read_and_lateral_zmp(bytes: &[u8]) -> usize {
+    let c = read_c3d(bytes, "bench.c3d").expect("read");
+    let opts = PlateOptions::default();
+    let loads: Vec<_> = (1..=plate_count(&c))
+        .filter_map(|k| plate_info(&c, k, "bench.c3d").ok())
+        .map(|i| plate_loads_along(&c, &i, &opts, 0))
+        .collect();
+    let refs: Vec<_> = loads.iter().collect();
+    net_cop_along(&refs, opts.min_fz_n).len()
 }
 
 fn synthetic() -> Vec<u8> {
@@ -101,6 +115,9 @@ fn bench(c: &mut Criterion) {
         g.bench_function(name.as_str(), |b| b.iter(|| read_and_cop(bytes)));
         g.bench_function(format!("{name}/wrench_net_cop"), |b| {
             b.iter(|| read_and_wrench_cop(bytes))
+        });
+        g.bench_function(format!("{name}/lateral_zmp"), |b| {
+            b.iter(|| read_and_lateral_zmp(bytes))
         });
         g.bench_function(format!("{name}/read_only"), |b| {
             b.iter(|| {

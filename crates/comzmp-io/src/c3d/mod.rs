@@ -401,6 +401,47 @@ mod tests {
     }
 
     #[test]
+    fn loads_along_an_axis_are_the_components_of_the_loads_to_the_bit() {
+        use crate::forceplate::{net_cop_along, net_cop_wrench, plate_loads, plate_loads_along};
+        // As written, and with every channel negated: both signs (one of them flipped after the
+        // pass).
+        let mut signs = Vec::new();
+        for negate in [false, true] {
+            let mut w = sample();
+            if negate {
+                for a in &mut w.analog {
+                    a.values.iter_mut().for_each(|v| *v = -*v);
+                }
+            }
+            let c = read_c3d(&w.to_bytes().unwrap(), "along.c3d").unwrap();
+            let info = plate_info(&c, 1, "along.c3d").unwrap();
+            let opts = PlateOptions::default();
+            let loads = plate_loads(&c, &info, &opts);
+            let net = net_cop_wrench(&[&loads], opts.min_fz_n);
+            for axis in 0..3 {
+                let along = plate_loads_along(&c, &info, &opts, axis);
+                assert_eq!(along.sign.to_bits(), loads.sign.to_bits());
+                assert_eq!(along.samples.len(), loads.force_n.len());
+                for (q, (f, m)) in along
+                    .samples
+                    .iter()
+                    .zip(loads.force_n.iter().zip(&loads.load_moment_n_m))
+                {
+                    assert_eq!(q.vertical_n.to_bits(), f[info.vertical_axis].to_bits());
+                    assert_eq!(q.force_along_n.to_bits(), f[axis].to_bits());
+                    assert_eq!(q.load_moment_along_n_m.to_bits(), m[axis].to_bits());
+                }
+                let got = net_cop_along(&[&along], opts.min_fz_n);
+                for (g, n) in got.iter().zip(&net) {
+                    assert_eq!(g.to_bits(), n[axis].to_bits(), "axis {axis}");
+                }
+            }
+            signs.push(loads.sign);
+        }
+        assert_eq!(signs[0].to_bits(), (-signs[1]).to_bits());
+    }
+
+    #[test]
     fn a_zero_baseline_taken_under_load_is_skipped_and_an_offset_is_removed() {
         use crate::forceplate::{Baseline, ZeroPolicy};
         let read = |w: &C3dWriter, zero: ZeroPolicy| {

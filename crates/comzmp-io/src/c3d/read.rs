@@ -324,14 +324,12 @@ pub fn read_c3d(bytes: &[u8], path: &str) -> Result<C3d, C3dError> {
         rscale: scale_abs * to_m,
         wrap,
     };
-    // Fresh zeroed buffers (pages the kernel maps on first write), each value written once.
-    let mut positions = vec![[0.0; 3]; n_frames * n_points];
-    let mut residuals = vec![0.0; n_frames * n_points];
-    let mut values = vec![0.0; n_frames * spf * n_channels];
+    // Each value is pushed once into a buffer of its final size: zero-filling them first (a
+    // memset of reused heap memory) cost a third of reading a 10 MB trial.
     let mut out = Decoded {
-        positions: &mut positions,
-        residuals: &mut residuals,
-        values: &mut values,
+        positions: Vec::with_capacity(n_frames * n_points),
+        residuals: Vec::with_capacity(n_frames * n_points),
+        values: Vec::with_capacity(n_frames * spf * n_channels),
         offset: &offset,
         factor: &factor,
     };
@@ -381,15 +379,15 @@ pub fn read_c3d(bytes: &[u8], path: &str) -> Result<C3d, C3dError> {
         points: Points {
             rate_hz: point_rate,
             info,
-            positions_m: positions,
-            residuals_m: residuals,
+            positions_m: out.positions,
+            residuals_m: out.residuals,
             source_unit: unit_text,
             to_m,
         },
         analog: Analog {
             rate_hz: analog_rate,
             channels,
-            values,
+            values: out.values,
             samples_per_frame: spf,
         },
         events,
@@ -429,11 +427,12 @@ struct FrameLayout {
     wrap: f64,
 }
 
-/// Where decoded frames go (sized to the frames), and the analog channels' offsets and factors.
+/// Where decoded frames go (with capacity for every frame), and the analog channels' offsets and
+/// factors.
 struct Decoded<'a> {
-    positions: &'a mut [[f64; 3]],
-    residuals: &'a mut [f64],
-    values: &'a mut [f64],
+    positions: Vec<[f64; 3]>,
+    residuals: Vec<f64>,
+    values: Vec<f64>,
     offset: &'a [f64],
     factor: &'a [f64],
 }
@@ -442,7 +441,7 @@ impl FrameLayout {
     /// Decode every frame of `data` with `number` (one stored value of `VB` bytes to f32): points
     /// scaled to m (NaN where the residual word is negative), analog samples as
     /// `(raw - offset) * factor`, with `wrap` added to negative raw values where `WRAP` (UNSIGNED
-    /// integers). The outputs are written in place, a frame at a time.
+    /// integers). The outputs are pushed a frame at a time.
     #[inline(always)]
     fn decode<const VB: usize, const WRAP: bool>(
         &self,
@@ -455,48 +454,40 @@ impl FrameLayout {
         }
         let (np, nc) = (self.n_points, self.n_channels);
         let per_sample = nc.max(1);
-        let spf_values = if nc == 0 {
-            0
-        } else {
-            (self.per_frame - np * 4 * VB) / VB
-        };
-        for (f, frame) in data.chunks_exact(self.per_frame).enumerate() {
+        for frame in data.chunks_exact(self.per_frame) {
             let (pts, ana) = frame.split_at(np * 4 * VB);
-            let positions = &mut out.positions[f * np..(f + 1) * np];
-            let residuals = &mut out.residuals[f * np..(f + 1) * np];
-            for ((q, pos), res) in pts.chunks_exact(4 * VB).zip(positions).zip(residuals) {
-                // The residual word: negative marks an invalid point; its low byte is the residual.
-                let r = number(&q[3 * VB..]);
+            // The residual word: negative marks an invalid point; its low byte is the residual.
+            let points = pts.chunks_exact(4 * VB).map(|q| (q, number(&q[3 * VB..])));
+            out.positions.extend(points.clone().map(|(q, r)| {
                 if r < 0.0 {
-                    *pos = [f64::NAN; 3];
-                    *res = -1.0;
+                    [f64::NAN; 3]
                 } else {
-                    *pos = [
+                    [
                         number(q) as f64 * self.pscale,
                         number(&q[VB..]) as f64 * self.pscale,
                         number(&q[2 * VB..]) as f64 * self.pscale,
-                    ];
-                    *res = ((r as i32) & 0xff) as f64 * self.rscale;
+                    ]
                 }
-            }
+            }));
+            out.residuals.extend(points.map(|(_, r)| {
+                if r < 0.0 {
+                    -1.0
+                } else {
+                    ((r as i32) & 0xff) as f64 * self.rscale
+                }
+            }));
             if nc == 0 {
                 continue;
             }
-            let values = &mut out.values[f * spf_values..(f + 1) * spf_values];
-            for (sample, row) in ana
-                .chunks_exact(per_sample * VB)
-                .zip(values.chunks_exact_mut(per_sample))
-            {
-                for (((v, slot), o), fac) in sample
-                    .chunks_exact(VB)
-                    .zip(row)
-                    .zip(out.offset)
-                    .zip(out.factor)
-                {
-                    let x = number(v) as f64;
-                    let x = if WRAP && x < 0.0 { x + self.wrap } else { x };
-                    *slot = (x - o) * fac;
-                }
+            for sample in ana.chunks_exact(per_sample * VB) {
+                out.values
+                    .extend(sample.chunks_exact(VB).zip(out.offset).zip(out.factor).map(
+                        |((v, o), fac)| {
+                            let x = number(v) as f64;
+                            let x = if WRAP && x < 0.0 { x + self.wrap } else { x };
+                            (x - o) * fac
+                        },
+                    ));
             }
         }
     }

@@ -109,11 +109,16 @@ pub fn zero_window(c3d: &C3d, policy: ZeroPolicy) -> Option<(usize, usize)> {
 pub fn plate_signals(c3d: &C3d, info: &PlateInfo, opts: &PlateOptions) -> PlateSignals {
     let n = c3d.analog.n_samples();
     let mut full = FullOutputs {
-        moment_n_m: vec![[0.0; 3]; n],
-        cop_m: vec![[0.0; 3]; n],
-        free_moment_n_m: vec![0.0; n],
+        moment_n_m: Vec::with_capacity(n),
+        cop_m: Vec::with_capacity(n),
+        free_moment_n_m: Vec::with_capacity(n),
     };
-    let loads = loads_and(c3d, info, opts, Some(&mut full));
+    let mut loads = PlateLoads::with_capacity(info, n);
+    let mut sink = WithFull {
+        loads: &mut loads,
+        full: &mut full,
+    };
+    (loads.sign, loads.baseline) = loads_into(c3d, info, opts, &mut sink);
     PlateSignals {
         force_n: loads.force_n,
         moment_n_m: full.moment_n_m,
@@ -131,23 +136,248 @@ pub fn plate_signals(c3d: &C3d, info: &PlateInfo, opts: &PlateOptions) -> PlateS
 /// [`plate_signals`]'s to the bit), without its COP, moment and free moment: what the net COP of
 /// the feet and the assist force need, at about half the cost.
 pub fn plate_loads(c3d: &C3d, info: &PlateInfo, opts: &PlateOptions) -> PlateLoads {
-    loads_and(c3d, info, opts, None)
+    let mut out = PlateLoads::with_capacity(info, c3d.analog.n_samples());
+    (out.sign, out.baseline) = loads_into(c3d, info, opts, &mut out);
+    out
 }
 
-/// The outputs of [`plate_signals`] beyond [`PlateLoads`], sized to the samples.
+/// One sample of [`PlateAxisLoads`].
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct AxisLoad {
+    /// The vertical reaction (N, positive up when loaded): [`PlateLoads::vertical_n`].
+    pub vertical_n: f64,
+    /// The reaction along the axis (N, lab frame).
+    pub force_along_n: f64,
+    /// $F_v (p - c)$ along the axis (N m, lab frame).
+    pub load_moment_along_n_m: f64,
+}
+
+/// One plate's loads along one lab axis (analog rate): per sample its vertical reaction, its
+/// force and load moment along `axis` ([`PlateLoads`]'s components, to the bit), what the ZMP
+/// along the lateral axis and the lateral forces need, in half the memory.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct PlateAxisLoads {
+    /// A sample per analog sample.
+    pub samples: Vec<AxisLoad>,
+    /// The lab axis (0 = x, 1 = y, 2 = z).
+    pub axis: usize,
+    /// Surface centre (m, lab frame).
+    pub centre_m: [f64; 3],
+    /// The lab's vertical axis for this plate ([`PlateInfo::vertical_axis`]).
+    pub vertical_axis: usize,
+    /// +1 when the file stores the reaction, -1 when it stores the action on the plate.
+    pub sign: f64,
+    /// What became of the `FORCE_PLATFORM:ZERO` baseline.
+    pub baseline: Baseline,
+}
+
+/// [`plate_loads`] along lab axis `axis` only ([`PlateAxisLoads`]); `axis` must be 0, 1 or 2
+/// (a larger one panics on the first sample).
+pub fn plate_loads_along(
+    c3d: &C3d,
+    info: &PlateInfo,
+    opts: &PlateOptions,
+    axis: usize,
+) -> PlateAxisLoads {
+    let n = c3d.analog.n_samples();
+    let mut out = PlateAxisLoads {
+        samples: Vec::with_capacity(n),
+        axis,
+        centre_m: info.centre_m,
+        vertical_axis: info.vertical_axis,
+        sign: 1.0,
+        baseline: Baseline::None,
+    };
+    (out.sign, out.baseline) = loads_into(c3d, info, opts, &mut out);
+    out
+}
+
+/// Component `axis` of [`net_cop_wrench`] of the plates (m, lab frame), to the bit, from their
+/// loads along it ([`plate_loads_along`]); NaN throughout when the plates disagree on the
+/// vertical or on the axis.
+pub fn net_cop_along(plates: &[&PlateAxisLoads], min_total_fz_n: f64) -> Vec<f64> {
+    let n = plates.iter().map(|p| p.samples.len()).min().unwrap_or(0);
+    let numbered = plates
+        .iter()
+        .enumerate()
+        .map(|(k, p)| (k + 1, p.vertical_axis));
+    let axis = plates.first().map_or(0, |p| p.axis);
+    if super::common_vertical_axis(numbered).is_err() || plates.iter().any(|p| p.axis != axis) {
+        return vec![f64::NAN; n];
+    }
+    // The sums of `weighted_mean`, in its order, for the one component.
+    (0..n)
+        .map(|i| {
+            let (mut s, mut sw) = (0.0, 0.0);
+            for p in plates {
+                let q = p.samples[i];
+                s += q.vertical_n * p.centre_m[axis] + q.load_moment_along_n_m;
+                sw += q.vertical_n;
+            }
+            if sw >= min_total_fz_n && sw.is_finite() {
+                s / sw
+            } else {
+                f64::NAN
+            }
+        })
+        .collect()
+}
+
+/// Where a plate pass puts each sample: [`PlateLoads`] keeps the lab-frame reaction and load
+/// moment, [`WithFull`] those and the rest of [`plate_signals`], [`PlateAxisLoads`] their
+/// components along its axis (each computes only what it keeps).
+trait LoadSink {
+    /// Append one sample per item of `wrenches` (the plate-frame force and moment about the
+    /// surface centre, N and N m, with the upward sign; a map over the analog rows, of known
+    /// length); returns the lab vertical reaction of largest magnitude.
+    fn extend_wrenches(
+        &mut self,
+        pass: &SamplePass<'_>,
+        wrenches: impl Iterator<Item = ([f64; 3], [f64; 3])>,
+    ) -> f64;
+    /// Negate every sample (the file stores the action on the plate).
+    fn flip(&mut self);
+}
+
+/// The largest magnitude so far, kept with its sign.
+#[inline(always)]
+fn keep_peak(peak: &mut f64, v: f64) {
+    if v.abs() > peak.abs() {
+        *peak = v;
+    }
+}
+
+/// A plate's lab-frame reaction and load moment from its plate-frame wrench `(f, m)`:
+/// Fv_lab (p - c)_lab = sign fv_lab R (-m_y, m_x, 0) / f_z, with fv_lab / f_z = R[v][2] for a
+/// horizontal plate.
+#[inline(always)]
+fn lab_loads(info: &PlateInfo, f: [f64; 3], m: [f64; 3]) -> ([f64; 3], [f64; 3]) {
+    let r = &info.lab_from_plate;
+    let k = r[info.vertical_axis][2];
+    let lm = rotate(r, [-m[1], m[0], 0.0]);
+    (rotate(r, f), [k * lm[0], k * lm[1], k * lm[2]])
+}
+
+impl LoadSink for PlateLoads {
+    fn extend_wrenches(
+        &mut self,
+        pass: &SamplePass<'_>,
+        wrenches: impl Iterator<Item = ([f64; 3], [f64; 3])>,
+    ) -> f64 {
+        let mut peak = 0.0;
+        for (f, m) in wrenches {
+            let (force, load) = lab_loads(pass.info, f, m);
+            keep_peak(&mut peak, force[pass.info.vertical_axis]);
+            self.force_n.push(force);
+            self.load_moment_n_m.push(load);
+        }
+        peak
+    }
+    fn flip(&mut self) {
+        self.force_n.iter_mut().for_each(negate);
+        self.load_moment_n_m.iter_mut().for_each(negate);
+    }
+}
+
+fn negate(v: &mut [f64; 3]) {
+    *v = [-v[0], -v[1], -v[2]];
+}
+
+/// [`PlateLoads`] and the rest of [`plate_signals`].
+struct WithFull<'a> {
+    loads: &'a mut PlateLoads,
+    full: &'a mut FullOutputs,
+}
+
+impl LoadSink for WithFull<'_> {
+    fn extend_wrenches(
+        &mut self,
+        pass: &SamplePass<'_>,
+        wrenches: impl Iterator<Item = ([f64; 3], [f64; 3])>,
+    ) -> f64 {
+        let mut peak = 0.0;
+        for (f, m) in wrenches {
+            let (force, load) = lab_loads(pass.info, f, m);
+            keep_peak(&mut peak, force[pass.info.vertical_axis]);
+            self.loads.force_n.push(force);
+            self.loads.load_moment_n_m.push(load);
+            pass.full_outputs(f, m, force, self.full);
+        }
+        peak
+    }
+    fn flip(&mut self) {
+        self.loads.flip();
+        self.full.moment_n_m.iter_mut().for_each(negate);
+        self.full.free_moment_n_m.iter_mut().for_each(|v| *v = -*v);
+    }
+}
+
+impl LoadSink for PlateAxisLoads {
+    fn extend_wrenches(
+        &mut self,
+        pass: &SamplePass<'_>,
+        wrenches: impl Iterator<Item = ([f64; 3], [f64; 3])>,
+    ) -> f64 {
+        // The two rows of lab_from_plate that give the kept components, in the order and with
+        // the terms of `rotate` (the same values to the bit); one buffer, written without a
+        // capacity check per sample.
+        let r = &pass.info.lab_from_plate;
+        let (rv, ra) = (r[self.vertical_axis], r[self.axis]);
+        let k = r[self.vertical_axis][2];
+        let dot = |row: [f64; 3], v: [f64; 3]| row[0] * v[0] + row[1] * v[1] + row[2] * v[2];
+        let mut peak = 0.0;
+        self.samples.extend(wrenches.map(|(f, m)| {
+            let vertical_n = dot(rv, f);
+            keep_peak(&mut peak, vertical_n);
+            AxisLoad {
+                vertical_n,
+                force_along_n: dot(ra, f),
+                load_moment_along_n_m: k * dot(ra, [-m[1], m[0], 0.0]),
+            }
+        }));
+        peak
+    }
+    fn flip(&mut self) {
+        for s in &mut self.samples {
+            *s = AxisLoad {
+                vertical_n: -s.vertical_n,
+                force_along_n: -s.force_along_n,
+                load_moment_along_n_m: -s.load_moment_along_n_m,
+            };
+        }
+    }
+}
+
+impl PlateLoads {
+    /// No samples yet, room for `n`, the plate's geometry from `info`.
+    fn with_capacity(info: &PlateInfo, n: usize) -> Self {
+        PlateLoads {
+            force_n: Vec::with_capacity(n),
+            load_moment_n_m: Vec::with_capacity(n),
+            centre_m: info.centre_m,
+            vertical_axis: info.vertical_axis,
+            sign: 1.0,
+            baseline: Baseline::None,
+        }
+    }
+}
+
+/// The outputs of [`plate_signals`] beyond [`PlateLoads`], with capacity for the samples (each
+/// value is pushed once: zero-filling them first cost as much as computing them).
 struct FullOutputs {
     moment_n_m: Vec<[f64; 3]>,
     cop_m: Vec<[f64; 3]>,
     free_moment_n_m: Vec<f64>,
 }
 
-/// [`plate_loads`], and the rest of [`plate_signals`] into `full` where given.
-fn loads_and(
+/// Append every sample to `out` (empty); returns the plate's sign (the samples carry it) and
+/// what became of its baseline.
+fn loads_into<S: LoadSink>(
     c3d: &C3d,
     info: &PlateInfo,
     opts: &PlateOptions,
-    mut full: Option<&mut FullOutputs>,
-) -> PlateLoads {
+    out: &mut S,
+) -> (f64, Baseline) {
     let min_fz_n = opts.min_fz_n;
     let a = &c3d.analog;
     let nch = a.channels.len();
@@ -213,14 +443,6 @@ fn loads_and(
             }
         }
     };
-    let mut out = PlateLoads {
-        force_n: vec![[0.0; 3]; n],
-        load_moment_n_m: vec![[0.0; 3]; n],
-        centre_m: info.centre_m,
-        vertical_axis: v_ax,
-        sign: 1.0,
-        baseline: baseline_state,
-    };
     let padded =
         |v: &[f64]| -> [f64; 8] { std::array::from_fn(|k| v.get(k).copied().unwrap_or(0.0)) };
     let pass = SamplePass {
@@ -236,31 +458,11 @@ fn loads_and(
     // One pass with the upward sign, the sign fixed after it: the largest vertical load must be
     // an upward reaction in the lab, and flipping a sign is exact (the values equal a pass with
     // the sign applied, to the bit).
-    let peak = match full.as_deref_mut() {
-        Some(f) => pass.run_kind::<true>(rows, &mut out, f),
-        None => pass.run_kind::<false>(rows, &mut out, &mut FullOutputs::empty()),
-    };
-    if peak < 0.0 {
-        out.sign = -1.0;
-        let flip = |v: &mut [f64; 3]| *v = [-v[0], -v[1], -v[2]];
-        out.force_n.iter_mut().for_each(flip);
-        out.load_moment_n_m.iter_mut().for_each(flip);
-        if let Some(f) = full {
-            f.moment_n_m.iter_mut().for_each(flip);
-            f.free_moment_n_m.iter_mut().for_each(|v| *v = -*v);
-        }
+    if pass.run_kind(rows, out) >= 0.0 {
+        return (1.0, baseline_state);
     }
-    out
-}
-
-impl FullOutputs {
-    fn empty() -> Self {
-        FullOutputs {
-            moment_n_m: Vec::new(),
-            cop_m: Vec::new(),
-            free_moment_n_m: Vec::new(),
-        }
-    }
+    out.flip();
+    (-1.0, baseline_state)
 }
 
 /// The plate-frame wrench at the surface centre (N, N m) of one sample's channel values in N and
@@ -325,85 +527,70 @@ struct SamplePass<'a> {
 impl SamplePass<'_> {
     /// [`SamplePass::run`] with the plate's type and channel count as constants where they are
     /// the type's own (6, or 8 for TYPE 3).
-    fn run_kind<'r, const FULL: bool>(
-        &self,
-        rows: impl Iterator<Item = &'r [f64]>,
-        out: &mut PlateLoads,
-        full: &mut FullOutputs,
-    ) -> f64 {
+    fn run_kind<'r, S: LoadSink>(&self, rows: impl Iterator<Item = &'r [f64]>, out: &mut S) -> f64 {
         match (self.info.kind, self.n_channels) {
-            (3, 8) => self.run::<3, 8, FULL>(rows, out, full),
-            (3, _) => self.run::<3, 0, FULL>(rows, out, full),
-            (1, 6) => self.run::<1, 6, FULL>(rows, out, full),
-            (1, _) => self.run::<1, 0, FULL>(rows, out, full),
-            (_, 6) => self.run::<2, 6, FULL>(rows, out, full),
-            _ => self.run::<2, 0, FULL>(rows, out, full),
+            (3, 8) => self.run::<3, 8, S>(rows, out),
+            (3, _) => self.run::<3, 0, S>(rows, out),
+            (1, 6) => self.run::<1, 6, S>(rows, out),
+            (1, _) => self.run::<1, 0, S>(rows, out),
+            (_, 6) => self.run::<2, 6, S>(rows, out),
+            _ => self.run::<2, 0, S>(rows, out),
         }
     }
 
-    /// Fill `out` (sized to the rows), and `full` where `FULL` (sized likewise), from the
-    /// analog `rows`, with the upward sign (`out.sign` 1); returns the lab vertical force of
-    /// largest magnitude. `KIND` is the plate type (2 stands for 2 and 4, whose wrench is the
-    /// same with or without a calibration matrix); `NK` the number of channels, 0 for
-    /// `self.n_channels`.
-    fn run<'r, const KIND: i64, const NK: usize, const FULL: bool>(
+    /// Append a sample per row of the analog `rows` to `out` (empty), with the upward sign (+1);
+    /// returns the lab vertical force of largest magnitude. `KIND` is the plate type (2 stands
+    /// for 2 and 4, whose wrench is the same with or without a calibration matrix); `NK` the
+    /// number of channels, 0 for `self.n_channels`.
+    fn run<'r, const KIND: i64, const NK: usize, S: LoadSink>(
         &self,
         rows: impl Iterator<Item = &'r [f64]>,
-        out: &mut PlateLoads,
-        full: &mut FullOutputs,
+        out: &mut S,
     ) -> f64 {
+        let wrenches = rows.map(|s| {
+            let mut v = [0.0; 8];
+            let nk = if NK > 0 { NK } else { self.n_channels };
+            for k in 0..nk.min(8) {
+                v[k] = (s[self.channels[k]] - self.baseline[k]) * self.factor[k];
+            }
+            wrench_of_kind(KIND, self.info, self.to_m, &v)
+        });
+        out.extend_wrenches(self, wrenches)
+    }
+
+    /// Push one sample's moment, COP and free moment to `full`, from its plate-frame wrench
+    /// `(f, m)` and its lab-frame reaction `fl`.
+    #[inline(always)]
+    fn full_outputs(&self, f: [f64; 3], m: [f64; 3], fl: [f64; 3], full: &mut FullOutputs) {
         let (info, r, v_ax) = (
             self.info,
             &self.info.lab_from_plate,
             self.info.vertical_axis,
         );
         let centre = info.centre_m;
-        let k = r[v_ax][2];
-        let mut peak = 0.0f64;
-        let outputs = out.force_n.iter_mut().zip(out.load_moment_n_m.iter_mut());
-        for (i, (s, (force, load))) in rows.zip(outputs).enumerate() {
-            let mut v = [0.0; 8];
-            let nk = if NK > 0 { NK } else { self.n_channels };
-            for k in 0..nk.min(8) {
-                v[k] = (s[self.channels[k]] - self.baseline[k]) * self.factor[k];
-            }
-            let (f, m) = wrench_of_kind(KIND, info, self.to_m, &v);
-            let fl = rotate(r, f);
-            if fl[v_ax].abs() > peak.abs() {
-                peak = fl[v_ax];
-            }
-            *force = fl;
-            // Fv_lab (p - c)_lab = sign fv_lab R (-m_y, m_x, 0) / f_z, with fv_lab / f_z = R[v][2]
-            // for a horizontal plate.
-            let lm = rotate(r, [-m[1], m[0], 0.0]);
-            *load = [k * lm[0], k * lm[1], k * lm[2]];
-            if !FULL {
-                continue;
-            }
-            full.moment_n_m[i] = rotate(r, m);
-            if fl[v_ax].abs() < self.min_fz_n || f[2] == 0.0 {
-                full.cop_m[i] = [f64::NAN; 3];
-                full.free_moment_n_m[i] = f64::NAN;
-                continue;
-            }
-            let mut cop = [-m[1] / f[2], m[0] / f[2], 0.0];
-            if let Some(p) = &info.cop_poly {
-                // The coefficients apply to the COP in the file's length unit (mm in practice).
-                let u = self.to_m;
-                let (x, y) = (cop[0] / u, cop[1] / u);
-                let dx = (p[0] * y.powi(4) + p[1] * y * y + p[2]) * x.powi(3)
-                    + (p[3] * y.powi(4) + p[4] * y * y + p[5]) * x;
-                let dy = (p[6] * x.powi(4) + p[7] * x * x + p[8]) * y.powi(3)
-                    + (p[9] * x.powi(4) + p[10] * x * x + p[11]) * y;
-                cop[0] -= dx * u;
-                cop[1] -= dy * u;
-            }
-            let t = sub(m, cross(cop, f));
-            let cl = rotate(r, cop);
-            full.cop_m[i] = [cl[0] + centre[0], cl[1] + centre[1], cl[2] + centre[2]];
-            full.free_moment_n_m[i] = rotate(r, t)[v_ax];
+        full.moment_n_m.push(rotate(r, m));
+        if fl[v_ax].abs() < self.min_fz_n || f[2] == 0.0 {
+            full.cop_m.push([f64::NAN; 3]);
+            full.free_moment_n_m.push(f64::NAN);
+            return;
         }
-        peak
+        let mut cop = [-m[1] / f[2], m[0] / f[2], 0.0];
+        if let Some(p) = &info.cop_poly {
+            // The coefficients apply to the COP in the file's length unit (mm in practice).
+            let u = self.to_m;
+            let (x, y) = (cop[0] / u, cop[1] / u);
+            let dx = (p[0] * y.powi(4) + p[1] * y * y + p[2]) * x.powi(3)
+                + (p[3] * y.powi(4) + p[4] * y * y + p[5]) * x;
+            let dy = (p[6] * x.powi(4) + p[7] * x * x + p[8]) * y.powi(3)
+                + (p[9] * x.powi(4) + p[10] * x * x + p[11]) * y;
+            cop[0] -= dx * u;
+            cop[1] -= dy * u;
+        }
+        let t = sub(m, cross(cop, f));
+        let cl = rotate(r, cop);
+        full.cop_m
+            .push([cl[0] + centre[0], cl[1] + centre[1], cl[2] + centre[2]]);
+        full.free_moment_n_m.push(rotate(r, t)[v_ax]);
     }
 }
 

@@ -474,7 +474,6 @@ pub fn identify_conditions(
         } else {
             (Vec::new(), 0)
         };
-        let assessment = assess(&trials, &fit, &diagnostics, &replicates, failed_replicates);
         out.push(ConditionResult {
             label,
             trials,
@@ -483,10 +482,23 @@ pub fn identify_conditions(
             loto_m,
             replicates,
             failed_replicates,
-            assessment,
+            // Assessed below, the conditions side by side.
+            assessment: Assessment {
+                verdicts: Vec::new(),
+                warnings: Vec::new(),
+            },
             notes,
         });
     }
+    out.par_iter_mut().for_each(|c| {
+        c.assessment = assess(
+            &c.trials,
+            &c.fit,
+            &c.diagnostics,
+            &c.replicates,
+            c.failed_replicates,
+        );
+    });
     Ok(out)
 }
 

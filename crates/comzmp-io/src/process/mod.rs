@@ -41,7 +41,7 @@
 
 use crate::c3d::C3d;
 use crate::forceplate::{
-    AXIS_NAMES, PlateOptions, common_vertical_axis, net_cop_wrench, plate_info, plate_loads,
+    AXIS_NAMES, PlateOptions, common_vertical_axis, net_cop_along, plate_info, plate_loads_along,
 };
 use crate::session::{Axis, ComSource, Session, Sex, Trial};
 use crate::table::read_storage;

@@ -309,7 +309,7 @@ pub fn raw_trial_from_c3d(
     }
     let feet: Vec<_> = feet_info
         .iter()
-        .map(|(_, info)| plate_loads(c, info, &opts))
+        .map(|(_, info)| plate_loads_along(c, info, &opts, lat.index))
         .collect();
     for (k, s) in session.feet.iter().zip(&feet) {
         warnings.extend(
@@ -318,9 +318,9 @@ pub fn raw_trial_from_c3d(
         );
     }
     let refs: Vec<_> = feet.iter().collect();
-    let mut zmp_a: Vec<f64> = net_cop_wrench(&refs, opts.min_fz_n)
+    let mut zmp_a: Vec<f64> = net_cop_along(&refs, opts.min_fz_n)
         .iter()
-        .map(|q| lat.sign * q[lat.index])
+        .map(|q| lat.sign * q)
         .collect();
     let unloaded = fill_gaps(&mut zmp_a);
     if unloaded > 0 {
@@ -330,12 +330,15 @@ pub fn raw_trial_from_c3d(
     }
     let n_analog = zmp_a.len();
     let fz_a: Vec<f64> = (0..n_analog)
-        .map(|i| feet.iter().map(|s| s.vertical_n(i)).sum())
+        .map(|i| feet.iter().map(|s| s.samples[i].vertical_n).sum())
         .collect();
     let assist_a: Vec<f64> = match session.assist {
         Some(k) => {
-            let s = plate_loads(c, &plate_info(c, k, &file)?, &opts);
-            s.force_n.iter().map(|f| lat.sign * f[lat.index]).collect()
+            let s = plate_loads_along(c, &plate_info(c, k, &file)?, &opts, lat.index);
+            s.samples
+                .iter()
+                .map(|q| lat.sign * q.force_along_n)
+                .collect()
         }
         None => vec![0.0; n_analog],
     };
@@ -440,7 +443,7 @@ pub fn raw_trial_from_c3d(
             let f: Vec<f64> = (0..n_analog)
                 .map(|i| {
                     feet.iter()
-                        .map(|s| lat.sign * s.force_n[i][lat.index])
+                        .map(|s| lat.sign * s.samples[i].force_along_n)
                         .sum::<f64>()
                         + assist_a[i]
                 })
@@ -500,7 +503,7 @@ pub fn raw_trial_from_c3d(
     let fx_feet_analog_n: Vec<f64> = (0..n_analog)
         .map(|i| {
             feet.iter()
-                .map(|s| lat.sign * s.force_n[i][lat.index])
+                .map(|s| lat.sign * s.samples[i].force_along_n)
                 .sum::<f64>()
         })
         .collect();

@@ -634,7 +634,8 @@ impl Manifest<'_> {
             };
             // A trial listed twice would count twice (and write one output over the other).
             let file = dir.join(&t.file);
-            if let Some(&k) = seen.get(&crate::file_identity(&file)) {
+            let identity = crate::file_identity(&file);
+            if let Some(&k) = seen.get(&identity) {
                 return Err(self.value(
                     "trial",
                     "file",
@@ -647,7 +648,7 @@ impl Manifest<'_> {
                     ),
                 ));
             }
-            seen.insert(crate::file_identity(&file), i);
+            seen.insert(identity, i);
             let com_file = t.com_file.as_ref().map(|f| dir.join(f));
             if matches!(*com, ComSource::OpenSim { .. }) && com_file.is_none() {
                 return Err(self.value(

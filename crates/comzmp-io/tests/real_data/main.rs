@@ -3,8 +3,8 @@
 
 use comzmp_io::c3d::C3d;
 use comzmp_io::forceplate::{
-    PlateOptions, PlateSignals, ZeroPolicy, net_cop, plate_count, plate_info, plate_loads,
-    plate_signals,
+    PlateOptions, PlateSignals, ZeroPolicy, net_cop, net_cop_along, net_cop_wrench, plate_count,
+    plate_info, plate_loads, plate_loads_along, plate_signals,
 };
 use std::path::PathBuf;
 
@@ -342,7 +342,47 @@ fn every_sample_file_reads() {
                     "{rel}"
                 );
                 assert_eq!(full.force_n.len(), c.analog.n_samples(), "{rel}");
+                // And the loads along each lab axis equal their components to the bit.
+                for axis in 0..3 {
+                    let along = plate_loads_along(&c, &info, &opts, axis);
+                    let kept: Vec<[u64; 3]> = along
+                        .samples
+                        .iter()
+                        .map(|q| {
+                            [q.vertical_n, q.force_along_n, q.load_moment_along_n_m]
+                                .map(f64::to_bits)
+                        })
+                        .collect();
+                    let wanted: Vec<[u64; 3]> = loads
+                        .force_n
+                        .iter()
+                        .zip(&loads.load_moment_n_m)
+                        .map(|(f, m)| [f[info.vertical_axis], f[axis], m[axis]].map(f64::to_bits))
+                        .collect();
+                    assert_eq!(kept, wanted, "{rel} plate {k} axis {axis}");
+                    assert_eq!((along.sign, along.baseline), (loads.sign, loads.baseline));
+                }
             }
+        }
+        // The net COP along an axis is that component of the summed wrench's, to the bit.
+        let opts = PlateOptions::default();
+        let infos: Vec<_> = (1..=plate_count(&c))
+            .filter_map(|k| plate_info(&c, k, rel).ok())
+            .collect();
+        let loads: Vec<_> = infos.iter().map(|i| plate_loads(&c, i, &opts)).collect();
+        let net = net_cop_wrench(&loads.iter().collect::<Vec<_>>(), opts.min_fz_n);
+        for axis in 0..3 {
+            let along: Vec<_> = infos
+                .iter()
+                .map(|i| plate_loads_along(&c, i, &opts, axis))
+                .collect();
+            let got = net_cop_along(&along.iter().collect::<Vec<_>>(), opts.min_fz_n);
+            let want: Vec<u64> = net.iter().map(|q| q[axis].to_bits()).collect();
+            assert_eq!(
+                got.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+                want,
+                "{rel} axis {axis}"
+            );
         }
     }
 }
