@@ -5,8 +5,8 @@ benchmark that times it beside `comzmp identify` on the same session.
     python3 scripts/python_baseline.py SESSION.toml            # the baseline's fit and its time
     python3 scripts/python_baseline.py bench [--trials-per-type 16] [--runs 5]
         # simulates the paper's session (128 trials) with target/release/comzmp, then times
-        # `comzmp identify --bootstrap 0 --no-loto` and this baseline on it, best of --runs each,
-        # and prints the ratio (wall time, this machine, the same run)
+        # `comzmp identify --bootstrap 0 --no-loto` and this baseline on it, alternately, best of
+        # --runs each, and prints the ratio (wall time, this machine, the same run)
 
 What the baseline does, as a notebook user would with the usual tools and no intervals: ezc3d reads
 each trial (points and analogs, no force-plate extraction); numpy computes each TYPE 2 plate's
@@ -21,6 +21,7 @@ It has none of comzmp's checks (errors-in-variables, per-trial references, resid
 it is the floor of what a Python pipeline costs, not a replacement.
 """
 import argparse
+import os
 import subprocess
 import sys
 import tempfile
@@ -139,13 +140,10 @@ def baseline(manifest):
     return out
 
 
-def best(f, runs):
-    times = []
-    for _ in range(runs):
-        t = time.perf_counter()
-        f()
-        times.append(time.perf_counter() - t)
-    return min(times)
+def timed(f):
+    t = time.perf_counter()
+    f()
+    return time.perf_counter() - t
 
 
 def bench(a):
@@ -153,13 +151,22 @@ def bench(a):
         sim = Path(tmp) / "session"
         subprocess.run([str(BIN), "simulate", "--out", str(sim), "--seed", "1", "--trials-per-type", str(a.trials_per_type)],
                        check=True, capture_output=True)
+        # The files just written reach the disk before any run is timed (their write-back would
+        # slow whichever side runs first), and one untimed run of each reads them into the cache.
+        os.sync()
         manifest = str(sim / "session.toml")
         size = sum(p.stat().st_size for p in sim.rglob("*.c3d"))
         n = len(list(sim.rglob("*.c3d")))
         run = lambda: subprocess.run([str(BIN), "identify", manifest, "--bootstrap", "0", "--no-loto"],
                                      check=True, capture_output=True)
-        ours = best(run, a.runs)
-        theirs = best(lambda: baseline(manifest), a.runs)
+        run()
+        baseline(manifest)
+        # Alternated, so that both sides see the same machine (a shared host's load comes and goes).
+        ours, theirs = [], []
+        for _ in range(a.runs):
+            ours.append(timed(run))
+            theirs.append(timed(lambda: baseline(manifest)))
+        ours, theirs = min(ours), min(theirs)
         print(f"session: {n} trials, {size / 1e6:.1f} MB of C3D (comzmp simulate, seed 1)")
         print(f"comzmp identify --bootstrap 0 --no-loto: {ours * 1e3:.0f} ms (best of {a.runs}, wall, process start included)")
         print(f"Python baseline (ezc3d, numpy, scipy sosfiltfilt, active-set fit): {theirs * 1e3:.0f} ms (best of {a.runs})")

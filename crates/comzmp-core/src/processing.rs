@@ -23,7 +23,7 @@
 use crate::identify::{IdSample, IdTrial};
 use crate::model::GRAVITY_M_S2;
 use crate::protocol::Motion;
-use crate::signal::{FilterError, Padding, butter_filtfilt_many, derivative};
+use crate::signal::{FilterError, Padding, butter_filtfilt_many, butter_filtfilt_two, derivative};
 
 /// The session's zero-phase low-pass: a Butterworth of `order` at the design cutoff `cutoff_hz`,
 /// run forwards and backwards with `padding`.
@@ -300,11 +300,35 @@ pub fn process_raw(spec: &ProcessSpec, raw: RawTrial) -> Result<ProcessedTrial, 
         .filter
         .apply_many([&x, &z], rate)
         .map_err(filter_error)?;
-    let [zmp, fz, assist, fx_feet] = spec
-        .filter
-        .apply_many([&zmp_a, &fz_a, &assist_a, &fx_feet_a], analog_rate)
-        .map_err(filter_error)?
-        .map(|v| at_frames(&v));
+    // The analog signals at the session's filter, and (for the valid start and the trim) the
+    // ZMP, the assist force and the feet's load at 20 Hz, in one pass where the rate allows.
+    let analog = [&zmp_a[..], &fz_a, &assist_a, &fx_feet_a];
+    let (filtered, lp20) = if analog_rate > 40.0 {
+        let (f, lp) = butter_filtfilt_two(
+            (
+                analog,
+                spec.filter.order,
+                spec.filter.cutoff_hz,
+                spec.filter.padding,
+            ),
+            (
+                [&zmp_a, &assist_a, &fz_a],
+                2,
+                20.0_f64.min(0.4 * analog_rate),
+                Padding::Seconds(0.2),
+            ),
+            analog_rate,
+        )
+        .map_err(filter_error)?;
+        (f, Some(lp))
+    } else {
+        let f = spec
+            .filter
+            .apply_many(analog, analog_rate)
+            .map_err(filter_error)?;
+        (f, None)
+    };
+    let [zmp, fz, assist, fx_feet] = filtered.map(|v| at_frames(&v));
     let dt = 1.0 / rate;
     let xd = derivative(&xf, dt);
     let xdd = derivative(&xd, dt);
@@ -315,22 +339,6 @@ pub fn process_raw(spec: &ProcessSpec, raw: RawTrial) -> Result<ProcessedTrial, 
         .zip(&zf)
         .map(|(f, h)| f / (spec.mass_kg * h))
         .collect();
-    // The 20 Hz low-passes of the ZMP, the assist force and the feet's load, for the valid start
-    // and the trim.
-    let lp20 = if analog_rate > 40.0 {
-        Some(
-            butter_filtfilt_many(
-                [&zmp_a, &assist_a, &fz_a],
-                2,
-                20.0_f64.min(0.4 * analog_rate),
-                analog_rate,
-                Padding::Seconds(0.2),
-            )
-            .map_err(filter_error)?,
-        )
-    } else {
-        None
-    };
     let zmp_lp20 = match &lp20 {
         Some([zmp_lp, ..]) => at_frames(zmp_lp),
         None => zmp.clone(),

@@ -383,44 +383,159 @@ fn filtfilt_lanes<const L: usize, const N: usize>(
     xs: [&[f64]; L],
     padlen: usize,
 ) -> [Vec<f64>; L] {
-    let n = xs[0].len();
-    let coef =
-        |v: &[f64]| -> [f64; N] { std::array::from_fn(|i| v.get(i).copied().unwrap_or(0.0)) };
-    let (a, b) = (coef(&filter.a), coef(&filter.b));
-    let zi = filter.lfilter_zi();
-    let zi: [f64; N] = coef(&zi[..zi.len().min(N - 1)]);
-    let mut ext: Vec<[f64; L]> = Vec::with_capacity(n + 2 * padlen);
-    for i in (1..=padlen).rev() {
-        ext.push(std::array::from_fn(|l| 2.0 * xs[l][0] - xs[l][i]));
+    let mut p = Lanes::<L, N>::new(filter, xs, padlen);
+    let mut z = p.start(0);
+    for v in p.ext.iter_mut() {
+        *v = tdf2_step(&p.a, &p.b, &mut z, *v);
     }
-    ext.extend((0..n).map(|i| std::array::from_fn(|l| xs[l][i])));
-    for i in 1..=padlen {
-        ext.push(std::array::from_fn(|l| {
-            2.0 * xs[l][n - 1] - xs[l][n - 1 - i]
-        }));
+    let mut z = p.start(p.ext.len() - 1);
+    for v in p.ext.iter_mut().rev() {
+        *v = tdf2_step(&p.a, &p.b, &mut z, *v);
     }
-    // One step of the transposed direct form II on every lane (`lfilter_fixed`'s arithmetic).
-    let step = |z: &mut [[f64; L]; N], xi: [f64; L]| -> [f64; L] {
-        let yi: [f64; L] = std::array::from_fn(|l| b[0] * xi[l] + z[0][l]);
-        for k in 0..N - 1 {
-            for l in 0..L {
-                z[k][l] = b[k + 1] * xi[l] + z[k + 1][l] - a[k + 1] * yi[l];
+    p.finish()
+}
+
+/// `L` signals of one length, padded as [`filtfilt`] pads them, and the coefficients of their
+/// filter in the fixed-order form of [`Filter::lfilter`] (`N` of each).
+struct Lanes<const L: usize, const N: usize> {
+    a: [f64; N],
+    b: [f64; N],
+    zi: [f64; N],
+    /// The padded signals, lane by lane; each pass overwrites them with its output.
+    ext: Vec<[f64; L]>,
+    n: usize,
+    padlen: usize,
+}
+
+impl<const L: usize, const N: usize> Lanes<L, N> {
+    /// `xs` of length `> padlen` (and at least 2), padded.
+    fn new(filter: &Filter, xs: [&[f64]; L], padlen: usize) -> Self {
+        let n = xs[0].len();
+        let coef =
+            |v: &[f64]| -> [f64; N] { std::array::from_fn(|i| v.get(i).copied().unwrap_or(0.0)) };
+        let zi = filter.lfilter_zi();
+        let mut ext: Vec<[f64; L]> = Vec::with_capacity(n + 2 * padlen);
+        for i in (1..=padlen).rev() {
+            ext.push(std::array::from_fn(|l| 2.0 * xs[l][0] - xs[l][i]));
+        }
+        ext.extend((0..n).map(|i| std::array::from_fn(|l| xs[l][i])));
+        for i in 1..=padlen {
+            ext.push(std::array::from_fn(|l| {
+                2.0 * xs[l][n - 1] - xs[l][n - 1 - i]
+            }));
+        }
+        Lanes {
+            a: coef(&filter.a),
+            b: coef(&filter.b),
+            zi: coef(&zi[..zi.len().min(N - 1)]),
+            ext,
+            n,
+            padlen,
+        }
+    }
+
+    /// The initial state of a pass that starts at sample `at` of `ext`.
+    fn start(&self, at: usize) -> [[f64; L]; N] {
+        let first = self.ext[at];
+        std::array::from_fn(|k| std::array::from_fn(|l| self.zi[k] * first[l]))
+    }
+
+    /// The signals' part of the output, lane by lane.
+    fn finish(self) -> [Vec<f64>; L] {
+        let part = &self.ext[self.padlen..self.padlen + self.n];
+        std::array::from_fn(|l| part.iter().map(|v| v[l]).collect())
+    }
+}
+
+/// The outputs of [`filtfilt_two`]: each set's signals, filtered.
+pub type TwoSets<const L1: usize, const L2: usize> = ([Vec<f64>; L1], [Vec<f64>; L2]);
+
+/// One step of the transposed direct form II on every lane (`lfilter_fixed`'s arithmetic), with
+/// coefficients `a` and `b` and state `z`.
+#[inline(always)]
+fn tdf2_step<const L: usize, const N: usize>(
+    a: &[f64; N],
+    b: &[f64; N],
+    z: &mut [[f64; L]; N],
+    xi: [f64; L],
+) -> [f64; L] {
+    let yi: [f64; L] = std::array::from_fn(|l| b[0] * xi[l] + z[0][l]);
+    for k in 0..N - 1 {
+        for l in 0..L {
+            z[k][l] = b[k + 1] * xi[l] + z[k + 1][l] - a[k + 1] * yi[l];
+        }
+    }
+    yi
+}
+
+/// [`filtfilt_many`] of two sets of signals, all of one length, each set with its own filter and
+/// padding, in one pass over both: each result equal to [`filtfilt`]'s to the bit (each set's
+/// operations in their order, the two sets' recursions interleaved so that each fills the other's
+/// wait for its previous output: the second set costs little more than its memory traffic).
+pub fn filtfilt_two<const L1: usize, const L2: usize>(
+    first: (&Filter, [&[f64]; L1], usize),
+    second: (&Filter, [&[f64]; L2], usize),
+) -> Result<TwoSets<L1, L2>, FilterError> {
+    let order = |f: &Filter| f.a.len().max(f.b.len());
+    let n = first.1.first().map_or(0, |x| x.len());
+    let same_length = first.1.iter().chain(&second.1).all(|x| x.len() == n);
+    match (order(first.0), order(second.0)) {
+        (3, 3) if same_length && L1 > 0 && L2 > 0 && n > first.2 && n > second.2 => {
+            if first.2 >= second.2 {
+                Ok(filtfilt_two_lanes::<L1, L2, 3, 3>(first, second))
+            } else {
+                let (b, a) = filtfilt_two_lanes::<L2, L1, 3, 3>(second, first);
+                Ok((a, b))
             }
         }
-        yi
-    };
-    let start = |first: [f64; L]| -> [[f64; L]; N] {
-        std::array::from_fn(|k| std::array::from_fn(|l| zi[k] * first[l]))
-    };
-    let mut z = start(ext[0]);
-    for v in ext.iter_mut() {
-        *v = step(&mut z, *v);
+        _ => Ok((
+            filtfilt_many(first.0, first.1, first.2)?,
+            filtfilt_many(second.0, second.1, second.2)?,
+        )),
     }
-    let mut z = start(ext[ext.len() - 1]);
-    for v in ext.iter_mut().rev() {
-        *v = step(&mut z, *v);
+}
+
+/// [`filtfilt_two`] with `N1` and `N2` coefficients and the first set's padding at least the
+/// second's: the second set's padded samples align with the first's from `d` on, the difference
+/// of the paddings, and each step of the overlap advances both.
+fn filtfilt_two_lanes<const L1: usize, const L2: usize, const N1: usize, const N2: usize>(
+    first: (&Filter, [&[f64]; L1], usize),
+    second: (&Filter, [&[f64]; L2], usize),
+) -> TwoSets<L1, L2> {
+    let mut p = Lanes::<L1, N1>::new(first.0, first.1, first.2);
+    let mut q = Lanes::<L2, N2>::new(second.0, second.1, second.2);
+    let (d, len_q) = (first.2 - second.2, q.ext.len());
+    let (mut zp, mut zq) = (p.start(0), q.start(0));
+    {
+        let (head, rest) = p.ext.split_at_mut(d);
+        let (mid, tail) = rest.split_at_mut(len_q);
+        for v in head.iter_mut() {
+            *v = tdf2_step(&p.a, &p.b, &mut zp, *v);
+        }
+        for (v, w) in mid.iter_mut().zip(q.ext.iter_mut()) {
+            *v = tdf2_step(&p.a, &p.b, &mut zp, *v);
+            *w = tdf2_step(&q.a, &q.b, &mut zq, *w);
+        }
+        for v in tail.iter_mut() {
+            *v = tdf2_step(&p.a, &p.b, &mut zp, *v);
+        }
     }
-    std::array::from_fn(|l| ext[padlen..padlen + n].iter().map(|v| v[l]).collect())
+    let (mut zp, mut zq) = (p.start(p.ext.len() - 1), q.start(len_q - 1));
+    {
+        let (head, rest) = p.ext.split_at_mut(d);
+        let (mid, tail) = rest.split_at_mut(len_q);
+        for v in tail.iter_mut().rev() {
+            *v = tdf2_step(&p.a, &p.b, &mut zp, *v);
+        }
+        for (v, w) in mid.iter_mut().zip(q.ext.iter_mut()).rev() {
+            *v = tdf2_step(&p.a, &p.b, &mut zp, *v);
+            *w = tdf2_step(&q.a, &q.b, &mut zq, *w);
+        }
+        for v in head.iter_mut().rev() {
+            *v = tdf2_step(&p.a, &p.b, &mut zp, *v);
+        }
+    }
+    (p.finish(), q.finish())
 }
 
 /// The odd padding (samples) of [`butter_filtfilt`] for `filter` on `len` samples at
@@ -449,6 +564,26 @@ pub fn butter_filtfilt_many<const L: usize>(
     let f = butter_lowpass(order, cutoff_hz, sample_rate_hz)?;
     let len = xs.first().map_or(0, |x| x.len());
     filtfilt_many(&f, xs, padding_samples(&f, padding, len, sample_rate_hz))
+}
+
+/// One set of signals of [`butter_filtfilt_two`]: the signals, the Butterworth's order and
+/// cutoff (Hz), and the padding.
+pub type ButterSet<'a, const L: usize> = ([&'a [f64]; L], usize, f64, Padding);
+
+/// [`butter_filtfilt_many`] of two sets of signals sampled at `sample_rate_hz`, each with its own
+/// Butterworth and padding, in one pass ([`filtfilt_two`]: each result equal to
+/// [`butter_filtfilt`]'s to the bit). The first set's errors come first.
+pub fn butter_filtfilt_two<const L1: usize, const L2: usize>(
+    first: ButterSet<'_, L1>,
+    second: ButterSet<'_, L2>,
+    sample_rate_hz: f64,
+) -> Result<TwoSets<L1, L2>, FilterError> {
+    let f1 = butter_lowpass(first.1, first.2, sample_rate_hz)?;
+    let f2 = butter_lowpass(second.1, second.2, sample_rate_hz)?;
+    let len = |xs: &[&[f64]]| xs.first().map_or(0, |x| x.len());
+    let pad1 = padding_samples(&f1, first.3, len(&first.0), sample_rate_hz);
+    let pad2 = padding_samples(&f2, second.3, len(&second.0), sample_rate_hz);
+    filtfilt_two((&f1, first.0, pad1), (&f2, second.0, pad2))
 }
 
 /// Zero-phase Butterworth low-pass of a signal sampled at `sample_rate_hz`.
@@ -582,6 +717,63 @@ mod tests {
         assert_eq!((p.len(), q.len()), (700, 300));
         let f = butter_lowpass(2, 2.0, 200.0).unwrap();
         assert!(filtfilt_many(&f, [&x0[..5], &x1[..5]], 9).is_err());
+    }
+
+    #[test]
+    fn two_sets_in_one_pass_equal_each_signal_alone_bit_for_bit() {
+        let sig = |k: usize| -> Vec<f64> {
+            (0..900)
+                .map(|i| (i as f64 * 0.007 * (k + 2) as f64).cos() - 0.2 * k as f64)
+                .collect()
+        };
+        let (x0, x1, x2) = (sig(0), sig(1), sig(2));
+        let same = |p: &[f64], q: &[f64]| {
+            p.len() == q.len() && p.iter().zip(q).all(|(a, b)| a.to_bits() == b.to_bits())
+        };
+        // Either set's padding the longer (and equal), orders whose pass is fused (2 and 2) and
+        // others (the fallback, one set after the other).
+        for (pad1, pad2) in [
+            (Padding::Seconds(1.0), Padding::Seconds(0.2)),
+            (Padding::Scipy, Padding::Seconds(0.5)),
+            (Padding::Seconds(0.3), Padding::Seconds(0.3)),
+        ] {
+            for (o1, o2) in [(2, 2), (3, 2), (2, 1)] {
+                let (p, q) = butter_filtfilt_two(
+                    ([&x0, &x1], o1, 2.0, pad1),
+                    ([&x2, &x0, &x1], o2, 20.0, pad2),
+                    1000.0,
+                )
+                .unwrap();
+                let one = |x: &[f64], o, c, pad| butter_filtfilt(x, o, c, 1000.0, pad).unwrap();
+                let case = format!("{o1} {o2} {pad1:?} {pad2:?}");
+                assert!(same(&p[0], &one(&x0, o1, 2.0, pad1)), "{case}");
+                assert!(same(&p[1], &one(&x1, o1, 2.0, pad1)), "{case}");
+                for (got, x) in q.iter().zip([&x2, &x0, &x1]) {
+                    assert!(same(got, &one(x, o2, 20.0, pad2)), "{case}");
+                }
+            }
+        }
+        // The first set's errors come first; too short for a padding is refused.
+        let bad = butter_filtfilt_two(
+            ([&x0], 2, 600.0, Padding::Scipy),
+            ([&x1], 9, 2.0, Padding::Scipy),
+            1000.0,
+        );
+        assert!(
+            matches!(bad, Err(FilterError::CutoffAboveNyquist { .. })),
+            "{bad:?}"
+        );
+        let short = butter_filtfilt_two(
+            ([&x0[..50]], 2, 2.0, Padding::Scipy),
+            ([&x1[..50]], 2, 20.0, Padding::Seconds(1.0)),
+            1000.0,
+        );
+        assert!(
+            short.is_ok(),
+            "a padding is limited to the signal: {short:?}"
+        );
+        let f = butter_lowpass(2, 2.0, 1000.0).unwrap();
+        assert!(filtfilt_two((&f, [&x0[..5]], 9), (&f, [&x1[..5]], 2)).is_err());
     }
 
     #[test]

@@ -429,13 +429,19 @@ impl LagMoments {
             let r = row(k);
             let x = [r[0] - mean[0], r[1] - mean[1], r[2] - mean[2]];
             let y = r[3] - mean[3];
+            // The upper triangle (x[a] x[b] = x[b] x[a] exactly, so the sums are symmetric).
             for a in 0..3 {
-                for b in 0..3 {
+                for b in a..3 {
                     xtx[a][b] += x[a] * x[b];
                 }
                 xty[a] += x[a] * y;
             }
             yy += y * y;
+        }
+        for a in 1..3 {
+            for b in 0..a {
+                xtx[a][b] = xtx[b][a];
+            }
         }
         LagMoments { n, xtx, xty, yy }
     }

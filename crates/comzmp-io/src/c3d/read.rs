@@ -479,15 +479,16 @@ impl FrameLayout {
             if nc == 0 {
                 continue;
             }
+            // Indexed by channel over a range of known length: the compiler converts and scales
+            // the values in pairs, with no capacity check per value.
+            let (offset, factor) = (&out.offset[..nc], &out.factor[..nc]);
             for sample in ana.chunks_exact(per_sample * VB) {
-                out.values
-                    .extend(sample.chunks_exact(VB).zip(out.offset).zip(out.factor).map(
-                        |((v, o), fac)| {
-                            let x = number(v) as f64;
-                            let x = if WRAP && x < 0.0 { x + self.wrap } else { x };
-                            (x - o) * fac
-                        },
-                    ));
+                let sample = &sample[..nc * VB];
+                out.values.extend((0..nc).map(|c| {
+                    let x = number(&sample[c * VB..c * VB + VB]) as f64;
+                    let x = if WRAP && x < 0.0 { x + self.wrap } else { x };
+                    (x - offset[c]) * factor[c]
+                }));
             }
         }
     }
