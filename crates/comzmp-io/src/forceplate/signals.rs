@@ -266,10 +266,7 @@ impl LoadSink for PlateLoads {
     ) -> f64 {
         let mut peak = 0.0;
         for (f, m) in wrenches {
-            let (force, load) = lab_loads(pass.info, f, m);
-            keep_peak(&mut peak, force[pass.info.vertical_axis]);
-            self.force_n.push(force);
-            self.load_moment_n_m.push(load);
+            self.push_wrench(pass.info, f, m, &mut peak);
         }
         peak
     }
@@ -297,10 +294,7 @@ impl LoadSink for WithFull<'_> {
     ) -> f64 {
         let mut peak = 0.0;
         for (f, m) in wrenches {
-            let (force, load) = lab_loads(pass.info, f, m);
-            keep_peak(&mut peak, force[pass.info.vertical_axis]);
-            self.loads.force_n.push(force);
-            self.loads.load_moment_n_m.push(load);
+            let force = self.loads.push_wrench(pass.info, f, m, &mut peak);
             pass.full_outputs(f, m, force, self.full);
         }
         peak
@@ -349,6 +343,23 @@ impl LoadSink for PlateAxisLoads {
 }
 
 impl PlateLoads {
+    /// Push the lab-frame reaction and load moment of one sample's plate-frame wrench `(f, m)`,
+    /// its vertical reaction kept in `peak` ([`keep_peak`]); returns the reaction.
+    #[inline(always)]
+    fn push_wrench(
+        &mut self,
+        info: &PlateInfo,
+        f: [f64; 3],
+        m: [f64; 3],
+        peak: &mut f64,
+    ) -> [f64; 3] {
+        let (force, load) = lab_loads(info, f, m);
+        keep_peak(peak, force[info.vertical_axis]);
+        self.force_n.push(force);
+        self.load_moment_n_m.push(load);
+        force
+    }
+
     /// No samples yet, room for `n`, the plate's geometry from `info`.
     fn with_capacity(info: &PlateInfo, n: usize) -> Self {
         PlateLoads {
