@@ -44,6 +44,7 @@ mod bootstrap;
 mod controller;
 mod delay_checks;
 mod diagnostics;
+mod em;
 pub mod lsq;
 mod omega;
 mod recursive;
@@ -67,6 +68,7 @@ pub use residual_map::{ResidualMap, residual_map};
 pub use types::*;
 
 use controller::*;
+use em::*;
 
 use crate::model::{ControllerParams, GRAVITY_M_S2, Mode};
 use crate::protocol::Motion;

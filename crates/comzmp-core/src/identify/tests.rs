@@ -770,13 +770,13 @@ fn em_refits_from_statistics_equal_the_loop_over_samples() {
         let a = r.fit(counts).unwrap();
         let drawn = drawn_by(&trials, counts);
         let start = r.warm_state_of(counts);
-        let b = controller::fit_em(
+        let b = em::fit_em(
             &drawn,
             &vec![0; drawn.len()],
             true,
             &warm,
             start,
-            controller::EmStop::Parameters,
+            em::EmStop::Parameters,
         )
         .unwrap();
         let m = format!("draw {draw}");
