@@ -477,41 +477,39 @@ const BEYOND_LIMIT_SHARE: f64 = 0.02;
 /// e.g. the tops of pushes that never reach the support's edge).
 fn plateau_checks(trials: &[IdTrial], fit: &Fit, w: &mut Vec<Warning>) {
     use crate::model::Mode;
-    for (mode, limit, param) in [
+    let checks = [
         (Mode::S1, fit.controller.zmp_max_m, Param::ZmpMax),
         (Mode::S3, fit.controller.zmp_min_m, Param::ZmpMin),
-    ] {
-        let (mut flat, mut lin, mut n) = (0.0, 0.0, 0usize);
-        for (j, t) in trials.iter().enumerate() {
-            for (i, s) in t.samples.iter().enumerate() {
-                if fit.labels[j].get(i).copied().flatten() != Some(mode) || s.weight_in(mode) <= 0.0
-                {
-                    continue;
-                }
-                if let Some(c) = fit.command(trials, j, i) {
-                    flat += (s.zmp_level_m - limit).powi(2);
-                    lin += (s.zmp_m - c).powi(2);
-                    n += 1;
-                }
+    ];
+    // One pass over the samples for both limits: each saturated mode's squared distances from
+    // its plateau and from the linear command, and the linear-mode samples beyond each limit.
+    let (mut flat, mut lin, mut n) = ([0.0; 2], [0.0; 2], [0usize; 2]);
+    let (mut beyond, mut n2) = ([0usize; 2], 0usize);
+    for (j, t) in trials.iter().enumerate() {
+        for (i, s) in t.samples.iter().enumerate() {
+            let Some(mode) = fit.labels[j].get(i).copied().flatten() else {
+                continue;
+            };
+            if s.weight_in(mode) <= 0.0 {
+                continue;
+            }
+            if mode == Mode::S2 {
+                // The linear mode lies between the limits: linear-mode samples well beyond a
+                // limit say it is no support edge (a residual labeller can put one inside the
+                // pushes' range).
+                n2 += 1;
+                beyond[0] += usize::from(s.zmp_m - checks[0].1 > BEYOND_LIMIT_M);
+                beyond[1] += usize::from(checks[1].1 - s.zmp_m > BEYOND_LIMIT_M);
+            } else if let Some(c) = fit.command(trials, j, i) {
+                let k = usize::from(mode == Mode::S3);
+                flat[k] += (s.zmp_level_m - checks[k].1).powi(2);
+                lin[k] += (s.zmp_m - c).powi(2);
+                n[k] += 1;
             }
         }
-        // The linear mode lies between the limits: linear-mode samples well beyond a limit say it
-        // is no support edge (a residual labeller can put one inside the pushes' range).
-        let (mut beyond, mut n2) = (0usize, 0usize);
-        for (j, t) in trials.iter().enumerate() {
-            for (i, s) in t.samples.iter().enumerate() {
-                if fit.labels[j].get(i).copied().flatten() == Some(Mode::S2)
-                    && s.weight_in(Mode::S2) > 0.0
-                {
-                    n2 += 1;
-                    let out = match mode {
-                        Mode::S1 => s.zmp_m - limit,
-                        _ => limit - s.zmp_m,
-                    };
-                    beyond += usize::from(out > BEYOND_LIMIT_M);
-                }
-            }
-        }
+    }
+    for (k, (_, limit, param)) in checks.into_iter().enumerate() {
+        let (flat, lin, n, beyond) = (flat[k], lin[k], n[k], beyond[k]);
         if beyond >= 20 && beyond as f64 > BEYOND_LIMIT_SHARE * n2 as f64 {
             w.push(Warning::new(
                 "limit_inside_linear_mode",
@@ -610,22 +608,23 @@ fn plausibility(trials: &[IdTrial], fit: &Fit, d: &Diagnostics, w: &mut Vec<Warn
             }
         }
     }
-    // Samples and trials per mode.
-    let [_, n2, _] = fit.samples_per_mode(trials);
-    let mut tpm = [0usize; 3];
+    // Samples and trials per mode (the samples as [`Fit::samples_per_mode`] counts them).
+    let (mut spm, mut tpm) = ([0usize; 3], [0usize; 3]);
     for (t, labels) in trials.iter().zip(&fit.labels) {
-        let mut seen = [false; 3];
+        let mut seen = [0usize; 3];
         for (s, l) in t.samples.iter().zip(labels) {
             if let Some(l) = l {
                 if s.weight_in(*l) > 0.0 {
-                    seen[super::mode_index(*l)] = true;
+                    seen[super::mode_index(*l)] += 1;
                 }
             }
         }
         for k in 0..3 {
-            tpm[k] += usize::from(seen[k]);
+            spm[k] += seen[k];
+            tpm[k] += usize::from(seen[k] > 0);
         }
     }
+    let n2 = spm[1];
     if fit.method != Method::Paper && (n2 < 200 || tpm[1] < 3) {
         w.push(Warning::new(
             "few_linear_samples",

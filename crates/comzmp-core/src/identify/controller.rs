@@ -22,9 +22,21 @@ pub(super) struct ControllerFit {
     pub(super) eiv_shift: [f64; 2],
 }
 
-pub(super) fn percentile(v: &mut [f64], p: f64) -> f64 {
-    let k = ((v.len() - 1) as f64 * p).round() as usize;
-    *v.select_nth_unstable_by(k, f64::total_cmp).1
+/// The `lo` and `hi` percentiles (`lo <= hi`, as fractions) of `v`, which must not be empty: the
+/// values at ranks `round((n - 1) p)`. The second selection runs over the part above the first
+/// rank only.
+pub(super) fn percentiles(v: &mut [f64], lo: f64, hi: f64) -> (f64, f64) {
+    let rank = |p: f64| ((v.len() - 1) as f64 * p).round() as usize;
+    let (a, b) = (rank(lo), rank(hi));
+    let low = *v.select_nth_unstable_by(a, f64::total_cmp).1;
+    let high = if b > a {
+        *v[a + 1..]
+            .select_nth_unstable_by(b - a - 1, f64::total_cmp)
+            .1
+    } else {
+        low
+    };
+    (low, high)
 }
 
 /// How the labelling loop assigns samples to modes.
@@ -172,29 +184,8 @@ pub(super) fn centre(m: &[f64; 4]) -> [f64; 3] {
 }
 
 /// Weighted M-step: limits as weighted medians of their modes' ZMP levels, gains by weighted least
-/// squares with shared or per-trial intercepts (within-trial transformation). `w[j][i]` are the
-/// weights of (S1, S2, S3).
-pub(super) fn m_step(
-    trials: &[&IdTrial],
-    delay: &[usize],
-    w: &[Vec<[f64; 3]>],
-    per_trial: bool,
-    prev: Option<(f64, f64)>,
-) -> Result<MStep, IdError> {
-    let stats: Vec<TrialStats> = trials
-        .iter()
-        .enumerate()
-        .map(|(j, t)| TrialStats::of(t, delay[j], &w[j]))
-        .collect();
-    let parts: Vec<(&IdTrial, &TrialStats, f64)> = trials
-        .iter()
-        .zip(&stats)
-        .map(|(t, st)| (*t, st, 1.0))
-        .collect();
-    m_step_of(&parts, per_trial, prev)
-}
-
-/// The M-step of trials given by their statistics, each counted `count` times (`(trial, stats,
+/// squares with shared or per-trial intercepts (within-trial transformation), from the trials'
+/// statistics ([`TrialStats`]), each counted `count` times (`(trial, stats,
 /// count)`); intercepts and reference weights come one per part. The normal equations of a trial
 /// about another centre than its own add its weight times the centres' offset (the parallel-axis
 /// shift): the same sums as over its samples, to rounding.
@@ -218,8 +209,8 @@ pub(super) fn m_step_within(
     let mut warnings = Vec::new();
     // The saturated modes' ZMP levels with their weights: each limit is their weighted median.
     // A trial counted k times weighs k times (the same median as k copies of its samples).
-    let mut up: Vec<(f64, f64)> = Vec::new();
-    let mut down: Vec<(f64, f64)> = Vec::new();
+    let mut up: Vec<(f64, f64)> = Vec::with_capacity(parts.iter().map(|p| p.1.up.len()).sum());
+    let mut down: Vec<(f64, f64)> = Vec::with_capacity(parts.iter().map(|p| p.1.down.len()).sum());
     let (mut up_outside, mut down_outside) = ([0.0; 2], [0.0; 2]);
     let (mut zlo, mut zhi) = (f64::INFINITY, f64::NEG_INFINITY);
     for (_, st, k) in parts {
@@ -498,10 +489,28 @@ pub(super) fn fit_controller(
 ) -> Result<ControllerFit, IdError> {
     let delay = in_samples(trials, delay_s);
     let guard = in_samples(trials, opts.guard_s);
-    let n_fit: usize = trials
-        .iter()
-        .map(|t| t.samples.iter().filter(|s| s.fit_weight > 0.0).count())
-        .sum();
+    // One pass over the samples counts the fitted ones and, for a cold start, gathers the ZMP
+    // of every sample that may fix a limit (a short fall's plateau lies in the level guards
+    // only) and of the fitted ones.
+    let cold = opts.start.is_none();
+    let total: usize = trials.iter().map(|t| t.samples.len()).sum();
+    let (mut zmps, mut fitted) = if cold {
+        (Vec::with_capacity(total), Vec::with_capacity(total))
+    } else {
+        (Vec::new(), Vec::new())
+    };
+    let mut n_fit = 0usize;
+    for s in trials.iter().flat_map(|t| &t.samples) {
+        if s.fit_weight > 0.0 {
+            n_fit += 1;
+            if cold {
+                fitted.push(s.zmp_m);
+            }
+        }
+        if cold && (s.fit_weight > 0.0 || s.level_weight > 0.0) {
+            zmps.push(s.zmp_m);
+        }
+    }
     if n_fit < 20 {
         return Err(IdError::TooLittle(format!(
             "{n_fit} samples in {} trials: too few to identify",
@@ -520,28 +529,9 @@ pub(super) fn fit_controller(
             st.zmp_max_m - st.zmp_min_m,
         ),
         None => {
-            // The limits start from every sample that may fix one (a short fall's plateau lies in
-            // the level guards only), the gains from the fitted ones.
-            let mut zmps: Vec<f64> = trials
-                .iter()
-                .flat_map(|t| {
-                    t.samples
-                        .iter()
-                        .filter(|s| s.fit_weight > 0.0 || s.level_weight > 0.0)
-                        .map(|s| s.zmp_m)
-                })
-                .collect();
-            let mut fitted: Vec<f64> = trials
-                .iter()
-                .flat_map(|t| {
-                    t.samples
-                        .iter()
-                        .filter(|s| s.fit_weight > 0.0)
-                        .map(|s| s.zmp_m)
-                })
-                .collect();
-            let mut lo = percentile(&mut zmps, 0.02);
-            let mut hi = percentile(&mut zmps, 0.98);
+            // The limits start from the ZMP of every sample that may fix one, the gains from
+            // the fitted ones.
+            let (mut lo, mut hi) = percentiles(&mut zmps, 0.02, 0.98);
             if hi - lo < QUIET_ZMP_RANGE_M {
                 // Quiet standing: the ZMP never nears the support's edges; start with every
                 // sample linear (the limits are then reported as not reached).
@@ -553,6 +543,7 @@ pub(super) fn fit_controller(
                 lo = a - QUIET_ZMP_RANGE_M;
                 hi = b + QUIET_ZMP_RANGE_M;
             }
+            drop(zmps);
             let r = hi - lo;
             // Start: the gains from the middle of the ZMP range, all samples there linear; where
             // under a tenth of the fitted samples lie there (the ZMP's range is lopsided), from
@@ -563,32 +554,32 @@ pub(super) fn fit_controller(
                 .filter(|z| **z > band_lo && **z < band_hi)
                 .count();
             if inside * 10 < fitted.len() {
-                band_lo = percentile(&mut fitted, 0.25);
-                band_hi = percentile(&mut fitted, 0.75);
+                (band_lo, band_hi) = percentiles(&mut fitted, 0.25, 0.75);
             }
-            let w0: Vec<Vec<[f64; 3]>> = trials
+            drop(fitted);
+            // Each trial's statistics under its start weights, which live only while it is read.
+            let stats: Vec<TrialStats> = trials
                 .iter()
-                .enumerate()
-                .map(|(j, t)| {
-                    t.samples
+                .zip(&delay)
+                .map(|(t, &d)| {
+                    let w0: Vec<[f64; 3]> = t
+                        .samples
                         .iter()
                         .enumerate()
                         .map(|(i, s)| {
                             let mid = s.zmp_m >= band_lo && s.zmp_m <= band_hi;
-                            [
-                                0.0,
-                                if i >= delay[j] && mid {
-                                    s.fit_weight
-                                } else {
-                                    0.0
-                                },
-                                0.0,
-                            ]
+                            [0.0, if i >= d && mid { s.fit_weight } else { 0.0 }, 0.0]
                         })
-                        .collect()
+                        .collect();
+                    TrialStats::of(t, d, &w0)
                 })
                 .collect();
-            let m = m_step(trials, &delay, &w0, per_trial, None)?;
+            let parts: Vec<(&IdTrial, &TrialStats, f64)> = trials
+                .iter()
+                .zip(&stats)
+                .map(|(t, st)| (*t, st, 1.0))
+                .collect();
+            let m = m_step_of(&parts, per_trial, None)?;
             (lo, hi, m.k1, m.k2, m.intercepts, r)
         }
     };
@@ -613,11 +604,13 @@ pub(super) fn fit_controller(
     let mut eiv_shift = [0.0; 2];
     let mut converged = false;
     let mut iterations = 0;
+    // Each trial's labels are computed into `lab` and kept only where they moved.
+    let mut lab: Vec<Option<Mode>> = Vec::new();
     while iterations < opts.max_iterations {
         iterations += 1;
-        let mut new_labels = Vec::with_capacity(trials.len());
+        let mut moved = false;
         for (j, t) in trials.iter().enumerate() {
-            let mut lab = Vec::with_capacity(t.samples.len());
+            lab.clear();
             for (i, s) in t.samples.iter().enumerate() {
                 if i < delay[j] {
                     lab.push(None);
@@ -628,7 +621,7 @@ pub(super) fn fit_controller(
                 let res = [s.zmp_m - zmax, s.zmp_m - cmd, s.zmp_m - zmin];
                 lab.push(Some(hard_label(labeler, cmd, zmin, zmax, &res)));
             }
-            if labels.get(j) != Some(&lab) || stats[j].is_none() {
+            if labels.get(j) != Some(&lab) {
                 // A hard labelling's M-step sums are a function of the trial's labels:
                 // those of a trial whose labels did not move are kept.
                 stats[j] = Some(TrialStats::of(
@@ -636,12 +629,14 @@ pub(super) fn fit_controller(
                     delay[j],
                     &hard_weights(t, &lab, guard[j]),
                 ));
+                match labels.get_mut(j) {
+                    Some(old) => std::mem::swap(old, &mut lab),
+                    None => labels.push(lab.clone()),
+                }
+                moved = true;
             }
-            new_labels.push(lab);
         }
-        let same = new_labels == labels;
-        labels = new_labels;
-        if same {
+        if !moved {
             converged = true;
             break;
         }

@@ -245,7 +245,15 @@ pub fn delay_evidence(scan: &[LagPoint]) -> Option<DelayEvidence> {
 /// is evidence of a delay. Samples within 0.2 s of a mode switch are left out (the filter mixes
 /// the modes there and biases the scan).
 pub fn lag_scan<T: Borrow<IdTrial>>(trials: &[T], fit: &Fit, max_lag_s: f64) -> Vec<LagPoint> {
-    let sums = lag_sums_of(trials, fit, max_lag_s);
+    lag_points(trials, &lag_sums_of(trials, fit, max_lag_s), max_lag_s)
+}
+
+/// The lag scan's points from each trial's sums at every lag of the grid ([`lag_sums`]).
+fn lag_points<T: Borrow<IdTrial>>(
+    trials: &[T],
+    sums: &[Vec<LagMoments>],
+    max_lag_s: f64,
+) -> Vec<LagPoint> {
     lag_grid(max_lag_s)
         .enumerate()
         .map_while(|(g, lag_s)| {
@@ -506,21 +514,70 @@ fn lag_fit(parts: &[(&LagMoments, f64, Motion)], with_rate: bool) -> Option<LagF
     })
 }
 
-fn corr(a: &[f64], b: &[f64]) -> f64 {
-    let n = a.len().min(b.len());
-    if n < 3 {
-        return f64::NAN;
+/// Pearson correlations of one series `a` with `K` series `b`, streamed twice in the same order:
+/// [`Corrs::first`] for the means, then (after [`Corrs::centre`]) [`Corrs::second`] for the
+/// centred sums. These are the sums of the two-pass formula over stored vectors in the same order
+/// (each starting from -0.0, as `Iterator::sum` does), so the values are equal to the bit, and
+/// nothing is stored. Fewer than 3 pairs give NaN.
+struct Corrs<const K: usize> {
+    n: usize,
+    sum_a: f64,
+    sum_b: [f64; K],
+    mean_a: f64,
+    mean_b: [f64; K],
+    saa: f64,
+    sab: [f64; K],
+    sbb: [f64; K],
+}
+
+impl<const K: usize> Corrs<K> {
+    fn new() -> Self {
+        Corrs {
+            n: 0,
+            sum_a: -0.0,
+            sum_b: [-0.0; K],
+            mean_a: 0.0,
+            mean_b: [0.0; K],
+            saa: 0.0,
+            sab: [0.0; K],
+            sbb: [0.0; K],
+        }
     }
-    let ma = a[..n].iter().sum::<f64>() / n as f64;
-    let mb = b[..n].iter().sum::<f64>() / n as f64;
-    let (mut sab, mut saa, mut sbb) = (0.0, 0.0, 0.0);
-    for i in 0..n {
-        let (da, db) = (a[i] - ma, b[i] - mb);
-        sab += da * db;
-        saa += da * da;
-        sbb += db * db;
+    fn first(&mut self, a: f64, b: [f64; K]) {
+        self.n += 1;
+        self.sum_a += a;
+        for (s, b) in self.sum_b.iter_mut().zip(b) {
+            *s += b;
+        }
     }
-    sab / (saa * sbb).sqrt()
+    fn centre(&mut self) {
+        let n = self.n as f64;
+        self.mean_a = self.sum_a / n;
+        self.mean_b = self.sum_b.map(|s| s / n);
+    }
+    fn second(&mut self, a: f64, b: [f64; K]) {
+        let da = a - self.mean_a;
+        self.saa += da * da;
+        for (((b, m), sab), sbb) in b
+            .into_iter()
+            .zip(self.mean_b)
+            .zip(&mut self.sab)
+            .zip(&mut self.sbb)
+        {
+            let db = b - m;
+            *sab += da * db;
+            *sbb += db * db;
+        }
+    }
+    fn values(&self) -> [f64; K] {
+        std::array::from_fn(|k| {
+            if self.n < 3 {
+                f64::NAN
+            } else {
+                self.sab[k] / (self.saa * self.sbb[k]).sqrt()
+            }
+        })
+    }
 }
 
 /// The stable region of a fit's controller (session reference).
@@ -531,63 +588,37 @@ pub fn region_of(fit: &Fit) -> Option<StableRegion> {
 
 /// Residuals and checks of `fit` on `trials`.
 pub fn diagnose(trials: &[IdTrial], fit: &Fit) -> Diagnostics {
-    let scan = lag_scan(trials, fit, super::LAG_SCAN_MAX_S);
-    let mut eps = Vec::new();
-    let mut plant = Vec::new();
-    let (mut zres2, mut zs, mut zs2, mut nz) = (0.0, 0.0, 0.0, 0usize);
-    let mut phys = [Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new()];
-    let (mut lin_x, mut lin_xd) = (Vec::new(), Vec::new());
+    // Two passes over the trials, each reading a trial once while it is in the cache: the lag
+    // scan's sums and the residuals' first pass, then the correlations' centred sums and the
+    // locus against the stable region.
+    let max_lag_s = super::LAG_SCAN_MAX_S;
+    let mut res = Residuals::new();
+    let mut sums = Vec::with_capacity(trials.len());
     let mut switches = Vec::with_capacity(trials.len());
     for (j, t) in trials.iter().enumerate() {
-        let n = t.samples.len();
-        let mut sw = Vec::new();
-        for (i, s) in t.samples.iter().enumerate() {
-            let lab = fit.labels[j].get(i).copied().flatten();
-            if i > 0 {
-                if let (Some(a), Some(b)) = (fit.labels[j][i - 1], lab) {
-                    if a != b {
-                        sw.push((i as f64 * t.dt_s, a, b));
-                    }
-                }
-            }
-            // Residuals over the fitted samples only (not the guard intervals).
-            if s.fit_weight <= 0.0 {
-                continue;
-            }
-            let w2 = omega2_of(fit.omega_mode, fit.controller.omega, s);
-            let p = w2 * (s.x_m - s.zmp_m);
-            eps.push(s.plant_accel_m_s2 - p);
-            plant.push(p);
-            let pp = s.omega2_phys * (s.x_m - s.zmp_m);
-            if pp.is_finite() {
-                let zd = if i > 0 && i + 1 < n {
-                    (t.samples[i + 1].zmp_m - t.samples[i - 1].zmp_m) / (2.0 * t.dt_s)
-                } else {
-                    0.0
-                };
-                phys[0].push(s.plant_accel_m_s2 - pp);
-                phys[1].push(pp);
-                phys[2].push(s.xd_m_s);
-                phys[3].push(s.plant_accel_m_s2);
-                phys[4].push(zd);
-            }
-            if let Some(zp) = fit.predicted_zmp(trials, j, i) {
-                zres2 += (s.zmp_m - zp).powi(2);
-                zs += s.zmp_m;
-                zs2 += s.zmp_m * s.zmp_m;
-                nz += 1;
-            }
-            if lab == Some(Mode::S2) {
-                lin_x.push(s.x_m);
-                lin_xd.push(s.xd_m_s);
-            }
-        }
-        switches.push(sw);
+        sums.push(lag_sums(t, &fit.labels[j], max_lag_s));
+        switches.push(res.first(fit, trials, j));
     }
-    let rms = |v: &[f64]| (v.iter().map(|e| e * e).sum::<f64>() / v.len().max(1) as f64).sqrt();
-    let var_z = zs2 / nz.max(1) as f64 - (zs / nz.max(1) as f64).powi(2);
+    let scan = lag_points(trials, &sums, max_lag_s);
+    res.centre();
+    let region = region_of(fit);
+    let mut crossings = LociCrossings::default();
+    let mut trial_region = Vec::with_capacity(trials.len());
+    for (j, t) in trials.iter().enumerate() {
+        res.second(fit, t, j);
+        if let Some(r) = &region {
+            let status = locus_against(r, fit, t, j);
+            match status {
+                TrialRegion::Reentered => crossings.reentered += 1,
+                TrialRegion::Left => crossings.left += 1,
+                _ => {}
+            }
+            trial_region.push(status);
+        }
+    }
+    let var_z = res.zs2 / res.nz.max(1) as f64 - (res.zs / res.nz.max(1) as f64).powi(2);
     let mut warnings = Vec::new();
-    let excitation_corr = corr(&lin_x, &lin_xd);
+    let [excitation_corr] = res.lin.values();
     if excitation_corr.abs() > 0.95 && excitation_corr.abs() <= 0.98 {
         warnings.push(Warning::new(
             "gains_weakly_excited",
@@ -598,72 +629,32 @@ pub fn diagnose(trials: &[IdTrial], fit: &Fit) -> Diagnostics {
             ),
         ));
     }
-    let region = region_of(fit);
-    let mut crossings = LociCrossings::default();
-    let mut trial_region = Vec::with_capacity(trials.len());
-    if let Some(r) = &region {
-        for (j, t) in trials.iter().enumerate() {
-            let shift = fit.controller.reference_m - fit.trial_reference_m(j);
-            let raw: Vec<bool> = t
-                .samples
-                .iter()
-                .map(|s| r.contains_state(State::new(s.x_m + shift, s.xd_m_s)))
-                .collect();
-            // Runs shorter than 0.1 s (flicker along the boundary) take their neighbours' side.
-            let min_run = ((0.1 / t.dt_s).round() as usize).max(1);
-            let mut runs: Vec<(bool, usize)> = Vec::new();
-            for v in raw {
-                match runs.last_mut() {
-                    Some((w, n)) if *w == v => *n += 1,
-                    _ => runs.push((v, 1)),
-                }
-            }
-            let sides: Vec<bool> = runs
-                .iter()
-                .filter(|(_, n)| *n >= min_run)
-                .map(|(v, _)| *v)
-                .collect();
-            let status = match (sides.first(), sides.iter().position(|v| !v)) {
-                (None, _) => TrialRegion::None,
-                (Some(true), None) => TrialRegion::Inside,
-                (Some(_), Some(out)) if sides[out..].contains(&true) => {
-                    crossings.reentered += 1;
-                    TrialRegion::Reentered
-                }
-                (Some(true), Some(_)) => {
-                    crossings.left += 1;
-                    TrialRegion::Left
-                }
-                (Some(false), _) => TrialRegion::Outside,
-            };
-            trial_region.push(status);
-        }
-        if crossings.left + crossings.reentered > 0 {
-            warnings.push(Warning::new(
-                "loci_cross_region",
-                &[],
-                Status::Identified,
-                format!(
-                    "{} loci leave the identified stable region and {} come back into it: the model does not hold everywhere",
-                    crossings.left, crossings.reentered
-                ),
-            ));
-        }
+    if region.is_some() && crossings.left + crossings.reentered > 0 {
+        warnings.push(Warning::new(
+            "loci_cross_region",
+            &[],
+            Status::Identified,
+            format!(
+                "{} loci leave the identified stable region and {} come back into it: the model does not hold everywhere",
+                crossings.left, crossings.reentered
+            ),
+        ));
     }
+    let [plant, xd, xdd, zmp_rate] = res.phys.values();
     Diagnostics {
-        rms_accel_m_s2: rms(&eps),
-        rms_zmp_m: (zres2 / nz.max(1) as f64).sqrt(),
+        rms_accel_m_s2: (res.eps2 / res.table1.n.max(1) as f64).sqrt(),
+        rms_zmp_m: (res.zres2 / res.nz.max(1) as f64).sqrt(),
         one_minus_r2: if var_z > 0.0 {
-            zres2 / nz as f64 / var_z
+            res.zres2 / res.nz as f64 / var_z
         } else {
             f64::NAN
         },
-        table1_corr: corr(&eps, &plant),
+        table1_corr: res.table1.values()[0],
         phys_corr: PlantCorrelations {
-            plant: corr(&phys[0], &phys[1]),
-            xd: corr(&phys[0], &phys[2]),
-            xdd: corr(&phys[0], &phys[3]),
-            zmp_rate: corr(&phys[0], &phys[4]),
+            plant,
+            xd,
+            xdd,
+            zmp_rate,
         },
         excitation_corr,
         region_kind: region.as_ref().map(|r| r.kind().clone()),
@@ -676,6 +667,150 @@ pub fn diagnose(trials: &[IdTrial], fit: &Fit) -> Diagnostics {
         lag_scan: lag_scan_rms(&scan),
         delay_evidence: delay_evidence(&scan),
         warnings,
+    }
+}
+
+/// The sums of [`diagnose`]'s residuals over the fitted samples, taken trial by trial in two
+/// passes ([`Residuals::first`], [`Residuals::centre`], [`Residuals::second`]): nothing per sample
+/// is stored.
+struct Residuals {
+    /// The plant's equation error against the model's acceleration (the paper's Table I).
+    table1: Corrs<1>,
+    /// The equation error with the physical omega against the plant, xd, xdd and the ZMP's rate.
+    phys: Corrs<4>,
+    /// Position against velocity in the linear mode.
+    lin: Corrs<1>,
+    eps2: f64,
+    zres2: f64,
+    zs: f64,
+    zs2: f64,
+    nz: usize,
+}
+
+impl Residuals {
+    fn new() -> Self {
+        Residuals {
+            table1: Corrs::new(),
+            phys: Corrs::new(),
+            lin: Corrs::new(),
+            eps2: -0.0,
+            zres2: 0.0,
+            zs: 0.0,
+            zs2: 0.0,
+            nz: 0,
+        }
+    }
+
+    /// Sample `i` of `t` (fitted): the equation error and the model's acceleration, and with a
+    /// finite physical omega the physical equation error and (plant, xd, xdd, ZMP rate).
+    fn values(fit: &Fit, t: &IdTrial, i: usize) -> (f64, f64, Option<(f64, [f64; 4])>) {
+        let s = &t.samples[i];
+        let w2 = omega2_of(fit.omega_mode, fit.controller.omega, s);
+        let p = w2 * (s.x_m - s.zmp_m);
+        let pp = s.omega2_phys * (s.x_m - s.zmp_m);
+        let phys = pp.is_finite().then(|| {
+            let n = t.samples.len();
+            let zd = if i > 0 && i + 1 < n {
+                (t.samples[i + 1].zmp_m - t.samples[i - 1].zmp_m) / (2.0 * t.dt_s)
+            } else {
+                0.0
+            };
+            (
+                s.plant_accel_m_s2 - pp,
+                [pp, s.xd_m_s, s.plant_accel_m_s2, zd],
+            )
+        });
+        (s.plant_accel_m_s2 - p, p, phys)
+    }
+
+    /// The first pass over trial `j`: the means' sums, the ZMP's residual sums; its mode
+    /// switches (time, from, to).
+    fn first(&mut self, fit: &Fit, trials: &[IdTrial], j: usize) -> Vec<(f64, Mode, Mode)> {
+        let t = &trials[j];
+        let labels = &fit.labels[j];
+        let mut sw = Vec::new();
+        for (i, s) in t.samples.iter().enumerate() {
+            let lab = labels.get(i).copied().flatten();
+            if i > 0 {
+                if let (Some(a), Some(b)) = (labels[i - 1], lab) {
+                    if a != b {
+                        sw.push((i as f64 * t.dt_s, a, b));
+                    }
+                }
+            }
+            // Residuals over the fitted samples only (not the guard intervals).
+            if s.fit_weight <= 0.0 {
+                continue;
+            }
+            let (e, p, phys) = Self::values(fit, t, i);
+            self.eps2 += e * e;
+            self.table1.first(e, [p]);
+            if let Some((a, b)) = phys {
+                self.phys.first(a, b);
+            }
+            if let Some(zp) = fit.predicted_zmp(trials, j, i) {
+                self.zres2 += (s.zmp_m - zp).powi(2);
+                self.zs += s.zmp_m;
+                self.zs2 += s.zmp_m * s.zmp_m;
+                self.nz += 1;
+            }
+            if lab == Some(Mode::S2) {
+                self.lin.first(s.x_m, [s.xd_m_s]);
+            }
+        }
+        sw
+    }
+
+    /// The means, after every trial's first pass.
+    fn centre(&mut self) {
+        self.table1.centre();
+        self.phys.centre();
+        self.lin.centre();
+    }
+
+    /// The second pass over trial `t` (number `j`): the correlations' centred sums.
+    fn second(&mut self, fit: &Fit, t: &IdTrial, j: usize) {
+        for (i, s) in t.samples.iter().enumerate() {
+            if s.fit_weight <= 0.0 {
+                continue;
+            }
+            let (e, p, phys) = Self::values(fit, t, i);
+            self.table1.second(e, [p]);
+            if let Some((a, b)) = phys {
+                self.phys.second(a, b);
+            }
+            if fit.labels[j].get(i).copied().flatten() == Some(Mode::S2) {
+                self.lin.second(s.x_m, [s.xd_m_s]);
+            }
+        }
+    }
+}
+
+/// How the locus of trial `t` (number `j`, shifted to the session's reference) lies against the
+/// stable region `r`; runs shorter than 0.1 s (flicker along the boundary) take their neighbours'
+/// side.
+fn locus_against(r: &StableRegion, fit: &Fit, t: &IdTrial, j: usize) -> TrialRegion {
+    let shift = fit.controller.reference_m - fit.trial_reference_m(j);
+    let min_run = ((0.1 / t.dt_s).round() as usize).max(1);
+    let mut runs: Vec<(bool, usize)> = Vec::new();
+    for s in &t.samples {
+        let v = r.contains_state(State::new(s.x_m + shift, s.xd_m_s));
+        match runs.last_mut() {
+            Some((w, n)) if *w == v => *n += 1,
+            _ => runs.push((v, 1)),
+        }
+    }
+    let sides: Vec<bool> = runs
+        .iter()
+        .filter(|(_, n)| *n >= min_run)
+        .map(|(v, _)| *v)
+        .collect();
+    match (sides.first(), sides.iter().position(|v| !v)) {
+        (None, _) => TrialRegion::None,
+        (Some(true), None) => TrialRegion::Inside,
+        (Some(_), Some(out)) if sides[out..].contains(&true) => TrialRegion::Reentered,
+        (Some(true), Some(_)) => TrialRegion::Left,
+        (Some(false), _) => TrialRegion::Outside,
     }
 }
 
@@ -738,4 +873,76 @@ pub fn leave_one_trial_out(trials: &[IdTrial], opts: &Options, fit: &Fit) -> Res
         n += b;
     }
     Ok((s / n.max(1) as f64).sqrt())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Corrs;
+    use proptest::prelude::*;
+
+    /// Pearson's r over stored vectors by the two-pass formula: the means, then the centred sums.
+    fn stored(a: &[f64], b: &[f64]) -> f64 {
+        let n = a.len();
+        if n < 3 {
+            return f64::NAN;
+        }
+        let ma = a.iter().sum::<f64>() / n as f64;
+        let mb = b.iter().sum::<f64>() / n as f64;
+        let (mut sab, mut saa, mut sbb) = (0.0, 0.0, 0.0);
+        for (x, y) in a.iter().zip(b) {
+            let (da, db) = (x - ma, y - mb);
+            sab += da * db;
+            saa += da * da;
+            sbb += db * db;
+        }
+        sab / (saa * sbb).sqrt()
+    }
+
+    proptest! {
+        #[test]
+        fn streamed_correlations_equal_the_stored_two_pass_formula_to_the_bit(
+            rows in prop::collection::vec((-1e3f64..1e3, -1.0f64..1.0, -1e-3f64..1e-3), 0..200),
+        ) {
+            let a: Vec<f64> = rows.iter().map(|r| r.0).collect();
+            let b1: Vec<f64> = rows.iter().map(|r| r.1 + 0.01 * r.0).collect();
+            let b2: Vec<f64> = rows.iter().map(|r| r.2).collect();
+            let mut c = Corrs::<2>::new();
+            for k in 0..a.len() {
+                c.first(a[k], [b1[k], b2[k]]);
+            }
+            c.centre();
+            for k in 0..a.len() {
+                c.second(a[k], [b1[k], b2[k]]);
+            }
+            let [r1, r2] = c.values();
+            for (got, want) in [(r1, stored(&a, &b1)), (r2, stored(&a, &b2))] {
+                prop_assert!(got.to_bits() == want.to_bits() || (got.is_nan() && want.is_nan()), "{got} against {want}");
+            }
+            if a.len() >= 3 {
+                prop_assert!(r1.is_nan() || r1.abs() <= 1.0 + 1e-12);
+            }
+        }
+    }
+
+    #[test]
+    fn too_few_or_constant_pairs_give_nan() {
+        let mut c = Corrs::<1>::new();
+        for v in [1.0, 2.0] {
+            c.first(v, [v]);
+        }
+        c.centre();
+        for v in [1.0, 2.0] {
+            c.second(v, [v]);
+        }
+        assert!(c.values()[0].is_nan());
+        let mut c = Corrs::<1>::new();
+        for v in [1.0, 2.0, 3.0] {
+            c.first(v, [0.5]);
+        }
+        c.centre();
+        for v in [1.0, 2.0, 3.0] {
+            c.second(v, [0.5]);
+        }
+        assert!(c.values()[0].is_nan());
+    }
 }

@@ -81,8 +81,13 @@ pub fn identify<T: Borrow<IdTrial>>(trials: &[T], opts: &Options) -> Result<Fit,
     if trials.is_empty() {
         return Err(IdError::TooLittle("no trials to identify".into()));
     }
-    let omega_mode = opts.omega.resolve(&trials);
-    let omega = plant_omega(&trials, omega_mode)?;
+    // The plant's omega from each trial's sums, taken in one pass.
+    let omega_stats: Vec<omega::OmegaStats> =
+        trials.iter().map(|t| omega::OmegaStats::of(t)).collect();
+    let omega_parts: Vec<(&omega::OmegaStats, f64)> =
+        omega_stats.iter().map(|o| (o, 1.0)).collect();
+    let omega_mode = omega::resolve_of(opts.omega, &omega_parts);
+    let omega = omega::plant_omega_of(&omega_parts, omega_mode)?;
     // Robust: the delay is the lag scan's sharp minimum on the undelayed fit (up to the largest of
     // `delays_s`; one value in `delays_s` fixes the delay). Elsewhere none: assess() then labels
     // the gains effective and the delay not identifiable.
@@ -150,7 +155,7 @@ pub fn identify<T: Borrow<IdTrial>>(trials: &[T], opts: &Options) -> Result<Fit,
             iterations: c.iterations,
             converged: c.converged,
             omega_by_direction: (omega_mode == OmegaMode::Fit)
-                .then(|| omega_by_direction(&trials))
+                .then(|| omega::omega_by_direction_of(&omega_parts))
                 .flatten(),
             warnings,
             delay_evidence: evidence,

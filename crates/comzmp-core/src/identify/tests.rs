@@ -851,3 +851,130 @@ fn em_refits_reach_the_fixed_point_of_identify_on_the_drawn_trials() {
         }
     }
 }
+
+/// Pearson's r of stored vectors (the two-pass formula).
+fn stored_corr(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len() as f64;
+    let (ma, mb) = (a.iter().sum::<f64>() / n, b.iter().sum::<f64>() / n);
+    let (mut sab, mut saa, mut sbb) = (0.0, 0.0, 0.0);
+    for (x, y) in a.iter().zip(b) {
+        sab += (x - ma) * (y - mb);
+        saa += (x - ma) * (x - ma);
+        sbb += (y - mb) * (y - mb);
+    }
+    sab / (saa * sbb).sqrt()
+}
+
+#[test]
+fn diagnostics_equal_their_definitions_over_stored_residuals_and_their_checks_fire() {
+    let s = Subject::table_ii();
+    let mut trials = session(&s, &Effects::default(), 7);
+    // Noise on the state, so that the residuals' correlations are defined.
+    use rand::{RngExt, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+    for t in &mut trials {
+        for x in &mut t.samples {
+            x.plant_accel_m_s2 += 0.01 * (rng.random::<f64>() - 0.5);
+            x.omega2_phys *= 1.0 + 0.01 * (rng.random::<f64>() - 0.5);
+        }
+    }
+    let f = identify(&trials, &Options::default()).unwrap();
+    let d = diagnose(&trials, &f);
+    // The residuals over the fitted samples, stored.
+    let (mut eps, mut plant, mut e_phys, mut xd, mut lin_x, mut lin_xd) =
+        (vec![], vec![], vec![], vec![], vec![], vec![]);
+    for (j, t) in trials.iter().enumerate() {
+        for (i, x) in t.samples.iter().enumerate() {
+            if x.fit_weight <= 0.0 {
+                continue;
+            }
+            let p = f.controller.omega.powi(2) * (x.x_m - x.zmp_m);
+            let p = if f.omega_mode == OmegaMode::Fit {
+                p
+            } else {
+                x.omega2_phys * (x.x_m - x.zmp_m)
+            };
+            eps.push(x.plant_accel_m_s2 - p);
+            plant.push(p);
+            e_phys.push(x.plant_accel_m_s2 - x.omega2_phys * (x.x_m - x.zmp_m));
+            xd.push(x.xd_m_s);
+            if f.labels[j][i] == Some(Mode::S2) {
+                lin_x.push(x.x_m);
+                lin_xd.push(x.xd_m_s);
+            }
+        }
+    }
+    let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b.abs().max(1.0);
+    assert!(close(d.table1_corr, stored_corr(&eps, &plant)), "{d:?}");
+    assert!(close(d.phys_corr.xd, stored_corr(&e_phys, &xd)));
+    assert!(close(d.excitation_corr, stored_corr(&lin_x, &lin_xd)));
+    let rms = (eps.iter().map(|e| e * e).sum::<f64>() / eps.len() as f64).sqrt();
+    assert!(close(d.rms_accel_m_s2, rms));
+    // The loci's warning counts what the trials' statuses say.
+    let crossed = d
+        .trial_region
+        .iter()
+        .filter(|r| matches!(r, TrialRegion::Left | TrialRegion::Reentered))
+        .count();
+    assert_eq!(crossed, d.crossings.left + d.crossings.reentered);
+    assert_eq!(
+        d.warnings.iter().any(|w| w.code == "loci_cross_region"),
+        crossed > 0
+    );
+    // Position and velocity made to move together in the linear mode: weakly excited gains.
+    let mut tied = trials.clone();
+    for (j, t) in tied.iter_mut().enumerate() {
+        for (i, x) in t.samples.iter_mut().enumerate() {
+            if f.labels[j][i] == Some(Mode::S2) {
+                x.xd_m_s = 2.0 * x.x_m + 0.06 * (rng.random::<f64>() - 0.5);
+            }
+        }
+    }
+    let dt = diagnose(&tied, &f);
+    assert!(
+        dt.excitation_corr > 0.95 && dt.excitation_corr <= 0.98,
+        "{}",
+        dt.excitation_corr
+    );
+    assert!(dt.warnings.iter().any(|w| w.code == "gains_weakly_excited"));
+    assert!(!d.warnings.iter().any(|w| w.code == "gains_weakly_excited"));
+    // An upper limit moved into the linear mode's range has linear-mode samples beyond it; where
+    // the ZMP follows the linear command past the limit, the limit has no plateau; the lower limit
+    // keeps its checks clean.
+    let codes = |trials: &[IdTrial], f: &Fit| -> Vec<(&'static str, Vec<Param>)> {
+        assess(trials, f, &d, &[], 0)
+            .warnings
+            .into_iter()
+            .map(|w| (w.code, w.parameters))
+            .collect()
+    };
+    let clean = codes(&trials, &f);
+    assert!(
+        !clean
+            .iter()
+            .any(|c| c.0 == "no_plateau" || c.0 == "limit_inside_linear_mode"),
+        "{clean:?}"
+    );
+    let mut moved = f.clone();
+    let c = &mut moved.controller;
+    c.zmp_max_m = c.zmp_min_m + 0.5 * (c.zmp_max_m - c.zmp_min_m);
+    let w = codes(&trials, &moved);
+    assert!(
+        w.contains(&("limit_inside_linear_mode", vec![Param::ZmpMax])),
+        "{w:?}"
+    );
+    let mut unsaturated = trials.clone();
+    for (j, t) in unsaturated.iter_mut().enumerate() {
+        for i in 0..t.samples.len() {
+            if f.labels[j][i] == Some(Mode::S1) {
+                let c = f.command(&trials, j, i).unwrap();
+                (t.samples[i].zmp_m, t.samples[i].zmp_level_m) = (c, c);
+            }
+        }
+    }
+    let w2 = codes(&unsaturated, &f);
+    assert!(w2.contains(&("no_plateau", vec![Param::ZmpMax])), "{w2:?}");
+    for w in [&w, &w2] {
+        assert!(!w.iter().any(|c| c.1 == vec![Param::ZmpMin]), "{w:?}");
+    }
+}
