@@ -9,7 +9,7 @@
 //! The warning codes are documented in `docs/identification.md`.
 
 use super::delay_checks::delay_checks;
-use super::{Diagnostics, Fit, IdTrial, Interval, Method, OmegaMode, interval, plant_omega};
+use super::{Diagnostics, Fit, IdTrial, Interval, Method, OmegaMode, interval};
 use crate::identify::{Z_975, stratum_size, student_t_975};
 use crate::protocol::Motion;
 use std::collections::BTreeMap;
@@ -208,8 +208,9 @@ pub fn assess(
 ) -> Assessment {
     let mut w: Vec<Warning> = fit.warnings.clone();
     w.extend(diagnostics.warnings.iter().cloned());
-    plausibility(trials, fit, diagnostics, &mut w);
-    plateau_checks(trials, fit, &mut w);
+    let sums = ModeSums::of(trials, fit);
+    plausibility(fit, diagnostics, &sums, &mut w);
+    plateau_checks(fit, &sums, &mut w);
     // Intervals.
     let n_strat = stratum_size(trials);
     let mut strata: BTreeMap<(Motion, i8), usize> = BTreeMap::new();
@@ -472,44 +473,76 @@ const BEYOND_LIMIT_M: f64 = 0.003;
 /// The share of linear-mode samples beyond a limit that refutes it.
 const BEYOND_LIMIT_SHARE: f64 = 0.02;
 
+/// What the checks of [`plateau_checks`] and [`plausibility`] take from the samples under the
+/// fit's labels, in one pass: the fitted samples and the trials per mode (a sample counts in its
+/// mode where its weight there is above 0, as [`Fit::samples_per_mode`] counts), and for the upper
+/// (0) and lower (1) limit its saturated samples' squared distances from the limit and from the
+/// linear command, and the linear-mode samples more than [`BEYOND_LIMIT_M`] beyond it; with each
+/// trial's omega sums, for the fitted and the physical omega.
+struct ModeSums {
+    omega: Vec<super::omega::OmegaStats>,
+    samples: [usize; 3],
+    trials: [usize; 3],
+    flat: [f64; 2],
+    lin: [f64; 2],
+    saturated: [usize; 2],
+    beyond: [usize; 2],
+}
+
+impl ModeSums {
+    fn of(trials: &[IdTrial], fit: &Fit) -> Self {
+        use crate::model::Mode;
+        let limits = [fit.controller.zmp_max_m, fit.controller.zmp_min_m];
+        let mut m = ModeSums {
+            omega: Vec::with_capacity(trials.len()),
+            samples: [0; 3],
+            trials: [0; 3],
+            flat: [0.0; 2],
+            lin: [0.0; 2],
+            saturated: [0; 2],
+            beyond: [0; 2],
+        };
+        for (j, t) in trials.iter().enumerate() {
+            m.omega.push(super::omega::OmegaStats::of(t));
+            let mut seen = [0usize; 3];
+            for (i, (s, l)) in t.samples.iter().zip(&fit.labels[j]).enumerate() {
+                let Some(mode) = *l else {
+                    continue;
+                };
+                if s.weight_in(mode) <= 0.0 {
+                    continue;
+                }
+                seen[super::mode_index(mode)] += 1;
+                if mode == Mode::S2 {
+                    m.beyond[0] += usize::from(s.zmp_m - limits[0] > BEYOND_LIMIT_M);
+                    m.beyond[1] += usize::from(limits[1] - s.zmp_m > BEYOND_LIMIT_M);
+                } else if let Some(c) = fit.command(trials, j, i) {
+                    let k = usize::from(mode == Mode::S3);
+                    m.flat[k] += (s.zmp_level_m - limits[k]).powi(2);
+                    m.lin[k] += (s.zmp_m - c).powi(2);
+                    m.saturated[k] += 1;
+                }
+            }
+            for ((n, t), seen) in m.samples.iter_mut().zip(&mut m.trials).zip(seen) {
+                *n += seen;
+                *t += usize::from(seen > 0);
+            }
+        }
+        m
+    }
+}
+
 /// Each saturated mode must show a plateau: over its samples the ZMP must sit closer to the limit
 /// than the linear model's command puts it (else the labelling loop settled on a spurious level,
 /// e.g. the tops of pushes that never reach the support's edge).
-fn plateau_checks(trials: &[IdTrial], fit: &Fit, w: &mut Vec<Warning>) {
-    use crate::model::Mode;
+fn plateau_checks(fit: &Fit, sums: &ModeSums, w: &mut Vec<Warning>) {
     let checks = [
-        (Mode::S1, fit.controller.zmp_max_m, Param::ZmpMax),
-        (Mode::S3, fit.controller.zmp_min_m, Param::ZmpMin),
+        (fit.controller.zmp_max_m, Param::ZmpMax),
+        (fit.controller.zmp_min_m, Param::ZmpMin),
     ];
-    // One pass over the samples for both limits: each saturated mode's squared distances from
-    // its plateau and from the linear command, and the linear-mode samples beyond each limit.
-    let (mut flat, mut lin, mut n) = ([0.0; 2], [0.0; 2], [0usize; 2]);
-    let (mut beyond, mut n2) = ([0usize; 2], 0usize);
-    for (j, t) in trials.iter().enumerate() {
-        for (i, s) in t.samples.iter().enumerate() {
-            let Some(mode) = fit.labels[j].get(i).copied().flatten() else {
-                continue;
-            };
-            if s.weight_in(mode) <= 0.0 {
-                continue;
-            }
-            if mode == Mode::S2 {
-                // The linear mode lies between the limits: linear-mode samples well beyond a
-                // limit say it is no support edge (a residual labeller can put one inside the
-                // pushes' range).
-                n2 += 1;
-                beyond[0] += usize::from(s.zmp_m - checks[0].1 > BEYOND_LIMIT_M);
-                beyond[1] += usize::from(checks[1].1 - s.zmp_m > BEYOND_LIMIT_M);
-            } else if let Some(c) = fit.command(trials, j, i) {
-                let k = usize::from(mode == Mode::S3);
-                flat[k] += (s.zmp_level_m - checks[k].1).powi(2);
-                lin[k] += (s.zmp_m - c).powi(2);
-                n[k] += 1;
-            }
-        }
-    }
-    for (k, (_, limit, param)) in checks.into_iter().enumerate() {
-        let (flat, lin, n, beyond) = (flat[k], lin[k], n[k], beyond[k]);
+    let n2 = sums.samples[1];
+    for (k, (limit, param)) in checks.into_iter().enumerate() {
+        let (flat, lin, n, beyond) = (sums.flat[k], sums.lin[k], sums.saturated[k], sums.beyond[k]);
         if beyond >= 20 && beyond as f64 > BEYOND_LIMIT_SHARE * n2 as f64 {
             w.push(Warning::new(
                 "limit_inside_linear_mode",
@@ -539,7 +572,7 @@ fn plateau_checks(trials: &[IdTrial], fit: &Fit, w: &mut Vec<Warning>) {
 }
 
 /// The plausibility checks of a fit (issue 13, item 6).
-fn plausibility(trials: &[IdTrial], fit: &Fit, d: &Diagnostics, w: &mut Vec<Warning>) {
+fn plausibility(fit: &Fit, d: &Diagnostics, sums: &ModeSums, w: &mut Vec<Warning>) {
     if fit.controller.k1 <= 1.0 || fit.controller.k2 <= 0.0 {
         w.push(Warning::new(
             "gains_implausible",
@@ -574,8 +607,10 @@ fn plausibility(trials: &[IdTrial], fit: &Fit, d: &Diagnostics, w: &mut Vec<Warn
         ));
     }
     // Fitted against physical omega.
+    let omega_parts: Vec<_> = sums.omega.iter().map(|o| (o, 1.0)).collect();
+    let plant_omega = |mode| super::omega::plant_omega_of(&omega_parts, mode);
     if fit.omega_mode == OmegaMode::Physical {
-        if let Ok(fitted) = plant_omega(trials, OmegaMode::Fit) {
+        if let Ok(fitted) = plant_omega(OmegaMode::Fit) {
             let gap = (fitted - fit.controller.omega) / fit.controller.omega;
             if gap.abs() > OMEGA_GAP {
                 w.push(Warning::new(
@@ -592,7 +627,7 @@ fn plausibility(trials: &[IdTrial], fit: &Fit, d: &Diagnostics, w: &mut Vec<Warn
         }
     }
     if fit.omega_mode == OmegaMode::Fit {
-        if let Ok(phys) = plant_omega(trials, OmegaMode::Physical) {
+        if let Ok(phys) = plant_omega(OmegaMode::Physical) {
             let gap = (fit.controller.omega - phys) / phys;
             if gap.abs() > OMEGA_GAP {
                 w.push(Warning::new(
@@ -608,23 +643,7 @@ fn plausibility(trials: &[IdTrial], fit: &Fit, d: &Diagnostics, w: &mut Vec<Warn
             }
         }
     }
-    // Samples and trials per mode (the samples as [`Fit::samples_per_mode`] counts them).
-    let (mut spm, mut tpm) = ([0usize; 3], [0usize; 3]);
-    for (t, labels) in trials.iter().zip(&fit.labels) {
-        let mut seen = [0usize; 3];
-        for (s, l) in t.samples.iter().zip(labels) {
-            if let Some(l) = l {
-                if s.weight_in(*l) > 0.0 {
-                    seen[super::mode_index(*l)] += 1;
-                }
-            }
-        }
-        for k in 0..3 {
-            spm[k] += seen[k];
-            tpm[k] += usize::from(seen[k] > 0);
-        }
-    }
-    let n2 = spm[1];
+    let (n2, tpm) = (sums.samples[1], sums.trials);
     if fit.method != Method::Paper && (n2 < 200 || tpm[1] < 3) {
         w.push(Warning::new(
             "few_linear_samples",

@@ -479,6 +479,58 @@ pub(super) fn label_partition(c: f64, zmin: f64, zmax: f64) -> Mode {
     }
 }
 
+/// What the labelling loop's start takes from the samples: the count of fitted ones and, for a
+/// cold start (no [`Options::start`]), the ZMP of every sample that may fix a limit (a short
+/// fall's plateau lies in the level guards only) and of the fitted ones. Gathered trial by trial
+/// ([`StartZmps::add`]), in the pass that also sums each trial's omega statistics.
+#[derive(Debug, Default)]
+pub(super) struct StartZmps {
+    n_fit: usize,
+    zmps: Vec<f64>,
+    fitted: Vec<f64>,
+    cold: bool,
+}
+
+impl StartZmps {
+    /// Empty, for `trials` fitted with `opts`.
+    pub(super) fn new(trials: &[&IdTrial], opts: &Options) -> Self {
+        let cold = opts.start.is_none();
+        let total = if cold {
+            trials.iter().map(|t| t.samples.len()).sum()
+        } else {
+            0
+        };
+        StartZmps {
+            n_fit: 0,
+            zmps: Vec::with_capacity(total),
+            fitted: Vec::with_capacity(total),
+            cold,
+        }
+    }
+    /// Every trial's, in order.
+    pub(super) fn of(trials: &[&IdTrial], opts: &Options) -> Self {
+        let mut s = StartZmps::new(trials, opts);
+        for t in trials {
+            s.add(t);
+        }
+        s
+    }
+    /// Add trial `t`'s samples.
+    pub(super) fn add(&mut self, t: &IdTrial) {
+        for s in &t.samples {
+            if s.fit_weight > 0.0 {
+                self.n_fit += 1;
+                if self.cold {
+                    self.fitted.push(s.zmp_m);
+                }
+            }
+            if self.cold && (s.fit_weight > 0.0 || s.level_weight > 0.0) {
+                self.zmps.push(s.zmp_m);
+            }
+        }
+    }
+}
+
 /// The labelling loop shared by the structured, robust, k-means and EM fits.
 pub(super) fn fit_controller(
     trials: &[&IdTrial],
@@ -486,31 +538,16 @@ pub(super) fn fit_controller(
     per_trial: bool,
     labeler: Labeler,
     opts: &Options,
+    start: StartZmps,
 ) -> Result<ControllerFit, IdError> {
     let delay = in_samples(trials, delay_s);
     let guard = in_samples(trials, opts.guard_s);
-    // One pass over the samples counts the fitted ones and, for a cold start, gathers the ZMP
-    // of every sample that may fix a limit (a short fall's plateau lies in the level guards
-    // only) and of the fitted ones.
-    let cold = opts.start.is_none();
-    let total: usize = trials.iter().map(|t| t.samples.len()).sum();
-    let (mut zmps, mut fitted) = if cold {
-        (Vec::with_capacity(total), Vec::with_capacity(total))
-    } else {
-        (Vec::new(), Vec::new())
-    };
-    let mut n_fit = 0usize;
-    for s in trials.iter().flat_map(|t| &t.samples) {
-        if s.fit_weight > 0.0 {
-            n_fit += 1;
-            if cold {
-                fitted.push(s.zmp_m);
-            }
-        }
-        if cold && (s.fit_weight > 0.0 || s.level_weight > 0.0) {
-            zmps.push(s.zmp_m);
-        }
-    }
+    let StartZmps {
+        n_fit,
+        mut zmps,
+        mut fitted,
+        ..
+    } = start;
     if n_fit < 20 {
         return Err(IdError::TooLittle(format!(
             "{n_fit} samples in {} trials: too few to identify",

@@ -81,9 +81,23 @@ pub fn identify<T: Borrow<IdTrial>>(trials: &[T], opts: &Options) -> Result<Fit,
     if trials.is_empty() {
         return Err(IdError::TooLittle("no trials to identify".into()));
     }
-    // The plant's omega from each trial's sums, taken in one pass.
-    let omega_stats: Vec<omega::OmegaStats> =
-        trials.iter().map(|t| omega::OmegaStats::of(t)).collect();
+    // One pass over the samples: omega's sums and the labelling loop's start, trial by trial.
+    let gather = opts.method != Method::Paper;
+    let mut start = if gather {
+        StartZmps::new(&trials, opts)
+    } else {
+        StartZmps::default()
+    };
+    let omega_stats: Vec<omega::OmegaStats> = trials
+        .iter()
+        .map(|t| {
+            let o = omega::OmegaStats::of(t);
+            if gather {
+                start.add(t);
+            }
+            o
+        })
+        .collect();
     let omega_parts: Vec<(&omega::OmegaStats, f64)> =
         omega_stats.iter().map(|o| (o, 1.0)).collect();
     let omega_mode = omega::resolve_of(opts.omega, &omega_parts);
@@ -108,10 +122,14 @@ pub fn identify<T: Borrow<IdTrial>>(trials: &[T], opts: &Options) -> Result<Fit,
     let mut fit = {
         let c = match opts.method {
             Method::Paper => fit_paper(&trials, omega)?,
-            Method::Structured => fit_controller(&trials, 0.0, true, Labeler::Partition, opts)?,
-            Method::Robust => fit_controller(&trials, delay, true, Labeler::Partition, opts)?,
-            Method::KMeans => fit_controller(&trials, 0.0, true, Labeler::Residual, opts)?,
-            Method::Em => fit_controller(&trials, 0.0, true, Labeler::Em, opts)?,
+            Method::Structured => {
+                fit_controller(&trials, 0.0, true, Labeler::Partition, opts, start)?
+            }
+            Method::Robust => {
+                fit_controller(&trials, delay, true, Labeler::Partition, opts, start)?
+            }
+            Method::KMeans => fit_controller(&trials, 0.0, true, Labeler::Residual, opts, start)?,
+            Method::Em => fit_controller(&trials, 0.0, true, Labeler::Em, opts, start)?,
         };
         if !(c.zmin < c.zmax && c.k1.is_finite() && c.k2.is_finite()) {
             return Err(IdError::Singular(format!(
@@ -130,7 +148,8 @@ pub fn identify<T: Borrow<IdTrial>>(trials: &[T], opts: &Options) -> Result<Fit,
         // still reaching its plateau. Checked against the structured fit of the same trials (not
         // in the bootstrap's replicates, whose warnings are not used).
         if opts.method == Method::Paper && opts.start.is_none() {
-            if let Ok(st) = fit_controller(&trials, 0.0, true, Labeler::Partition, opts) {
+            let start = StartZmps::of(&trials, opts);
+            if let Ok(st) = fit_controller(&trials, 0.0, true, Labeler::Partition, opts, start) {
                 paper_vs_structured(&c, &st, &mut warnings);
             }
         }
