@@ -643,19 +643,31 @@ pub(super) fn fit_controller(
     let mut iterations = 0;
     // Each trial's labels are computed into `lab` and kept only where they moved.
     let mut lab: Vec<Option<Mode>> = Vec::new();
+    // What the labels read, (x, xd, zmp) of every sample: a third of the samples' size, so that
+    // the passes after the first stream less memory.
+    let mut labelled: Vec<Vec<[f64; 3]>> = Vec::with_capacity(trials.len());
     while iterations < opts.max_iterations {
         iterations += 1;
         let mut moved = false;
         for (j, t) in trials.iter().enumerate() {
+            if labelled.len() == j {
+                labelled.push(
+                    t.samples
+                        .iter()
+                        .map(|s| [s.x_m, s.xd_m_s, s.zmp_m])
+                        .collect(),
+                );
+            }
+            let c = &labelled[j];
             lab.clear();
-            for (i, s) in t.samples.iter().enumerate() {
+            for (i, s) in c.iter().enumerate() {
                 if i < delay[j] {
                     lab.push(None);
                     continue;
                 }
-                let q = &t.samples[i - delay[j]];
-                let cmd = intercepts[j] + k1 * q.x_m + k2 * q.xd_m_s;
-                let res = [s.zmp_m - zmax, s.zmp_m - cmd, s.zmp_m - zmin];
+                let q = &c[i - delay[j]];
+                let cmd = intercepts[j] + k1 * q[0] + k2 * q[1];
+                let res = [s[2] - zmax, s[2] - cmd, s[2] - zmin];
                 lab.push(Some(hard_label(labeler, cmd, zmin, zmax, &res)));
             }
             if labels.get(j) != Some(&lab) {
