@@ -42,9 +42,14 @@ pub enum SimSubject {
 /// Arguments of `comzmp live`.
 #[derive(Debug, Args)]
 pub struct LiveArgs {
-    /// Where samples come from: `sim`, `replay:FILE` (C3D or CSV) or `udp:PORT` / `udp:HOST:PORT`.
+    /// Where samples come from: `sim`, `replay:FILE` (C3D or CSV), `udp:PORT` / `udp:HOST:PORT`,
+    /// or `qtm:HOST[:PORT]` (Qualisys Track Manager's real-time server, port 22223 by default;
+    /// needs --session for the lab axes and foot plates, and --qtm-com).
     #[arg(long)]
     pub source: String,
+    /// With `--source qtm:`: the marker label or 6D body name whose position is the COM.
+    #[arg(long, value_name = "MARKER|BODY")]
+    pub qtm_com: Option<String>,
     /// Web address to serve on (loopback unless you give another; port 0 picks a free one).
     #[arg(long, default_value_t = defaults().bind)]
     pub bind: SocketAddr,
@@ -143,6 +148,7 @@ impl LiveArgs {
             push_m_s2: self.push_m_s2,
             seed: self.seed,
             allow_network: self.allow_network,
+            qtm_com: self.qtm_com.clone(),
         }
     }
 }

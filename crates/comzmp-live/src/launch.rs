@@ -18,7 +18,7 @@ use std::time::Duration;
 /// What the live display is asked for; [`LiveOptions::new`] gives the defaults of `comzmp live`.
 #[derive(Debug, Clone)]
 pub struct LiveOptions {
-    /// `sim`, `replay:FILE` (C3D or CSV) or `udp:PORT` / `udp:HOST:PORT`.
+    /// `sim`, `replay:FILE` (C3D or CSV), `udp:PORT` / `udp:HOST:PORT` or `qtm:HOST[:PORT]`.
     pub source: String,
     /// Web address to serve on (port 0 picks a free one).
     pub bind: SocketAddr,
@@ -61,6 +61,8 @@ pub struct LiveOptions {
     pub seed: u64,
     /// Allow a bind or UDP address other than loopback (no authentication on either).
     pub allow_network: bool,
+    /// QTM: the marker label or 6D body name of the COM.
+    pub qtm_com: Option<String>,
 }
 
 /// Why the live display cannot start or stopped with an error.
@@ -121,6 +123,7 @@ impl LiveOptions {
             push_m_s2: 1.5,
             seed: 1,
             allow_network: false,
+            qtm_com: None,
         }
     }
 
@@ -194,6 +197,34 @@ impl LiveOptions {
                     false,
                     None,
                     Some((lo, hi)).filter(|(l, h)| h > l),
+                    None,
+                )
+            }
+            SourceSpec::Qtm(addr) => {
+                let session = session.as_ref().ok_or_else(|| {
+                    invalid(format!("qtm:{addr} needs --session SESSION.toml for the lab's axes and the foot plates (QTM's force plate ids; docs/session.md)"))
+                })?;
+                let com = self.qtm_com.clone().ok_or_else(|| {
+                    invalid(format!("qtm:{addr} needs --qtm-com NAME: the marker label (e.g. a model's COM as a virtual marker) or the 6D body that gives the COM"))
+                })?;
+                let feet = session
+                    .feet
+                    .iter()
+                    .map(|&p| u32::try_from(p).unwrap_or(u32::MAX))
+                    .collect();
+                (
+                    LiveSource::Qtm(crate::qtm::client::QtmOptions {
+                        addr: addr.clone(),
+                        com,
+                        lateral: session.lateral,
+                        vertical: session.vertical,
+                        feet,
+                        min_fz_n: 20.0,
+                    }),
+                    format!("qtm {addr}"),
+                    false,
+                    None,
+                    None,
                     None,
                 )
             }

@@ -13,6 +13,8 @@
 //!   controller ([`comzmp_core::identify::RecursiveEstimator`]).
 //! - [`sim`]: the paper's closed loop in real time, following the displayed reference, with pushes.
 //! - [`source`]: the sources (`sim`, `replay:FILE` through the offline reader, `udp:PORT`).
+//! - [`qtm`]: Qualisys Track Manager's real-time protocol: its packets, a client that turns frames
+//!   into live samples, and a stand-in server for the tests.
 //! - [`hub`]: the live state, bounded buffers, trials, commands and frames.
 //! - [`server`]: the axum/WebSocket server and the embedded page.
 //! - [`launch`]: `comzmp live` as library calls: the options checked, the server set up and run.
@@ -28,6 +30,7 @@ pub mod causal;
 pub mod hub;
 pub mod launch;
 pub mod line;
+pub mod qtm;
 pub mod server;
 pub mod sim;
 pub mod source;

@@ -9,6 +9,7 @@
 //!   CSV of `comzmp process`) needs a time column and `x_m`, and may have `z_m`, `zmp_m`, `fz_n`
 //!   and `valid` (1 on the valid part).
 //! - `udp:PORT` or `udp:HOST:PORT`: lines of [`crate::line`] (loopback unless a host is given).
+//! - `qtm:HOST[:PORT]`: Qualisys Track Manager's real-time server ([`crate::qtm`]).
 
 use crate::line::LiveSample;
 use comzmp_io::process::{process_raw, read_raw_trial};
@@ -27,6 +28,8 @@ pub enum SourceSpec {
     Replay(PathBuf),
     /// UDP lines on this address.
     Udp(SocketAddr),
+    /// QTM's real-time server at `HOST:PORT`.
+    Qtm(String),
 }
 
 /// Parse `sim`, `replay:FILE`, `udp:PORT` or `udp:HOST:PORT`.
@@ -49,8 +52,27 @@ pub fn parse_source(spec: &str) -> Result<SourceSpec, String> {
             format!("udp:{addr}: not a port or HOST:PORT (e.g. udp:9000, or udp:0.0.0.0:9000 to listen on every interface)")
         });
     }
+    if let Some(addr) = spec.strip_prefix("qtm:") {
+        let (host, port) = match addr.rsplit_once(':') {
+            Some((h, p)) if !h.contains(':') || h.ends_with(']') => (h, Some(p)),
+            _ => (addr, None),
+        };
+        let port = match port {
+            None => crate::qtm::client::DEFAULT_PORT,
+            Some(p) => p.parse::<u16>().ok().filter(|&p| p > 0).ok_or_else(|| {
+                format!("qtm:{addr}: {p:?} is no port (QTM's real-time port is 22223)")
+            })?,
+        };
+        if host.is_empty() {
+            return Err(
+                "qtm: needs QTM's host, e.g. --source qtm:192.168.1.10 (port 22223 by default)"
+                    .into(),
+            );
+        }
+        return Ok(SourceSpec::Qtm(format!("{host}:{port}")));
+    }
     Err(format!(
-        "unknown source {spec:?}: use sim, replay:FILE (C3D or CSV) or udp:PORT"
+        "unknown source {spec:?}: use sim, replay:FILE (C3D or CSV), udp:PORT or qtm:HOST[:PORT]"
     ))
 }
 
@@ -192,7 +214,25 @@ mod tests {
             parse_source("udp:0.0.0.0:9001"),
             Ok(SourceSpec::Udp("0.0.0.0:9001".parse().unwrap()))
         );
-        for bad in ["", "simulate", "replay:", "udp:", "udp:x", "udp:70000"] {
+        assert_eq!(
+            parse_source("qtm:localhost"),
+            Ok(SourceSpec::Qtm("localhost:22223".into()))
+        );
+        assert_eq!(
+            parse_source("qtm:10.0.0.2:22224"),
+            Ok(SourceSpec::Qtm("10.0.0.2:22224".into()))
+        );
+        for bad in [
+            "",
+            "simulate",
+            "replay:",
+            "udp:",
+            "udp:x",
+            "udp:70000",
+            "qtm:",
+            "qtm:h:x",
+            "qtm:h:0",
+        ] {
             assert!(parse_source(bad).is_err(), "{bad}");
         }
     }

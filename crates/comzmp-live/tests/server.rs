@@ -392,3 +392,90 @@ async fn connections_that_trickle_their_header_are_closed_and_new_clients_get_in
     );
     drop(slow);
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_qtm_stream_at_1_khz_reaches_the_views_through_a_dropped_connection() {
+    use comzmp_io::session::Axis;
+    use comzmp_live::qtm::client::QtmOptions;
+    use comzmp_live::qtm::fake::FakeQtm;
+    use comzmp_live::qtm::packet::{ForceSample, Frame, PlateForces};
+    let n = 2000;
+    let frames = (0..n)
+        .map(|k| Frame {
+            timestamp_us: k as i64 * 1000,
+            frame: k as u32,
+            markers: Some(vec![[15.0, 0.0, 1000.0]]),
+            bodies: None,
+            plates: Some(vec![PlateForces {
+                id: 1,
+                samples: vec![ForceSample {
+                    force_n: [0.0, 0.0, -686.0],
+                    moment_n_m: [0.0; 3],
+                    point_mm: [5.0, 0.0, 0.0],
+                }],
+            }]),
+            skipped: 0,
+        })
+        .collect();
+    let fake = FakeQtm {
+        markers: vec!["COM".into()],
+        bodies: vec![],
+        frames,
+        rate_hz: 1000.0,
+        drop_after: Some(800),
+        malformed_every: Some(250),
+    };
+    let (qtm_addr, _) = fake.serve().await.unwrap();
+    let server = start(
+        ServeOptions {
+            bind: "127.0.0.1:0".parse().unwrap(),
+            display_hz: 60.0,
+            phase_view: PhaseBox {
+                x: (-0.3, 0.3),
+                xd: (-0.8, 0.8),
+            },
+            header_timeout: comzmp_live::server::HEADER_TIMEOUT,
+        },
+        HubConfig::new("qtm"),
+        LiveSource::Qtm(QtmOptions {
+            addr: qtm_addr.to_string(),
+            com: "COM".into(),
+            lateral: Axis {
+                index: 0,
+                sign: 1.0,
+            },
+            vertical: Axis {
+                index: 2,
+                sign: 1.0,
+            },
+            feet: vec![1],
+            min_fz_n: 20.0,
+        }),
+    )
+    .await
+    .unwrap();
+    let (mut ws, _) = connect_async(format!("ws://{}/ws", server.addr))
+        .await
+        .unwrap();
+    assert_eq!(next_json(&mut ws, "hello").await["source"], "qtm");
+    let deadline = Instant::now() + Duration::from_secs(10);
+    let frame = loop {
+        let f = next_json(&mut ws, "frame").await;
+        if f["stats"]["qtm_frames"] == n {
+            break f;
+        }
+        assert!(Instant::now() < deadline, "last frame {f}");
+    };
+    let s = &frame["stats"];
+    assert_eq!(s["samples"], n, "{s}");
+    assert_eq!(s["qtm_connections"], 2, "{s}");
+    assert_eq!(s["qtm_malformed"], 8, "{s}");
+    assert!(
+        (frame["rate_hz"].as_f64().unwrap() - 1000.0).abs() < 1e-6,
+        "{frame}"
+    );
+    let x = frame["state"]["x_m"].as_f64().unwrap();
+    assert!((x - 0.015).abs() < 1e-4, "{x}");
+    drop(ws);
+    server.stop().await.unwrap();
+}

@@ -55,6 +55,14 @@ pub struct Stats {
     pub udp_out_of_order: u64,
     /// Times the stream started again (its time went back).
     pub restarts: u64,
+    /// QTM: connections made (the first included; more are reconnections).
+    pub qtm_connections: u64,
+    /// QTM: frames turned into samples.
+    pub qtm_frames: u64,
+    /// QTM: data packets that did not parse, skipped.
+    pub qtm_malformed: u64,
+    /// QTM: frames without the COM's marker or body, skipped.
+    pub qtm_no_com: u64,
     /// Commands applied.
     pub ws_commands: u64,
     /// WebSocket messages that were not commands (counted by the server, ignored).
@@ -83,6 +91,13 @@ pub struct Stats {
 }
 
 impl Stats {
+    /// Take the QTM client's counters.
+    pub fn set_qtm(&mut self, s: &crate::qtm::client::QtmStats) {
+        self.qtm_connections = s.connections;
+        self.qtm_frames = s.frames;
+        self.qtm_malformed = s.malformed;
+        self.qtm_no_com = s.no_com;
+    }
     /// Take the UDP reader's counters.
     pub fn set_udp(&mut self, s: &LineStats) {
         self.udp_accepted = s.accepted;

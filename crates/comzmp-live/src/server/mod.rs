@@ -106,6 +106,8 @@ pub enum LiveSource {
     },
     /// UDP lines on this address.
     Udp(SocketAddr),
+    /// QTM's real-time server.
+    Qtm(crate::qtm::client::QtmOptions),
 }
 
 /// Server settings.
@@ -325,6 +327,9 @@ pub async fn start(
             if let Some(sock) = udp {
                 tokio::spawn(run_udp(sock, app.clone()));
             }
+        }
+        LiveSource::Qtm(opts) => {
+            tokio::spawn(run_qtm(opts, app.clone()));
         }
     }
     tokio::spawn(run_ticker(app.clone()));

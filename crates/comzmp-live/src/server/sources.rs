@@ -1,5 +1,5 @@
-//! The sources that feed the hub: the simulated subject, a replayed recording and the UDP line
-//! protocol.
+//! The sources that feed the hub: the simulated subject, a replayed recording, the UDP line
+//! protocol and QTM's real-time server.
 
 use super::*;
 
@@ -142,5 +142,45 @@ pub(super) async fn run_udp(sock: UdpSocket, app: Arc<App>) {
         h.stats.set_udp(&reader.stats);
         let _ = h.take_requests();
         publish_if_due(&app, &mut h, Instant::now());
+    }
+}
+
+pub(super) async fn run_qtm(opts: crate::qtm::client::QtmOptions, app: Arc<App>) {
+    use crate::qtm::client::{QtmStats, run};
+    let stats: Arc<std::sync::Mutex<QtmStats>> = Arc::default();
+    let sink = {
+        let (app, stats) = (app.clone(), stats.clone());
+        Box::new(move |s: crate::line::LiveSample| {
+            let now = Instant::now();
+            let counters = stats
+                .lock()
+                .unwrap_or_else(std::sync::PoisonError::into_inner)
+                .clone();
+            let mut h = lock(&app.hub);
+            h.push_sample(s, now);
+            h.stats.set_qtm(&counters);
+            let _ = h.take_requests();
+            publish_if_due(&app, &mut h, Instant::now());
+        })
+    };
+    let addr = opts.addr.clone();
+    let result = run(
+        opts,
+        sink,
+        stats.clone(),
+        app.shutdown.clone(),
+        Duration::from_secs(1),
+    )
+    .await;
+    let counters = stats
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+        .clone();
+    let mut h = lock(&app.hub);
+    h.stats.set_qtm(&counters);
+    if let Err(e) = result {
+        let t = h.trial().valid_start_s.unwrap_or(0.0);
+        h.note(t, &format!("QTM at {addr}: {e}"));
+        eprintln!("comzmp live: QTM at {addr}: {e}");
     }
 }
