@@ -1,4 +1,5 @@
-//! Latency of the live path: UDP sample in, WebSocket frame out, at 1 kHz input.
+//! Latency of the live path: UDP sample (then a QTM frame) in, WebSocket frame out, at 1 kHz
+//! input.
 //!
 //! The server runs in-process on loopback (UDP source, 60 Hz display). A sender thread sends one
 //! line per millisecond whose time stamp is the sender's clock; a WebSocket client (same process,
@@ -154,5 +155,105 @@ fn main() {
         if let Err(e) = stopped {
             println!("  server stopped with an error: {e}");
         }
+        qtm(seconds).await;
     });
+}
+
+/// The same through the QTM client: the stand-in QTM server streams 1 kHz frames (a COM marker
+/// and a foot plate) over TCP; the server's figure, from a frame's arrival to the first WebSocket
+/// frame carrying it leaving.
+async fn qtm(seconds: f64) {
+    use comzmp_io::session::Axis;
+    use comzmp_live::qtm::client::QtmOptions;
+    use comzmp_live::qtm::fake::FakeQtm;
+    use comzmp_live::qtm::packet::{ForceSample, Frame, PlateForces};
+    use futures_util::SinkExt;
+    let n = ((seconds + 1.0) * 1000.0) as usize;
+    let frames = (0..n)
+        .map(|k| {
+            let t = k as f64 * 1e-3;
+            let x = 30.0 * (t * 1.3).sin();
+            Frame {
+                timestamp_us: k as i64 * 1000,
+                frame: k as u32,
+                markers: Some(vec![[x as f32, 0.0, 950.0]]),
+                bodies: None,
+                plates: Some(vec![PlateForces {
+                    id: 1,
+                    samples: vec![ForceSample {
+                        force_n: [0.0, 0.0, -686.7],
+                        moment_n_m: [0.0; 3],
+                        point_mm: [(1.6 * x) as f32, 0.0, 0.0],
+                    }],
+                }]),
+                skipped: 0,
+            }
+        })
+        .collect();
+    let fake = FakeQtm {
+        markers: vec!["COM".into()],
+        bodies: vec![],
+        frames,
+        rate_hz: 1000.0,
+        drop_after: None,
+        malformed_every: None,
+    };
+    let (qtm_addr, _) = fake.serve().await.expect("fake QTM");
+    let server = start(
+        ServeOptions {
+            bind: "127.0.0.1:0".parse().expect("addr"),
+            display_hz: 60.0,
+            phase_view: PhaseBox {
+                x: (-0.3, 0.3),
+                xd: (-0.8, 0.8),
+            },
+            header_timeout: comzmp_live::server::HEADER_TIMEOUT,
+        },
+        HubConfig::new("qtm"),
+        LiveSource::Qtm(QtmOptions {
+            addr: qtm_addr.to_string(),
+            com: "COM".into(),
+            lateral: Axis {
+                index: 0,
+                sign: 1.0,
+            },
+            vertical: Axis {
+                index: 2,
+                sign: 1.0,
+            },
+            feet: vec![1],
+            min_fz_n: 20.0,
+        }),
+    )
+    .await
+    .expect("server");
+    let (mut ws, _) = connect_async(format!("ws://{}/ws", server.addr))
+        .await
+        .expect("websocket");
+    ws.send(Message::Text(r#"{"cmd":"mark_valid_start"}"#.into()))
+        .await
+        .expect("command");
+    let end = Instant::now() + Duration::from_secs_f64(seconds + 1.0);
+    let mut frames = 0u64;
+    while Instant::now() < end {
+        if let Ok(Some(Ok(Message::Text(_)))) =
+            tokio::time::timeout(Duration::from_secs(1), ws.next()).await
+        {
+            frames += 1;
+        }
+    }
+    let st = server.stats();
+    let _ = server.stop().await;
+    println!(
+        "live latency at 1 kHz QTM input (the stand-in server over TCP), 60 Hz display, {seconds} s: {frames} messages, {} frames streamed",
+        st.qtm_frames
+    );
+    println!(
+        "  frame arrived from QTM -> its first WebSocket frame left (server, {} frames): median {:.2} ms, p99 {:.2} ms (50 us bins); {} malformed, {} connections",
+        st.latency_frames,
+        st.latency_p50_us as f64 / 1000.0,
+        st.latency_p99_us as f64 / 1000.0,
+        st.qtm_malformed,
+        st.qtm_connections
+    );
 }
