@@ -256,7 +256,10 @@ function drawTables() {
   const fmt = (v, d) => (v === null || v === undefined ? "\u2013" : v.toFixed(d));
   const body = rows.map(([n, k, d]) => `<tr><td>${n}</td><td>${fmt(e[k], d)}</td><td>${p ? fmt(p[k], d) : "\u2013"}</td></tr>`).join("");
   const tb = document.querySelector("#estimate tbody");
-  tb.innerHTML = body + `<tr><td>samples (gains)</td><td>${e.samples ?? 0} (${e.linear_samples ?? 0})</td><td></td></tr>`;
+  const spm = e.samples_per_mode || [0, 0, 0];
+  tb.innerHTML = body + `<tr><td>samples (gains)</td><td>${e.samples ?? 0} (${e.linear_samples ?? 0})</td><td></td></tr>` +
+    `<tr><td>samples S1 / S2 / S3</td><td>${spm[0]} / ${spm[1]} / ${spm[2]}</td><td></td></tr>` +
+    `<tr><td>\u03C9 from</td><td>${e.omega_physical ? "F_z / (m z) (g / z without F_z)" : "fit of the acceleration"}</td><td></td></tr>`;
   const t = f.trial;
   const ts = document.getElementById("trial-status");
   ts.textContent = t.number === 0 ? "No trial yet." :

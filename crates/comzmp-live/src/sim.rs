@@ -298,5 +298,48 @@ mod estimate_tests {
         assert!(rel(c.k2, subj.gains.k2) < 0.10, "{e:?}");
         assert!(c.reference_m.abs() < 0.005, "{e:?}");
         assert_eq!(hub.trial().number, 40);
+        assert!(e.omega_physical);
+        // These pushes never saturate the ZMP: the counts say so (the limits are not seen).
+        assert_eq!(e.samples_per_mode, [0, e.linear_samples, 0], "{e:?}");
+    }
+
+    #[test]
+    fn five_pushes_give_omega_within_3_percent_from_the_feet_force() {
+        let subj = Subject::table_iii();
+        let mut hub = Hub::new(HubConfig {
+            can_push: true,
+            mass_kg: subj.mass_kg,
+            auto_trial_s: Some(3.5),
+            ..HubConfig::new("sim")
+        });
+        let mut sim = LiveSim::new(subj, 200.0, 9);
+        let mut ev = Vec::new();
+        let now = Instant::now();
+        for k in 0..5 {
+            sim.push(if k % 2 == 0 { 1.5 } else { -1.5 });
+            for _ in 0..800 {
+                let s = sim.step(&mut ev);
+                hub.push_sample(s, now);
+                for e in ev.drain(..) {
+                    if let SimEvent::ValidStart(t) = e {
+                        hub.stop_trial();
+                        hub.mark_valid_start(t);
+                    }
+                }
+            }
+        }
+        let e = hub.latest().unwrap().estimate;
+        let rel = (e.controller.omega - subj.omega).abs() / subj.omega;
+        eprintln!(
+            "omega {} against {} ({:.2} %)",
+            e.controller.omega,
+            subj.omega,
+            100.0 * rel
+        );
+        assert!(
+            e.omega_physical && rel < 0.03,
+            "{e:?} against {}",
+            subj.omega
+        );
     }
 }

@@ -479,3 +479,113 @@ async fn a_qtm_stream_at_1_khz_reaches_the_views_through_a_dropped_connection() 
     drop(ws);
     server.stop().await.unwrap();
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn five_pushes_streamed_by_qtm_with_the_feet_force_give_omega_within_3_percent() {
+    use comzmp_core::protocol::Subject;
+    use comzmp_io::session::Axis;
+    use comzmp_live::qtm::client::QtmOptions;
+    use comzmp_live::qtm::fake::FakeQtm;
+    use comzmp_live::qtm::packet::{ForceSample, Frame, PlateForces};
+    use comzmp_live::sim::LiveSim;
+    // The simulated subject pushed five times, as QTM would stream it: the COM as a marker (mm),
+    // the feet on one plate whose COP is the ZMP and whose vertical force is the body's weight.
+    let subj = Subject::table_iii();
+    let mut sim = LiveSim::new(subj, 200.0, 3);
+    let mut events = Vec::new();
+    let mut frames = Vec::new();
+    for k in 0..5 {
+        sim.push(if k % 2 == 0 { 1.5 } else { -1.5 });
+        for _ in 0..800 {
+            let s = sim.step(&mut events);
+            let n = frames.len();
+            frames.push(Frame {
+                timestamp_us: (s.t_s * 1e6).round() as i64,
+                frame: n as u32,
+                markers: Some(vec![[
+                    (s.x_m * 1e3) as f32,
+                    0.0,
+                    (s.z_m.unwrap() * 1e3) as f32,
+                ]]),
+                bodies: None,
+                plates: Some(vec![PlateForces {
+                    id: 2,
+                    samples: vec![ForceSample {
+                        force_n: [0.0, 0.0, -s.fz_n.unwrap() as f32],
+                        moment_n_m: [0.0; 3],
+                        point_mm: [(s.zmp_m.unwrap() * 1e3) as f32, 0.0, 0.0],
+                    }],
+                }]),
+                skipped: 0,
+            });
+        }
+    }
+    let n = frames.len();
+    let fake = FakeQtm {
+        markers: vec!["COM".into()],
+        bodies: vec![],
+        frames,
+        // Ten times real time.
+        rate_hz: 2000.0,
+        drop_after: None,
+        malformed_every: None,
+    };
+    let (qtm_addr, _) = fake.serve().await.unwrap();
+    let server = start(
+        ServeOptions {
+            bind: "127.0.0.1:0".parse().unwrap(),
+            display_hz: 60.0,
+            phase_view: PhaseBox {
+                x: (-0.3, 0.3),
+                xd: (-0.8, 0.8),
+            },
+            header_timeout: comzmp_live::server::HEADER_TIMEOUT,
+        },
+        HubConfig {
+            mass_kg: subj.mass_kg,
+            ..HubConfig::new("qtm")
+        },
+        LiveSource::Qtm(QtmOptions {
+            addr: qtm_addr.to_string(),
+            com: "COM".into(),
+            lateral: Axis {
+                index: 0,
+                sign: 1.0,
+            },
+            vertical: Axis {
+                index: 2,
+                sign: 1.0,
+            },
+            feet: vec![2],
+            min_fz_n: 20.0,
+        }),
+    )
+    .await
+    .unwrap();
+    let (mut ws, _) = connect_async(format!("ws://{}/ws", server.addr))
+        .await
+        .unwrap();
+    next_json(&mut ws, "hello").await;
+    ws.send(Message::Text(r#"{"cmd":"mark_valid_start"}"#.into()))
+        .await
+        .unwrap();
+    let deadline = Instant::now() + Duration::from_secs(20);
+    let frame = loop {
+        let f = next_json(&mut ws, "frame").await;
+        if f["stats"]["qtm_frames"] == n {
+            break f;
+        }
+        assert!(Instant::now() < deadline, "last frame {f}");
+    };
+    let e = &frame["state"]["estimate"];
+    let omega = e["omega"].as_f64().unwrap();
+    let rel = (omega - subj.omega).abs() / subj.omega;
+    assert!(
+        e["omega_physical"] == true && rel < 0.03,
+        "omega {omega} against {}: {e}",
+        subj.omega
+    );
+    assert!(e["samples_per_mode"][1].as_u64().unwrap() > 100, "{e}");
+    drop(ws);
+    server.stop().await.unwrap();
+}

@@ -1,6 +1,9 @@
 //! A recursive (online) estimator of the same parameters, sample by sample, for the live display.
 //!
-//! $\omega^2$ by scalar recursive least squares of $\ddot x$ on $x - x_Z$; the gains and intercept by
+//! $\omega^2$ as the running mean of the physical $F_z/(m z)$ where nine samples in ten carry it (as
+//! [`super::OmegaMode::Auto`] offline: the fit of the acceleration is biased low by the filter and
+//! by noise in $x - x_Z$ over short trials), else by scalar recursive least squares of $\ddot x$ on
+//! $x - x_Z$; the gains and intercept by
 //! three-parameter recursive least squares of the ZMP on $(1, x, \dot x)$ over the samples it labels
 //! linear; the limits as running means of the ZMP over the samples it labels saturated. Labels come
 //! from the current estimate's partition once it has enough linear samples (before that, from the
@@ -28,6 +31,11 @@ pub struct RecursiveEstimate {
     pub samples: usize,
     /// Samples used for the gains.
     pub linear_samples: usize,
+    /// Samples that went to each mode's estimate (S1: the upper limit, S2: the gains, S3: the
+    /// lower limit).
+    pub samples_per_mode: [usize; 3],
+    /// $\omega$ is the physical one ($F_z/(m z)$), not the fit of the acceleration.
+    pub omega_physical: bool,
 }
 
 /// Recursive estimator state.
@@ -44,6 +52,10 @@ pub struct RecursiveEstimator {
     lo: f64,
     hi: f64,
     n: usize,
+    /// Running sum and weight of the physical $\omega^2$, and the samples that had one.
+    phys: (f64, f64),
+    n_phys: usize,
+    n_saturated: [usize; 2],
 }
 
 impl Default for RecursiveEstimator {
@@ -69,6 +81,9 @@ impl RecursiveEstimator {
             lo: f64::INFINITY,
             hi: f64::NEG_INFINITY,
             n: 0,
+            phys: (0.0, 0.0),
+            n_phys: 0,
+            n_saturated: [0; 2],
         }
     }
 
@@ -82,8 +97,11 @@ impl RecursiveEstimator {
         let (zmin, zmax) = self.limits();
         let [c, k1, k2] = self.theta;
         let ready = self.n_lin >= 20;
+        let omega_physical = self.n_phys > 0 && self.phys.1 > 0.0 && self.n_phys * 10 >= self.n * 9;
         let controller = ControllerParams {
-            omega: if self.w2_den > 0.0 && self.w2_num > 0.0 {
+            omega: if omega_physical {
+                (self.phys.0 / self.phys.1).sqrt()
+            } else if self.w2_den > 0.0 && self.w2_num > 0.0 {
                 (self.w2_num / self.w2_den).sqrt()
             } else {
                 f64::NAN
@@ -102,6 +120,8 @@ impl RecursiveEstimator {
             controller,
             samples: self.n,
             linear_samples: self.n_lin,
+            samples_per_mode: [self.n_saturated[0], self.n_lin, self.n_saturated[1]],
+            omega_physical,
         }
     }
 
@@ -119,6 +139,11 @@ impl RecursiveEstimator {
         let d = s.x_m - s.zmp_m;
         self.w2_num = l * self.w2_num + d * s.plant_accel_m_s2;
         self.w2_den = l * self.w2_den + d * d;
+        let w2p = s.omega2_phys;
+        if w2p.is_finite() && w2p > 0.0 {
+            self.phys = (l * self.phys.0 + w2p, l * self.phys.1 + 1.0);
+            self.n_phys += 1;
+        }
         self.lo = self.lo.min(s.zmp_m);
         self.hi = self.hi.max(s.zmp_m);
         let (zmin, zmax) = self.limits();
@@ -142,6 +167,7 @@ impl RecursiveEstimator {
             )
         };
         for (k, on) in [(0, upper), (1, lower)] {
+            self.n_saturated[k] += usize::from(on);
             let (sum, w) = self.sums[k];
             self.sums[k] = if on {
                 (l * sum + s.zmp_m, l * w + 1.0)

@@ -168,6 +168,10 @@ pub struct EstimateMessage {
     pub samples: usize,
     /// Samples used for the gains.
     pub linear_samples: usize,
+    /// Samples per mode (S1, S2, S3).
+    pub samples_per_mode: [usize; 3],
+    /// Omega is the physical one (F_z / (m z)).
+    pub omega_physical: bool,
 }
 
 impl From<&RecursiveEstimate> for EstimateMessage {
@@ -176,6 +180,8 @@ impl From<&RecursiveEstimate> for EstimateMessage {
             controller: e.controller,
             samples: e.samples,
             linear_samples: e.linear_samples,
+            samples_per_mode: e.samples_per_mode,
+            omega_physical: e.omega_physical,
         }
     }
 }
