@@ -271,8 +271,10 @@ function drawTables() {
   document.getElementById("stats").textContent =
     `samples ${s.samples}, clients ${s.clients}, frames sent ${s.frames_sent}, skipped ${s.frames_skipped}, stream restarts ${s.restarts}\n` +
     `sample to frame leaving: median ${(s.latency_p50_us / 1000).toFixed(2)} ms, p99 ${(s.latency_p99_us / 1000).toFixed(2)} ms\n` +
-    `UDP lines accepted ${s.udp_accepted}, malformed ${s.udp_malformed}, non-finite ${s.udp_non_finite}, ` +
-    `out of range ${s.udp_out_of_range}, out of order ${s.udp_out_of_order}\n` +
+    (s.qtm_connections > 0
+      ? `QTM frames ${s.qtm_frames}, malformed ${s.qtm_malformed}, without the COM ${s.qtm_no_com}, connections ${s.qtm_connections}\n`
+      : `UDP lines accepted ${s.udp_accepted}, malformed ${s.udp_malformed}, non-finite ${s.udp_non_finite}, ` +
+        `out of range ${s.udp_out_of_range}, out of order ${s.udp_out_of_order}\n`) +
     `commands ${s.ws_commands}, malformed messages ${s.ws_malformed}, not applicable ${s.ws_ignored}`;
   const ri = document.getElementById("ref-input");
   if (document.activeElement !== ri && !ri.dataset.touched) ri.value = f.reference_m.toFixed(3);

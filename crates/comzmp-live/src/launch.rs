@@ -133,11 +133,13 @@ impl LiveOptions {
         let spec = parse_source(&self.source).map_err(invalid)?;
         let warnings = self.check_addresses(&spec)?;
         self.check_ranges()?;
+        // A recording's replay needs the session's trials; live input its set-up alone.
+        let read = |p: &std::path::Path| match spec {
+            SourceSpec::Replay(_) => Session::from_path(p),
+            _ => Session::setup_from_path(p),
+        };
         let session = match &self.session {
-            Some(p) => Some(
-                Session::from_path(p)
-                    .map_err(|e| invalid(format!("reading {}: {e}", p.display())))?,
-            ),
+            Some(p) => Some(read(p).map_err(|e| invalid(format!("reading {}: {e}", p.display())))?),
             None => None,
         };
         let params = match &self.params {
@@ -428,6 +430,13 @@ impl std::fmt::Display for Stats {
     /// The counters as `comzmp live` reports them at the stop.
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let s = self;
+        if s.qtm_connections > 0 {
+            write!(
+                f,
+                "QTM frames {}, malformed {}, without the COM {}, connections {}; ",
+                s.qtm_frames, s.qtm_malformed, s.qtm_no_com, s.qtm_connections
+            )?;
+        }
         write!(
             f,
             "{} samples; UDP lines accepted {}, dropped {} (malformed {}, non-finite {}, out of range {}, out of order {}); commands {}, malformed messages {}; frames sent {}, skipped {}, oldest at sending {:.1} ms; sample to frame leaving: median {:.2} ms, p99 {:.2} ms",

@@ -396,6 +396,35 @@ condition = "controlled-height"
 "#;
 
     #[test]
+    fn a_set_up_without_trials_reads_for_live_input_only() {
+        let dir = std::env::temp_dir().join(format!("comzmp-setup-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("live.toml");
+        let setup = GOOD.split("[[trial]]").next().unwrap();
+        std::fs::write(&p, setup).unwrap();
+        let s = Session::setup_from_path(&p).unwrap();
+        assert!(s.trials.is_empty());
+        assert_eq!(s.feet, vec![1, 2]);
+        assert_eq!(
+            s.lateral,
+            Axis {
+                index: 1,
+                sign: -1.0
+            }
+        );
+        assert!(
+            Session::from_path(&p)
+                .unwrap_err()
+                .to_string()
+                .contains("no [[trial]] entries")
+        );
+        // The trials it has are checked as always.
+        std::fs::write(&p, format!("{setup}[[trial]]\nmotion = \"a\"\n")).unwrap();
+        assert!(Session::setup_from_path(&p).is_err());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
     fn the_documented_example_reads() {
         let s = Session::parse(GOOD, Path::new("/lab/session.toml")).unwrap();
         assert_eq!(

@@ -174,6 +174,21 @@ impl Session {
 
     /// Parse a manifest's text; `path` names it and anchors the trial files.
     pub fn parse(text: &str, path: &Path) -> Result<Self, SessionError> {
+        Self::parse_with(text, path, true)
+    }
+
+    /// Read a manifest for its set-up alone ([subject], [lab], [plates], ...): its `[[trial]]`
+    /// entries may be none (the live display's input from a capture system needs the lab's axes,
+    /// the foot plates and the mass, not recordings); those it has are checked as always.
+    pub fn setup_from_path(path: &Path) -> Result<Self, SessionError> {
+        let text = crate::read_input_text(path).map_err(|e| SessionError::Read {
+            path: path.display().to_string(),
+            message: e.to_string(),
+        })?;
+        Self::parse_with(&text, path, false)
+    }
+
+    fn parse_with(text: &str, path: &Path, need_trials: bool) -> Result<Self, SessionError> {
         let m = Manifest {
             text,
             path: path.display().to_string(),
@@ -197,7 +212,7 @@ impl Session {
         let valid_start_event = m.events(raw.events.as_ref())?;
         let text_columns = m.text(raw.text.as_ref())?;
         let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
-        let trials = m.trials(&raw.trial, &com, &dir)?;
+        let trials = m.trials(&raw.trial, &com, &dir, need_trials)?;
         let c3d_trials = trials.iter().filter(|t| is_c3d(&t.file)).count();
         if c3d_trials > 0 && feet.is_empty() {
             return Err(m.value(
@@ -608,6 +623,7 @@ impl Manifest<'_> {
         raw_trials: &[RawTrial],
         com: &ComSource,
         dir: &Path,
+        need_trials: bool,
     ) -> Result<Vec<Trial>, SessionError> {
         let mut trials = Vec::with_capacity(raw_trials.len());
         let mut seen: std::collections::HashMap<PathBuf, usize> =
@@ -678,7 +694,7 @@ impl Manifest<'_> {
             t.output_stem = stem;
         }
         self.condition_stems(&trials)?;
-        if trials.is_empty() {
+        if trials.is_empty() && need_trials {
             return Err(SessionError::Value {
                 path: self.path.clone(),
                 line: line_of(self.text, self.text.len()),
