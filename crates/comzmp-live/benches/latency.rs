@@ -197,6 +197,7 @@ async fn qtm(seconds: f64) {
         rate_hz: 1000.0,
         drop_after: None,
         malformed_every: None,
+        newest_minor: 20,
     };
     let (qtm_addr, _) = fake.serve().await.expect("fake QTM");
     let server = start(

@@ -55,6 +55,7 @@ fn main() -> std::io::Result<()> {
         rate_hz,
         drop_after: None,
         malformed_every: None,
+        newest_minor: 20,
     };
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(1)

@@ -424,6 +424,7 @@ async fn a_qtm_stream_at_1_khz_reaches_the_views_through_a_dropped_connection() 
         rate_hz: 1000.0,
         drop_after: Some(800),
         malformed_every: Some(250),
+        newest_minor: 20,
     };
     let (qtm_addr, _) = fake.serve().await.unwrap();
     let server = start(
@@ -529,6 +530,7 @@ async fn five_pushes_streamed_by_qtm_with_the_feet_force_give_omega_within_3_per
         rate_hz: 2000.0,
         drop_after: None,
         malformed_every: None,
+        newest_minor: 20,
     };
     let (qtm_addr, _) = fake.serve().await.unwrap();
     let server = start(

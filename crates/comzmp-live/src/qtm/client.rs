@@ -1,4 +1,4 @@
-//! A client of QTM's real-time server: connect, ask for protocol version 1.20, read the
+//! A client of QTM's real-time server: connect, agree on a protocol version (1.20 down to 1.12), read the
 //! parameters (the markers' labels and the bodies' names), stream every frame's 3D or 6D data and
 //! the force plates, and turn each frame into a [`LiveSample`]; reconnect when the connection
 //! drops. Malformed frames are counted and skipped; a stream whose framing is lost is dropped and
@@ -17,8 +17,11 @@ use tokio::sync::watch;
 /// QTM's little-endian real-time port (the base port 22222 plus one).
 pub const DEFAULT_PORT: u16 = 22223;
 
-/// The protocol version asked for.
-pub const VERSION: &str = "1.20";
+/// The protocol versions asked for, newest first: the first the server accepts is used (the
+/// frames' 3D, 6D and force components read here have the same layout in all of them).
+pub const VERSIONS: [&str; 9] = [
+    "1.20", "1.19", "1.18", "1.17", "1.16", "1.15", "1.14", "1.13", "1.12",
+];
 
 /// How a QTM stream becomes live samples.
 #[derive(Debug, Clone, PartialEq)]
@@ -56,6 +59,8 @@ pub struct QtmStats {
     pub framing_lost: u64,
     /// The last error or event, for the experimenter.
     pub last_note: String,
+    /// The protocol version agreed on.
+    pub version: String,
 }
 
 /// Turns frames into samples for a stream's names.
@@ -227,13 +232,28 @@ async fn stream(
     let run = async {
         // The server greets first.
         c.reply(shutdown).await?;
-        c.send(&format!("Version {VERSION}")).await?;
-        let v = c.reply(shutdown).await?.text();
-        if !v.starts_with("Version set") {
-            return Err(End::Fatal(format!(
-                "QTM answered {v:?} to Version {VERSION}: a QTM with protocol 1.20 or later is needed"
-            )));
+        let mut agreed = None;
+        for v in VERSIONS {
+            c.send(&format!("Version {v}")).await?;
+            let p = loop {
+                let p = c.next(shutdown).await?;
+                if matches!(p.kind, PacketType::Command | PacketType::Error) {
+                    break p;
+                }
+            };
+            if p.kind == PacketType::Command && p.text().starts_with("Version set") {
+                agreed = Some(v);
+                break;
+            }
         }
+        let Some(version) = agreed else {
+            return Err(End::Fatal(format!(
+                "QTM accepted none of the protocol versions {} to {}: a QTM with real-time protocol 1.12 or later is needed",
+                VERSIONS[VERSIONS.len() - 1],
+                VERSIONS[0]
+            )));
+        };
+        note(stats, |st| st.version = version.to_string());
         c.send("GetParameters 3D 6D").await?;
         let xml = c.reply(shutdown).await?;
         let map = FrameMap::new(opts, &xml.text()).map_err(End::Fatal)?;

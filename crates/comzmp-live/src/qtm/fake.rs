@@ -27,6 +27,8 @@ pub struct FakeQtm {
     pub drop_after: Option<usize>,
     /// Before every `n`th frame, a malformed data packet (a 3D count beyond its component).
     pub malformed_every: Option<usize>,
+    /// The newest protocol version 1.x it accepts (`x`; 20 by default as QTM 2024's).
+    pub newest_minor: u32,
 }
 
 impl FakeQtm {
@@ -88,8 +90,21 @@ impl FakeQtm {
                 framer.feed(&buf[..n]);
             };
             let text = p.text();
-            if text.starts_with("Version") {
-                tcp.write_all(&command("Version set to 1.20")).await?;
+            if let Some(v) = text.strip_prefix("Version ") {
+                let minor = v
+                    .trim()
+                    .strip_prefix("1.")
+                    .and_then(|m| m.parse::<u32>().ok());
+                match minor {
+                    Some(m) if m <= self.newest_minor => {
+                        tcp.write_all(&command(&format!("Version set to 1.{m}")))
+                            .await?;
+                    }
+                    _ => {
+                        tcp.write_all(&packet(PacketType::Error, b"Version NOT supported\0"))
+                            .await?;
+                    }
+                }
             } else if text.starts_with("GetParameters") {
                 tcp.write_all(&packet(
                     PacketType::Xml,

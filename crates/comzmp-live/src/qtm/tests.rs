@@ -51,6 +51,7 @@ async fn frames_at_1_khz_arrive_once_through_malformed_packets_and_a_dropped_con
         rate_hz: 1000.0,
         drop_after: Some(500),
         malformed_every: Some(100),
+        newest_minor: 20,
     };
     let (addr, _) = fake.serve().await.unwrap();
     let opts = QtmOptions {
@@ -122,6 +123,7 @@ async fn a_com_name_qtm_does_not_stream_ends_the_client_with_the_names_it_has() 
         rate_hz: 100.0,
         drop_after: None,
         malformed_every: None,
+        newest_minor: 20,
     };
     let (addr, _) = fake.serve().await.unwrap();
     let opts = QtmOptions {
@@ -149,4 +151,68 @@ async fn a_com_name_qtm_does_not_stream_ends_the_client_with_the_names_it_has() 
     .await
     .unwrap_err();
     assert!(e.contains("LASI") && e.contains("Pelvis"), "{e}");
+}
+
+#[tokio::test]
+async fn the_client_agrees_on_the_newest_version_the_server_accepts_and_stops_below_1_12() {
+    let opts = |addr: std::net::SocketAddr| QtmOptions {
+        addr: addr.to_string(),
+        com: "CentreOfMass".into(),
+        lateral: Axis {
+            index: 1,
+            sign: 1.0,
+        },
+        vertical: Axis {
+            index: 2,
+            sign: 1.0,
+        },
+        feet: vec![1, 2],
+        min_fz_n: 20.0,
+    };
+    let fake = |newest_minor| FakeQtm {
+        markers: vec!["LASI".into(), "CentreOfMass".into()],
+        bodies: vec![],
+        frames: (0..50).map(frame).collect(),
+        rate_hz: 1000.0,
+        drop_after: None,
+        malformed_every: None,
+        newest_minor,
+    };
+    let (addr, _) = fake(17).serve().await.unwrap();
+    let got: Arc<Mutex<Vec<LiveSample>>> = Arc::default();
+    let stats: Arc<Mutex<QtmStats>> = Arc::default();
+    let (stop, shutdown) = tokio::sync::watch::channel(false);
+    let sink = {
+        let got = got.clone();
+        Box::new(move |s: LiveSample| got.lock().unwrap().push(s))
+    };
+    let client = tokio::spawn(run(
+        opts(addr),
+        sink,
+        stats.clone(),
+        shutdown,
+        Duration::from_millis(50),
+    ));
+    for _ in 0..100 {
+        tokio::time::sleep(Duration::from_millis(20)).await;
+        if got.lock().unwrap().len() >= 50 {
+            break;
+        }
+    }
+    stop.send(true).unwrap();
+    assert_eq!(client.await.unwrap(), Ok(()));
+    assert_eq!(got.lock().unwrap().len(), 50);
+    assert_eq!(stats.lock().unwrap().version, "1.17");
+    let (addr, _) = fake(5).serve().await.unwrap();
+    let (_stop, shutdown) = tokio::sync::watch::channel(false);
+    let e = run(
+        opts(addr),
+        Box::new(|_| {}),
+        Arc::default(),
+        shutdown,
+        Duration::from_millis(10),
+    )
+    .await
+    .unwrap_err();
+    assert!(e.contains("1.12"), "{e}");
 }
