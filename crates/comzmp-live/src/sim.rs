@@ -264,19 +264,19 @@ mod estimate_tests {
     /// The live path end to end without the server: the simulated subject pushed to both sides,
     /// each push a trial from its release (as the `sim` source runs them), through the causal
     /// filter into the recursive estimate.
-    #[test]
-    fn pushes_through_the_hub_make_the_estimate_converge_to_the_subject() {
-        let subj = Subject::table_iii();
+    /// The subject (seed `seed`) pushed `pushes` times to alternate sides, 4 s apart, through a
+    /// hub as the `sim` source runs it: each push a trial from its release.
+    fn pushed(subj: Subject, seed: u64, pushes: usize) -> Hub {
         let mut hub = Hub::new(HubConfig {
             can_push: true,
             mass_kg: subj.mass_kg,
             auto_trial_s: Some(3.5),
             ..HubConfig::new("sim")
         });
-        let mut sim = LiveSim::new(subj, 200.0, 5);
+        let mut sim = LiveSim::new(subj, 200.0, seed);
         let mut ev = Vec::new();
         let now = Instant::now();
-        for k in 0..40 {
+        for k in 0..pushes {
             sim.push(if k % 2 == 0 { 1.5 } else { -1.5 });
             for _ in 0..800 {
                 let s = sim.step(&mut ev);
@@ -289,6 +289,13 @@ mod estimate_tests {
                 }
             }
         }
+        hub
+    }
+
+    #[test]
+    fn pushes_through_the_hub_make_the_estimate_converge_to_the_subject() {
+        let subj = Subject::table_iii();
+        let hub = pushed(subj, 5, 40);
         let e = hub.latest().unwrap().estimate;
         eprintln!("{e:?}");
         let rel = |a: f64, b: f64| (a - b).abs() / b.abs();
@@ -306,29 +313,7 @@ mod estimate_tests {
     #[test]
     fn five_pushes_give_omega_within_3_percent_from_the_feet_force() {
         let subj = Subject::table_iii();
-        let mut hub = Hub::new(HubConfig {
-            can_push: true,
-            mass_kg: subj.mass_kg,
-            auto_trial_s: Some(3.5),
-            ..HubConfig::new("sim")
-        });
-        let mut sim = LiveSim::new(subj, 200.0, 9);
-        let mut ev = Vec::new();
-        let now = Instant::now();
-        for k in 0..5 {
-            sim.push(if k % 2 == 0 { 1.5 } else { -1.5 });
-            for _ in 0..800 {
-                let s = sim.step(&mut ev);
-                hub.push_sample(s, now);
-                for e in ev.drain(..) {
-                    if let SimEvent::ValidStart(t) = e {
-                        hub.stop_trial();
-                        hub.mark_valid_start(t);
-                    }
-                }
-            }
-        }
-        let e = hub.latest().unwrap().estimate;
+        let e = pushed(subj, 9, 5).latest().unwrap().estimate;
         let rel = (e.controller.omega - subj.omega).abs() / subj.omega;
         eprintln!(
             "omega {} against {} ({:.2} %)",

@@ -395,8 +395,6 @@ async fn connections_that_trickle_their_header_are_closed_and_new_clients_get_in
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_qtm_stream_at_1_khz_reaches_the_views_through_a_dropped_connection() {
-    use comzmp_io::session::Axis;
-    use comzmp_live::qtm::client::QtmOptions;
     use comzmp_live::qtm::fake::FakeQtm;
     use comzmp_live::qtm::packet::{ForceSample, Frame, PlateForces};
     let n = 2000;
@@ -426,47 +424,9 @@ async fn a_qtm_stream_at_1_khz_reaches_the_views_through_a_dropped_connection() 
         malformed_every: Some(250),
         newest_minor: 20,
     };
-    let (qtm_addr, _) = fake.serve().await.unwrap();
-    let server = start(
-        ServeOptions {
-            bind: "127.0.0.1:0".parse().unwrap(),
-            display_hz: 60.0,
-            phase_view: PhaseBox {
-                x: (-0.3, 0.3),
-                xd: (-0.8, 0.8),
-            },
-            header_timeout: comzmp_live::server::HEADER_TIMEOUT,
-        },
-        HubConfig::new("qtm"),
-        LiveSource::Qtm(QtmOptions {
-            addr: qtm_addr.to_string(),
-            com: "COM".into(),
-            lateral: Axis {
-                index: 0,
-                sign: 1.0,
-            },
-            vertical: Axis {
-                index: 2,
-                sign: 1.0,
-            },
-            feet: vec![1],
-            min_fz_n: 20.0,
-        }),
-    )
-    .await
-    .unwrap();
-    let (mut ws, _) = connect_async(format!("ws://{}/ws", server.addr))
-        .await
-        .unwrap();
+    let (server, mut ws) = qtm_server(fake, 1, HubConfig::new("qtm")).await;
     assert_eq!(next_json(&mut ws, "hello").await["source"], "qtm");
-    let deadline = Instant::now() + Duration::from_secs(10);
-    let frame = loop {
-        let f = next_json(&mut ws, "frame").await;
-        if f["stats"]["qtm_frames"] == n {
-            break f;
-        }
-        assert!(Instant::now() < deadline, "last frame {f}");
-    };
+    let frame = frame_after_qtm_frames(&mut ws, n, 10).await;
     let s = &frame["stats"];
     assert_eq!(s["samples"], n, "{s}");
     assert_eq!(s["qtm_connections"], 2, "{s}");
@@ -484,8 +444,6 @@ async fn a_qtm_stream_at_1_khz_reaches_the_views_through_a_dropped_connection() 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn five_pushes_streamed_by_qtm_with_the_feet_force_give_omega_within_3_percent() {
     use comzmp_core::protocol::Subject;
-    use comzmp_io::session::Axis;
-    use comzmp_live::qtm::client::QtmOptions;
     use comzmp_live::qtm::fake::FakeQtm;
     use comzmp_live::qtm::packet::{ForceSample, Frame, PlateForces};
     use comzmp_live::sim::LiveSim;
@@ -532,53 +490,20 @@ async fn five_pushes_streamed_by_qtm_with_the_feet_force_give_omega_within_3_per
         malformed_every: None,
         newest_minor: 20,
     };
-    let (qtm_addr, _) = fake.serve().await.unwrap();
-    let server = start(
-        ServeOptions {
-            bind: "127.0.0.1:0".parse().unwrap(),
-            display_hz: 60.0,
-            phase_view: PhaseBox {
-                x: (-0.3, 0.3),
-                xd: (-0.8, 0.8),
-            },
-            header_timeout: comzmp_live::server::HEADER_TIMEOUT,
-        },
+    let (server, mut ws) = qtm_server(
+        fake,
+        2,
         HubConfig {
             mass_kg: subj.mass_kg,
             ..HubConfig::new("qtm")
         },
-        LiveSource::Qtm(QtmOptions {
-            addr: qtm_addr.to_string(),
-            com: "COM".into(),
-            lateral: Axis {
-                index: 0,
-                sign: 1.0,
-            },
-            vertical: Axis {
-                index: 2,
-                sign: 1.0,
-            },
-            feet: vec![2],
-            min_fz_n: 20.0,
-        }),
     )
-    .await
-    .unwrap();
-    let (mut ws, _) = connect_async(format!("ws://{}/ws", server.addr))
-        .await
-        .unwrap();
+    .await;
     next_json(&mut ws, "hello").await;
     ws.send(Message::Text(r#"{"cmd":"mark_valid_start"}"#.into()))
         .await
         .unwrap();
-    let deadline = Instant::now() + Duration::from_secs(20);
-    let frame = loop {
-        let f = next_json(&mut ws, "frame").await;
-        if f["stats"]["qtm_frames"] == n {
-            break f;
-        }
-        assert!(Instant::now() < deadline, "last frame {f}");
-    };
+    let frame = frame_after_qtm_frames(&mut ws, n, 20).await;
     let e = &frame["state"]["estimate"];
     let omega = e["omega"].as_f64().unwrap();
     let rel = (omega - subj.omega).abs() / subj.omega;
@@ -590,4 +515,65 @@ async fn five_pushes_streamed_by_qtm_with_the_feet_force_give_omega_within_3_per
     assert!(e["samples_per_mode"][1].as_u64().unwrap() > 100, "{e}");
     drop(ws);
     server.stop().await.unwrap();
+}
+
+/// A server fed by `fake` (the COM as marker "COM" along lab x, z up, the feet on plate `foot`)
+/// with `cfg`, and a WebSocket client on it.
+async fn qtm_server(
+    fake: comzmp_live::qtm::fake::FakeQtm,
+    foot: u32,
+    cfg: HubConfig,
+) -> (
+    Running,
+    tokio_tungstenite::WebSocketStream<tokio_tungstenite::MaybeTlsStream<tokio::net::TcpStream>>,
+) {
+    use comzmp_io::session::Axis;
+    let (qtm_addr, _) = fake.serve().await.unwrap();
+    let server = start(
+        ServeOptions {
+            bind: "127.0.0.1:0".parse().unwrap(),
+            display_hz: 60.0,
+            phase_view: PhaseBox {
+                x: (-0.3, 0.3),
+                xd: (-0.8, 0.8),
+            },
+            header_timeout: comzmp_live::server::HEADER_TIMEOUT,
+        },
+        cfg,
+        LiveSource::Qtm(comzmp_live::qtm::client::QtmOptions {
+            addr: qtm_addr.to_string(),
+            com: "COM".into(),
+            lateral: Axis {
+                index: 0,
+                sign: 1.0,
+            },
+            vertical: Axis {
+                index: 2,
+                sign: 1.0,
+            },
+            feet: vec![foot],
+            min_fz_n: 20.0,
+        }),
+    )
+    .await
+    .unwrap();
+    let (ws, _) = connect_async(format!("ws://{}/ws", server.addr))
+        .await
+        .unwrap();
+    (server, ws)
+}
+
+/// The first frame whose stats count `n` QTM frames, within `seconds`.
+async fn frame_after_qtm_frames<S>(ws: &mut S, n: usize, seconds: u64) -> Value
+where
+    S: StreamExt<Item = Result<Message, tokio_tungstenite::tungstenite::Error>> + Unpin,
+{
+    let deadline = Instant::now() + Duration::from_secs(seconds);
+    loop {
+        let f = next_json(ws, "frame").await;
+        if f["stats"]["qtm_frames"] == n {
+            return f;
+        }
+        assert!(Instant::now() < deadline, "last frame {f}");
+    }
 }

@@ -41,6 +41,36 @@ fn frame(k: usize) -> Frame {
     }
 }
 
+/// Run the client on `opts` until it has `n` samples (at most 5 s) and stop it: the samples and
+/// the counters.
+async fn stream_until(opts: QtmOptions, n: usize) -> (Vec<LiveSample>, QtmStats) {
+    let got: Arc<Mutex<Vec<LiveSample>>> = Arc::default();
+    let stats: Arc<Mutex<QtmStats>> = Arc::default();
+    let (stop, shutdown) = tokio::sync::watch::channel(false);
+    let sink = {
+        let got = got.clone();
+        Box::new(move |s: LiveSample| got.lock().unwrap().push(s))
+    };
+    let client = tokio::spawn(run(
+        opts,
+        sink,
+        stats.clone(),
+        shutdown,
+        Duration::from_millis(50),
+    ));
+    for _ in 0..100 {
+        tokio::time::sleep(Duration::from_millis(50)).await;
+        if got.lock().unwrap().len() >= n {
+            break;
+        }
+    }
+    stop.send(true).unwrap();
+    assert_eq!(client.await.unwrap(), Ok(()));
+    let got = got.lock().unwrap().clone();
+    let st = stats.lock().unwrap().clone();
+    (got, st)
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn frames_at_1_khz_arrive_once_through_malformed_packets_and_a_dropped_connection() {
     let n = 1500;
@@ -68,30 +98,7 @@ async fn frames_at_1_khz_arrive_once_through_malformed_packets_and_a_dropped_con
         feet: vec![1, 2],
         min_fz_n: 20.0,
     };
-    let got: Arc<Mutex<Vec<LiveSample>>> = Arc::default();
-    let stats: Arc<Mutex<QtmStats>> = Arc::default();
-    let (stop, shutdown) = tokio::sync::watch::channel(false);
-    let sink = {
-        let got = got.clone();
-        Box::new(move |s: LiveSample| got.lock().unwrap().push(s))
-    };
-    let client = tokio::spawn(run(
-        opts,
-        sink,
-        stats.clone(),
-        shutdown,
-        Duration::from_millis(50),
-    ));
-    for _ in 0..100 {
-        tokio::time::sleep(Duration::from_millis(50)).await;
-        if got.lock().unwrap().len() >= n {
-            break;
-        }
-    }
-    stop.send(true).unwrap();
-    assert_eq!(client.await.unwrap(), Ok(()));
-    let got = got.lock().unwrap();
-    let st = stats.lock().unwrap().clone();
+    let (got, st) = stream_until(opts, n).await;
     assert_eq!(got.len(), n, "{st:?}");
     assert_eq!(st.connections, 2, "{st:?}");
     assert_eq!(st.malformed, 15, "{st:?}");
@@ -179,30 +186,9 @@ async fn the_client_agrees_on_the_newest_version_the_server_accepts_and_stops_be
         newest_minor,
     };
     let (addr, _) = fake(17).serve().await.unwrap();
-    let got: Arc<Mutex<Vec<LiveSample>>> = Arc::default();
-    let stats: Arc<Mutex<QtmStats>> = Arc::default();
-    let (stop, shutdown) = tokio::sync::watch::channel(false);
-    let sink = {
-        let got = got.clone();
-        Box::new(move |s: LiveSample| got.lock().unwrap().push(s))
-    };
-    let client = tokio::spawn(run(
-        opts(addr),
-        sink,
-        stats.clone(),
-        shutdown,
-        Duration::from_millis(50),
-    ));
-    for _ in 0..100 {
-        tokio::time::sleep(Duration::from_millis(20)).await;
-        if got.lock().unwrap().len() >= 50 {
-            break;
-        }
-    }
-    stop.send(true).unwrap();
-    assert_eq!(client.await.unwrap(), Ok(()));
-    assert_eq!(got.lock().unwrap().len(), 50);
-    assert_eq!(stats.lock().unwrap().version, "1.17");
+    let (got, st) = stream_until(opts(addr), 50).await;
+    assert_eq!(got.len(), 50);
+    assert_eq!(st.version, "1.17");
     let (addr, _) = fake(5).serve().await.unwrap();
     let (_stop, shutdown) = tokio::sync::watch::channel(false);
     let e = run(
