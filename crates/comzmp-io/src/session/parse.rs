@@ -177,7 +177,7 @@ impl Session {
         Self::parse_with(text, path, true)
     }
 
-    /// Read a manifest for its set-up alone ([subject], [lab], [plates], ...): its `[[trial]]`
+    /// Read a manifest for its set-up alone (`[subject]`, `[lab]`, `[plates]`, ...): its `[[trial]]`
     /// entries may be none (the live display's input from a capture system needs the lab's axes,
     /// the foot plates and the mass, not recordings); those it has are checked as always.
     pub fn setup_from_path(path: &Path) -> Result<Self, SessionError> {
