@@ -45,6 +45,7 @@ mod controller;
 mod delay_checks;
 mod diagnostics;
 mod em;
+mod lag_scan;
 pub mod lsq;
 mod omega;
 mod recursive;
@@ -58,9 +59,12 @@ pub use bootstrap::{
     student_t_975,
 };
 pub use diagnostics::{
-    DelayEvidence, Diagnostics, EXCLUDE_T, LagPoint, LociCrossings, PlantCorrelations,
-    SCAN_FLOOR_M, SHARP_MINIMUM, SPLIT_TOLERANCE, TrialRegion, delay_evidence, diagnose, lag_scan,
-    lag_scan_rms, lag_split_spread, leave_one_trial_out, region_of,
+    Diagnostics, LociCrossings, PlantCorrelations, TrialRegion, diagnose, leave_one_trial_out,
+    region_of,
+};
+pub use lag_scan::{
+    DelayEvidence, EXCLUDE_T, LagPoint, SCAN_FLOOR_M, SHARP_MINIMUM, SPLIT_TOLERANCE,
+    delay_evidence, lag_scan, lag_scan_rms, lag_split_spread,
 };
 pub use omega::{omega_by_direction, omega2_of, plant_omega};
 pub use recursive::{RecursiveEstimate, RecursiveEstimator};

@@ -34,7 +34,7 @@
 //! ([`EmStop::Parameters`]). The passes and parameters are those of the loop over the drawn
 //! trials' samples from that state (`em_refits_from_statistics_equal_the_loop_over_samples`).
 
-use super::diagnostics::{LagMoments, lag_grid, lag_point, lag_sums};
+use super::lag_scan::{LagMoments, lag_grid, lag_point, lag_sums};
 use super::*;
 use omega::{OmegaStats, omega_by_direction_of, plant_omega_of, resolve_of};
 use std::collections::HashMap;
