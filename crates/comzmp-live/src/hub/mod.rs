@@ -63,6 +63,9 @@ pub struct Stats {
     pub qtm_malformed: u64,
     /// QTM: frames without the COM's marker or body, skipped.
     pub qtm_no_com: u64,
+    /// QTM: the feet's COP lies too far from the COM to be the ZMP in the lab's frame
+    /// (`zmp_far_from_com`, [`crate::qtm::client::ZMP_FAR_FROM_COM_M`]).
+    pub qtm_zmp_far_from_com: bool,
     /// Commands applied.
     pub ws_commands: u64,
     /// WebSocket messages that were not commands (counted by the server, ignored).
@@ -97,6 +100,7 @@ impl Stats {
         self.qtm_frames = s.frames;
         self.qtm_malformed = s.malformed;
         self.qtm_no_com = s.no_com;
+        self.qtm_zmp_far_from_com = s.frame_warning.is_some();
     }
     /// Take the UDP reader's counters.
     pub fn set_udp(&mut self, s: &LineStats) {

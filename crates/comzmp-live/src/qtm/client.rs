@@ -61,7 +61,19 @@ pub struct QtmStats {
     pub last_note: String,
     /// The protocol version agreed on.
     pub version: String,
+    /// Set when the stream's ZMP cannot be the feet's COP in the lab's frame (see
+    /// [`ZMP_FAR_FROM_COM_M`]).
+    pub frame_warning: Option<String>,
 }
+
+/// A standing subject's COM stays over the feet: where the ZMP's mean lies farther than this from
+/// the COM's over the first [`FRAME_CHECK_SAMPLES`] samples (m), the force data are likely in the
+/// plates' own frames (QTM's force data coordinate system not set to the lab's), the foot plates
+/// wrong, or the lateral axis not the one of the markers.
+pub const ZMP_FAR_FROM_COM_M: f64 = 0.15;
+
+/// Samples with a ZMP over which [`ZMP_FAR_FROM_COM_M`] is checked.
+pub const FRAME_CHECK_SAMPLES: usize = 1000;
 
 /// Turns frames into samples for a stream's names.
 #[derive(Debug, Clone)]
@@ -260,6 +272,7 @@ async fn stream(
         c.send(&format!("StreamFrames AllFrames {}", map.components()))
             .await?;
         let mut last_t = f64::NEG_INFINITY;
+        let (mut gap_sum, mut gap_n) = (0.0, 0usize);
         loop {
             let p = c.next(shutdown).await?;
             match p.kind {
@@ -267,7 +280,22 @@ async fn stream(
                     Ok(f) => match map.sample(&f) {
                         Some(s) if s.t_s > last_t => {
                             last_t = s.t_s;
-                            note(stats, |st| st.frames += 1);
+                            if let Some(z) = s.zmp_m.filter(|_| gap_n < FRAME_CHECK_SAMPLES) {
+                                gap_sum += z - s.x_m;
+                                gap_n += 1;
+                            }
+                            let gap = gap_sum / FRAME_CHECK_SAMPLES as f64;
+                            note(stats, |st| {
+                                st.frames += 1;
+                                if gap_n == FRAME_CHECK_SAMPLES
+                                    && gap.abs() > ZMP_FAR_FROM_COM_M
+                                    && st.frame_warning.is_none()
+                                {
+                                    st.frame_warning = Some(format!(
+                                        "zmp_far_from_com: over {FRAME_CHECK_SAMPLES} samples the feet's COP lies {gap:+.3} m from the COM on average (a standing subject's COM stays over the feet): set QTM's force data to the lab's (global) coordinate system, and check the session's foot plates and lateral axis; the ZMP shown is not to be trusted"
+                                    ));
+                                }
+                            });
                             sink(s);
                         }
                         Some(_) => note(stats, |st| st.out_of_order += 1),

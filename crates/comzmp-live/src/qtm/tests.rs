@@ -202,3 +202,51 @@ async fn the_client_agrees_on_the_newest_version_the_server_accepts_and_stops_be
     .unwrap_err();
     assert!(e.contains("1.12"), "{e}");
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_cop_far_from_the_com_is_flagged_not_shown_as_the_zmp_silently() {
+    // The plates' COP in their own frames (about 0) while the COM stands 0.4 m away in the lab.
+    let far = |k| {
+        let mut f = frame(k);
+        if let Some(m) = f.markers.as_mut() {
+            m[1][1] += 400.0;
+        }
+        f
+    };
+    for (frames, flagged) in [
+        ((0..1200).map(far).collect::<Vec<_>>(), true),
+        ((0..1200).map(frame).collect(), false),
+    ] {
+        let n = frames.len();
+        let fake = FakeQtm {
+            markers: vec!["LASI".into(), "CentreOfMass".into()],
+            bodies: vec![],
+            frames,
+            rate_hz: 2000.0,
+            drop_after: None,
+            malformed_every: None,
+            newest_minor: 20,
+        };
+        let (addr, _) = fake.serve().await.unwrap();
+        let opts = QtmOptions {
+            addr: addr.to_string(),
+            com: "CentreOfMass".into(),
+            lateral: Axis {
+                index: 1,
+                sign: -1.0,
+            },
+            vertical: Axis {
+                index: 2,
+                sign: 1.0,
+            },
+            feet: vec![1, 2],
+            min_fz_n: 20.0,
+        };
+        let (got, st) = stream_until(opts, n).await;
+        assert_eq!(got.len(), n);
+        assert_eq!(st.frame_warning.is_some(), flagged, "{st:?}");
+        if flagged {
+            assert!(st.frame_warning.unwrap().starts_with("zmp_far_from_com"));
+        }
+    }
+}

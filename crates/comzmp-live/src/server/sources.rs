@@ -150,15 +150,22 @@ pub(super) async fn run_qtm(opts: crate::qtm::client::QtmOptions, app: Arc<App>)
     let stats: Arc<std::sync::Mutex<QtmStats>> = Arc::default();
     let sink = {
         let (app, stats) = (app.clone(), stats.clone());
+        let mut warned = false;
         Box::new(move |s: crate::line::LiveSample| {
             let now = Instant::now();
+            // The client takes the counters' lock only between samples: no wait here.
             let counters = stats
                 .lock()
-                .unwrap_or_else(std::sync::PoisonError::into_inner)
-                .clone();
+                .unwrap_or_else(std::sync::PoisonError::into_inner);
             let mut h = lock(&app.hub);
             h.push_sample(s, now);
             h.stats.set_qtm(&counters);
+            if let Some(w) = counters.frame_warning.as_deref().filter(|_| !warned) {
+                h.note(s.t_s, w);
+                eprintln!("comzmp live: warning: {w}");
+                warned = true;
+            }
+            drop(counters);
             let _ = h.take_requests();
             publish_if_due(&app, &mut h, Instant::now());
         })
