@@ -17,7 +17,6 @@
 //! Distributions are not what criterion measures, so this is a plain `harness = false` bench:
 //! `cargo bench -p comzmp-live --bench latency` (COMZMP_LATENCY_S sets the duration, default 20 s).
 
-use comzmp_core::geometry::PhaseBox;
 use comzmp_live::hub::HubConfig;
 use comzmp_live::server::{LiveSource, ServeOptions, start};
 use futures_util::StreamExt;
@@ -50,15 +49,7 @@ fn main() {
     rt.block_on(async move {
         let cfg = HubConfig::new("udp");
         let server = start(
-            ServeOptions {
-                bind: "127.0.0.1:0".parse().expect("addr"),
-                display_hz: 60.0,
-                phase_view: PhaseBox {
-                    x: (-0.3, 0.3),
-                    xd: (-0.8, 0.8),
-                },
-                header_timeout: comzmp_live::server::HEADER_TIMEOUT,
-            },
+            ServeOptions::loopback(),
             cfg,
             LiveSource::Udp("127.0.0.1:0".parse().expect("addr")),
         )
@@ -201,15 +192,7 @@ async fn qtm(seconds: f64) {
     };
     let (qtm_addr, _) = fake.serve().await.expect("fake QTM");
     let server = start(
-        ServeOptions {
-            bind: "127.0.0.1:0".parse().expect("addr"),
-            display_hz: 60.0,
-            phase_view: PhaseBox {
-                x: (-0.3, 0.3),
-                xd: (-0.8, 0.8),
-            },
-            header_timeout: comzmp_live::server::HEADER_TIMEOUT,
-        },
+        ServeOptions::loopback(),
         HubConfig::new("qtm"),
         LiveSource::Qtm(QtmOptions {
             addr: qtm_addr.to_string(),

@@ -4,7 +4,6 @@
 // Test helpers outside #[test] functions unwrap as the tests do.
 #![allow(clippy::unwrap_used)]
 
-use comzmp_core::geometry::PhaseBox;
 use comzmp_core::model::ControllerParams;
 use comzmp_live::hub::HubConfig;
 use comzmp_live::server::{LiveSource, Running, ServeOptions, start};
@@ -30,13 +29,8 @@ async fn udp_server(params: Option<ControllerParams>) -> Running {
 async fn udp_server_with(params: Option<ControllerParams>, header_timeout: Duration) -> Running {
     start(
         ServeOptions {
-            bind: "127.0.0.1:0".parse().unwrap(),
-            display_hz: 60.0,
-            phase_view: PhaseBox {
-                x: (-0.3, 0.3),
-                xd: (-0.8, 0.8),
-            },
             header_timeout,
+            ..ServeOptions::loopback()
         },
         config(params),
         LiveSource::Udp("127.0.0.1:0".parse().unwrap()),
@@ -255,15 +249,7 @@ async fn a_replay_runs_one_trial_from_its_valid_start_to_its_end() {
         })
         .collect();
     let server = start(
-        ServeOptions {
-            bind: "127.0.0.1:0".parse().unwrap(),
-            display_hz: 60.0,
-            phase_view: PhaseBox {
-                x: (-0.3, 0.3),
-                xd: (-0.8, 0.8),
-            },
-            header_timeout: comzmp_live::server::HEADER_TIMEOUT,
-        },
+        ServeOptions::loopback(),
         config(None),
         LiveSource::Replay {
             recording: Recording {
@@ -530,15 +516,7 @@ async fn qtm_server(
     use comzmp_io::session::Axis;
     let (qtm_addr, _) = fake.serve().await.unwrap();
     let server = start(
-        ServeOptions {
-            bind: "127.0.0.1:0".parse().unwrap(),
-            display_hz: 60.0,
-            phase_view: PhaseBox {
-                x: (-0.3, 0.3),
-                xd: (-0.8, 0.8),
-            },
-            header_timeout: comzmp_live::server::HEADER_TIMEOUT,
-        },
+        ServeOptions::loopback(),
         cfg,
         LiveSource::Qtm(comzmp_live::qtm::client::QtmOptions {
             addr: qtm_addr.to_string(),

@@ -123,6 +123,23 @@ pub struct ServeOptions {
     pub header_timeout: Duration,
 }
 
+impl ServeOptions {
+    /// A free loopback port, 60 frames per second, the phase plane over +-0.3 m by +-0.8 m/s,
+    /// [`HEADER_TIMEOUT`]: for an embedded server (the tests and the benchmarks); `comzmp live`
+    /// sets its own from its options.
+    pub fn loopback() -> Self {
+        ServeOptions {
+            bind: SocketAddr::from(([127, 0, 0, 1], 0)),
+            display_hz: 60.0,
+            phase_view: PhaseBox {
+                x: (-0.3, 0.3),
+                xd: (-0.8, 0.8),
+            },
+            header_timeout: HEADER_TIMEOUT,
+        }
+    }
+}
+
 /// Default time a connection has to send a request header.
 pub const HEADER_TIMEOUT: Duration = Duration::from_secs(10);
 
