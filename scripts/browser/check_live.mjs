@@ -8,6 +8,7 @@
 // Usage: node check_live.mjs path/to/comzmp OUT_DIR
 import { chromium } from "playwright-core";
 import { spawn } from "node:child_process";
+import { failer, firstLine, pageWatcher } from "./live_common.mjs";
 import path from "node:path";
 import http from "node:http";
 
@@ -17,35 +18,18 @@ if (!bin || !outDir) {
   process.exit(2);
 }
 
-function fail(msg) {
-  console.error(`check_live: ${msg}`);
-  process.exitCode = 1;
-  throw new Error(msg);
-}
+const fail = failer("check_live");
 
 const server = spawn(bin, ["live", "--source", "sim", "--bind", "127.0.0.1:0", "--duration-s", "180"], {
   stdio: ["ignore", "pipe", "inherit"],
 });
 let browser;
 try {
-  const base = await new Promise((resolve, reject) => {
-    let out = "";
-    const timer = setTimeout(() => reject(new Error("no address printed within 20 s")), 20000);
-    server.stdout.on("data", (d) => {
-      out += d;
-      const m = out.match(/serving (http:\/\/[^\s]+\/)/);
-      if (m) { clearTimeout(timer); resolve(m[1]); }
-    });
-    server.on("exit", (code) => reject(new Error(`comzmp live exited with ${code}: ${out}`)));
-  });
+  const [, base] = await firstLine(server, /serving (http:\/\/[^\s]+\/)/, "comzmp live");
   const host = new URL(base).host;
   browser = await chromium.launch({ executablePath: process.env.CHROMIUM ?? "/usr/bin/chromium", args: ["--no-sandbox"] });
   const problems = [];
-  const watch = (page, name) => {
-    page.on("console", (m) => { if (m.type() === "error" || m.type() === "warning") problems.push(`${name} console ${m.type()}: ${m.text()}`); });
-    page.on("pageerror", (e) => problems.push(`${name} page error: ${e.message}`));
-    page.on("request", (r) => { if (new URL(r.url()).host !== host) problems.push(`${name} request: ${r.url()}`); });
-  };
+  const watch = pageWatcher(problems, host);
   const subject = await browser.newPage({ viewport: { width: 1280, height: 720 } });
   watch(subject, "subject");
   await subject.goto(`${base}subject`, { waitUntil: "load" });

@@ -7,6 +7,7 @@
 // Usage: node check_live_qtm.mjs path/to/comzmp path/to/fake_qtm OUT_DIR
 import { chromium } from "playwright-core";
 import { spawn } from "node:child_process";
+import { failer, firstLine, pageWatcher } from "./live_common.mjs";
 import fs from "node:fs";
 import os from "node:os";
 import path from "node:path";
@@ -17,46 +18,24 @@ if (!bin || !fakeBin || !outDir) {
   process.exit(2);
 }
 
-function fail(msg) {
-  console.error(`check_live_qtm: ${msg}`);
-  process.exitCode = 1;
-  throw new Error(msg);
-}
-
-// The first line a child prints that matches `re`, within 20 s.
-function line(child, re, what) {
-  return new Promise((resolve, reject) => {
-    let out = "";
-    const timer = setTimeout(() => reject(new Error(`${what}: nothing within 20 s: ${out}`)), 20000);
-    child.stdout.on("data", (d) => {
-      out += d;
-      const m = out.match(re);
-      if (m) { clearTimeout(timer); resolve(m); }
-    });
-    child.on("exit", (code) => reject(new Error(`${what} exited with ${code}: ${out}`)));
-  });
-}
+const fail = failer("check_live_qtm");
 
 const fake = spawn(fakeBin, ["120"], { stdio: ["ignore", "pipe", "inherit"] });
 let server;
 let browser;
 const dir = fs.mkdtempSync(path.join(os.tmpdir(), "comzmp-qtm-"));
 try {
-  const [, qtmAddr, mass] = await line(fake, /fake QTM on (\S+) \(subject mass ([0-9.]+) kg\)/, "fake_qtm");
+  const [, qtmAddr, mass] = await firstLine(fake, /fake QTM on (\S+) \(subject mass ([0-9.]+) kg\)/, "fake_qtm");
   const session = path.join(dir, "session.toml");
   fs.writeFileSync(session, `[subject]\nmass_kg = ${mass}\n[lab]\nlateral_axis = "x"\nvertical_axis = "z"\n` +
     `[com]\nsource = "point"\npoint = "CentreOfMass"\n[plates]\nfeet = [1]\n`);
   server = spawn(bin, ["live", "--source", `qtm:${qtmAddr}`, "--session", session, "--qtm-com", "CentreOfMass",
     "--bind", "127.0.0.1:0", "--duration-s", "180"], { stdio: ["ignore", "pipe", "inherit"] });
-  const [, base] = await line(server, /serving (http:\/\/[^\s]+\/)/, "comzmp live");
+  const [, base] = await firstLine(server, /serving (http:\/\/[^\s]+\/)/, "comzmp live");
   const host = new URL(base).host;
   browser = await chromium.launch({ executablePath: process.env.CHROMIUM ?? "/usr/bin/chromium", args: ["--no-sandbox"] });
   const problems = [];
-  const watch = (page, name) => {
-    page.on("console", (m) => { if (m.type() === "error" || m.type() === "warning") problems.push(`${name} console ${m.type()}: ${m.text()}`); });
-    page.on("pageerror", (e) => problems.push(`${name} page error: ${e.message}`));
-    page.on("request", (r) => { if (new URL(r.url()).host !== host) problems.push(`${name} request: ${r.url()}`); });
-  };
+  const watch = pageWatcher(problems, host);
   const subject = await browser.newPage({ viewport: { width: 1280, height: 720 } });
   watch(subject, "subject");
   await subject.goto(`${base}subject`, { waitUntil: "load" });
