@@ -41,6 +41,38 @@ fn frame(k: usize) -> Frame {
     }
 }
 
+/// The stand-in server for frames of [`frame`]'s markers ("LASI", "CentreOfMass").
+fn fake_of(frames: Vec<Frame>, rate_hz: f64) -> FakeQtm {
+    FakeQtm {
+        markers: vec!["LASI".into(), "CentreOfMass".into()],
+        bodies: vec![],
+        frames,
+        rate_hz,
+        drop_after: None,
+        malformed_every: None,
+        newest_minor: 20,
+    }
+}
+
+/// The client's options for [`frame`]'s stream at `addr`: the COM marker along lab -y, z up, the
+/// feet on plates 1 and 2.
+fn com_options(addr: std::net::SocketAddr) -> QtmOptions {
+    QtmOptions {
+        addr: addr.to_string(),
+        com: "CentreOfMass".into(),
+        lateral: Axis {
+            index: 1,
+            sign: -1.0,
+        },
+        vertical: Axis {
+            index: 2,
+            sign: 1.0,
+        },
+        feet: vec![1, 2],
+        min_fz_n: 20.0,
+    }
+}
+
 /// Run the client on `opts` until it has `n` samples (at most 5 s) and stop it: the samples and
 /// the counters.
 async fn stream_until(opts: QtmOptions, n: usize) -> (Vec<LiveSample>, QtmStats) {
@@ -75,29 +107,12 @@ async fn stream_until(opts: QtmOptions, n: usize) -> (Vec<LiveSample>, QtmStats)
 async fn frames_at_1_khz_arrive_once_through_malformed_packets_and_a_dropped_connection() {
     let n = 1500;
     let fake = FakeQtm {
-        markers: vec!["LASI".into(), "CentreOfMass".into()],
-        bodies: vec![],
-        frames: (0..n).map(frame).collect(),
-        rate_hz: 1000.0,
         drop_after: Some(500),
         malformed_every: Some(100),
-        newest_minor: 20,
+        ..fake_of((0..n).map(frame).collect(), 1000.0)
     };
     let (addr, _) = fake.serve().await.unwrap();
-    let opts = QtmOptions {
-        addr: addr.to_string(),
-        com: "CentreOfMass".into(),
-        lateral: Axis {
-            index: 1,
-            sign: -1.0,
-        },
-        vertical: Axis {
-            index: 2,
-            sign: 1.0,
-        },
-        feet: vec![1, 2],
-        min_fz_n: 20.0,
-    };
+    let opts = com_options(addr);
     let (got, st) = stream_until(opts, n).await;
     assert_eq!(got.len(), n, "{st:?}");
     assert_eq!(st.connections, 2, "{st:?}");
@@ -162,37 +177,18 @@ async fn a_com_name_qtm_does_not_stream_ends_the_client_with_the_names_it_has() 
 
 #[tokio::test]
 async fn the_client_agrees_on_the_newest_version_the_server_accepts_and_stops_below_1_12() {
-    let opts = |addr: std::net::SocketAddr| QtmOptions {
-        addr: addr.to_string(),
-        com: "CentreOfMass".into(),
-        lateral: Axis {
-            index: 1,
-            sign: 1.0,
-        },
-        vertical: Axis {
-            index: 2,
-            sign: 1.0,
-        },
-        feet: vec![1, 2],
-        min_fz_n: 20.0,
-    };
     let fake = |newest_minor| FakeQtm {
-        markers: vec!["LASI".into(), "CentreOfMass".into()],
-        bodies: vec![],
-        frames: (0..50).map(frame).collect(),
-        rate_hz: 1000.0,
-        drop_after: None,
-        malformed_every: None,
         newest_minor,
+        ..fake_of((0..50).map(frame).collect(), 1000.0)
     };
     let (addr, _) = fake(17).serve().await.unwrap();
-    let (got, st) = stream_until(opts(addr), 50).await;
+    let (got, st) = stream_until(com_options(addr), 50).await;
     assert_eq!(got.len(), 50);
     assert_eq!(st.version, "1.17");
     let (addr, _) = fake(5).serve().await.unwrap();
     let (_stop, shutdown) = tokio::sync::watch::channel(false);
     let e = run(
-        opts(addr),
+        com_options(addr),
         Box::new(|_| {}),
         Arc::default(),
         shutdown,
@@ -218,30 +214,9 @@ async fn a_cop_far_from_the_com_is_flagged_not_shown_as_the_zmp_silently() {
         ((0..1200).map(frame).collect(), false),
     ] {
         let n = frames.len();
-        let fake = FakeQtm {
-            markers: vec!["LASI".into(), "CentreOfMass".into()],
-            bodies: vec![],
-            frames,
-            rate_hz: 2000.0,
-            drop_after: None,
-            malformed_every: None,
-            newest_minor: 20,
-        };
+        let fake = fake_of(frames, 2000.0);
         let (addr, _) = fake.serve().await.unwrap();
-        let opts = QtmOptions {
-            addr: addr.to_string(),
-            com: "CentreOfMass".into(),
-            lateral: Axis {
-                index: 1,
-                sign: -1.0,
-            },
-            vertical: Axis {
-                index: 2,
-                sign: 1.0,
-            },
-            feet: vec![1, 2],
-            min_fz_n: 20.0,
-        };
+        let opts = com_options(addr);
         let (got, st) = stream_until(opts, n).await;
         assert_eq!(got.len(), n);
         assert_eq!(st.frame_warning.is_some(), flagged, "{st:?}");
