@@ -58,6 +58,18 @@ impl PlateLayout {
         self.plate_centres_m[2] = side.signum() * self.plate_centres_m[2].abs();
         self
     }
+
+    /// The layout moved by `offset_m` along the lateral axis (feet, plates and assist together).
+    pub fn shifted(mut self, offset_m: f64) -> Self {
+        for c in self
+            .foot_centres_m
+            .iter_mut()
+            .chain(&mut self.plate_centres_m)
+        {
+            *c += offset_m;
+        }
+        self
+    }
 }
 
 /// The lab's lateral axis.
@@ -161,6 +173,22 @@ pub fn sample_channels(
 ) -> [Channels; 3] {
     let fz = mass_kg * (GRAVITY_M_S2 + zdd);
     let f_lat = mass_kg * xdd - assist_n - push_n;
+    let [foot1, foot2] = feet_channels(layout, f_lat, fz, zmp);
+    // The ladder: the plate's reaction balances the subject's push on it and its weight.
+    let o = [0.0, 0.0, -layout.origin_depth_m];
+    let ladder = plate_channels(assist_n, 0.0, layout.ladder_weight_n, 0.0, o);
+    [foot1, foot2, ladder]
+}
+
+/// Noise-free channels of the two foot plates carrying the feet's ground reaction: `f_lateral`
+/// and `f_vertical` (N, on the subject) with the net COP at `zmp` (lab lateral, m), the load
+/// split between the feet as the module docs say.
+pub fn feet_channels(
+    layout: &PlateLayout,
+    f_lateral: f64,
+    f_vertical: f64,
+    zmp: f64,
+) -> [Channels; 2] {
     let [p1, p2] = layout.foot_centres_m;
     let (w1, c1, c2) = if zmp <= p1 {
         (1.0, zmp, p2)
@@ -172,11 +200,9 @@ pub fn sample_channels(
     let w2 = 1.0 - w1;
     let o = [0.0, 0.0, -layout.origin_depth_m];
     let [q1, q2, _] = layout.plate_centres_m;
-    let foot1 = plate_channels(w1 * f_lat, 0.0, w1 * fz, c1 - q1, o);
-    let foot2 = plate_channels(w2 * f_lat, 0.0, w2 * fz, c2 - q2, o);
-    // The ladder: the plate's reaction balances the subject's push on it and its weight.
-    let ladder = plate_channels(assist_n, 0.0, layout.ladder_weight_n, 0.0, o);
-    [foot1, foot2, ladder]
+    let foot1 = plate_channels(w1 * f_lateral, 0.0, w1 * f_vertical, c1 - q1, o);
+    let foot2 = plate_channels(w2 * f_lateral, 0.0, w2 * f_vertical, c2 - q2, o);
+    [foot1, foot2]
 }
 
 #[cfg(test)]

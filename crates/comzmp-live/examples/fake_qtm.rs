@@ -40,7 +40,11 @@ fn main() -> std::io::Result<()> {
             plates: Some(vec![PlateForces {
                 id: 1,
                 samples: vec![ForceSample {
-                    force_n: [0.0, 0.0, -(s.fz_n.unwrap_or(0.0) as f32)],
+                    force_n: [
+                        -(s.fx_n.unwrap_or(0.0) as f32),
+                        0.0,
+                        -(s.fz_n.unwrap_or(0.0) as f32),
+                    ],
                     moment_n_m: [0.0; 3],
                     point_mm: [mm(s.zmp_m), 0.0, 0.0],
                 }],

@@ -210,6 +210,7 @@ mod tests {
                 z_m: Some(1.0),
                 zmp_m: Some(0.0),
                 fz_n: Some(686.0),
+                fx_n: None,
             };
             last = Some((t, p.push(&s, true)));
         }

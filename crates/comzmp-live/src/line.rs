@@ -2,12 +2,13 @@
 //! lines), fields separated by commas or white space:
 //!
 //! ```text
-//! t_s, x_m [, z_m [, zmp_m [, fz_n]]]
+//! t_s, x_m [, z_m [, zmp_m [, fz_n [, fx_n]]]]
 //! ```
 //!
 //! `t_s` the sender's time stamp (s, increasing), `x_m` the lateral COM (m, the lab's lateral axis),
 //! `z_m` the COM height (m), `zmp_m` the lateral ZMP or net COP of the feet (m), `fz_n` the vertical
-//! force of the feet (N). Blank lines and lines starting with `#` are ignored. A line that does not
+//! force of the feet (N), `fx_n` the feet's lateral ground reaction on the subject (N, along the
+//! lateral axis; what `--record` needs for an offline identification). Blank lines and lines starting with `#` are ignored. A line that does not
 //! parse, carries a non-finite or implausible value, or does not advance the time is dropped and
 //! counted in [`LineStats`]; the stream goes on. A time stamp more than [`RESTART_BACK_S`] behind the last
 //! starts a new stream (the sender restarted its clock).
@@ -25,6 +26,9 @@ pub struct LiveSample {
     pub zmp_m: Option<f64>,
     /// Vertical force of the feet (N), if sent.
     pub fz_n: Option<f64>,
+    /// The feet's lateral ground reaction on the subject (N, along the lateral axis), if sent: the
+    /// offline pipeline takes the plant's acceleration from it (`--record`).
+    pub fx_n: Option<f64>,
 }
 
 /// Why a line was dropped.
@@ -88,13 +92,13 @@ pub fn parse_line(line: &str) -> Result<Option<LiveSample>, LineError> {
         .split(|c: char| c == ',' || c.is_whitespace())
         .filter(|f| !f.is_empty())
         .collect();
-    if !(2..=5).contains(&fields.len()) {
+    if !(2..=6).contains(&fields.len()) {
         return Err(LineError::Malformed(format!(
-            "{} fields (want t_s, x_m [, z_m [, zmp_m [, fz_n]]])",
+            "{} fields (want t_s, x_m [, z_m [, zmp_m [, fz_n [, fx_n]]]])",
             fields.len()
         )));
     }
-    let mut v = [0.0f64; 5];
+    let mut v = [0.0f64; 6];
     for (k, f) in fields.iter().enumerate() {
         v[k] = f
             .parse::<f64>()
@@ -110,6 +114,7 @@ pub fn parse_line(line: &str) -> Result<Option<LiveSample>, LineError> {
         z_m: get(2),
         zmp_m: get(3),
         fz_n: get(4),
+        fx_n: get(5),
     };
     let check = |what: &'static str, value: f64, lo: f64, hi: f64| {
         if (lo..=hi).contains(&value) {
@@ -127,6 +132,9 @@ pub fn parse_line(line: &str) -> Result<Option<LiveSample>, LineError> {
     }
     if let Some(f) = s.fz_n {
         check("fz_n", f, -100.0, 1.0e5)?;
+    }
+    if let Some(f) = s.fx_n {
+        check("fx_n", f, -1.0e4, 1.0e4)?;
     }
     Ok(Some(s))
 }
@@ -179,11 +187,13 @@ mod tests {
     fn good_lines_parse_and_bad_ones_are_counted() {
         let mut r = LineReader::default();
         let got = r.feed(
-            "# header\n0.000,0.01\n0.005 0.011 0.95 0.02 686\n\n0.010,abc\n0.004,0.0\n0.015,NaN\n0.02,99\n0.025,0.01,0.9,0.0,700,1\n0.03,0.012,0.95\n",
+            "# header\n0.000,0.01\n0.005 0.011 0.95 0.02 686\n\n0.010,abc\n0.004,0.0\n0.015,NaN\n0.02,99\n0.025,0.01,0.9,0.0,700,1,2\n0.03,0.012,0.95,0.01,690,-3.5\n",
         );
         assert_eq!(got.len(), 3);
         assert_eq!(got[1].fz_n, Some(686.0));
+        assert_eq!(got[1].fx_n, None);
         assert_eq!(got[2].z_m, Some(0.95));
+        assert_eq!(got[2].fx_n, Some(-3.5));
         assert_eq!(
             r.stats,
             LineStats {

@@ -11,7 +11,10 @@
 //! - a fall when the COM leaves the support by 10 cm: the spotter holds the subject for 1.5 s, who
 //!   then stands again at the reference.
 //!
-//! The samples carry sensor noise (COM 1 mm, ZMP 2 mm) like the offline simulator's defaults.
+//! The samples carry sensor noise (COM 1 mm, ZMP 2 mm, lateral force 2 N) like the offline
+//! simulator's defaults. The feet's lateral force is $m(\omega^2 (x - x_Z) + a_{sway})$: the
+//! plant's acceleration without the push, which the feet do not feel (as the offline simulator's
+//! plates).
 //!
 //! ## Reference
 //! Kaneta, Murai, Sugihara, eqs. (1)-(6) and section IV.
@@ -45,6 +48,8 @@ const SWAY_TAU_S: f64 = 0.5;
 /// Sensor noise SDs (m).
 const COM_NOISE_M: f64 = 0.001;
 const ZMP_NOISE_M: f64 = 0.002;
+/// Sensor noise SD of the feet's lateral force (N), the offline simulator's force noise.
+const FORCE_NOISE_N: f64 = 2.0;
 /// How far beyond the support the COM goes before the subject counts as fallen (m).
 const FALL_MARGIN_M: f64 = 0.10;
 /// How long the spotter holds a fallen subject (s).
@@ -144,7 +149,9 @@ impl LiveSim {
     pub fn step(&mut self, events: &mut Vec<SimEvent>) -> LiveSample {
         let dt = self.dt_s;
         let t = self.t_s;
-        let noise: [f64; 4] = std::array::from_fn(|_| StandardNormal.sample(&mut self.rng));
+        let noise: [f64; 5] = std::array::from_fn(|_| StandardNormal.sample(&mut self.rng));
+        // What the sensors see is the state at t, before the step.
+        let x_t = self.state.x;
         // Height: first-order lag to its reference.
         let alpha = 1.0 - (-dt / HEIGHT_LAG_S).exp();
         self.z_m += alpha * (self.z_reference_m - self.z_m);
@@ -164,9 +171,13 @@ impl LiveSim {
         let sup_lo = self.subject.centre_m + self.subject.zmp_min_m;
         let sup_hi = self.subject.centre_m + self.subject.zmp_max_m;
         let zmp;
+        // The feet's lateral ground reaction over the mass: the plant's acceleration without the
+        // push (the feet do not feel the experimenter's hand); held, the spotter's hand balances it.
+        let mut feet_accel = 0.0;
         if let Some(until) = self.held_until_s {
             // Held by the spotter: the COM stays where it fell; the ZMP under it.
             zmp = self.state.x.clamp(sup_lo, sup_hi);
+            feet_accel = omega * omega * (x_t - zmp);
             self.state.xd = 0.0;
             if t >= until {
                 self.held_until_s = None;
@@ -176,6 +187,7 @@ impl LiveSim {
             }
         } else if let Some(cl) = self.closed_loop(omega, self.sway_m_s2 + push) {
             zmp = cl.controller.zmp(self.state);
+            feet_accel = omega * omega * (x_t - zmp) + self.sway_m_s2;
             let stepper = Stepper::new(&cl);
             let (s, m) = stepper.advance(self.state, cl.mode(self.state), dt, &mut |_| {});
             self.state = s;
@@ -189,12 +201,14 @@ impl LiveSim {
             zmp = self.state.x;
         }
         self.t_s += dt;
+        let m = self.subject.mass_kg;
         LiveSample {
             t_s: t,
-            x_m: self.state.x + COM_NOISE_M * noise[1],
+            x_m: x_t + COM_NOISE_M * noise[1],
             z_m: Some(self.z_m + COM_NOISE_M * noise[2]),
             zmp_m: Some(zmp + ZMP_NOISE_M * noise[3]),
-            fz_n: Some(self.subject.mass_kg * GRAVITY_M_S2),
+            fz_n: Some(m * GRAVITY_M_S2),
+            fx_n: Some(m * feet_accel + FORCE_NOISE_N * noise[4]),
         }
     }
 }

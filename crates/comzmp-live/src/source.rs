@@ -6,8 +6,8 @@
 //!   session's lab axes, COM source and foot plates; the feet's net COP as the ZMP), unfiltered, one
 //!   sample per frame (the analog signals averaged over the frame); the valid start and the end
 //!   come from the offline processing of the same file. A delimited text file (e.g. a processed
-//!   CSV of `comzmp process`) needs a time column and `x_m`, and may have `z_m`, `zmp_m`, `fz_n`
-//!   and `valid` (1 on the valid part).
+//!   CSV of `comzmp process`) needs a time column and `x_m`, and may have `z_m`, `zmp_m`, `fz_n`,
+//!   `fx_feet_n` (or `fx_n`: the feet's lateral ground reaction) and `valid` (1 on the valid part).
 //! - `udp:PORT` or `udp:HOST:PORT`: lines of [`crate::line`] (loopback unless a host is given).
 //! - `qtm:HOST[:PORT]`: Qualisys Track Manager's real-time server ([`crate::qtm`]).
 
@@ -130,6 +130,7 @@ pub fn load_recording(path: &Path, session: Option<&Session>) -> Result<Recordin
                 z_m: Some(raw.z_m[f]).filter(|v| v.is_finite()),
                 zmp_m: Some(mean(&raw.zmp_analog_m, f)).filter(|v| v.is_finite()),
                 fz_n: Some(mean(&raw.fz_analog_n, f)).filter(|v| v.is_finite()),
+                fx_n: Some(mean(&raw.fx_feet_analog_n, f)).filter(|v| v.is_finite()),
             })
             .filter(|s| s.x_m.is_finite())
             .collect();
@@ -152,6 +153,8 @@ pub fn load_recording(path: &Path, session: Option<&Session>) -> Result<Recordin
     })?;
     let opt = |k: &str| col(k);
     let (z, zmp, fz, valid) = (opt("z_m"), opt("zmp_m"), opt("fz_n"), opt("valid"));
+    // The feet's lateral ground reaction: `fx_feet_n` in a processed CSV, or `fx_n`.
+    let fx = opt("fx_feet_n").or_else(|| opt("fx_n"));
     let at = |c: &Option<Vec<f64>>, i: usize| c.as_ref().map(|v| v[i]).filter(|v| v.is_finite());
     let mut samples = Vec::with_capacity(x.len());
     let mut last = f64::NEG_INFINITY;
@@ -163,6 +166,7 @@ pub fn load_recording(path: &Path, session: Option<&Session>) -> Result<Recordin
                 z_m: at(&z, i),
                 zmp_m: at(&zmp, i),
                 fz_n: at(&fz, i),
+                fx_n: at(&fx, i),
             });
             last = ti;
         }

@@ -245,6 +245,7 @@ async fn a_replay_runs_one_trial_from_its_valid_start_to_its_end() {
                 z_m: Some(0.95),
                 zmp_m: Some(1.9 * x),
                 fz_n: Some(686.7),
+                fx_n: None,
             }
         })
         .collect();
@@ -456,7 +457,7 @@ async fn five_pushes_streamed_by_qtm_with_the_feet_force_give_omega_within_3_per
                 plates: Some(vec![PlateForces {
                     id: 2,
                     samples: vec![ForceSample {
-                        force_n: [0.0, 0.0, -s.fz_n.unwrap() as f32],
+                        force_n: [-s.fx_n.unwrap() as f32, 0.0, -s.fz_n.unwrap() as f32],
                         moment_n_m: [0.0; 3],
                         point_mm: [(s.zmp_m.unwrap() * 1e3) as f32, 0.0, 0.0],
                     }],

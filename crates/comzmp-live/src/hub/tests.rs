@@ -14,6 +14,7 @@ fn sample(t: f64) -> LiveSample {
         z_m: Some(1.0),
         zmp_m: Some(0.0),
         fz_n: None,
+        fx_n: None,
     }
 }
 

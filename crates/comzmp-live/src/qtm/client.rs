@@ -110,7 +110,9 @@ impl FrameMap {
 
     /// The sample of a frame: the COM (mm to m) along the lateral and vertical axes; the feet's
     /// net COP over the frame's force samples (each weighted by its vertical force) as the ZMP,
-    /// and their mean total vertical force. `None` where the COM is not tracked.
+    /// their mean total vertical force, and their mean total lateral ground reaction on the subject
+    /// (the force's sign set by its vertical component, whichever way QTM reports it). `None` where
+    /// the COM is not tracked.
     pub fn sample(&self, f: &Frame) -> Option<LiveSample> {
         let p = match self.com {
             ComPoint::Marker(i) => f.markers.as_ref()?.get(i)?,
@@ -123,16 +125,23 @@ impl FrameMap {
             return None;
         }
         let (mut num, mut den, mut samples) = (0.0, 0.0, 0usize);
+        // The lateral and vertical force components along the lab's axes, summed.
+        let (mut lateral_n, mut vertical_n) = (0.0, 0.0);
         if let Some(plates) = &f.plates {
             let mut per_plate = 0usize;
             for pl in plates.iter().filter(|p| self.feet.contains(&p.id)) {
                 per_plate = per_plate.max(pl.samples.len());
                 for s in &pl.samples {
-                    let fz = f64::from(s.force_n[self.vertical.index]).abs();
+                    let fv = self.vertical.sign * f64::from(s.force_n[self.vertical.index]);
+                    let fl = self.lateral.sign * f64::from(s.force_n[self.lateral.index]);
                     let c = along(&s.point_mm, self.lateral);
-                    if fz.is_finite() && c.is_finite() {
-                        num += fz * c;
-                        den += fz;
+                    if fv.is_finite() && c.is_finite() {
+                        num += fv.abs() * c;
+                        den += fv.abs();
+                    }
+                    if fv.is_finite() && fl.is_finite() {
+                        lateral_n += fl;
+                        vertical_n += fv;
                     }
                 }
             }
@@ -140,12 +149,19 @@ impl FrameMap {
         }
         let fz_n = (samples > 0).then(|| den / samples as f64);
         let zmp_m = fz_n.filter(|&fz| fz >= self.min_fz_n).map(|_| num / den);
+        // The ground reaction on the subject points up: where the plates give the force on them
+        // (down), the lateral component turns round too. So either convention of the force data
+        // gives the reaction.
+        let fx_n = fz_n
+            .filter(|&fz| fz >= self.min_fz_n)
+            .map(|_| lateral_n * vertical_n.signum() / samples as f64);
         Some(LiveSample {
             t_s: f.timestamp_us as f64 * 1e-6,
             x_m,
             z_m: z_m.is_finite().then_some(z_m),
             zmp_m,
             fz_n: fz_n.filter(|_| !self.feet.is_empty()),
+            fx_n: fx_n.filter(|_| !self.feet.is_empty()),
         })
     }
 }

@@ -133,6 +133,9 @@ async fn frames_at_1_khz_arrive_once_through_malformed_packets_and_a_dropped_con
             "{k}: {s:?} against {want}"
         );
         assert!((s.fz_n.unwrap() - (l + r)).abs() < 1e-6);
+        // The plates give the force on them (Fz down) of 1 N along +y per sample: the reaction
+        // on the subject is -1 N along y per sample, +1 N along the lateral -y, 2 N from both feet.
+        assert!((s.fx_n.unwrap() - 2.0).abs() < 1e-9, "{k}: {s:?}");
     }
 }
 
