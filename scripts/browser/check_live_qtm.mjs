@@ -2,11 +2,12 @@
 // server (the example fake_qtm: the simulated subject at 1 kHz, pushed every 3 s, as a COM marker
 // and a foot plate), then `comzmp live --source qtm:` on it; open both views, check that the
 // COM marker moves on the subject view, that the experimenter view's stream runs at 1 kHz, and
-// that a trial started and marked valid there feeds the estimate with the physical omega; save a
-// screenshot of each view. Fails on console errors, page errors or requests to other hosts.
+// that a trial started and marked valid there feeds the estimate with the physical omega; stopped,
+// the trial is recorded (--record) as a C3D file with foot plates that `comzmp process` accepts;
+// save a screenshot of each view. Fails on console errors, page errors or requests to other hosts.
 // Usage: node check_live_qtm.mjs path/to/comzmp path/to/fake_qtm OUT_DIR
 import { chromium } from "playwright-core";
-import { spawn } from "node:child_process";
+import { spawn, spawnSync } from "node:child_process";
 import { failer, firstLine, pageWatcher } from "./live_common.mjs";
 import fs from "node:fs";
 import os from "node:os";
@@ -30,7 +31,8 @@ try {
   fs.writeFileSync(session, `[subject]\nmass_kg = ${mass}\n[lab]\nlateral_axis = "x"\nvertical_axis = "z"\n` +
     `[com]\nsource = "point"\npoint = "CentreOfMass"\n[plates]\nfeet = [1]\n`);
   server = spawn(bin, ["live", "--source", `qtm:${qtmAddr}`, "--session", session, "--qtm-com", "CentreOfMass",
-    "--bind", "127.0.0.1:0", "--duration-s", "180"], { stdio: ["ignore", "pipe", "inherit"] });
+    "--bind", "127.0.0.1:0", "--duration-s", "180", "--record", path.join(dir, "rec")],
+    { stdio: ["ignore", "pipe", "inherit"] });
   const [, base] = await firstLine(server, /serving (http:\/\/[^\s]+\/)/, "comzmp live");
   const host = new URL(base).host;
   browser = await chromium.launch({ executablePath: process.env.CHROMIUM ?? "/usr/bin/chromium", args: ["--no-sandbox"] });
@@ -64,6 +66,17 @@ try {
   const stats = await (await fetch(`${base}api/stats`)).json();
   console.log(`server: ${stats.qtm_frames} QTM frames, ${stats.qtm_malformed} malformed, ${stats.qtm_connections} connections; sample to frame leaving: median ${(stats.latency_p50_us / 1000).toFixed(2)} ms, p99 ${(stats.latency_p99_us / 1000).toFixed(2)} ms`);
   if (!(stats.qtm_frames > 5000)) fail(`only ${stats.qtm_frames} QTM frames`);
+  // The trial ends: it is written, listed and analysable (the plates' lateral force came through).
+  await exp.click("#trial-stop");
+  await exp.waitForFunction(() => window.comzmpLive.frame.stats.recorded_trials >= 1, null, { timeout: 10000 });
+  const manifest = path.join(dir, "rec", "session.toml");
+  if (!fs.readFileSync(manifest, "utf8").includes('file = "trial_001.c3d"')) fail("the recorded trial is not listed in session.toml");
+  const est = JSON.parse(fs.readFileSync(path.join(dir, "rec", "trial_001_estimate.json"), "utf8"));
+  const shown = await exp.locator("#stats").textContent();
+  if (!shown.includes("recording: 1 trials written")) fail(`the experimenter view does not show the recording: ${shown}`);
+  const processed = spawnSync(bin, ["process", manifest, "--out", path.join(dir, "processed")], { encoding: "utf8" });
+  if (processed.status !== 0) fail(`comzmp process on the recording: ${processed.stderr}`);
+  console.log(`recorded: trial_001.c3d (${est.trial.frames} frames at ${est.trial.point_rate_hz} Hz, ${est.trial.analog_per_frame} plate samples a frame), listed; comzmp process accepts it`);
   await subject.screenshot({ path: path.join(outDir, "live-qtm-subject.png") });
   await exp.screenshot({ path: path.join(outDir, "live-qtm-experimenter.png"), fullPage: true });
   console.log(`${problems.length} problems`);

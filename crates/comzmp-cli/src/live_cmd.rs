@@ -25,6 +25,9 @@ Examples:
       stable region of an identified controller
   comzmp live --source replay:trials/s01_d_left_03.c3d --session session.toml --speed 2
       a recorded trial at twice real speed
+  comzmp live --source sim --push-every-s 3 --record rec --duration-s 30
+      30 s of pushes, each trial written to rec/ as it ends; then
+      comzmp run rec/session.toml --out rec-run identifies them offline
 
 Keys in both views: Left/Right move the reference by 1 cm, Up/Down the height reference,
 ',' and '.' push left / right (sim), s / v / e start a trial, mark its valid start, end it.
@@ -37,6 +40,37 @@ pub enum SimSubject {
     TableIi,
     /// Paper Table III (controlled COM height).
     TableIii,
+}
+
+/// The motion types of recorded trials (session.toml's `motion`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum RecordMotion {
+    /// Push-back trials: the valid start at the push's release.
+    Push,
+    /// (a) regulation from an offset rest.
+    A,
+    /// (c) divergence after a far reference.
+    C,
+    /// (d) regulation from a distance after a push off the ladder.
+    D,
+    /// (e) a fall after a push off the ladder too weak.
+    E,
+    /// Quiet standing.
+    Quiet,
+}
+
+impl RecordMotion {
+    fn motion(self) -> comzmp_io::session::Motion {
+        use comzmp_io::session::Motion;
+        match self {
+            RecordMotion::Push => Motion::Push,
+            RecordMotion::A => Motion::A,
+            RecordMotion::C => Motion::C,
+            RecordMotion::D => Motion::D,
+            RecordMotion::E => Motion::E,
+            RecordMotion::Quiet => Motion::Quiet,
+        }
+    }
 }
 
 /// Arguments of `comzmp live`.
@@ -110,6 +144,18 @@ pub struct LiveArgs {
     /// Simulator seed.
     #[arg(long, default_value_t = defaults().seed)]
     pub seed: u64,
+    /// Push the simulated subject every this many seconds, right and left in turn (besides the
+    /// keys).
+    #[arg(long, value_name = "S")]
+    pub push_every_s: Option<f64>,
+    /// Write each trial as it ends into DIR (a new or empty folder): trial_NNN.c3d, its running
+    /// estimate as trial_NNN_estimate.json, and a session.toml that `comzmp run DIR/session.toml`
+    /// accepts (docs/live.md, "Recording").
+    #[arg(long, value_name = "DIR")]
+    pub record: Option<PathBuf>,
+    /// The motion type the recorded trials are listed with in session.toml.
+    #[arg(long, value_enum, default_value_t = RecordMotion::Push)]
+    pub record_motion: RecordMotion,
     /// Stop after this many seconds (default: run until Ctrl-C).
     #[arg(long)]
     pub duration_s: Option<f64>,
@@ -149,6 +195,9 @@ impl LiveArgs {
             seed: self.seed,
             allow_network: self.allow_network,
             qtm_com: self.qtm_com.clone(),
+            push_every_s: self.push_every_s,
+            record: self.record.clone(),
+            record_motion: self.record_motion.motion(),
         }
     }
 }

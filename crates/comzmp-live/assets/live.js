@@ -275,7 +275,10 @@ function drawTables() {
       ? `QTM frames ${s.qtm_frames}, malformed ${s.qtm_malformed}, without the COM ${s.qtm_no_com}, connections ${s.qtm_connections}\n`
       : `UDP lines accepted ${s.udp_accepted}, malformed ${s.udp_malformed}, non-finite ${s.udp_non_finite}, ` +
         `out of range ${s.udp_out_of_range}, out of order ${s.udp_out_of_order}\n`) +
-    `commands ${s.ws_commands}, malformed messages ${s.ws_malformed}, not applicable ${s.ws_ignored}`;
+    `commands ${s.ws_commands}, malformed messages ${s.ws_malformed}, not applicable ${s.ws_ignored}` +
+    (live.hello && live.hello.recording
+      ? `\nrecording: ${s.recorded_trials} trials written` + (s.record_errors > 0 ? `, ${s.record_errors} not written (see the note)` : "")
+      : "");
   const ri = document.getElementById("ref-input");
   if (document.activeElement !== ri && !ri.dataset.touched) ri.value = f.reference_m.toFixed(3);
 }

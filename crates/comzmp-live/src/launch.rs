@@ -10,7 +10,7 @@ use crate::sim::LiveSim;
 use crate::source::{SourceSpec, load_recording, parse_source};
 use comzmp_core::geometry::PhaseBox;
 use comzmp_core::protocol::Subject;
-use comzmp_io::session::Session;
+use comzmp_io::session::{Motion, Session};
 use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::time::Duration;
@@ -63,6 +63,14 @@ pub struct LiveOptions {
     pub allow_network: bool,
     /// QTM: the marker label or 6D body name of the COM.
     pub qtm_com: Option<String>,
+    /// The simulated subject is pushed every this many seconds, left and right in turn (none: only
+    /// on the experimenter's key).
+    pub push_every_s: Option<f64>,
+    /// Write each trial as it ends into this folder (new or empty): C3D, the estimate's JSON and a
+    /// `session.toml` for `comzmp run` ([`crate::record`]).
+    pub record: Option<PathBuf>,
+    /// The motion type the recorded trials are listed with (default `push`).
+    pub record_motion: Motion,
 }
 
 /// Why the live display cannot start or stopped with an error.
@@ -124,6 +132,9 @@ impl LiveOptions {
             seed: 1,
             allow_network: false,
             qtm_com: None,
+            push_every_s: None,
+            record: None,
+            record_motion: Motion::Push,
         }
     }
 
@@ -170,6 +181,7 @@ impl LiveOptions {
                 LiveSource::Sim {
                     sim: Box::new(LiveSim::new(s, self.sim_rate_hz, self.seed)),
                     push_m_s2: self.push_m_s2,
+                    push_every_s: self.push_every_s,
                 },
                 "sim".to_string(),
                 true,
@@ -254,6 +266,10 @@ impl LiveOptions {
         // covers it, a third more leaves room.
         let omega = params.map(|p| p.omega).or(omega).unwrap_or(3.0);
         let xd = 4.0 / 3.0 * omega * 0.5 * (view_m.1 - view_m.0);
+        let record = match &self.record {
+            Some(dir) => Some(self.recorder(dir, &name, mass_kg, &spec)?),
+            None => None,
+        };
         let config = HubConfig {
             source: name,
             can_push,
@@ -267,6 +283,7 @@ impl LiveOptions {
             view_range_m: view_m,
             auto_trial_s,
             estimate_guard_s: self.estimate_guard_s,
+            record: record.is_some(),
         };
         let serve = ServeOptions {
             bind: self.bind,
@@ -276,6 +293,7 @@ impl LiveOptions {
                 xd: (-xd, xd),
             },
             header_timeout: HEADER_TIMEOUT,
+            record,
         };
         Ok(Prepared {
             source,
@@ -283,6 +301,46 @@ impl LiveOptions {
             serve,
             warnings,
         })
+    }
+
+    /// The recorder into `dir` (new or empty); with the simulator, its subject's controller is
+    /// written there first (`sim_subject.json`: the truth to compare `comzmp run` with).
+    fn recorder(
+        &self,
+        dir: &std::path::Path,
+        source: &str,
+        mass_kg: f64,
+        spec: &SourceSpec,
+    ) -> Result<crate::record::Recorder, LaunchError> {
+        let rec = crate::record::Recorder::create(crate::record::RecordSpec {
+            dir: dir.to_path_buf(),
+            source: source.to_string(),
+            mass_kg,
+            order: self.order,
+            cutoff_hz: self.cutoff_hz,
+            motion: self.record_motion,
+            condition: "live".into(),
+        })
+        .map_err(invalid)?;
+        if *spec == SourceSpec::Sim {
+            let s = &self.subject;
+            let truth = serde_json::json!({
+                "generator": format!("comzmp {} live --source sim", env!("CARGO_PKG_VERSION")),
+                "note": "the simulated subject's controller (lab frame) while the reference stays at its start; the sway disturbance is an OU process (0.02 m/s^2, 0.5 s)",
+                "controller": s.controller(s.centre_m),
+                "mass_kg": s.mass_kg,
+                "com_height_m": s.com_height_m(),
+                "push_m_s2": self.push_m_s2,
+                "push_s": crate::sim::PUSH_DURATION_S,
+                "push_every_s": self.push_every_s,
+                "rate_hz": self.sim_rate_hz,
+                "seed": self.seed,
+            });
+            let text = serde_json::to_string_pretty(&truth).unwrap_or_default();
+            rec.write_file("sim_subject.json", text.as_bytes())
+                .map_err(invalid)?;
+        }
+        Ok(rec)
     }
 
     /// A bind or UDP address other than loopback only with `allow_network`, and then a warning.
@@ -352,6 +410,18 @@ impl LiveOptions {
                 return Err(invalid(format!(
                     "{name} {v} is out of range; see comzmp live --help"
                 )));
+            }
+        }
+        if let Some(p) = self.push_every_s {
+            if !(p.is_finite() && (0.5..=600.0).contains(&p)) {
+                return Err(invalid(format!(
+                    "--push-every-s {p} is out of range: 0.5 to 600 s"
+                )));
+            }
+            if !self.source.trim().eq("sim") {
+                return Err(invalid(
+                    "--push-every-s pushes the simulated subject: it needs --source sim",
+                ));
             }
         }
         if !(1..=8).contains(&self.order) {
@@ -493,10 +563,17 @@ mod tests {
     #[test]
     fn out_of_range_options_and_missing_files_are_refused_by_name() {
         type Change = fn(&mut LiveOptions);
-        let cases: [(&str, Change); 5] = [
+        let cases: [(&str, Change); 7] = [
             ("--cutoff-hz", |o| o.cutoff_hz = f64::NAN),
             ("--display-hz", |o| o.display_hz = 0.5),
             ("--order", |o| o.order = 9),
+            ("--push-every-s 0.1 is out of range", |o| {
+                o.push_every_s = Some(0.1)
+            }),
+            ("it needs --source sim", |o| {
+                o.source = "udp:9000".into();
+                o.push_every_s = Some(3.0)
+            }),
             ("--view-m", |o| o.view_m = Some((0.2, -0.2))),
             ("cannot read the --params file", |o| {
                 o.params = Some("/nonexistent/results.json".into())

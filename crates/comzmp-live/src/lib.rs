@@ -16,6 +16,8 @@
 //! - [`qtm`]: Qualisys Track Manager's real-time protocol: its packets, a client that turns frames
 //!   into live samples, and a stand-in server for the tests.
 //! - [`hub`]: the live state, bounded buffers, trials, commands and frames.
+//! - [`record`]: `--record DIR`: each trial as it ends, as C3D, its estimate as JSON, and a
+//!   `session.toml` that `comzmp run` accepts.
 //! - [`server`]: the axum/WebSocket server and the embedded page.
 //! - [`launch`]: `comzmp live` as library calls: the options checked, the server set up and run.
 //!
@@ -31,6 +33,7 @@ pub mod hub;
 pub mod launch;
 pub mod line;
 pub mod qtm;
+pub mod record;
 pub mod server;
 pub mod sim;
 pub mod source;

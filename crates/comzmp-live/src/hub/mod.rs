@@ -5,10 +5,14 @@
 //!
 //! Trials: a trial runs from "start" to "stop"; its samples feed the controller estimate from its
 //! valid start on (the experimenter marks it, or the source does: a push's release or a reference
-//! change in `sim`, the file's valid start in `replay`).
+//! change in `sim`, the file's valid start in `replay`). With recording on ([`HubConfig::record`])
+//! the hub keeps each trial's samples, from [`crate::record::PREROLL_S`] before its start, and hands
+//! each ended trial to the recorder ([`Hub::take_finished_trials`]); a trial ends at its stop, at the
+//! next trial's start, and when the stream restarts.
 
 use crate::causal::{LivePipeline, LiveState};
 use crate::line::{LineStats, LiveSample};
+use crate::record::{MAX_TRIAL_S, PREROLL_S, TrialRecord};
 use comzmp_core::geometry::PhaseBox;
 use comzmp_core::identify::RecursiveEstimate;
 use comzmp_core::model::{ClosedLoop, ControllerParams};
@@ -66,6 +70,10 @@ pub struct Stats {
     /// QTM: the feet's COP lies too far from the COM to be the ZMP in the lab's frame
     /// (`zmp_far_from_com`, [`crate::qtm::client::ZMP_FAR_FROM_COM_M`]).
     pub qtm_zmp_far_from_com: bool,
+    /// Trials written by `--record`.
+    pub recorded_trials: u64,
+    /// Trials `--record` could not write (the message is on the terminal and the views' note).
+    pub record_errors: u64,
     /// Commands applied.
     pub ws_commands: u64,
     /// WebSocket messages that were not commands (counted by the server, ignored).
@@ -155,6 +163,8 @@ pub struct HubConfig {
     /// Samples this long after a valid start are shown but do not feed the estimate (s): the
     /// causal filter still carries what came before (a push, the hold).
     pub estimate_guard_s: f64,
+    /// Keep every trial's samples for the recorder (`--record`).
+    pub record: bool,
 }
 
 impl HubConfig {
@@ -175,6 +185,7 @@ impl HubConfig {
             view_range_m: (-0.3, 0.3),
             auto_trial_s: None,
             estimate_guard_s: 0.3,
+            record: false,
         }
     }
 }
@@ -233,7 +244,16 @@ pub struct Hub {
     note: Option<(f64, String)>,
     history_sent_s: f64,
     next_frame: Option<Instant>,
+    /// Recording: the last [`PREROLL_S`] of samples.
+    preroll: VecDeque<LiveSample>,
+    /// Recording: the running trial's samples, and whether it ran past [`MAX_TRIAL_S`].
+    recording: Option<(Vec<LiveSample>, bool)>,
+    /// Recording: ended trials the recorder has not taken yet.
+    finished: Vec<TrialRecord>,
 }
+
+/// Ended trials held for the recorder at most; beyond, the oldest is dropped and counted.
+const FINISHED_MAX: usize = 16;
 
 impl Hub {
     /// A hub with nothing yet.
@@ -265,6 +285,9 @@ impl Hub {
             note: None,
             history_sent_s: f64::NEG_INFINITY,
             next_frame: None,
+            preroll: VecDeque::new(),
+            recording: None,
+            finished: Vec::new(),
             cfg,
         }
     }
@@ -318,6 +341,9 @@ impl Hub {
         if last.is_some_and(|l| s.t_s <= l) {
             self.restart(s.t_s);
         }
+        if self.cfg.record {
+            self.keep(s);
+        }
         if self.pipeline.is_none() {
             self.probe.push((s, arrival));
             if self.probe.len() < RATE_PROBE_SAMPLES {
@@ -352,7 +378,61 @@ impl Hub {
         self.take(s, arrival);
     }
 
+    /// Recording: keep a sample in the running trial, and in the pre-roll (which runs on
+    /// through a trial: a trial started at another's stop gets its pre-roll too).
+    fn keep(&mut self, s: LiveSample) {
+        if let Some((samples, truncated)) = &mut self.recording {
+            if samples
+                .first()
+                .is_none_or(|f| s.t_s - f.t_s <= MAX_TRIAL_S + PREROLL_S)
+            {
+                samples.push(s);
+            } else {
+                *truncated = true;
+            }
+        }
+        while self
+            .preroll
+            .front()
+            .is_some_and(|f| f.t_s < s.t_s - PREROLL_S)
+        {
+            self.preroll.pop_front();
+        }
+        self.preroll.push_back(s);
+    }
+
+    /// End the running trial (and hand its samples to the recorder).
+    fn end_trial(&mut self) {
+        if !self.trial.running {
+            return;
+        }
+        self.trial.running = false;
+        if let Some((samples, truncated)) = self.recording.take() {
+            if self.finished.len() >= FINISHED_MAX {
+                self.finished.remove(0);
+                self.stats.record_errors += 1;
+            }
+            self.finished.push(TrialRecord {
+                number: self.trial.number,
+                start_s: self.trial.start_s.unwrap_or(f64::NAN),
+                valid_start_s: self.trial.valid_start_s,
+                stop_s: samples.last().map_or(f64::NAN, |s| s.t_s),
+                samples,
+                rate_hz: self.rate_hz,
+                estimate: self.latest.map(|l| EstimateMessage::from(&l.estimate)),
+                truncated,
+            });
+        }
+    }
+
+    /// The trials ended since the last call, oldest first (recording on).
+    pub fn take_finished_trials(&mut self) -> Vec<TrialRecord> {
+        std::mem::take(&mut self.finished)
+    }
+
     fn restart(&mut self, t_s: f64) {
+        self.end_trial();
+        self.preroll.clear();
         self.probe.clear();
         self.pipeline = None;
         self.rate_hz = f64::NAN;
@@ -361,7 +441,6 @@ impl Hub {
         self.fresh.clear();
         self.history.clear();
         self.history_sent_s = f64::NEG_INFINITY;
-        self.trial.running = false;
         self.stats.restarts += 1;
         self.note(
             t_s,
@@ -423,7 +502,7 @@ impl Hub {
             && let (Some(v), Some(limit)) = (self.trial.valid_start_s, self.cfg.auto_trial_s)
             && st.t_s - v > limit
         {
-            self.trial.running = false;
+            self.end_trial();
         }
         if self.trial.valid_start_s.is_some_and(|v| v <= st.t_s) && self.trial.valid_state.is_none()
         {
@@ -457,7 +536,7 @@ impl Hub {
                 let t = self.now_s();
                 self.mark_valid_start(t);
             }
-            Command::TrialStop => self.trial.running = false,
+            Command::TrialStop => self.end_trial(),
             Command::ResetEstimate => {
                 if let Some(p) = self.pipeline.as_mut() {
                     p.reset_estimate();
@@ -480,8 +559,12 @@ impl Hub {
         self.latest.map_or(0.0, |s| s.t_s)
     }
 
-    /// Start a trial now.
+    /// Start a trial now (ending the running one).
     pub fn start_trial(&mut self) {
+        self.end_trial();
+        if self.cfg.record {
+            self.recording = Some((self.preroll.iter().copied().collect(), false));
+        }
         self.trial = TrialState {
             number: self.trial.number + 1,
             running: true,
@@ -507,7 +590,7 @@ impl Hub {
 
     /// Stop the running trial.
     pub fn stop_trial(&mut self) {
-        self.trial.running = false;
+        self.end_trial();
     }
 
     /// The controller whose stable region to show, and where it comes from: the given parameters
@@ -577,6 +660,7 @@ impl Hub {
             version: env!("CARGO_PKG_VERSION"),
             source: &self.cfg.source,
             can_push: self.cfg.can_push,
+            recording: self.cfg.record,
             params: self.cfg.params,
             view_range_m: [self.cfg.view_range_m.0, self.cfg.view_range_m.1],
             trail_s: self.cfg.trail_s,

@@ -45,6 +45,8 @@ pub struct Hello<'a> {
     pub source: &'a str,
     /// Pushes are possible (sim).
     pub can_push: bool,
+    /// Each trial is written as it ends (`--record`).
+    pub recording: bool,
     /// The given controller (lab frame), if any.
     pub params: Option<ControllerParams>,
     /// The lateral range the subject view shows (m).

@@ -94,6 +94,8 @@ pub enum LiveSource {
         sim: Box<LiveSim>,
         /// Acceleration of a push (m/s²).
         push_m_s2: f64,
+        /// Push every this many seconds, left and right in turn.
+        push_every_s: Option<f64>,
     },
     /// A recording at `speed` times real time, repeated when `looped`.
     Replay {
@@ -121,6 +123,8 @@ pub struct ServeOptions {
     pub phase_view: PhaseBox,
     /// Time a connection has to send its request header ([`HEADER_TIMEOUT`] by default).
     pub header_timeout: Duration,
+    /// Write each trial as it ends (`--record DIR`).
+    pub record: Option<crate::record::Recorder>,
 }
 
 impl ServeOptions {
@@ -136,6 +140,7 @@ impl ServeOptions {
                 xd: (-0.8, 0.8),
             },
             header_timeout: HEADER_TIMEOUT,
+            record: None,
         }
     }
 }
@@ -243,6 +248,7 @@ pub struct Running {
     app: Arc<App>,
     stop: watch::Sender<bool>,
     task: tokio::task::JoinHandle<Result<(), LiveError>>,
+    recorder: Option<tokio::task::JoinHandle<()>>,
 }
 
 impl Running {
@@ -253,9 +259,12 @@ impl Running {
         s
     }
 
-    /// Stop, and wait for the server to finish.
+    /// Stop, and wait for the server to finish (and the recorder to write the last trial).
     pub async fn stop(self) -> Result<(), LiveError> {
         let _ = self.stop.send(true);
+        if let Some(r) = self.recorder {
+            let _ = r.await;
+        }
         match self.task.await {
             Ok(r) => r,
             Err(e) => Err(LiveError::Serve(std::io::Error::other(e.to_string()))),
@@ -265,7 +274,15 @@ impl Running {
     /// Wait until the server ends (on a stop through [`Running::stopper`], or an error); returns
     /// the final counters.
     pub async fn wait(self) -> Result<crate::hub::Stats, LiveError> {
-        let Running { app, task, .. } = self;
+        let Running {
+            app,
+            task,
+            recorder,
+            ..
+        } = self;
+        if let Some(r) = recorder {
+            let _ = r.await;
+        }
         match task.await {
             Ok(r) => r?,
             Err(e) => return Err(LiveError::Serve(std::io::Error::other(e.to_string()))),
@@ -296,9 +313,10 @@ fn merge_send_stats(s: &mut crate::hub::Stats, send: &SendStats) {
 /// Bind, start the source, the ticker and the web server; returns at once.
 pub async fn start(
     opts: ServeOptions,
-    cfg: HubConfig,
+    mut cfg: HubConfig,
     source: LiveSource,
 ) -> Result<Running, LiveError> {
+    cfg.record = opts.record.is_some();
     let listener = TcpListener::bind(opts.bind)
         .await
         .map_err(|source| LiveError::Bind {
@@ -330,8 +348,12 @@ pub async fn start(
         shutdown: stop_rx.clone(),
     });
     match source {
-        LiveSource::Sim { sim, push_m_s2 } => {
-            tokio::spawn(run_sim(*sim, push_m_s2, app.clone()));
+        LiveSource::Sim {
+            sim,
+            push_m_s2,
+            push_every_s,
+        } => {
+            tokio::spawn(run_sim(*sim, push_m_s2, push_every_s, app.clone()));
         }
         LiveSource::Replay {
             recording,
@@ -350,6 +372,9 @@ pub async fn start(
         }
     }
     tokio::spawn(run_ticker(app.clone()));
+    let recorder = opts
+        .record
+        .map(|r| tokio::spawn(run_recorder(r, app.clone())));
     let router = Router::new()
         .route("/", get(|| async { Html(INDEX_HTML) }))
         .route("/subject", get(|| async { Html(SUBJECT_HTML) }))
@@ -374,6 +399,7 @@ pub async fn start(
         app,
         stop: stop_tx,
         task,
+        recorder,
     })
 }
 

@@ -3,7 +3,14 @@
 
 use super::*;
 
-pub(super) async fn run_sim(mut sim: LiveSim, push_m_s2: f64, app: Arc<App>) {
+pub(super) async fn run_sim(
+    mut sim: LiveSim,
+    push_m_s2: f64,
+    push_every_s: Option<f64>,
+    app: Arc<App>,
+) {
+    let every = push_every_s.filter(|p| p.is_finite() && *p > 0.0);
+    let mut pushes = 0u32;
     let dt = sim.dt_s();
     let start = Instant::now();
     let mut done: u64 = 0;
@@ -23,6 +30,14 @@ pub(super) async fn run_sim(mut sim: LiveSim, push_m_s2: f64, app: Arc<App>) {
         }
         let now = Instant::now();
         let mut h = lock(&app.hub);
+        if let Some(p) = every
+            && sim.time_s() >= p * f64::from(pushes + 1)
+        {
+            let side = if pushes % 2 == 0 { 1.0 } else { -1.0 };
+            pushes += 1;
+            h.stop_trial();
+            sim.push(side * push_m_s2);
+        }
         for r in h.take_requests() {
             match r {
                 SourceRequest::Reference(x) => {
@@ -32,7 +47,11 @@ pub(super) async fn run_sim(mut sim: LiveSim, push_m_s2: f64, app: Arc<App>) {
                     h.mark_valid_start(sim.time_s());
                 }
                 SourceRequest::HeightReference(z) => sim.set_height_reference(z),
-                SourceRequest::Push(d) => sim.push(d * push_m_s2),
+                SourceRequest::Push(d) => {
+                    // The feet do not feel the push: the trial ends where it starts.
+                    h.stop_trial();
+                    sim.push(d * push_m_s2);
+                }
             }
         }
         while done < due {
@@ -189,5 +208,64 @@ pub(super) async fn run_qtm(opts: crate::qtm::client::QtmOptions, app: Arc<App>)
         let t = h.trial().valid_start_s.unwrap_or(0.0);
         h.note(t, &format!("QTM at {addr}: {e}"));
         eprintln!("comzmp live: QTM at {addr}: {e}");
+    }
+}
+
+/// The recorder: every quarter second, writes the trials that ended (on a blocking thread, so
+/// the source never waits for the disk); at the shutdown it ends the running trial and writes it.
+pub(super) async fn run_recorder(mut rec: crate::record::Recorder, app: Arc<App>) {
+    let mut tick = interval(Duration::from_millis(250));
+    tick.set_missed_tick_behavior(MissedTickBehavior::Skip);
+    let mut shutdown = app.shutdown.clone();
+    loop {
+        let last = tokio::select! {
+            _ = tick.tick() => false,
+            _ = shutdown.wait_for(|s| *s) => true,
+        };
+        let done = {
+            let mut h = lock(&app.hub);
+            if last {
+                h.stop_trial();
+            }
+            h.take_finished_trials()
+        };
+        for t in done {
+            let (r, result) = match tokio::task::spawn_blocking(move || {
+                let result = rec.write(&t).cloned();
+                (rec, result.map_err(|e| (t.number, e)))
+            })
+            .await
+            {
+                Ok(v) => v,
+                // The writer panicked: nothing more can be recorded.
+                Err(e) => {
+                    eprintln!("comzmp live: the recorder stopped: {e}");
+                    return;
+                }
+            };
+            rec = r;
+            let mut h = lock(&app.hub);
+            match result {
+                Ok(w) => {
+                    h.stats.recorded_trials += 1;
+                    if let Some(why) = &w.not_analysable_because {
+                        let t = h.latest().map_or(0.0, |s| s.t_s);
+                        h.note(
+                            t,
+                            &format!("recorded {} (not for comzmp run: {why})", w.file),
+                        );
+                    }
+                }
+                Err((n, e)) => {
+                    h.stats.record_errors += 1;
+                    let t = h.latest().map_or(0.0, |s| s.t_s);
+                    h.note(t, &format!("trial {n} not recorded: {e}"));
+                    eprintln!("comzmp live: trial {n} not recorded: {e}");
+                }
+            }
+        }
+        if last {
+            return;
+        }
     }
 }
