@@ -409,8 +409,15 @@ impl Hub {
         self.trial.running = false;
         if let Some((samples, truncated)) = self.recording.take() {
             if self.finished.len() >= FINISHED_MAX {
-                self.finished.remove(0);
+                let lost = self.finished.remove(0);
                 self.stats.record_errors += 1;
+                let t = self.now_s();
+                let text = format!(
+                    "trial {} not recorded: {FINISHED_MAX} ended trials waited for the disk",
+                    lost.number
+                );
+                eprintln!("comzmp live: {text}");
+                self.note(t, &text);
             }
             self.finished.push(TrialRecord {
                 number: self.trial.number,
