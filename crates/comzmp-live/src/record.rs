@@ -28,10 +28,11 @@
 
 use crate::hub::wire::EstimateMessage;
 use crate::line::LiveSample;
-use comzmp_core::sensors::{PlateLayout, feet_channels};
+use comzmp_core::sensors::{LateralAxis, PlateLayout, feet_channels};
 use comzmp_io::atomic::write_atomic;
-use comzmp_io::c3d::{C3dWriter, Event, WriteAnalog, WritePlate};
+use comzmp_io::c3d::{C3dWriter, Event};
 use comzmp_io::session::{DEFAULT_VALID_START_EVENT, Motion};
+use comzmp_io::simulated::type2_plates;
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -418,8 +419,7 @@ fn trial_c3d(t: &TrialRecord, stem: &str) -> Result<(C3dWriter, RecordedTrial), 
             "the stream's ZMP (lateral along X), for inspection".into(),
         ));
     }
-    let (mut analog, mut plates) = (Vec::new(), Vec::new());
-    if with_plates {
+    let (analog, plates) = if with_plates {
         let centre = median(rows.iter().map(|r| r[ZMP])).unwrap_or(0.0);
         let layout = PlateLayout::default().shifted((centre * 100.0).round() / 100.0);
         let mut channels: Vec<Vec<f64>> = (0..12).map(|_| Vec::with_capacity(rows.len())).collect();
@@ -436,35 +436,15 @@ fn trial_c3d(t: &TrialRecord, stem: &str) -> Result<(C3dWriter, RecordedTrial), 
                 }
             }
         }
-        let names = ["Fx", "Fy", "Fz", "Mx", "My", "Mz"];
-        analog = channels
-            .into_iter()
-            .enumerate()
-            .map(|(c, values)| WriteAnalog {
-                label: format!("{}{}", names[c % 6], c / 6 + 1),
-                description: if c < 6 {
-                    "lower foot plate".into()
-                } else {
-                    "upper foot plate".into()
-                },
-                unit: if c % 6 < 3 { "N".into() } else { "Nmm".into() },
-                values,
-            })
-            .collect();
-        plates = (0..2)
-            .map(|k| {
-                let g = layout.geometry(k, comzmp_core::sensors::LateralAxis::X);
-                WritePlate {
-                    kind: 2,
-                    corners_m: g.corners_m,
-                    origin_m: g.origin_m,
-                    channels: (6 * k + 1..=6 * k + 6).collect(),
-                    cal_matrix: None,
-                    cop_poly: None,
-                }
-            })
-            .collect();
-    }
+        type2_plates(
+            &layout,
+            LateralAxis::X,
+            &["lower foot plate", "upper foot plate"],
+            channels,
+        )
+    } else {
+        (Vec::new(), Vec::new())
+    };
     let end_s = (frames * spf) as f64 / t.rate_hz;
     let event = |label: &str, at: f64| Event {
         label: label.into(),

@@ -129,34 +129,16 @@ pub fn trial_writer(
             ]
         })
         .collect();
-    let names = ["Fx", "Fy", "Fz", "Mx", "My", "Mz"];
-    let analog = channels
-        .into_iter()
-        .enumerate()
-        .map(|(c, values)| WriteAnalog {
-            label: format!("{}{}", names[c % 6], c / 6 + 1),
-            description: match c / 6 {
-                0 => "right foot plate".into(),
-                1 => "left foot plate".into(),
-                _ => "assist (ladder) plate".into(),
-            },
-            unit: if c % 6 < 3 { "N".into() } else { "Nmm".into() },
-            values,
-        })
-        .collect();
-    let plates = (0..3)
-        .map(|k| {
-            let g = layout.geometry(k, sensors.axis);
-            WritePlate {
-                kind: 2,
-                corners_m: g.corners_m,
-                origin_m: g.origin_m,
-                channels: (6 * k + 1..=6 * k + 6).collect(),
-                cal_matrix: None,
-                cop_poly: None,
-            }
-        })
-        .collect();
+    let (analog, plates) = type2_plates(
+        &layout,
+        sensors.axis,
+        &[
+            "right foot plate",
+            "left foot plate",
+            "assist (ladder) plate",
+        ],
+        channels,
+    );
     Ok(C3dWriter {
         point_rate_hz: sensors.point_rate_hz,
         points: vec![("CentreOfMass".into(), "whole-body centre of mass".into())],
@@ -176,4 +158,41 @@ pub fn trial_writer(
         zero_frames: [0, 0],
         first_frame: 1,
     })
+}
+
+/// TYPE 2 force platforms at `layout`'s places (platform `k` at [`PlateLayout::geometry`]`(k)`)
+/// with their channels: `channels[6 k + j]` is platform `k`'s Fx, Fy, Fz (N), Mx, My, Mz (N mm)
+/// for `j` = 0 to 5, written as the analog channels `Fx1` ... `Mz{n}` described by
+/// `descriptions[k]`; the platforms are as many as the descriptions.
+pub fn type2_plates(
+    layout: &PlateLayout,
+    axis: LateralAxis,
+    descriptions: &[&str],
+    channels: Vec<Vec<f64>>,
+) -> (Vec<WriteAnalog>, Vec<WritePlate>) {
+    let names = ["Fx", "Fy", "Fz", "Mx", "My", "Mz"];
+    let analog = channels
+        .into_iter()
+        .enumerate()
+        .map(|(c, values)| WriteAnalog {
+            label: format!("{}{}", names[c % 6], c / 6 + 1),
+            description: descriptions.get(c / 6).copied().unwrap_or_default().into(),
+            unit: if c % 6 < 3 { "N".into() } else { "Nmm".into() },
+            values,
+        })
+        .collect();
+    let plates = (0..descriptions.len())
+        .map(|k| {
+            let g = layout.geometry(k, axis);
+            WritePlate {
+                kind: 2,
+                corners_m: g.corners_m,
+                origin_m: g.origin_m,
+                channels: (6 * k + 1..=6 * k + 6).collect(),
+                cal_matrix: None,
+                cop_poly: None,
+            }
+        })
+        .collect();
+    (analog, plates)
 }
