@@ -55,7 +55,7 @@ fn check_recording(dir: &Path) -> usize {
 fn record_and_identify(dir: &Path, push_m_s2: &str) -> Vec<(&'static str, f64, String, f64, f64)> {
     let rec = dir.join("rec");
     let rec_s = rec.display().to_string();
-    let out = comzmp(&[
+    run(&[
         "live",
         "--source",
         "sim",
@@ -70,16 +70,11 @@ fn record_and_identify(dir: &Path, push_m_s2: &str) -> Vec<(&'static str, f64, S
         "--duration-s",
         "30",
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     let listed = check_recording(&rec);
     // Pushes at 3, 6, ..., 27 s: nine trials from their releases, the last one to the stop.
     assert!(listed >= 9, "{listed} trials listed");
     let run_dir = dir.join("run");
-    let out = comzmp(&[
+    run(&[
         "run",
         &rec.join("session.toml").display().to_string(),
         "--out",
@@ -87,11 +82,6 @@ fn record_and_identify(dir: &Path, push_m_s2: &str) -> Vec<(&'static str, f64, S
         "--bootstrap",
         "100",
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     let truth: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(rec.join("sim_subject.json")).expect("sim_subject.json"),
     )
@@ -229,15 +219,10 @@ fn a_killed_server_leaves_every_finished_trial_complete() {
     let _ = child.wait();
     assert!(check_recording(&rec) >= 3);
     // What was recorded is analysed as it is.
-    let out = comzmp(&[
+    run(&[
         "process",
         &rec.join("session.toml").display().to_string(),
         "--out",
         &dir.path().join("processed").display().to_string(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
 }
