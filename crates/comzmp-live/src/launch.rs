@@ -63,7 +63,7 @@ pub struct LiveOptions {
     pub allow_network: bool,
     /// QTM: the marker label or 6D body name of the COM.
     pub qtm_com: Option<String>,
-    /// The simulated subject is pushed every this many seconds, left and right in turn (none: only
+    /// The simulated subject is pushed every this many seconds, right and left in turn (none: only
     /// on the experimenter's key).
     pub push_every_s: Option<f64>,
     /// Write each trial as it ends into this folder (new or empty): C3D, the estimate's JSON and a

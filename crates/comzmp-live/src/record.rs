@@ -242,10 +242,17 @@ impl Recorder {
         let _ = writeln!(out, "\n[lab]\nlateral_axis = \"x\"\nvertical_axis = \"z\"");
         let _ = writeln!(out, "\n[com]\nsource = \"point\"\npoint = \"CentreOfMass\"");
         let _ = writeln!(out, "\n[plates]\nfeet = [1, 2]\nzero = \"never\"");
+        let order = s.order.clamp(1, 4);
+        if order != s.order {
+            let _ = writeln!(
+                out,
+                "\n# The live filter's order {} is beyond the offline filter's 1 to 4: order {order} here.",
+                s.order
+            );
+        }
         let _ = writeln!(
             out,
-            "\n[filter]\norder = {}\ncutoff_hz = {}",
-            s.order.clamp(1, 4),
+            "\n[filter]\norder = {order}\ncutoff_hz = {}",
             s.cutoff_hz
         );
         let _ = writeln!(

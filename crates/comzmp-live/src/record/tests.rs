@@ -215,3 +215,20 @@ fn tempfile_dir(name: &str) -> PathBuf {
     let _ = std::fs::remove_dir_all(&d);
     d
 }
+
+#[test]
+fn a_live_filter_order_beyond_the_offline_one_is_written_as_4_and_said() {
+    let dir = tempfile_dir("order");
+    let rec = Recorder::create(RecordSpec {
+        order: 6,
+        ..spec(&dir)
+    })
+    .unwrap();
+    let text = rec.session_toml();
+    assert!(text.contains("order = 4\n"), "{text}");
+    assert!(
+        text.contains("order 6 is beyond the offline filter's 1 to 4"),
+        "{text}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -94,7 +94,7 @@ pub enum LiveSource {
         sim: Box<LiveSim>,
         /// Acceleration of a push (m/s²).
         push_m_s2: f64,
-        /// Push every this many seconds, left and right in turn.
+        /// Push every this many seconds, right and left in turn.
         push_every_s: Option<f64>,
     },
     /// A recording at `speed` times real time, repeated when `looped`.
