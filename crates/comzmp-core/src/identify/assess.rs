@@ -206,11 +206,46 @@ pub fn assess(
     replicates: &[Fit],
     failed: usize,
 ) -> Assessment {
+    assess_of(
+        trials,
+        fit,
+        diagnostics,
+        &FitSums::of(trials, fit).sums,
+        replicates,
+        failed,
+    )
+}
+
+/// [`assess`] with the sums of the fit's samples ([`FitSums`], from [`super::diagnose_summed`]):
+/// the same assessment, without a pass over the samples. Sums taken for another fit or other
+/// trials are taken again here.
+pub fn assess_summed(
+    trials: &[IdTrial],
+    fit: &Fit,
+    diagnostics: &Diagnostics,
+    sums: &FitSums,
+    replicates: &[Fit],
+    failed: usize,
+) -> Assessment {
+    if sums.matches(trials, fit) {
+        assess_of(trials, fit, diagnostics, &sums.sums, replicates, failed)
+    } else {
+        assess(trials, fit, diagnostics, replicates, failed)
+    }
+}
+
+fn assess_of(
+    trials: &[IdTrial],
+    fit: &Fit,
+    diagnostics: &Diagnostics,
+    sums: &ModeSums,
+    replicates: &[Fit],
+    failed: usize,
+) -> Assessment {
     let mut w: Vec<Warning> = fit.warnings.clone();
     w.extend(diagnostics.warnings.iter().cloned());
-    let sums = ModeSums::of(trials, fit);
-    plausibility(fit, diagnostics, &sums, &mut w);
-    plateau_checks(fit, &sums, &mut w);
+    plausibility(fit, diagnostics, sums, &mut w);
+    plateau_checks(fit, sums, &mut w);
     // Intervals.
     let n_strat = stratum_size(trials);
     let mut strata: BTreeMap<(Motion, i8), usize> = BTreeMap::new();
@@ -479,6 +514,7 @@ const BEYOND_LIMIT_SHARE: f64 = 0.02;
 /// (0) and lower (1) limit its saturated samples' squared distances from the limit and from the
 /// linear command, and the linear-mode samples more than [`BEYOND_LIMIT_M`] beyond it; with each
 /// trial's omega sums, for the fitted and the physical omega.
+#[derive(Debug, Clone, PartialEq)]
 struct ModeSums {
     omega: Vec<super::omega::OmegaStats>,
     samples: [usize; 3],
@@ -490,45 +526,110 @@ struct ModeSums {
 }
 
 impl ModeSums {
-    fn of(trials: &[IdTrial], fit: &Fit) -> Self {
-        use crate::model::Mode;
-        let limits = [fit.controller.zmp_max_m, fit.controller.zmp_min_m];
-        let mut m = ModeSums {
-            omega: Vec::with_capacity(trials.len()),
+    /// None yet, for `n` trials.
+    fn new(n: usize) -> Self {
+        ModeSums {
+            omega: Vec::with_capacity(n),
             samples: [0; 3],
             trials: [0; 3],
             flat: [0.0; 2],
             lin: [0.0; 2],
             saturated: [0; 2],
             beyond: [0; 2],
-        };
-        for (j, t) in trials.iter().enumerate() {
-            m.omega.push(super::omega::OmegaStats::of(t));
-            let mut seen = [0usize; 3];
-            for (i, (s, l)) in t.samples.iter().zip(&fit.labels[j]).enumerate() {
-                let Some(mode) = *l else {
-                    continue;
-                };
-                if s.weight_in(mode) <= 0.0 {
-                    continue;
-                }
-                seen[super::mode_index(mode)] += 1;
-                if mode == Mode::S2 {
-                    m.beyond[0] += usize::from(s.zmp_m - limits[0] > BEYOND_LIMIT_M);
-                    m.beyond[1] += usize::from(limits[1] - s.zmp_m > BEYOND_LIMIT_M);
-                } else if let Some(c) = fit.command(trials, j, i) {
-                    let k = usize::from(mode == Mode::S3);
-                    m.flat[k] += (s.zmp_level_m - limits[k]).powi(2);
-                    m.lin[k] += (s.zmp_m - c).powi(2);
-                    m.saturated[k] += 1;
-                }
+        }
+    }
+
+    /// Add trial `j` of `trials` (the trials must be added in order, from the first).
+    fn add(&mut self, trials: &[IdTrial], fit: &Fit, j: usize) {
+        use crate::model::Mode;
+        let limits = [fit.controller.zmp_max_m, fit.controller.zmp_min_m];
+        let t = &trials[j];
+        self.omega.push(super::omega::OmegaStats::of(t));
+        let mut seen = [0usize; 3];
+        for (i, (s, l)) in t.samples.iter().zip(&fit.labels[j]).enumerate() {
+            let Some(mode) = *l else {
+                continue;
+            };
+            if s.weight_in(mode) <= 0.0 {
+                continue;
             }
-            for ((n, t), seen) in m.samples.iter_mut().zip(&mut m.trials).zip(seen) {
-                *n += seen;
-                *t += usize::from(seen > 0);
+            seen[super::mode_index(mode)] += 1;
+            if mode == Mode::S2 {
+                self.beyond[0] += usize::from(s.zmp_m - limits[0] > BEYOND_LIMIT_M);
+                self.beyond[1] += usize::from(limits[1] - s.zmp_m > BEYOND_LIMIT_M);
+            } else if let Some(c) = fit.command(trials, j, i) {
+                let k = usize::from(mode == Mode::S3);
+                self.flat[k] += (s.zmp_level_m - limits[k]).powi(2);
+                self.lin[k] += (s.zmp_m - c).powi(2);
+                self.saturated[k] += 1;
             }
         }
-        m
+        for ((n, t), seen) in self.samples.iter_mut().zip(&mut self.trials).zip(seen) {
+            *n += seen;
+            *t += usize::from(seen > 0);
+        }
+    }
+}
+
+/// What [`assess`] reads of a fit's samples, taken trial by trial where another pass reads them
+/// ([`super::diagnose_summed`] takes them in its own), so that [`assess_summed`] does not stream
+/// the samples from memory once more. They hold what they were taken for (the fit's controller,
+/// intercepts, delay and label counts, and each trial's length); [`assess_summed`] takes them
+/// again for any other fit or trials.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FitSums {
+    key: FitKey,
+    sums: ModeSums,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+struct FitKey {
+    controller: crate::model::ControllerParams,
+    intercepts_m: Vec<f64>,
+    delay_s: f64,
+    lengths: Vec<(usize, usize)>,
+}
+
+impl FitKey {
+    fn of(trials: &[IdTrial], fit: &Fit) -> Self {
+        FitKey {
+            controller: fit.controller,
+            intercepts_m: fit.intercepts_m.clone(),
+            delay_s: fit.delay_s,
+            lengths: trials
+                .iter()
+                .zip(&fit.labels)
+                .map(|(t, l)| (t.samples.len(), l.len()))
+                .collect(),
+        }
+    }
+}
+
+impl FitSums {
+    /// Those of `fit` on `trials`, in a pass of their own.
+    pub fn of(trials: &[IdTrial], fit: &Fit) -> Self {
+        let mut s = FitSums::start(trials, fit);
+        for j in 0..trials.len() {
+            s.add(trials, fit, j);
+        }
+        s
+    }
+    /// None taken yet.
+    pub(super) fn start(trials: &[IdTrial], fit: &Fit) -> Self {
+        FitSums {
+            key: FitKey::of(trials, fit),
+            sums: ModeSums::new(trials.len()),
+        }
+    }
+    /// Add trial `j` (in order, from the first).
+    pub(super) fn add(&mut self, trials: &[IdTrial], fit: &Fit, j: usize) {
+        self.sums.add(trials, fit, j);
+    }
+    /// Whether these are the sums of `fit` on `trials`.
+    fn matches(&self, trials: &[IdTrial], fit: &Fit) -> bool {
+        self.sums.omega.len() == trials.len()
+            && fit.labels.len() == trials.len()
+            && self.key == FitKey::of(trials, fit)
     }
 }
 

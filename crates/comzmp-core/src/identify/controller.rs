@@ -481,53 +481,33 @@ pub(super) fn label_partition(c: f64, zmin: f64, zmax: f64) -> Mode {
 
 /// What the labelling loop's start takes from the samples: the count of fitted ones and, for a
 /// cold start (no [`Options::start`]), the ZMP of every sample that may fix a limit (a short
-/// fall's plateau lies in the level guards only) and of the fitted ones. Gathered trial by trial
-/// ([`StartZmps::add`]), in the pass that also sums each trial's omega statistics.
+/// fall's plateau lies in the level guards only) and of the fitted ones, every trial's in order
+/// (from their [`TrialSums`]).
 #[derive(Debug, Default)]
 pub(super) struct StartZmps {
     n_fit: usize,
     zmps: Vec<f64>,
     fitted: Vec<f64>,
-    cold: bool,
 }
 
 impl StartZmps {
-    /// Empty, for `trials` fitted with `opts`.
-    pub(super) fn new(trials: &[&IdTrial], opts: &Options) -> Self {
-        let cold = opts.start.is_none();
-        let total = if cold {
-            trials.iter().map(|t| t.samples.len()).sum()
-        } else {
-            0
+    /// Those of the trials of `sums`, for a fit with `opts` (whose cold start needs the sums'
+    /// ZMPs: [`sums::needs_zmps`]).
+    pub(super) fn of(sums: &[TrialSums], opts: &Options) -> Self {
+        let mut s = StartZmps {
+            n_fit: sums.iter().map(|t| t.n_fit).sum(),
+            ..StartZmps::default()
         };
-        StartZmps {
-            n_fit: 0,
-            zmps: Vec::with_capacity(total),
-            fitted: Vec::with_capacity(total),
-            cold,
-        }
-    }
-    /// Every trial's, in order.
-    pub(super) fn of(trials: &[&IdTrial], opts: &Options) -> Self {
-        let mut s = StartZmps::new(trials, opts);
-        for t in trials {
-            s.add(t);
+        if sums::needs_zmps(opts) {
+            let parts = || sums.iter().filter_map(|t| t.zmps.as_ref());
+            s.zmps.reserve(parts().map(|(z, _)| z.len()).sum());
+            s.fitted.reserve(parts().map(|(_, f)| f.len()).sum());
+            for (z, f) in parts() {
+                s.zmps.extend_from_slice(z);
+                s.fitted.extend_from_slice(f);
+            }
         }
         s
-    }
-    /// Add trial `t`'s samples.
-    pub(super) fn add(&mut self, t: &IdTrial) {
-        for s in &t.samples {
-            if s.fit_weight > 0.0 {
-                self.n_fit += 1;
-                if self.cold {
-                    self.fitted.push(s.zmp_m);
-                }
-            }
-            if self.cold && (s.fit_weight > 0.0 || s.level_weight > 0.0) {
-                self.zmps.push(s.zmp_m);
-            }
-        }
     }
 }
 

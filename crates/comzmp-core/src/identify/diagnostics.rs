@@ -4,7 +4,9 @@
 //! [`super::lag_scan`].
 
 use super::lag_scan::{DelayEvidence, delay_evidence, lag_points, lag_scan_rms, lag_sums};
-use super::{Fit, IdError, IdTrial, Method, Options, Start, Status, Warning, identify, omega2_of};
+use super::{
+    Fit, FitSums, IdError, IdTrial, Method, Options, Start, Status, Warning, identify, omega2_of,
+};
 use crate::model::{Mode, State};
 use crate::region::{RegionKind, StableRegion};
 
@@ -169,9 +171,22 @@ pub fn region_of(fit: &Fit) -> Option<StableRegion> {
 
 /// Residuals and checks of `fit` on `trials`.
 pub fn diagnose(trials: &[IdTrial], fit: &Fit) -> Diagnostics {
+    diagnose_of(trials, fit, None)
+}
+
+/// [`diagnose`], and the sums [`super::assess_summed`] reads of the fit's samples, taken in the same pass
+/// over each trial.
+pub fn diagnose_summed(trials: &[IdTrial], fit: &Fit) -> (Diagnostics, FitSums) {
+    let mut sums = FitSums::start(trials, fit);
+    let d = diagnose_of(trials, fit, Some(&mut sums));
+    (d, sums)
+}
+
+/// [`diagnose`], adding each trial to `fit_sums` where given.
+fn diagnose_of(trials: &[IdTrial], fit: &Fit, mut fit_sums: Option<&mut FitSums>) -> Diagnostics {
     // Two passes over the trials, each reading a trial once while it is in the cache: the lag
-    // scan's sums and the residuals' first pass, then the correlations' centred sums and the
-    // locus against the stable region.
+    // scan's sums and the residuals' first pass, then the correlations' centred sums, the locus
+    // against the stable region and the assessment's sums.
     let max_lag_s = super::LAG_SCAN_MAX_S;
     let mut res = Residuals::new();
     let mut sums = Vec::with_capacity(trials.len());
@@ -187,6 +202,9 @@ pub fn diagnose(trials: &[IdTrial], fit: &Fit) -> Diagnostics {
     let mut trial_region = Vec::with_capacity(trials.len());
     for (j, t) in trials.iter().enumerate() {
         res.second(fit, t, j);
+        if let Some(f) = fit_sums.as_deref_mut() {
+            f.add(trials, fit, j);
+        }
         if let Some(r) = &region {
             let status = locus_against(r, fit, t, j);
             match status {

@@ -51,16 +51,17 @@ mod omega;
 mod recursive;
 mod refit;
 mod residual_map;
+mod sums;
 mod types;
 
-pub use assess::{Assessment, Param, Status, Verdict, Warning, assess};
+pub use assess::{Assessment, FitSums, Param, Status, Verdict, Warning, assess, assess_summed};
 pub use bootstrap::{
     Interval, Z_975, bootstrap, bootstrap_from, interval, percentile_interval, stratum_size,
     student_t_975,
 };
 pub use diagnostics::{
-    Diagnostics, LociCrossings, PlantCorrelations, TrialRegion, diagnose, leave_one_trial_out,
-    region_of,
+    Diagnostics, LociCrossings, PlantCorrelations, TrialRegion, diagnose, diagnose_summed,
+    leave_one_trial_out, region_of,
 };
 pub use lag_scan::{
     DelayEvidence, EXCLUDE_T, LagPoint, SCAN_FLOOR_M, SHARP_MINIMUM, SPLIT_TOLERANCE,
@@ -69,6 +70,7 @@ pub use lag_scan::{
 pub use omega::{omega_by_direction, omega2_of, plant_omega};
 pub use recursive::{RecursiveEstimate, RecursiveEstimator};
 pub use residual_map::{ResidualMap, residual_map};
+pub use sums::{TrialSums, identify_summed};
 pub use types::*;
 
 use controller::*;
@@ -82,28 +84,20 @@ use std::borrow::Borrow;
 /// Identify the controller of a set of trials (one condition).
 pub fn identify<T: Borrow<IdTrial>>(trials: &[T], opts: &Options) -> Result<Fit, IdError> {
     let trials: Vec<&IdTrial> = trials.iter().map(Borrow::borrow).collect();
+    // One pass over the samples: omega's sums and the labelling loop's start, trial by trial.
+    let keep = sums::needs_zmps(opts);
+    let sums: Vec<TrialSums> = trials.iter().map(|t| TrialSums::gather(t, keep)).collect();
+    identify_with(&trials, &sums, opts)
+}
+
+/// [`identify`] of `trials` with their first pass's sums (`sums[j]` of `trials[j]`, its ZMPs kept
+/// where [`sums::needs_zmps`]).
+fn identify_with(trials: &[&IdTrial], sums: &[TrialSums], opts: &Options) -> Result<Fit, IdError> {
     if trials.is_empty() {
         return Err(IdError::TooLittle("no trials to identify".into()));
     }
-    // One pass over the samples: omega's sums and the labelling loop's start, trial by trial.
-    let gather = opts.method != Method::Paper;
-    let mut start = if gather {
-        StartZmps::new(&trials, opts)
-    } else {
-        StartZmps::default()
-    };
-    let omega_stats: Vec<omega::OmegaStats> = trials
-        .iter()
-        .map(|t| {
-            let o = omega::OmegaStats::of(t);
-            if gather {
-                start.add(t);
-            }
-            o
-        })
-        .collect();
     let omega_parts: Vec<(&omega::OmegaStats, f64)> =
-        omega_stats.iter().map(|o| (o, 1.0)).collect();
+        sums.iter().map(|s| (&s.omega, 1.0)).collect();
     let omega_mode = omega::resolve_of(opts.omega, &omega_parts);
     let omega = omega::plant_omega_of(&omega_parts, omega_mode)?;
     // Robust: the delay is the lag scan's sharp minimum on the undelayed fit (up to the largest of
@@ -117,23 +111,24 @@ pub fn identify<T: Borrow<IdTrial>>(trials: &[T], opts: &Options) -> Result<Fit,
                 delays_s: vec![0.0],
                 ..opts.clone()
             };
-            let f0 = identify(&trials, &o)?;
-            let ev = delay_evidence(&lag_scan(&trials, &f0, max_lag));
+            let f0 = identify_with(trials, sums, &o)?;
+            let ev = delay_evidence(&lag_scan(trials, &f0, max_lag));
             (ev.filter(|e| e.determined()).map_or(0.0, |e| e.lag_s), ev)
         }
         _ => (0.0, None),
     };
     let mut fit = {
+        let start = || StartZmps::of(sums, opts);
         let c = match opts.method {
-            Method::Paper => fit_paper(&trials, omega)?,
+            Method::Paper => fit_paper(trials, omega)?,
             Method::Structured => {
-                fit_controller(&trials, 0.0, true, Labeler::Partition, opts, start)?
+                fit_controller(trials, 0.0, true, Labeler::Partition, opts, start())?
             }
             Method::Robust => {
-                fit_controller(&trials, delay, true, Labeler::Partition, opts, start)?
+                fit_controller(trials, delay, true, Labeler::Partition, opts, start())?
             }
-            Method::KMeans => fit_controller(&trials, 0.0, true, Labeler::Residual, opts, start)?,
-            Method::Em => fit_controller(&trials, 0.0, true, Labeler::Em, opts, start)?,
+            Method::KMeans => fit_controller(trials, 0.0, true, Labeler::Residual, opts, start())?,
+            Method::Em => fit_controller(trials, 0.0, true, Labeler::Em, opts, start())?,
         };
         if !(c.zmin < c.zmax && c.k1.is_finite() && c.k2.is_finite()) {
             return Err(IdError::Singular(format!(
@@ -152,8 +147,7 @@ pub fn identify<T: Borrow<IdTrial>>(trials: &[T], opts: &Options) -> Result<Fit,
         // still reaching its plateau. Checked against the structured fit of the same trials (not
         // in the bootstrap's replicates, whose warnings are not used).
         if opts.method == Method::Paper && opts.start.is_none() {
-            let start = StartZmps::of(&trials, opts);
-            if let Ok(st) = fit_controller(&trials, 0.0, true, Labeler::Partition, opts, start) {
+            if let Ok(st) = fit_controller(trials, 0.0, true, Labeler::Partition, opts, start()) {
                 paper_vs_structured(&c, &st, &mut warnings);
             }
         }
@@ -189,14 +183,14 @@ pub fn identify<T: Borrow<IdTrial>>(trials: &[T], opts: &Options) -> Result<Fit,
     if fit.delay_s > 0.0 {
         let max_lag = opts.delays_s.iter().copied().fold(fit.delay_s, f64::max);
         fit.lag_split_spread = lag_split_spread(
-            &trials,
+            trials,
             &fit,
             max_lag,
             [fit.controller.k1, fit.controller.k2],
         )
         .unwrap_or([0.0; 2]);
     }
-    let [n1, _, n3] = fit.samples_per_mode(&trials);
+    let [n1, _, n3] = fit.samples_per_mode(trials);
     for (n, edge, param) in [
         (n1, "upper (S1)", Param::ZmpMax),
         (n3, "lower (S3)", Param::ZmpMin),

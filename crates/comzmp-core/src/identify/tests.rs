@@ -978,3 +978,83 @@ fn diagnostics_equal_their_definitions_over_stored_residuals_and_their_checks_fi
         assert!(!w.iter().any(|c| c.1 == vec![Param::ZmpMin]), "{w:?}");
     }
 }
+
+#[test]
+fn identify_summed_equals_identify_and_retakes_sums_that_do_not_match() {
+    let effects = Effects {
+        ou_sd_m_s2: 0.05,
+        ou_tau_s: 0.5,
+        reference_sd_m: 0.005,
+        ..Effects::default()
+    };
+    let trials = session(&Subject::table_iii(), &effects, 3);
+    let sums: Vec<TrialSums> = trials.iter().map(TrialSums::of).collect();
+    assert!(trials.iter().zip(&sums).all(|(t, s)| s.matches(t)));
+    // The sums of other trials (shifted by one), of too few trials, and of a trial edited at its
+    // end after its sums were taken.
+    let mut shifted = sums.clone();
+    shifted.rotate_left(1);
+    let mut edited = trials.clone();
+    if let Some(s) = edited[0].samples.last_mut() {
+        s.zmp_m += 0.01;
+    }
+    assert!(!sums[0].matches(&edited[0]));
+    for method in Method::ALL {
+        let o = Options {
+            method,
+            ..Options::default()
+        };
+        let want = identify(&trials, &o).unwrap();
+        assert_eq!(
+            identify_summed(&trials, &sums, &o).unwrap(),
+            want,
+            "{method:?}"
+        );
+        assert_eq!(identify_summed(&trials, &shifted, &o).unwrap(), want);
+        assert_eq!(identify_summed(&trials, &sums[1..], &o).unwrap(), want);
+        assert_eq!(
+            identify_summed(&edited, &sums, &o).unwrap(),
+            identify(&edited, &o).unwrap()
+        );
+    }
+    // A warm start reads no ZMPs; sums taken without them serve it, and not a cold start.
+    let full = identify(&trials, &Options::default()).unwrap();
+    let warm = Options {
+        start: Some(Start::from_fit(&full)),
+        ..Options::default()
+    };
+    let lean: Vec<TrialSums> = trials.iter().map(|t| TrialSums::gather(t, false)).collect();
+    assert_eq!(
+        identify_summed(&trials, &lean, &warm).unwrap(),
+        identify(&trials, &warm).unwrap()
+    );
+    assert_eq!(
+        identify_summed(&trials, &lean, &Options::default()).unwrap(),
+        full
+    );
+}
+
+#[test]
+fn assess_summed_equals_assess_and_retakes_sums_of_another_fit() {
+    let trials = session(&Subject::table_ii(), &Effects::default(), 4);
+    let fit = identify(&trials, &Options::default()).unwrap();
+    let (d, sums) = diagnose_summed(&trials, &fit);
+    assert_eq!(d, diagnose(&trials, &fit));
+    assert_eq!(sums, FitSums::of(&trials, &fit));
+    let want = assess(&trials, &fit, &d, &[], 0);
+    assert_eq!(assess_summed(&trials, &fit, &d, &sums, &[], 0), want);
+    // The sums of another fit (other limits) and of fewer trials are taken again.
+    let mut other = fit.clone();
+    other.controller.zmp_max_m -= 0.02;
+    let other_sums = FitSums::of(&trials, &other);
+    assert_ne!(other_sums, sums);
+    assert_eq!(assess_summed(&trials, &fit, &d, &other_sums, &[], 0), want);
+    let fewer = &trials[1..];
+    let mut cut = fit.clone();
+    cut.labels.remove(0);
+    cut.intercepts_m.remove(0);
+    assert_eq!(
+        assess_summed(&trials, &fit, &d, &FitSums::of(fewer, &cut), &[], 0),
+        want
+    );
+}

@@ -26,8 +26,8 @@ use crate::atomic::{WriteError, write_atomic};
 use crate::process::{ProcessError, ProcessedTrial, process_session};
 use crate::session::Session;
 use comzmp_core::identify::{
-    Assessment, Diagnostics, Fit, IdError, IdTrial, Method, OmegaMode, Options, assess,
-    bootstrap_from, diagnose, identify, leave_one_trial_out,
+    Assessment, Diagnostics, Fit, IdError, IdTrial, Method, OmegaMode, Options, TrialSums,
+    assess_summed, bootstrap_from, diagnose_summed, identify_summed, leave_one_trial_out,
 };
 use std::path::{Path, PathBuf};
 
@@ -281,47 +281,84 @@ pub fn session_trials(
     session: &Session,
     processed: &[ProcessedTrial],
     guards: &Guards,
-) -> Vec<(String, Vec<IdTrial>)> {
+) -> ConditionTrials {
     let id_trials = session
         .trials
         .iter()
         .zip(processed)
-        .map(|(trial, p)| id_trial(session, trial, p, guards));
+        .map(|(trial, p)| summed_trial(session, trial, p, guards));
     by_condition(session, id_trials)
 }
 
-/// A processed trial as the identification takes it, with the guards.
-fn id_trial(
+/// An identification trial and its first pass's sums.
+type SummedTrial = (IdTrial, TrialSums);
+
+/// A processed trial as the identification takes it, with the guards, and its first pass's sums
+/// (taken while its samples are in the cache).
+fn summed_trial(
     session: &Session,
     trial: &crate::session::Trial,
     p: &ProcessedTrial,
     guards: &Guards,
-) -> IdTrial {
-    p.to_id_trial(
+) -> SummedTrial {
+    let t = p.to_id_trial(
         &trial.file_text,
         trial.motion,
         session.mass_kg,
         guards.start_s,
         guards.jump_s,
         guards.end_s,
-    )
+    );
+    let sums = TrialSums::of(&t);
+    (t, sums)
 }
 
-/// Identification trials grouped by condition: (condition, its trials in manifest order), in the
-/// order the conditions first appear.
-pub type ConditionTrials = Vec<(String, Vec<IdTrial>)>;
+/// One condition's identification trials (manifest order) with each one's first pass's sums
+/// ([`TrialSums`], `sums[j]` of `trials[j]`), which spare [`identify_summed`] a pass over samples
+/// that by then stream from memory.
+#[derive(Debug, Clone)]
+pub struct ConditionGroup {
+    /// The condition's label.
+    pub label: String,
+    /// Its trials.
+    pub trials: Vec<IdTrial>,
+    /// Their sums.
+    pub sums: Vec<TrialSums>,
+}
+
+impl ConditionGroup {
+    /// The group of `trials`, their sums taken here.
+    pub fn new(label: impl Into<String>, trials: Vec<IdTrial>) -> Self {
+        let sums = trials.iter().map(TrialSums::of).collect();
+        ConditionGroup {
+            label: label.into(),
+            trials,
+            sums,
+        }
+    }
+}
+
+/// Identification trials grouped by condition, in the order the conditions first appear.
+pub type ConditionTrials = Vec<ConditionGroup>;
 
 /// The session's identification trials (manifest order) grouped by condition, in the order the
 /// conditions first appear.
 fn by_condition(
     session: &Session,
-    id_trials: impl Iterator<Item = IdTrial>,
-) -> Vec<(String, Vec<IdTrial>)> {
-    let mut groups: Vec<(String, Vec<IdTrial>)> = Vec::new();
-    for (trial, t) in session.trials.iter().zip(id_trials) {
-        match groups.iter_mut().find(|(c, _)| *c == trial.condition) {
-            Some((_, v)) => v.push(t),
-            None => groups.push((trial.condition.clone(), vec![t])),
+    id_trials: impl Iterator<Item = SummedTrial>,
+) -> ConditionTrials {
+    let mut groups: ConditionTrials = Vec::new();
+    for (trial, (t, sums)) in session.trials.iter().zip(id_trials) {
+        match groups.iter_mut().find(|g| g.label == trial.condition) {
+            Some(g) => {
+                g.trials.push(t);
+                g.sums.push(sums);
+            }
+            None => groups.push(ConditionGroup {
+                label: trial.condition.clone(),
+                trials: vec![t],
+                sums: vec![sums],
+            }),
         }
     }
     groups
@@ -329,9 +366,10 @@ fn by_condition(
 
 /// The trials of a session processed and made identification trials ([`session_trials`]) one at
 /// a time on all cores, with the processing warnings of those that have any: each processed
-/// trial is dropped once converted, so memory holds the identification samples and a trial in
-/// flight per core, not every trial's processed series (213 MB at 2,048 trials). The first
-/// failing trial in manifest order is the error, as in [`process_trials`].
+/// trial is dropped once converted, so memory holds the identification samples (with their first
+/// pass's sums, [`TrialSums`], taken while each trial is in the cache) and a trial in flight per
+/// core, not every trial's processed series (213 MB at 2,048 trials). The first failing trial in
+/// manifest order is the error, as in [`process_trials`].
 pub fn session_id_trials(
     session: &Session,
     guards: &Guards,
@@ -340,12 +378,12 @@ pub fn session_id_trials(
     use rayon::prelude::*;
     progress.begin("processing", session.trials.len());
     let step = || progress.step();
-    let done: Vec<Result<(IdTrial, Vec<String>), ProcessError>> = session
+    let done: Vec<Result<(SummedTrial, Vec<String>), ProcessError>> = session
         .trials
         .par_iter()
         .map(|trial| {
             let r = crate::process::process_trial(session, trial)
-                .map(|p| (id_trial(session, trial, &p, guards), p.warnings));
+                .map(|p| (summed_trial(session, trial, &p, guards), p.warnings));
             step();
             r
         })
@@ -407,7 +445,7 @@ pub const SHORT_TRIAL_SAMPLES: usize = 20;
 
 /// Identify every condition of a session's grouped trials ([`session_trials`]).
 pub fn identify_conditions(
-    groups: Vec<(String, Vec<IdTrial>)>,
+    groups: ConditionTrials,
     st: &Settings,
     progress: &dyn Progress,
 ) -> Result<Vec<ConditionResult>, PipelineError> {
@@ -418,13 +456,14 @@ pub fn identify_conditions(
     // condition's intervals, which use every core themselves.
     let fitted: Vec<_> = groups
         .into_par_iter()
-        .map(|(label, trials)| {
-            let fit = identify(&trials, opts);
-            let diagnostics = fit.as_ref().ok().map(|f| diagnose(&trials, f));
-            (label, trials, fit, diagnostics)
+        .map(|g| {
+            let fit = identify_summed(&g.trials, &g.sums, opts);
+            let diagnostics = fit.as_ref().ok().map(|f| diagnose_summed(&g.trials, f));
+            (g.label, g.trials, fit, diagnostics)
         })
         .collect();
     let mut out = Vec::new();
+    let mut fit_sums = Vec::new();
     for (k, (label, trials, fit, diagnostics)) in fitted.into_iter().enumerate() {
         let failed = |source| PipelineError::Identify {
             condition: label.clone(),
@@ -453,7 +492,8 @@ pub fn identify_conditions(
             }
         }
         let fit = fit.map_err(failed)?;
-        let diagnostics = diagnostics.unwrap_or_else(|| diagnose(&trials, &fit));
+        let (diagnostics, sums) = diagnostics.unwrap_or_else(|| diagnose_summed(&trials, &fit));
+        fit_sums.push(sums);
         let loto_m = if st.loto {
             leave_one_trial_out(&trials, opts, &fit).ok()
         } else {
@@ -490,11 +530,12 @@ pub fn identify_conditions(
             notes,
         });
     }
-    out.par_iter_mut().for_each(|c| {
-        c.assessment = assess(
+    out.par_iter_mut().zip(&fit_sums).for_each(|(c, sums)| {
+        c.assessment = assess_summed(
             &c.trials,
             &c.fit,
             &c.diagnostics,
+            sums,
             &c.replicates,
             c.failed_replicates,
         );
