@@ -322,20 +322,8 @@ pub struct ConditionGroup {
     pub label: String,
     /// Its trials.
     pub trials: Vec<IdTrial>,
-    /// Their sums.
+    /// Their sums (empty, or any that do not match the trials: the fit takes them itself).
     pub sums: Vec<TrialSums>,
-}
-
-impl ConditionGroup {
-    /// The group of `trials`, their sums taken here.
-    pub fn new(label: impl Into<String>, trials: Vec<IdTrial>) -> Self {
-        let sums = trials.iter().map(TrialSums::of).collect();
-        ConditionGroup {
-            label: label.into(),
-            trials,
-            sums,
-        }
-    }
 }
 
 /// Identification trials grouped by condition, in the order the conditions first appear.
