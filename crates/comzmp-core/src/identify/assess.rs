@@ -217,8 +217,8 @@ pub fn assess(
 }
 
 /// [`assess`] with the sums of the fit's samples ([`FitSums`], from [`super::diagnose_summed`]):
-/// the same assessment, without a pass over the samples. Sums taken for another fit or other
-/// trials are taken again here.
+/// the same assessment, without a pass over the samples. Sums taken for another fit, or for
+/// trials of other counts or lengths, are taken again here ([`FitSums`] says what is not seen).
 pub fn assess_summed(
     trials: &[IdTrial],
     fit: &Fit,
@@ -575,7 +575,8 @@ impl ModeSums {
 /// ([`super::diagnose_summed`] takes them in its own), so that [`assess_summed`] does not stream
 /// the samples from memory once more. They hold what they were taken for (the fit's controller,
 /// intercepts, delay and label counts, and each trial's length); [`assess_summed`] takes them
-/// again for any other fit or trials.
+/// again for any other fit, or trials of other counts or lengths. Trials changed in place between
+/// the two calls, their lengths kept, are not seen: pass both the same, unchanged trials.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FitSums {
     key: FitKey,

@@ -493,7 +493,7 @@ pub(super) struct StartZmps {
 impl StartZmps {
     /// Those of the trials of `sums`, for a fit with `opts` (whose cold start needs the sums'
     /// ZMPs: [`sums::needs_zmps`]).
-    pub(super) fn of(sums: &[TrialSums], opts: &Options) -> Self {
+    pub(super) fn of(sums: &[&TrialSums], opts: &Options) -> Self {
         let mut s = StartZmps {
             n_fit: sums.iter().map(|t| t.n_fit).sum(),
             ..StartZmps::default()

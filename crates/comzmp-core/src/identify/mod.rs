@@ -70,7 +70,8 @@ pub use lag_scan::{
 pub use omega::{omega_by_direction, omega2_of, plant_omega};
 pub use recursive::{RecursiveEstimate, RecursiveEstimator};
 pub use residual_map::{ResidualMap, residual_map};
-pub use sums::{TrialSums, identify_summed};
+use sums::TrialSums;
+pub use sums::{SummedTrial, identify_summed};
 pub use types::*;
 
 use controller::*;
@@ -87,12 +88,13 @@ pub fn identify<T: Borrow<IdTrial>>(trials: &[T], opts: &Options) -> Result<Fit,
     // One pass over the samples: omega's sums and the labelling loop's start, trial by trial.
     let keep = sums::needs_zmps(opts);
     let sums: Vec<TrialSums> = trials.iter().map(|t| TrialSums::gather(t, keep)).collect();
+    let sums: Vec<&TrialSums> = sums.iter().collect();
     identify_with(&trials, &sums, opts)
 }
 
 /// [`identify`] of `trials` with their first pass's sums (`sums[j]` of `trials[j]`, its ZMPs kept
 /// where [`sums::needs_zmps`]).
-fn identify_with(trials: &[&IdTrial], sums: &[TrialSums], opts: &Options) -> Result<Fit, IdError> {
+fn identify_with(trials: &[&IdTrial], sums: &[&TrialSums], opts: &Options) -> Result<Fit, IdError> {
     if trials.is_empty() {
         return Err(IdError::TooLittle("no trials to identify".into()));
     }

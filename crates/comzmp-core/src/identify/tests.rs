@@ -980,7 +980,7 @@ fn diagnostics_equal_their_definitions_over_stored_residuals_and_their_checks_fi
 }
 
 #[test]
-fn identify_summed_equals_identify_and_retakes_sums_that_do_not_match() {
+fn identify_summed_equals_identify_with_every_method_and_start() {
     let effects = Effects {
         ou_sd_m_s2: 0.05,
         ou_tau_s: 0.5,
@@ -988,50 +988,36 @@ fn identify_summed_equals_identify_and_retakes_sums_that_do_not_match() {
         ..Effects::default()
     };
     let trials = session(&Subject::table_iii(), &effects, 3);
-    let sums: Vec<TrialSums> = trials.iter().map(TrialSums::of).collect();
-    assert!(trials.iter().zip(&sums).all(|(t, s)| s.matches(t)));
-    // The sums of other trials (shifted by one), of too few trials, and of a trial edited at its
-    // end after its sums were taken.
-    let mut shifted = sums.clone();
-    shifted.rotate_left(1);
-    let mut edited = trials.clone();
-    if let Some(s) = edited[0].samples.last_mut() {
-        s.zmp_m += 0.01;
-    }
-    assert!(!sums[0].matches(&edited[0]));
+    let summed: Vec<SummedTrial> = trials.iter().cloned().map(SummedTrial::new).collect();
+    assert!(summed.iter().zip(&trials).all(|(s, t)| s.trial() == t));
     for method in Method::ALL {
         let o = Options {
             method,
             ..Options::default()
         };
-        let want = identify(&trials, &o).unwrap();
         assert_eq!(
-            identify_summed(&trials, &sums, &o).unwrap(),
-            want,
+            identify_summed(&summed, &o).unwrap(),
+            identify(&trials, &o).unwrap(),
             "{method:?}"
         );
-        assert_eq!(identify_summed(&trials, &shifted, &o).unwrap(), want);
-        assert_eq!(identify_summed(&trials, &sums[1..], &o).unwrap(), want);
-        assert_eq!(
-            identify_summed(&edited, &sums, &o).unwrap(),
-            identify(&edited, &o).unwrap()
-        );
     }
-    // A warm start reads no ZMPs; sums taken without them serve it, and not a cold start.
+    // A warm start reads no ZMPs: the same fit from sums that hold them.
     let full = identify(&trials, &Options::default()).unwrap();
     let warm = Options {
         start: Some(Start::from_fit(&full)),
         ..Options::default()
     };
-    let lean: Vec<TrialSums> = trials.iter().map(|t| TrialSums::gather(t, false)).collect();
     assert_eq!(
-        identify_summed(&trials, &lean, &warm).unwrap(),
+        identify_summed(&summed, &warm).unwrap(),
         identify(&trials, &warm).unwrap()
     );
-    assert_eq!(
-        identify_summed(&trials, &lean, &Options::default()).unwrap(),
-        full
-    );
+    // No trials: the same error as identify's.
+    assert!(matches!(
+        identify_summed(&[], &Options::default()),
+        Err(IdError::TooLittle(_))
+    ));
+    let back: Vec<IdTrial> = summed.into_iter().map(SummedTrial::into_trial).collect();
+    assert_eq!(back, trials);
 }
 
 #[test]

@@ -26,7 +26,7 @@ use crate::atomic::{WriteError, write_atomic};
 use crate::process::{ProcessError, ProcessedTrial, process_session};
 use crate::session::Session;
 use comzmp_core::identify::{
-    Assessment, Diagnostics, Fit, IdError, IdTrial, Method, OmegaMode, Options, TrialSums,
+    Assessment, Diagnostics, Fit, IdError, IdTrial, Method, OmegaMode, Options, SummedTrial,
     assess_summed, bootstrap_from, diagnose_summed, identify_summed, leave_one_trial_out,
 };
 use std::path::{Path, PathBuf};
@@ -290,9 +290,6 @@ pub fn session_trials(
     by_condition(session, id_trials)
 }
 
-/// An identification trial and its first pass's sums.
-type SummedTrial = (IdTrial, TrialSums);
-
 /// A processed trial as the identification takes it, with the guards, and its first pass's sums
 /// (taken while its samples are in the cache).
 fn summed_trial(
@@ -309,21 +306,18 @@ fn summed_trial(
         guards.jump_s,
         guards.end_s,
     );
-    let sums = TrialSums::of(&t);
-    (t, sums)
+    SummedTrial::new(t)
 }
 
-/// One condition's identification trials (manifest order) with each one's first pass's sums
-/// ([`TrialSums`], `sums[j]` of `trials[j]`), which spare [`identify_summed`] a pass over samples
-/// that by then stream from memory.
+/// One condition's identification trials (manifest order), each with its first pass's sums
+/// ([`SummedTrial`]), which spare [`identify_summed`] a pass over samples that by then stream
+/// from memory.
 #[derive(Debug, Clone)]
 pub struct ConditionGroup {
     /// The condition's label.
     pub label: String,
     /// Its trials.
-    pub trials: Vec<IdTrial>,
-    /// Their sums (empty, or any that do not match the trials: the fit takes them itself).
-    pub sums: Vec<TrialSums>,
+    pub trials: Vec<SummedTrial>,
 }
 
 /// Identification trials grouped by condition, in the order the conditions first appear.
@@ -336,16 +330,12 @@ fn by_condition(
     id_trials: impl Iterator<Item = SummedTrial>,
 ) -> ConditionTrials {
     let mut groups: ConditionTrials = Vec::new();
-    for (trial, (t, sums)) in session.trials.iter().zip(id_trials) {
+    for (trial, t) in session.trials.iter().zip(id_trials) {
         match groups.iter_mut().find(|g| g.label == trial.condition) {
-            Some(g) => {
-                g.trials.push(t);
-                g.sums.push(sums);
-            }
+            Some(g) => g.trials.push(t),
             None => groups.push(ConditionGroup {
                 label: trial.condition.clone(),
                 trials: vec![t],
-                sums: vec![sums],
             }),
         }
     }
@@ -355,7 +345,7 @@ fn by_condition(
 /// The trials of a session processed and made identification trials ([`session_trials`]) one at
 /// a time on all cores, with the processing warnings of those that have any: each processed
 /// trial is dropped once converted, so memory holds the identification samples (with their first
-/// pass's sums, [`TrialSums`], taken while each trial is in the cache) and a trial in flight per
+/// pass's sums, [`SummedTrial`], taken while each trial is in the cache) and a trial in flight per
 /// core, not every trial's processed series (213 MB at 2,048 trials). The first failing trial in
 /// manifest order is the error, as in [`process_trials`].
 pub fn session_id_trials(
@@ -445,9 +435,10 @@ pub fn identify_conditions(
     let fitted: Vec<_> = groups
         .into_par_iter()
         .map(|g| {
-            let fit = identify_summed(&g.trials, &g.sums, opts);
-            let diagnostics = fit.as_ref().ok().map(|f| diagnose_summed(&g.trials, f));
-            (g.label, g.trials, fit, diagnostics)
+            let fit = identify_summed(&g.trials, opts);
+            let trials: Vec<IdTrial> = g.trials.into_iter().map(SummedTrial::into_trial).collect();
+            let diagnostics = fit.as_ref().ok().map(|f| diagnose_summed(&trials, f));
+            (g.label, trials, fit, diagnostics)
         })
         .collect();
     let mut out = Vec::new();
