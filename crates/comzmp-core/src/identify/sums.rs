@@ -76,12 +76,6 @@ impl SummedTrial {
     }
 }
 
-impl Borrow<IdTrial> for SummedTrial {
-    fn borrow(&self) -> &IdTrial {
-        &self.trial
-    }
-}
-
 /// [`identify`] of trials with their first pass's sums ([`SummedTrial`]): the same fit, without
 /// reading the samples for those sums.
 pub fn identify_summed(trials: &[SummedTrial], opts: &Options) -> Result<Fit, IdError> {
