@@ -72,8 +72,13 @@ try {
   const manifest = path.join(dir, "rec", "session.toml");
   if (!fs.readFileSync(manifest, "utf8").includes('file = "trial_001.c3d"')) fail("the recorded trial is not listed in session.toml");
   const est = JSON.parse(fs.readFileSync(path.join(dir, "rec", "trial_001_estimate.json"), "utf8"));
-  const shown = await exp.locator("#stats").textContent();
-  if (!shown.includes("recording: 1 trials written")) fail(`the experimenter view does not show the recording: ${shown}`);
+  // The frame arrives before the page draws it (the tables are drawn on the next animation
+  // frame): wait for the text, not for the frame alone.
+  const written = "recording: 1 trials written";
+  const drawn = await exp
+    .waitForFunction((w) => document.getElementById("stats").textContent.includes(w), written, { timeout: 5000 })
+    .then(() => true, () => false);
+  if (!drawn) fail(`the experimenter view does not show the recording: ${await exp.locator("#stats").textContent()}`);
   const processed = spawnSync(bin, ["process", manifest, "--out", path.join(dir, "processed")], { encoding: "utf8" });
   if (processed.status !== 0) fail(`comzmp process on the recording: ${processed.stderr}`);
   console.log(`recorded: trial_001.c3d (${est.trial.frames} frames at ${est.trial.point_rate_hz} Hz, ${est.trial.analog_per_frame} plate samples a frame), listed; comzmp process accepts it`);
