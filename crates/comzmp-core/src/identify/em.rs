@@ -30,6 +30,18 @@ impl Mixture {
         }
     }
 
+    /// The mixture of weights `pi` and variances `var`.
+    #[cfg(test)]
+    pub(super) fn of(pi: [f64; 3], var: [f64; 3]) -> Self {
+        Mixture { pi, var }
+    }
+
+    /// The weights and the variances.
+    #[cfg(test)]
+    pub(super) fn parts(&self) -> ([f64; 3], [f64; 3]) {
+        (self.pi, self.var)
+    }
+
     /// The terms of the E-step that do not depend on the sample.
     pub(super) fn terms(&self) -> MixtureTerms {
         MixtureTerms {
@@ -42,9 +54,10 @@ impl Mixture {
 }
 
 /// [`Mixture::terms`]: a mode's log-density at residual `r` is `log_scale - r^2 half_inv_var`.
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub(super) struct MixtureTerms {
-    log_scale: [f64; 3],
-    half_inv_var: [f64; 3],
+    pub(super) log_scale: [f64; 3],
+    pub(super) half_inv_var: [f64; 3],
 }
 
 /// An E-step's sums for the mixture's update: the log-likelihood and, per mode, the
@@ -52,8 +65,8 @@ pub(super) struct MixtureTerms {
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub(super) struct EmSums {
     pub(super) ll: f64,
-    sw: [f64; 3],
-    sr: [f64; 3],
+    pub(super) sw: [f64; 3],
+    pub(super) sr: [f64; 3],
 }
 
 impl EmSums {
@@ -85,7 +98,7 @@ impl EmSums {
 
 /// Below this log-ratio to the most likely mode's density a mode's responsibility is taken as
 /// 0: $e^{-36.74} < 2^{-53}$, under the rounding of the densities' sum.
-const NEGLIGIBLE_LOG_RATIO: f64 = -36.74;
+pub(super) const NEGLIGIBLE_LOG_RATIO: f64 = -36.74;
 
 /// Samples per logarithm of the running product in [`em_e_step`]'s likelihood: each factor lies
 /// in [1, 3], so 256 of them stay under 1e123.
@@ -96,12 +109,12 @@ const LOG_BLOCK: usize = 256;
 /// third less memory).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(super) struct EmSample {
-    x_m: f64,
-    xd_m_s: f64,
-    zmp_m: f64,
-    level_m: f64,
-    fit_weight: f64,
-    level_weight: f64,
+    pub(super) x_m: f64,
+    pub(super) xd_m_s: f64,
+    pub(super) zmp_m: f64,
+    pub(super) level_m: f64,
+    pub(super) fit_weight: f64,
+    pub(super) level_weight: f64,
 }
 
 /// The samples of `t` from `delay` on, as [`em_e_step`] reads them.

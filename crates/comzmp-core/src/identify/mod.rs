@@ -45,6 +45,7 @@ mod controller;
 mod delay_checks;
 mod diagnostics;
 mod em;
+mod em_hard;
 mod lag_scan;
 pub mod lsq;
 mod omega;

@@ -34,6 +34,7 @@
 //! ([`EmStop::Parameters`]). The passes and parameters are those of the loop over the drawn
 //! trials' samples from that state (`em_refits_from_statistics_equal_the_loop_over_samples`).
 
+use super::em_hard::{self, SplitTrial};
 use super::lag_scan::{LagMoments, lag_grid, lag_point, lag_sums};
 use super::*;
 use omega::{OmegaStats, omega_by_direction_of, plant_omega_of, resolve_of};
@@ -512,8 +513,9 @@ pub(super) struct EmRefitter<'a> {
     first: Vec<(EmSums, TrialStats)>,
     /// The half-width of the E-steps' windows about the limits ([`em_e_step`]).
     window_m: f64,
-    /// Per trial, its samples as the E-step reads them.
-    samples: Vec<Vec<EmSample>>,
+    /// Per trial, its samples as the E-step reads them, split about the warm state: the hard
+    /// ones ([`em_hard`]) are not visited at a state near it.
+    samples: Vec<SplitTrial>,
 }
 
 /// The half-width of a refit's windows about the limits, as a share of the ZMP's range between
@@ -543,15 +545,8 @@ impl EmPasses for DrawPasses<'_, '_> {
         let terms = s.mixture.terms();
         let window = (!keep_all).then_some(self.r.window_m);
         for (d, (&j, &k)) in self.draw.drawn.iter().zip(&self.draw.k).enumerate() {
-            let e = em_e_step(
-                &self.r.samples[j],
-                s.intercepts[d],
-                &s.p,
-                &terms,
-                window,
-                None,
-                &mut self.stats[d],
-            );
+            let e =
+                self.r.samples[j].e_step(s.intercepts[d], &s.p, &terms, window, &mut self.stats[d]);
             sums.add(&e, k);
         }
         sums
@@ -594,12 +589,15 @@ impl<'a> EmRefitter<'a> {
             },
             first: Vec::new(),
             window_m: EM_WINDOW_SHARE * (p.zmax - p.zmin).abs(),
-            samples: trials.iter().map(|t| em_samples(t, 0)).collect(),
+            samples: trials
+                .iter()
+                .map(|t| SplitTrial::whole(em_samples(t, 0)))
+                .collect(),
         };
         r.first = r.first_steps();
         if let Ok((_, end)) = r.run(&vec![1; trials.len()]) {
             r.warm = end;
-            r.first = r.first_steps();
+            r.anchor();
         }
         Some(r)
     }
@@ -628,6 +626,20 @@ impl<'a> EmRefitter<'a> {
         self
     }
 
+    /// Split each trial's samples about the warm state ([`SplitTrial::anchored`]) and take its
+    /// E-step there.
+    fn anchor(&mut self) {
+        let terms = self.warm.mixture.terms();
+        let bx = em_hard::box_about((self.warm.p.zmax - self.warm.p.zmin).abs());
+        let samples = std::mem::take(&mut self.samples);
+        self.samples = samples
+            .into_iter()
+            .zip(&self.warm.intercepts)
+            .map(|(t, &c)| t.anchored(&self.warm.p, c, &terms, bx))
+            .collect();
+        self.first = self.first_steps();
+    }
+
     /// Each trial's E-step at the warm state.
     fn first_steps(&self) -> Vec<(EmSums, TrialStats)> {
         let terms = self.warm.mixture.terms();
@@ -636,18 +648,16 @@ impl<'a> EmRefitter<'a> {
             .zip(&self.warm.intercepts)
             .map(|(samples, &c)| {
                 let mut st = TrialStats::default();
-                let e = em_e_step(
-                    samples,
-                    c,
-                    &self.warm.p,
-                    &terms,
-                    Some(self.window_m),
-                    None,
-                    &mut st,
-                );
+                let e = samples.e_step(c, &self.warm.p, &terms, Some(self.window_m), &mut st);
                 (e, st)
             })
             .collect()
+    }
+
+    /// Per trial, its samples not taken as hard and all of them.
+    #[cfg(test)]
+    pub(super) fn split_counts(&self) -> Vec<(usize, usize)> {
+        self.samples.iter().map(SplitTrial::counts).collect()
     }
 
     /// The EM fit of the trials drawn `counts[j]` times each: [`identify`]'s on them, without

@@ -835,6 +835,15 @@ fn em_refits_reach_the_fixed_point_of_identify_on_the_drawn_trials() {
     let trials = noisy_em_session();
     let warm = em_warm_start(&trials);
     let r = refit::Refits::new(&trials, &warm).unwrap();
+    // Not vacuous: the refits take part of each trial's samples as hard.
+    let refit::Refits::Em(em_refits) = &r else {
+        panic!("EM has EM refits");
+    };
+    let (soft, all) = em_refits
+        .split_counts()
+        .iter()
+        .fold((0, 0), |(s, a), &(ts, ta)| (s + ts, a + ta));
+    assert!(soft < all && all > 0, "{soft} soft of {all}");
     for (draw, counts) in draws(trials.len(), 6).iter().enumerate() {
         let (a, b) = (
             r.fit(counts).unwrap(),
@@ -850,6 +859,124 @@ fn em_refits_reach_the_fixed_point_of_identify_on_the_drawn_trials() {
             );
         }
     }
+}
+
+#[test]
+fn hard_samples_add_the_terms_of_their_visits() {
+    // A refit's E-step over the soft samples plus the hard ones' moments equals the E-step over
+    // every sample, at states in the anchor's box and (visiting every sample) outside it; in the
+    // box no hard sample's mode has changed.
+    use em_hard::{SplitTrial, box_about, hard_mode};
+    use rand::{RngExt, SeedableRng};
+    let trials = noisy_em_session();
+    let warm = em_warm_start(&trials);
+    let Some(refit::Refits::Em(r)) = refit::Refits::new(&trials, &warm) else {
+        panic!("EM has refits");
+    };
+    let anchor = r.warm_state_of(&vec![1; trials.len()]);
+    let (p0, terms0) = (anchor.p, anchor.mixture.terms());
+    let bx = box_about(p0.zmax - p0.zmin);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+    let (mut hard, mut all, mut inside, mut states) = (0, 0, 0, 0);
+    let close = |x: f64, y: f64, scale: f64| (x - y).abs() <= 1e-9 * scale.max(1e-300);
+    for (j, t) in trials.iter().enumerate() {
+        let samples = em::em_samples(t, 0);
+        let c0 = anchor.intercepts[j];
+        let split = SplitTrial::whole(samples.clone()).anchored(&p0, c0, &terms0, bx);
+        let (soft, n) = split.counts();
+        assert_eq!(n, samples.len());
+        hard += n - soft;
+        all += n;
+        for draw in 0..24 {
+            // Half the states within the box's reach, half up to three times as far.
+            let reach = if draw % 2 == 0 { 0.95 } else { 3.0 };
+            let mut u = || reach * (2.0 * rng.random::<f64>() - 1.0);
+            let p = em::Params {
+                zmin: p0.zmin + u() * bx.limit_m,
+                zmax: p0.zmax + u() * bx.limit_m,
+                k1: p0.k1 * (1.0 + 0.01 * u()),
+                k2: p0.k2 * (1.0 + 0.01 * u()),
+            };
+            let c = c0 + 0.3 * u() * bx.command_m;
+            let (pi, var) = anchor.mixture.parts();
+            let pi = pi.map(|w| w * (1.0 + 0.1 * u()));
+            let total: f64 = pi.iter().sum();
+            let mix = em::Mixture::of(
+                pi.map(|w| w / total),
+                var.map(|v| v * bx.inv_var_ratio.powf(u())),
+            );
+            let terms = mix.terms();
+            let window = (draw % 3 != 0).then_some(0.01 * (p0.zmax - p0.zmin));
+            let (mut a, mut b) = (TrialStats::default(), TrialStats::default());
+            let ea = split.e_step(c, &p, &terms, window, &mut a);
+            let eb = em::em_e_step(&samples, c, &p, &terms, window, None, &mut b);
+            let m = format!("trial {j} draw {draw}");
+            assert!(
+                close(ea.ll, eb.ll, eb.ll.abs()),
+                "{m}: {} vs {}",
+                ea.ll,
+                eb.ll
+            );
+            for k in 0..3 {
+                assert!(close(ea.sw[k], eb.sw[k], eb.sw[k]), "{m} sw {k}");
+                assert!(close(ea.sr[k], eb.sr[k], eb.sr[k]), "{m} sr {k}");
+            }
+            for k in 0..4 {
+                assert!(close(a.sums[k], b.sums[k], b.sums[k].abs()), "{m} sums {k}");
+            }
+            let scale = b.normal.xtx[0][0].abs() + b.normal.xtx[1][1].abs();
+            for i in 0..2 {
+                for k in 0..2 {
+                    assert!(close(a.normal.xtx[i][k], b.normal.xtx[i][k], scale), "{m}");
+                }
+                assert!(close(a.normal.xty[i], b.normal.xty[i], scale), "{m}");
+                assert!(
+                    close(a.up_outside[i], b.up_outside[i], b.up_outside[i]),
+                    "{m}"
+                );
+                assert!(
+                    close(a.down_outside[i], b.down_outside[i], b.down_outside[i]),
+                    "{m}"
+                );
+            }
+            assert!(
+                close(a.normal.weight, b.normal.weight, b.normal.weight),
+                "{m}"
+            );
+            let sorted = |v: &[(f64, f64)]| {
+                let mut v = v.to_vec();
+                v.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.total_cmp(&y.1)));
+                v
+            };
+            assert_eq!(sorted(&a.up), sorted(&b.up), "{m}");
+            assert_eq!(sorted(&a.down), sorted(&b.down), "{m}");
+            assert_eq!((a.zlo, a.zhi), (b.zlo, b.zhi), "{m}");
+            states += 1;
+            if !split.holds(c, &p, &terms) {
+                continue;
+            }
+            inside += 1;
+            // In the box every hard sample keeps its mode, the others negligible.
+            for s in split.hard_samples() {
+                let k0 = hard_mode(s, &p0, c0, &terms0, &bx).expect("a hard sample");
+                let cmd = c + p.k1 * s.x_m + p.k2 * s.xd_m_s;
+                let res = [s.zmp_m - p.zmax, s.zmp_m - cmd, s.zmp_m - p.zmin];
+                let lg: [f64; 3] = std::array::from_fn(|k| {
+                    terms.log_scale[k] - res[k] * res[k] * terms.half_inv_var[k]
+                });
+                for k in (0..3).filter(|&k| k != k0) {
+                    assert!(lg[k] - lg[k0] < em::NEGLIGIBLE_LOG_RATIO, "{m}: mode {k0}");
+                }
+            }
+        }
+    }
+    // Not vacuous: most samples hard at the anchor, and states on both sides of the box.
+    let share = hard as f64 / all as f64;
+    assert!(share > 0.3, "hard share {share}");
+    assert!(
+        inside > states / 8 && inside < states * 7 / 8,
+        "{inside} of {states}"
+    );
 }
 
 /// Pearson's r of stored vectors (the two-pass formula).
