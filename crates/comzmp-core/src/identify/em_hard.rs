@@ -3,48 +3,54 @@
 //! A refit starts at the fixed point of the loop on all trials (the anchor) and moves little from
 //! it. At the anchor most samples lie so deep inside one mode that each other mode's density is
 //! far under [`NEGLIGIBLE_LOG_RATIO`] of it, where [`em_e_step`] gives those modes no weight: the
-//! sample's terms are its mode's alone. A bound on the densities keeps that so for every state in
-//! a box about the anchor ([`EmBox`]): the limits and the trial's linear command moved by at most
-//! a few millimetres at each of those samples, each mode's $1/(2\sigma^2)$ within a factor and its
-//! log-scale within a few tenths. Over a trial, a mode's certain (hard) samples then add terms
+//! sample's terms are its mode's alone. Over a trial, a mode's certain (hard) samples add terms
 //! that are functions of a few moments of them ([`Moments`]): the sums of squared residuals are
 //! quadratics in the state, the S2 normal equations and sums fixed, the saturated levels a sorted
 //! list cut at the window about the limit.
 //!
-//! A trial's E-step at a state inside its box visits only its other (soft) samples and adds the
-//! hard samples' moments; at a state outside it (a jump too far, a replicate far from the
-//! anchor) it visits every sample as before. The sums are those of [`em_e_step`] over every
-//! sample, in another order: equal to rounding (`hard_samples_add_the_terms_of_their_visits`).
+//! Whether a sample stays hard at another state is bounded without visiting it. The limits and
+//! the trial's linear command are held in a box about the anchor's ([`EmBox`], a few millimetres):
+//! within it a mode's residual grows or shrinks by at most its line's move, so the log-ratio of
+//! another mode `k` to the sample's mode `t` is at most `L_k - L_t - h_k B + h_t A` (`L` the
+//! log-scales, `h` the $1/(2\sigma^2)$ of the state, `A` the square of the own residual grown by
+//! the move, `B` of the other shrunk). The mixture itself is free: a replicate's variances of the
+//! saturated modes move by factors of ten. Over a set of samples the bound's largest value is
+//! linear in `(h_t, h_k)` and taken at a vertex of the lower convex hull of their `(A, B)`, a few
+//! points kept per mode pair ([`Tier`]).
+//!
+//! The hard samples are sorted by their margin at the anchor into tiers, the least certain first.
+//! A trial's E-step visits its soft samples and each tier whose bound fails at the state (with
+//! every less certain one before it) and adds the remaining tiers' moments; outside the box it
+//! visits every sample as before. The sums are those of [`em_e_step`] over every sample, in
+//! another order: equal to rounding (`hard_samples_add_the_terms_of_their_visits`).
 //!
 //! No crate does this: it is the E-step's own bookkeeping.
 
 use super::controller::{TrialStats, centre};
 use super::em::{EmSample, EmSums, MixtureTerms, NEGLIGIBLE_LOG_RATIO, Params, em_e_step};
 
-/// How far from the anchor a refit's state may be for a trial's hard samples to stay hard.
+/// How far from the anchor a refit's limits and linear command may move for the hard samples'
+/// bounds to hold.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(super) struct EmBox {
     /// Of each limit (m).
     pub(super) limit_m: f64,
     /// Of the linear command `c + k1 x + k2 xd` at each hard sample of the trial (m).
     pub(super) command_m: f64,
-    /// Each mode's $1/(2\sigma^2)$ within `[a/r, a r]` of the anchor's `a` (r > 1).
-    pub(super) inv_var_ratio: f64,
-    /// Of each mode's log-scale, $\ln \pi - \ln(2\pi\sigma^2)/2$.
-    pub(super) log_scale: f64,
 }
 
 /// The box of a refitter whose support spans `range_m`: limits and commands within a hundredth of
-/// it (4 mm for a 0.4 m support; a refit's limits moved by under 0.3 mm per pass), each
-/// variance within a factor 1.5, each log-scale within 0.5.
+/// it (4 mm for a 0.4 m support; a replicate's limits move by about a millimetre).
 pub(super) fn box_about(range_m: f64) -> EmBox {
     EmBox {
         limit_m: 0.01 * range_m,
         command_m: 0.01 * range_m,
-        inv_var_ratio: 1.5,
-        log_scale: 0.5,
     }
 }
+
+/// The tiers' least margins at the anchor (log units) beyond the bound's [`HARD_MARGIN`]: a
+/// sample with a margin in `[TIERS[i], TIERS[i + 1])` is in tier `i`.
+const TIERS: [f64; 5] = [0.0, 2.0, 8.0, 32.0, 128.0];
 
 /// The bound's margin below [`NEGLIGIBLE_LOG_RATIO`]: a log unit for the rounding of the
 /// densities [`em_e_step`] computes.
@@ -243,22 +249,72 @@ impl Hard {
     }
 }
 
+/// The other modes of each mode, in the order the bounds keep them.
+const OTHERS: [[usize; 2]; 3] = [[1, 2], [0, 2], [0, 1]];
+
+/// A tier of a trial's hard samples: their moments and, per mode `t` and other mode
+/// `OTHERS[t][j]`, the vertices of the lower convex hull of their `(A, B)` (module docs).
+#[derive(Debug, Clone, PartialEq)]
+struct Tier {
+    /// The tier's first sample in [`SplitTrial::samples`].
+    start: usize,
+    hard: Hard,
+    hulls: [[Vec<(f64, f64)>; 2]; 3],
+}
+
+impl Tier {
+    /// True when at mixture `mix` (limits and command in the box) no sample of the tier has a
+    /// second mode within [`NEGLIGIBLE_LOG_RATIO`] - [`HARD_MARGIN`] of its own; false for
+    /// anything not finite.
+    fn holds(&self, mix: &MixtureTerms) -> bool {
+        let (ls, h) = (mix.log_scale, mix.half_inv_var);
+        (0..3).all(|t| {
+            OTHERS[t].iter().zip(&self.hulls[t]).all(|(&k, hull)| {
+                hull.is_empty() || {
+                    let rhs = NEGLIGIBLE_LOG_RATIO - HARD_MARGIN - (ls[k] - ls[t]);
+                    hull.iter().all(|&(a, b)| h[t] * a - h[k] * b < rhs)
+                }
+            })
+        })
+    }
+}
+
+/// The vertices of the lower convex hull of `points`, sorted by their first coordinate: the
+/// largest of `u a - v b` over the points, for any `u >= 0` and `v >= 0`, is taken at one of them.
+fn lower_hull(mut points: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
+    points.sort_by(|p, q| p.0.total_cmp(&q.0).then(p.1.total_cmp(&q.1)));
+    let mut hull: Vec<(f64, f64)> = Vec::new();
+    for p in points {
+        while let [.., o, a] = hull[..] {
+            // Drop `a` where it does not lie strictly below the line from `o` to `p`.
+            if (a.0 - o.0) * (p.1 - o.1) - (a.1 - o.1) * (p.0 - o.0) <= 0.0 {
+                hull.pop();
+            } else {
+                break;
+            }
+        }
+        hull.push(p);
+    }
+    hull
+}
+
 /// A trial's samples for a refit's E-step: the soft ones first, then the hard ones (those whose
-/// mode cannot change within the box about the anchor) with their moments.
+/// mode cannot change within the box about the anchor at the anchor's mixture) in tiers of
+/// increasing margin.
 #[derive(Debug, Clone, PartialEq)]
 pub(super) struct SplitTrial {
     samples: Vec<EmSample>,
     soft: usize,
-    /// With hard samples: their moments, the anchor (its parameters, this trial's intercept and
-    /// the mixture), the box, and the centre and radius of the hard samples' (x, xd).
-    hard: Option<Box<(Hard, Anchor)>>,
+    /// With hard samples: the anchor and the tiers.
+    hard: Option<Box<(Anchor, Vec<Tier>)>>,
 }
 
+/// The anchor's limits and this trial's intercept, the box, and the centre and half-widths of
+/// the hard samples' (x, xd).
 #[derive(Debug, Clone, PartialEq)]
 struct Anchor {
     p: Params,
     c: f64,
-    mix: MixtureTerms,
     bx: EmBox,
     centre: [f64; 2],
     radius: [f64; 2],
@@ -278,50 +334,60 @@ impl SplitTrial {
     /// The samples, split about the anchor: parameters `p`, this trial's intercept `c`, the
     /// mixture `mix`, within box `bx`.
     pub(super) fn anchored(self, p: &Params, c: f64, mix: &MixtureTerms, bx: EmBox) -> Self {
-        let modes: Vec<Option<usize>> = self
-            .samples
-            .iter()
-            .map(|s| hard_mode(s, p, c, mix, &bx))
-            .collect();
-        let (mut soft, mut hard, mut hard_modes) = (Vec::new(), Vec::new(), Vec::new());
-        for (s, m) in self.samples.into_iter().zip(modes) {
-            match m {
-                Some(k) => {
-                    hard.push(s);
-                    hard_modes.push(k);
+        let mut soft = Vec::new();
+        // Per tier, its samples with their modes and bounds.
+        let mut tiers: Vec<Vec<(EmSample, HardSample)>> = vec![Vec::new(); TIERS.len()];
+        for s in self.samples {
+            match hard_margin(&s, p, c, mix, &bx) {
+                Some(h) => {
+                    let tier = TIERS.partition_point(|&m| m <= h.margin) - 1;
+                    tiers[tier].push((s, h));
                 }
                 None => soft.push(s),
             }
         }
-        if hard.is_empty() {
+        if tiers.iter().all(Vec::is_empty) {
             return SplitTrial::whole(soft);
         }
+        let n_soft = soft.len();
         let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-        for s in &hard {
+        for (s, _) in tiers.iter().flatten() {
             for (a, v) in [s.x_m, s.xd_m_s].into_iter().enumerate() {
                 lo[a] = lo[a].min(v);
                 hi[a] = hi[a].max(v);
             }
         }
-        let centre = [0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1])];
-        let radius = [0.5 * (hi[0] - lo[0]), 0.5 * (hi[1] - lo[1])];
-        let moments = Hard::of(&hard, &hard_modes);
-        let n_soft = soft.len();
-        soft.extend(hard);
+        let mut samples = soft;
+        let mut kept = Vec::new();
+        for members in tiers.into_iter().filter(|t| !t.is_empty()) {
+            let start = samples.len();
+            let modes: Vec<usize> = members.iter().map(|m| m.1.mode).collect();
+            let hulls = std::array::from_fn(|t| {
+                std::array::from_fn(|j| {
+                    lower_hull(
+                        members
+                            .iter()
+                            .filter(|m| m.1.mode == t)
+                            .map(|m| m.1.bounds[j])
+                            .collect(),
+                    )
+                })
+            });
+            samples.extend(members.into_iter().map(|m| m.0));
+            let hard = Hard::of(&samples[start..], &modes);
+            kept.push(Tier { start, hard, hulls });
+        }
+        let anchor = Anchor {
+            p: *p,
+            c,
+            bx,
+            centre: [0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1])],
+            radius: [0.5 * (hi[0] - lo[0]), 0.5 * (hi[1] - lo[1])],
+        };
         SplitTrial {
-            samples: soft,
+            samples,
             soft: n_soft,
-            hard: Some(Box::new((
-                moments,
-                Anchor {
-                    p: *p,
-                    c,
-                    mix: *mix,
-                    bx,
-                    centre,
-                    radius,
-                },
-            ))),
+            hard: Some(Box::new((anchor, kept))),
         }
     }
 
@@ -331,21 +397,35 @@ impl SplitTrial {
         (self.soft, self.samples.len())
     }
 
-    /// True where the trial has hard samples and the state lies in their anchor's box.
+    /// The samples the E-step at the state visits, and those it adds from moments.
     #[cfg(test)]
-    pub(super) fn holds(&self, c: f64, p: &Params, mix: &MixtureTerms) -> bool {
-        self.hard.as_ref().is_some_and(|h| h.1.holds(c, p, mix))
+    pub(super) fn parts(
+        &self,
+        c: f64,
+        p: &Params,
+        mix: &MixtureTerms,
+    ) -> (&[EmSample], &[EmSample]) {
+        self.samples.split_at(self.visited(c, p, mix).0)
     }
 
-    /// The hard samples.
-    #[cfg(test)]
-    pub(super) fn hard_samples(&self) -> &[EmSample] {
-        &self.samples[self.soft..]
+    /// How many samples the E-step at the state visits (the first ones), and the tiers it adds
+    /// from moments.
+    fn visited(&self, c: f64, p: &Params, mix: &MixtureTerms) -> (usize, &[Tier]) {
+        let Some((anchor, tiers)) = self.hard.as_deref() else {
+            return (self.samples.len(), &[]);
+        };
+        if !anchor.holds(c, p) {
+            return (self.samples.len(), &[]);
+        }
+        // The most certain tiers whose bounds hold, back to the first that fails.
+        let first = tiers.len() - tiers.iter().rev().take_while(|t| t.holds(mix)).count();
+        let visit = tiers.get(first).map_or(self.samples.len(), |t| t.start);
+        (visit, &tiers[first..])
     }
 
     /// The trial's E-step ([`em_e_step`], without labels) at intercept `c`, parameters `p` and
-    /// mixture `mix`: over the soft samples with the hard ones' moments where the state lies in
-    /// the anchor's box, else over every sample.
+    /// mixture `mix`: over the samples [`SplitTrial::visited`] visits, with the other tiers'
+    /// moments.
     pub(super) fn e_step(
         &self,
         c: f64,
@@ -354,56 +434,56 @@ impl SplitTrial {
         window_m: Option<f64>,
         out: &mut TrialStats,
     ) -> EmSums {
-        match &self.hard {
-            Some(h) if h.1.holds(c, p, mix) => {
-                let mut e = em_e_step(&self.samples[..self.soft], c, p, mix, window_m, None, out);
-                h.0.add_to(&mut e, c, p, mix, window_m, out);
-                e
-            }
-            _ => em_e_step(&self.samples, c, p, mix, window_m, None, out),
+        let (visit, added) = self.visited(c, p, mix);
+        let mut e = em_e_step(&self.samples[..visit], c, p, mix, window_m, None, out);
+        for t in added {
+            t.hard.add_to(&mut e, c, p, mix, window_m, out);
         }
+        e
     }
 }
 
 impl Anchor {
-    /// True when the state (intercept `c`, parameters `p`, mixture `mix`) lies in the box: no
-    /// hard sample's mode can have changed. False for anything not finite.
-    fn holds(&self, c: f64, p: &Params, mix: &MixtureTerms) -> bool {
+    /// True when the limits `p` and the command with intercept `c` lie in the box at every hard
+    /// sample. False for anything not finite.
+    fn holds(&self, c: f64, p: &Params) -> bool {
         let b = &self.bx;
         let (dk1, dk2) = (p.k1 - self.p.k1, p.k2 - self.p.k2);
         // The command's change at any hard sample: at the centre of their (x, xd), plus the gains'
-        // changes over the radius.
+        // changes over the half-widths.
         let command = (c - self.c + dk1 * self.centre[0] + dk2 * self.centre[1]).abs()
             + dk1.abs() * self.radius[0]
             + dk2.abs() * self.radius[1];
         (p.zmax - self.p.zmax).abs() <= b.limit_m
             && (p.zmin - self.p.zmin).abs() <= b.limit_m
             && command <= b.command_m
-            && (0..3).all(|k| {
-                let r = mix.half_inv_var[k] / self.mix.half_inv_var[k];
-                r <= b.inv_var_ratio
-                    && r * b.inv_var_ratio >= 1.0
-                    && (mix.log_scale[k] - self.mix.log_scale[k]).abs() <= b.log_scale
-            })
     }
 }
 
-/// The mode (0 S1, 1 S2, 2 S3) of sample `s` where every state in box `bx` about the anchor
-/// (parameters `p`, intercept `c`, mixture `mix`) gives each other mode a log-density under
-/// [`NEGLIGIBLE_LOG_RATIO`] - [`HARD_MARGIN`] relative to it; `None` where one might not.
+/// A hard sample at the anchor: its mode (0 S1, 1 S2, 2 S3), its `(A, B)` for each other mode
+/// `OTHERS[mode][j]`, and the bound's margin at the anchor's mixture.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct HardSample {
+    mode: usize,
+    bounds: [(f64, f64); 2],
+    margin: f64,
+}
+
+/// Sample `s` as a hard sample of the anchor (parameters `p`, intercept `c`, mixture `mix`)
+/// within box `bx`: where each other mode's log-density relative to its mode's is bounded under
+/// [`NEGLIGIBLE_LOG_RATIO`] - [`HARD_MARGIN`] for limits and command anywhere in the box. `None`
+/// where it is not, or anything is not finite.
 ///
-/// Within the box a mode's residual moves by at most its line's change (`limit_m` for a limit,
-/// `command_m` for the linear command), its $1/(2\sigma^2)$ by the factor and its log-scale by
-/// `log_scale`: another mode's log-density is at most its log-scale plus that, less the least
-/// factor times its residual's least square; the mode's own at least its log-scale less that,
-/// less the largest factor times its residual's largest square.
-pub(super) fn hard_mode(
+/// Within the box a mode's residual moves by at most its line's move (`limit_m` for a limit,
+/// `command_m` for the linear command): the own residual's square is at most `A`, the other's at
+/// least `B`.
+fn hard_margin(
     s: &EmSample,
     p: &Params,
     c: f64,
     mix: &MixtureTerms,
     bx: &EmBox,
-) -> Option<usize> {
+) -> Option<HardSample> {
     let values = [
         s.x_m,
         s.xd_m_s,
@@ -415,10 +495,10 @@ pub(super) fn hard_mode(
     if values.iter().any(|v| !v.is_finite()) {
         return None;
     }
+    let (ls, h) = (mix.log_scale, mix.half_inv_var);
     let cmd = c + p.k1 * s.x_m + p.k2 * s.xd_m_s;
     let res = [s.zmp_m - p.zmax, s.zmp_m - cmd, s.zmp_m - p.zmin];
-    let lg: [f64; 3] =
-        std::array::from_fn(|k| mix.log_scale[k] - res[k] * res[k] * mix.half_inv_var[k]);
+    let lg: [f64; 3] = std::array::from_fn(|k| ls[k] - res[k] * res[k] * h[k]);
     let top = if lg[0] >= lg[1] && lg[0] >= lg[2] {
         0
     } else if lg[1] >= lg[2] {
@@ -427,14 +507,21 @@ pub(super) fn hard_mode(
         2
     };
     let moved = [bx.limit_m, bx.command_m, bx.limit_m];
-    let own = mix.log_scale[top]
-        - bx.log_scale
-        - bx.inv_var_ratio * mix.half_inv_var[top] * (res[top].abs() + moved[top]).powi(2);
-    let hard = (0..3).filter(|&k| k != top).all(|k| {
-        let near = (res[k].abs() - moved[k]).max(0.0);
-        let other =
-            mix.log_scale[k] + bx.log_scale - mix.half_inv_var[k] / bx.inv_var_ratio * near * near;
-        other - own < NEGLIGIBLE_LOG_RATIO - HARD_MARGIN
-    });
-    (hard && own.is_finite()).then_some(top)
+    let a = (res[top].abs() + moved[top]).powi(2);
+    let bounds = OTHERS[top].map(|k| (a, (res[k].abs() - moved[k]).max(0.0).powi(2)));
+    let worst = OTHERS[top]
+        .iter()
+        .zip(&bounds)
+        .map(|(&k, &(a, b))| ls[k] - ls[top] - h[k] * b + h[top] * a)
+        .fold(f64::NEG_INFINITY, f64::max);
+    let margin = NEGLIGIBLE_LOG_RATIO - HARD_MARGIN - worst;
+    // A margin of +inf (another mode of weight 0) is the last tier's; NaN none.
+    (margin > 0.0
+        && lg[top].is_finite()
+        && bounds.iter().all(|b| b.0.is_finite() && b.1.is_finite()))
+    .then_some(HardSample {
+        mode: top,
+        bounds,
+        margin,
+    })
 }

@@ -863,10 +863,11 @@ fn em_refits_reach_the_fixed_point_of_identify_on_the_drawn_trials() {
 
 #[test]
 fn hard_samples_add_the_terms_of_their_visits() {
-    // A refit's E-step over the soft samples plus the hard ones' moments equals the E-step over
-    // every sample, at states in the anchor's box and (visiting every sample) outside it; in the
-    // box no hard sample's mode has changed.
-    use em_hard::{SplitTrial, box_about, hard_mode};
+    // A refit's E-step over the samples it visits plus the other hard ones' moments equals the
+    // E-step over every sample, at states in the anchor's box and (visiting every sample) outside
+    // it, with the mixture's variances moved by factors up to 64; no sample added from moments
+    // has a second mode of weight at the state.
+    use em_hard::{SplitTrial, box_about};
     use rand::{RngExt, SeedableRng};
     let trials = noisy_em_session();
     let warm = em_warm_start(&trials);
@@ -877,7 +878,7 @@ fn hard_samples_add_the_terms_of_their_visits() {
     let (p0, terms0) = (anchor.p, anchor.mixture.terms());
     let bx = box_about(p0.zmax - p0.zmin);
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
-    let (mut hard, mut all, mut inside, mut states) = (0, 0, 0, 0);
+    let (mut hard, mut all, mut inside, mut partial, mut states) = (0, 0, 0, 0, 0);
     let close = |x: f64, y: f64, scale: f64| (x - y).abs() <= 1e-9 * scale.max(1e-300);
     for (j, t) in trials.iter().enumerate() {
         let samples = em::em_samples(t, 0);
@@ -901,10 +902,7 @@ fn hard_samples_add_the_terms_of_their_visits() {
             let (pi, var) = anchor.mixture.parts();
             let pi = pi.map(|w| w * (1.0 + 0.1 * u()));
             let total: f64 = pi.iter().sum();
-            let mix = em::Mixture::of(
-                pi.map(|w| w / total),
-                var.map(|v| v * bx.inv_var_ratio.powf(u())),
-            );
+            let mix = em::Mixture::of(pi.map(|w| w / total), var.map(|v| v * 4f64.powf(u())));
             let terms = mix.terms();
             let window = (draw % 3 != 0).then_some(0.01 * (p0.zmax - p0.zmin));
             let (mut a, mut b) = (TrialStats::default(), TrialStats::default());
@@ -952,30 +950,38 @@ fn hard_samples_add_the_terms_of_their_visits() {
             assert_eq!(sorted(&a.down), sorted(&b.down), "{m}");
             assert_eq!((a.zlo, a.zhi), (b.zlo, b.zhi), "{m}");
             states += 1;
-            if !split.holds(c, &p, &terms) {
+            let (visited, added) = split.parts(c, &p, &terms);
+            if added.is_empty() {
                 continue;
             }
             inside += 1;
-            // In the box every hard sample keeps its mode, the others negligible.
-            for s in split.hard_samples() {
-                let k0 = hard_mode(s, &p0, c0, &terms0, &bx).expect("a hard sample");
+            partial += usize::from(visited.len() > soft);
+            for s in added {
                 let cmd = c + p.k1 * s.x_m + p.k2 * s.xd_m_s;
                 let res = [s.zmp_m - p.zmax, s.zmp_m - cmd, s.zmp_m - p.zmin];
                 let lg: [f64; 3] = std::array::from_fn(|k| {
                     terms.log_scale[k] - res[k] * res[k] * terms.half_inv_var[k]
                 });
-                for k in (0..3).filter(|&k| k != k0) {
-                    assert!(lg[k] - lg[k0] < em::NEGLIGIBLE_LOG_RATIO, "{m}: mode {k0}");
-                }
+                let top = (0..3).max_by(|&a, &b| lg[a].total_cmp(&lg[b])).unwrap_or(0);
+                let other = (0..3).filter(|&k| k != top);
+                let single = other
+                    .map(|k| lg[k] - lg[top])
+                    .all(|d| d < em::NEGLIGIBLE_LOG_RATIO);
+                assert!(single, "{m}: {lg:?}");
             }
         }
     }
-    // Not vacuous: most samples hard at the anchor, and states on both sides of the box.
+    // Not vacuous: most samples hard at the anchor, states on both sides of the bounds, and
+    // states that add some tiers and visit others.
     let share = hard as f64 / all as f64;
     assert!(share > 0.3, "hard share {share}");
     assert!(
         inside > states / 8 && inside < states * 7 / 8,
         "{inside} of {states}"
+    );
+    assert!(
+        partial > 0 && partial < inside,
+        "{partial} partial of {inside}"
     );
 }
 
