@@ -29,7 +29,9 @@
 //!
 //! EM ([`EmRefitter`]): its soft weights change at every sample in every pass, so a refit's
 //! E-step visits the samples of each trial drawn, once however often it is drawn, its sums and
-//! M-step statistics counted, each limit's levels kept within a window about it; the loop is
+//! M-step statistics counted, each limit's levels kept within a window about it; a sample whose
+//! other modes stay negligible at the refit's state is not visited but added from its tier's
+//! moments ([`em_hard`]; 46 % of the visits skipped on the 128-trial session). The loop is
 //! [`em_loop`], from the loop's end on all trials, stopping on the parameters
 //! ([`EmStop::Parameters`]). The passes and parameters are those of the loop over the drawn
 //! trials' samples from that state (`em_refits_from_statistics_equal_the_loop_over_samples`).
