@@ -14,6 +14,7 @@ use super::{Fit, IdError, IdTrial, Options, Start, identify};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::collections::BTreeMap;
+use std::sync::OnceLock;
 
 /// A 95 % percentile interval.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -117,7 +118,8 @@ pub fn bootstrap(
 }
 
 /// [`bootstrap`] about `full`, the fit of all `trials` with `opts` ([`identify`]'s), where the
-/// caller has it already (the same replicates).
+/// caller has it already (the same replicates). [`Resampling::bootstrap`]: with
+/// leave-one-trial-out too, build the [`Resampling`] once.
 pub fn bootstrap_from(
     trials: &[IdTrial],
     opts: &Options,
@@ -126,50 +128,92 @@ pub fn bootstrap_from(
     seed: u64,
     progress: &(dyn Fn() + Sync),
 ) -> (Vec<Fit>, usize) {
-    use rayon::prelude::*;
-    let mut strata: BTreeMap<(&str, i8), Vec<usize>> = BTreeMap::new();
-    for (j, t) in trials.iter().enumerate() {
-        strata
-            .entry((t.motion.label(), t.side()))
-            .or_default()
-            .push(j);
+    Resampling::new(trials, opts, full).bootstrap(n, seed, progress)
+}
+
+/// The resamplings of one fit, the bootstrap's and leave-one-trial-out's, sharing their refits:
+/// each method's refitter (`refit`) is built once, on first use, for both (EM's runs its loop
+/// on all trials, 10 to 40 ms on one core on the 128-trial session). Robust's
+/// leave-one-trial-out keeps the fit's delay, so it builds its own.
+pub struct Resampling<'a> {
+    pub(super) trials: &'a [IdTrial],
+    pub(super) fit: &'a Fit,
+    /// The options warm-started at `fit`.
+    pub(super) warm: Options,
+    refits: OnceLock<Option<Refits<'a>>>,
+}
+
+impl<'a> Resampling<'a> {
+    /// The resamplings of `fit`, the fit of `trials` with `opts` ([`identify`]'s).
+    pub fn new(trials: &'a [IdTrial], opts: &Options, fit: &'a Fit) -> Self {
+        // Every refit starts its labelling loop at the fit of all trials (it converges in fewer
+        // passes there; it still relabels and refits until its own labels settle).
+        let mut warm = opts.clone();
+        warm.start = Some(Start::from_fit(fit));
+        Resampling {
+            trials,
+            fit,
+            warm,
+            refits: OnceLock::new(),
+        }
     }
-    // Every replicate starts its labelling loop at the fit of all trials (it converges in fewer
-    // passes there; it still relabels and refits until its own labels settle).
-    let mut warm = opts.clone();
-    warm.start = Some(Start::from_fit(full));
-    let opts = &warm;
-    // Refits from per-trial statistics (a replicate is a count per trial); the paper's method
-    // (no labelling loop) over the drawn trials' samples.
-    let refitter = Refits::new(trials, opts);
-    let results: Vec<Option<Fit>> = (0..n)
-        .into_par_iter()
-        .map(|b| {
-            let mut rng =
-                ChaCha8Rng::seed_from_u64(seed ^ (b as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15));
-            let mut pick = Vec::with_capacity(trials.len());
-            for members in strata.values() {
-                for _ in 0..members.len() {
-                    pick.push(members[rng.random_range(0..members.len())]);
-                }
-            }
-            let r = match &refitter {
-                Some(r) => {
-                    let mut counts = vec![0; trials.len()];
-                    for &j in &pick {
-                        counts[j] += 1;
+
+    /// The refits from per-trial statistics with the warm options; `None` for the paper's method
+    /// (no labelling loop), refitted over the drawn trials' samples.
+    pub(super) fn refits(&self) -> Option<&Refits<'a>> {
+        self.refits
+            .get_or_init(|| Refits::new(self.trials, &self.warm))
+            .as_ref()
+    }
+
+    /// `n` bootstrap replicates ([`bootstrap`]), reproducible from `seed`; `progress` is called
+    /// after each.
+    pub fn bootstrap(
+        &self,
+        n: usize,
+        seed: u64,
+        progress: &(dyn Fn() + Sync),
+    ) -> (Vec<Fit>, usize) {
+        use rayon::prelude::*;
+        let trials = self.trials;
+        let mut strata: BTreeMap<(&str, i8), Vec<usize>> = BTreeMap::new();
+        for (j, t) in trials.iter().enumerate() {
+            strata
+                .entry((t.motion.label(), t.side()))
+                .or_default()
+                .push(j);
+        }
+        let refitter = if n > 0 { self.refits() } else { None };
+        let results: Vec<Option<Fit>> = (0..n)
+            .into_par_iter()
+            .map(|b| {
+                let mut rng = ChaCha8Rng::seed_from_u64(
+                    seed ^ (b as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15),
+                );
+                let mut pick = Vec::with_capacity(trials.len());
+                for members in strata.values() {
+                    for _ in 0..members.len() {
+                        pick.push(members[rng.random_range(0..members.len())]);
                     }
-                    r.fit(&counts).ok()
                 }
-                None => {
-                    let drawn: Vec<&IdTrial> = pick.iter().map(|&j| &trials[j]).collect();
-                    identify(&drawn, opts).ok()
-                }
-            };
-            progress();
-            r
-        })
-        .collect();
-    let failed = results.iter().filter(|r| r.is_none()).count();
-    (results.into_iter().flatten().collect(), failed)
+                let r = match refitter {
+                    Some(r) => {
+                        let mut counts = vec![0; trials.len()];
+                        for &j in &pick {
+                            counts[j] += 1;
+                        }
+                        r.fit(&counts).ok()
+                    }
+                    None => {
+                        let drawn: Vec<&IdTrial> = pick.iter().map(|&j| &trials[j]).collect();
+                        identify(&drawn, &self.warm).ok()
+                    }
+                };
+                progress();
+                r
+            })
+            .collect();
+        let failed = results.iter().filter(|r| r.is_none()).count();
+        (results.into_iter().flatten().collect(), failed)
+    }
 }

@@ -5,7 +5,8 @@
 
 use super::lag_scan::{DelayEvidence, delay_evidence, lag_points, lag_scan_rms, lag_sums};
 use super::{
-    Fit, FitSums, IdError, IdTrial, Method, Options, Start, Status, Warning, identify, omega2_of,
+    Fit, FitSums, IdError, IdTrial, Method, Options, Resampling, Status, Warning, identify,
+    omega2_of,
 };
 use crate::model::{Mode, State};
 use crate::region::{RegionKind, StableRegion};
@@ -415,24 +416,47 @@ fn locus_against(r: &StableRegion, fit: &Fit, t: &IdTrial, j: usize) -> TrialReg
 
 /// Leave-one-trial-out: each trial's ZMP predicted by the fit of the others (the left-out trial gets
 /// the others' mean reference); the RMS prediction error (m). The robust method keeps `fit`'s delay.
+/// [`Resampling::leave_one_trial_out`]: with the bootstrap too, build the [`Resampling`] once.
 pub fn leave_one_trial_out(trials: &[IdTrial], opts: &Options, fit: &Fit) -> Result<f64, IdError> {
+    Resampling::new(trials, opts, fit).leave_one_trial_out()
+}
+
+impl Resampling<'_> {
+    /// [`leave_one_trial_out`] of the fit.
+    pub fn leave_one_trial_out(&self) -> Result<f64, IdError> {
+        let (trials, fit) = (self.trials, self.fit);
+        if trials.len() < 3 {
+            return Err(IdError::TooLittle(
+                "leave-one-trial-out needs at least 3 trials".into(),
+            ));
+        }
+        // The methods with a labelling loop refit from per-trial statistics ([`super::refit`]);
+        // robust's with the fit's delay, its own.
+        let robust = (self.warm.method == Method::Robust).then(|| {
+            let mut fixed = self.warm.clone();
+            fixed.delays_s = vec![fit.delay_s];
+            let r = super::refit::Refits::new(trials, &fixed);
+            (fixed, r)
+        });
+        let (o, refitter) = match &robust {
+            Some((fixed, r)) => (fixed, r.as_ref()),
+            None => (&self.warm, self.refits()),
+        };
+        loto_parts(trials, o, refitter)
+    }
+}
+
+/// Leave-one-trial-out's RMS prediction error with options `o` and `refitter` (if any).
+fn loto_parts(
+    trials: &[IdTrial],
+    o: &Options,
+    refitter: Option<&super::refit::Refits<'_>>,
+) -> Result<f64, IdError> {
     use rayon::prelude::*;
-    if trials.len() < 3 {
-        return Err(IdError::TooLittle(
-            "leave-one-trial-out needs at least 3 trials".into(),
-        ));
-    }
-    let mut o = opts.clone();
-    if o.method == Method::Robust {
-        o.delays_s = vec![fit.delay_s];
-    }
-    o.start = Some(Start::from_fit(fit));
-    // The methods with a labelling loop refit from per-trial statistics ([`super::refit`]).
-    let refitter = super::refit::Refits::new(trials, &o);
     let parts: Vec<Result<(f64, usize), IdError>> = (0..trials.len())
         .into_par_iter()
         .map(|j| {
-            let f = match &refitter {
+            let f = match refitter {
                 Some(r) => {
                     let mut counts = vec![1; trials.len()];
                     counts[j] = 0;
@@ -445,7 +469,7 @@ pub fn leave_one_trial_out(trials: &[IdTrial], opts: &Options, fit: &Fit) -> Res
                         .filter(|(k, _)| *k != j)
                         .map(|(_, t)| t)
                         .collect();
-                    identify(&rest, &o)?
+                    identify(&rest, o)?
                 }
             };
             let c = f.intercepts_m.iter().sum::<f64>() / f.intercepts_m.len() as f64;

@@ -57,8 +57,8 @@ mod types;
 
 pub use assess::{Assessment, FitSums, Param, Status, Verdict, Warning, assess, assess_summed};
 pub use bootstrap::{
-    Interval, Z_975, bootstrap, bootstrap_from, interval, percentile_interval, stratum_size,
-    student_t_975,
+    Interval, Resampling, Z_975, bootstrap, bootstrap_from, interval, percentile_interval,
+    stratum_size, student_t_975,
 };
 pub use diagnostics::{
     Diagnostics, LociCrossings, PlantCorrelations, TrialRegion, diagnose, diagnose_summed,

@@ -985,6 +985,37 @@ fn hard_samples_add_the_terms_of_their_visits() {
     );
 }
 
+#[test]
+fn one_resampling_gives_the_separate_calls_results() {
+    // leave_one_trial_out and bootstrap_from each build their refitter; a Resampling shares one,
+    // built on first use, whichever comes first.
+    let trials = noisy_em_session();
+    for method in [Method::Structured, Method::Em, Method::Paper] {
+        let opts = Options {
+            method,
+            ..Options::default()
+        };
+        let fit = identify(&trials, &opts).unwrap();
+        let loto = leave_one_trial_out(&trials, &opts, &fit).unwrap();
+        let (boot, failed) = bootstrap_from(&trials, &opts, &fit, 6, 3, &|| {});
+        let shared = Resampling::new(&trials, &opts, &fit);
+        let (b2, f2) = shared.bootstrap(6, 3, &|| {});
+        let l2 = shared.leave_one_trial_out().unwrap();
+        assert_eq!(loto.to_bits(), l2.to_bits(), "{method:?}");
+        assert_eq!((boot.len(), failed), (b2.len(), f2), "{method:?}");
+        assert!(boot.len() == 6, "{method:?}: {} replicates", boot.len());
+        for (x, y) in boot.iter().zip(&b2) {
+            for p in Param::ALL {
+                assert_eq!(
+                    p.value(x).to_bits(),
+                    p.value(y).to_bits(),
+                    "{method:?} {p:?}"
+                );
+            }
+        }
+    }
+}
+
 /// Pearson's r of stored vectors (the two-pass formula).
 fn stored_corr(a: &[f64], b: &[f64]) -> f64 {
     let n = a.len() as f64;

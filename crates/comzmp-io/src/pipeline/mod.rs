@@ -26,8 +26,8 @@ use crate::atomic::{WriteError, write_atomic};
 use crate::process::{ProcessError, ProcessedTrial, process_session};
 use crate::session::Session;
 use comzmp_core::identify::{
-    Assessment, Diagnostics, Fit, IdError, IdTrial, Method, OmegaMode, Options, SummedTrial,
-    assess_summed, bootstrap_from, diagnose_summed, identify_summed, leave_one_trial_out,
+    Assessment, Diagnostics, Fit, IdError, IdTrial, Method, OmegaMode, Options, Resampling,
+    SummedTrial, assess_summed, diagnose_summed, identify_summed,
 };
 use std::path::{Path, PathBuf};
 
@@ -473,26 +473,22 @@ pub fn identify_conditions(
         let fit = fit.map_err(failed)?;
         let (diagnostics, sums) = diagnostics.unwrap_or_else(|| diagnose_summed(&trials, &fit));
         fit_sums.push(sums);
+        // One refitter for both resamplings.
+        let resampling = Resampling::new(&trials, opts, &fit);
         let loto_m = if st.loto {
-            leave_one_trial_out(&trials, opts, &fit).ok()
+            resampling.leave_one_trial_out().ok()
         } else {
             None
         };
         let (replicates, failed_replicates) = if n_boot > 0 {
             progress.begin(&format!("bootstrap {label}"), n_boot);
-            let r = bootstrap_from(
-                &trials,
-                opts,
-                &fit,
-                n_boot,
-                seed.wrapping_add(k as u64),
-                &|| progress.step(),
-            );
+            let r = resampling.bootstrap(n_boot, seed.wrapping_add(k as u64), &|| progress.step());
             progress.end();
             r
         } else {
             (Vec::new(), 0)
         };
+        drop(resampling);
         out.push(ConditionResult {
             label,
             trials,
