@@ -532,6 +532,9 @@ struct DrawPasses<'r, 'a> {
     stats: Vec<TrialStats>,
     /// The next E-step is the first, at the warm state: the refitter's own.
     first: bool,
+    /// The E-steps' trials on all cores (the refitter's own loop on all trials, run alone; a
+    /// replicate's runs beside the others).
+    parallel: bool,
 }
 
 impl EmPasses for DrawPasses<'_, '_> {
@@ -546,10 +549,26 @@ impl EmPasses for DrawPasses<'_, '_> {
         }
         let terms = s.mixture.terms();
         let window = (!keep_all).then_some(self.r.window_m);
-        for (d, (&j, &k)) in self.draw.drawn.iter().zip(&self.draw.k).enumerate() {
-            let e =
-                self.r.samples[j].e_step(s.intercepts[d], &s.p, &terms, window, &mut self.stats[d]);
-            sums.add(&e, k);
+        let step = |d: usize, st: &mut TrialStats| {
+            let j = self.draw.drawn[d];
+            self.r.samples[j].e_step(s.intercepts[d], &s.p, &terms, window, st)
+        };
+        if self.parallel {
+            use rayon::prelude::*;
+            // Each trial's sums as in the loop below, added in the same order.
+            let each: Vec<EmSums> = self
+                .stats
+                .par_iter_mut()
+                .enumerate()
+                .map(|(d, st)| step(d, st))
+                .collect();
+            for (e, &k) in each.iter().zip(&self.draw.k) {
+                sums.add(e, k);
+            }
+        } else {
+            for (d, (st, &k)) in self.stats.iter_mut().zip(&self.draw.k).enumerate() {
+                sums.add(&step(d, st), k);
+            }
         }
         sums
     }
@@ -597,7 +616,7 @@ impl<'a> EmRefitter<'a> {
                 .collect(),
         };
         r.first = r.first_steps();
-        if let Ok((_, end)) = r.run(&vec![1; trials.len()]) {
+        if let Ok((_, end)) = r.run(&vec![1; trials.len()], true) {
             r.warm = end;
             r.anchor();
         }
@@ -629,24 +648,26 @@ impl<'a> EmRefitter<'a> {
     }
 
     /// Split each trial's samples about the warm state ([`SplitTrial::anchored`]) and take its
-    /// E-step there.
+    /// E-step there, the trials on all cores.
     fn anchor(&mut self) {
+        use rayon::prelude::*;
         let terms = self.warm.mixture.terms();
         let bx = em_hard::box_about((self.warm.p.zmax - self.warm.p.zmin).abs());
         let samples = std::mem::take(&mut self.samples);
         self.samples = samples
-            .into_iter()
+            .into_par_iter()
             .zip(&self.warm.intercepts)
             .map(|(t, &c)| t.anchored(&self.warm.p, c, &terms, bx))
             .collect();
         self.first = self.first_steps();
     }
 
-    /// Each trial's E-step at the warm state.
+    /// Each trial's E-step at the warm state, the trials on all cores.
     fn first_steps(&self) -> Vec<(EmSums, TrialStats)> {
+        use rayon::prelude::*;
         let terms = self.warm.mixture.terms();
         self.samples
-            .iter()
+            .par_iter()
             .zip(&self.warm.intercepts)
             .map(|(samples, &c)| {
                 let mut st = TrialStats::default();
@@ -665,12 +686,13 @@ impl<'a> EmRefitter<'a> {
     /// The EM fit of the trials drawn `counts[j]` times each: [`identify`]'s on them, without
     /// labels.
     pub(super) fn fit(&self, counts: &[usize]) -> Result<Fit, IdError> {
-        Ok(self.run(counts)?.0)
+        Ok(self.run(counts, false)?.0)
     }
 
     /// [`EmRefitter::fit`] from the warm state, with the state where its loop ended (its
-    /// intercepts per trial of the refitter; the warm state's for a trial not drawn).
-    fn run(&self, counts: &[usize]) -> Result<(Fit, EmState), IdError> {
+    /// intercepts per trial of the refitter; the warm state's for a trial not drawn); each E-step
+    /// on all cores where `parallel`.
+    fn run(&self, counts: &[usize], parallel: bool) -> Result<(Fit, EmState), IdError> {
         let draw = self.sums.draw(&self.opts, counts)?;
         let start = EmState {
             p: self.warm.p,
@@ -686,6 +708,7 @@ impl<'a> EmRefitter<'a> {
             draw: &draw,
             stats: vec![TrialStats::default(); draw.drawn.len()],
             first: true,
+            parallel,
         };
         let end = em_loop(
             start,
