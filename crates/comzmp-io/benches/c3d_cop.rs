@@ -1,6 +1,7 @@
 //! Reading a C3D file and computing the net COP of its plates, in MB of file per second (one core).
 //! Uses the real recordings in ../shared/data when present (PiG_Calibration-FlatFoot-Hole: Intel
-//! float, 1.45 MB; FunctionalStatic: DEC float, 2.1 MB) and a synthetic 10 MB file always.
+//! float, 1.45 MB; FunctionalStatic: DEC float, 2.1 MB; and in a second group the c3d.org samples
+//! with plates, 0.13 to 0.31 MB) and a synthetic 10 MB file always.
 //!
 //! Per file: every plate's full signals and the load-weighted net COP ([`net_cop`], what `comzmp
 //! cop` computes); `wrench_net_cop`, every plate's loads and the net COP of the summed wrench
@@ -127,6 +128,36 @@ fn bench(c: &mut Criterion) {
                     .values
                     .len()
             })
+        });
+    }
+    g.finish();
+    // The smaller sample files with plates (every processor, plate types 2, 3 and 4): the net COP
+    // and the pipeline's ZMP, shorter runs.
+    let samples =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/c3d/c3d.org");
+    let mut g = c.benchmark_group("c3d_read_net_cop_samples");
+    g.warm_up_time(std::time::Duration::from_millis(500));
+    g.measurement_time(std::time::Duration::from_secs(1));
+    for name in [
+        "sample01/Eb015pi.c3d",
+        "sample01/Eb015pr.c3d",
+        "sample01/Eb015si.c3d",
+        "sample01/Eb015sr.c3d",
+        "sample01/Eb015vi.c3d",
+        "sample01/Eb015vr.c3d",
+        "sample10/TYPE-2a.c3d",
+        "sample10/TYPE-3.c3d",
+        "sample10/TYPE-4a.c3d",
+    ] {
+        let Ok(bytes) = std::fs::read(samples.join(name)) else {
+            continue;
+        };
+        g.throughput(Throughput::Bytes(bytes.len() as u64));
+        g.bench_function(format!("{name}/wrench_net_cop"), |b| {
+            b.iter(|| read_and_wrench_cop(&bytes))
+        });
+        g.bench_function(format!("{name}/lateral_zmp"), |b| {
+            b.iter(|| read_and_lateral_zmp(&bytes))
         });
     }
     g.finish();
