@@ -40,7 +40,8 @@ pub(super) struct EmBox {
 }
 
 /// The box of a refitter whose support spans `range_m`: limits and commands within a hundredth of
-/// it (4 mm for a 0.4 m support; a replicate's limits move by about a millimetre).
+/// it (4 mm for a 0.4 m support; on the 128-trial session no refit moved a limit by a tenth of
+/// that, and 1.8 % of its E-steps had a command past it; half or twice the box left more visits).
 pub(super) fn box_about(range_m: f64) -> EmBox {
     EmBox {
         limit_m: 0.01 * range_m,
