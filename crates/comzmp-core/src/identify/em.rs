@@ -117,6 +117,30 @@ pub(super) struct EmSample {
     pub(super) level_weight: f64,
 }
 
+/// Sample `s`'s residual to each mode's line (S1's upper limit, S2's command `c + k1 x + k2 xd`,
+/// S3's lower limit), each mode's log-density there with mixture `mix`, and the most likely mode
+/// (0 S1, 1 S2, 2 S3; the first of equal ones).
+#[inline(always)]
+pub(super) fn mode_densities(
+    s: &EmSample,
+    c: f64,
+    p: &Params,
+    mix: &MixtureTerms,
+) -> ([f64; 3], [f64; 3], usize) {
+    let cmd = c + p.k1 * s.x_m + p.k2 * s.xd_m_s;
+    let res = [s.zmp_m - p.zmax, s.zmp_m - cmd, s.zmp_m - p.zmin];
+    let lg: [f64; 3] =
+        std::array::from_fn(|k| mix.log_scale[k] - res[k] * res[k] * mix.half_inv_var[k]);
+    let top = if lg[0] >= lg[1] && lg[0] >= lg[2] {
+        0
+    } else if lg[1] >= lg[2] {
+        1
+    } else {
+        2
+    };
+    (res, lg, top)
+}
+
 /// The samples of `t` from `delay` on, as [`em_e_step`] reads them.
 pub(super) fn em_samples(t: &IdTrial, delay: usize) -> Vec<EmSample> {
     t.samples
@@ -210,18 +234,7 @@ pub(super) fn em_e_step(
     let mut normal = Normal::<2>::default();
     let (mut product, mut in_product) = (1.0f64, 0);
     for s in samples {
-        let cmd = c + p.k1 * s.x_m + p.k2 * s.xd_m_s;
-        let res = [s.zmp_m - p.zmax, s.zmp_m - cmd, s.zmp_m - p.zmin];
-        let lg: [f64; 3] =
-            std::array::from_fn(|k| mix.log_scale[k] - res[k] * res[k] * mix.half_inv_var[k]);
-        // The most likely mode, the first of equal ones.
-        let top = if lg[0] >= lg[1] && lg[0] >= lg[2] {
-            0
-        } else if lg[1] >= lg[2] {
-            1
-        } else {
-            2
-        };
+        let (res, lg, top) = mode_densities(s, c, p, mix);
         if let Some(l) = labels.as_deref_mut() {
             l.push(Some([Mode::S1, Mode::S2, Mode::S3][top]));
         }

@@ -27,7 +27,9 @@
 //! No crate does this: it is the E-step's own bookkeeping.
 
 use super::controller::{TrialStats, centre};
-use super::em::{EmSample, EmSums, MixtureTerms, NEGLIGIBLE_LOG_RATIO, Params, em_e_step};
+use super::em::{
+    EmSample, EmSums, MixtureTerms, NEGLIGIBLE_LOG_RATIO, Params, em_e_step, mode_densities,
+};
 
 /// How far from the anchor a refit's limits and linear command may move for the hard samples'
 /// bounds to hold.
@@ -497,16 +499,7 @@ fn hard_margin(
         return None;
     }
     let (ls, h) = (mix.log_scale, mix.half_inv_var);
-    let cmd = c + p.k1 * s.x_m + p.k2 * s.xd_m_s;
-    let res = [s.zmp_m - p.zmax, s.zmp_m - cmd, s.zmp_m - p.zmin];
-    let lg: [f64; 3] = std::array::from_fn(|k| ls[k] - res[k] * res[k] * h[k]);
-    let top = if lg[0] >= lg[1] && lg[0] >= lg[2] {
-        0
-    } else if lg[1] >= lg[2] {
-        1
-    } else {
-        2
-    };
+    let (res, lg, top) = mode_densities(s, c, p, mix);
     let moved = [bx.limit_m, bx.command_m, bx.limit_m];
     let a = (res[top].abs() + moved[top]).powi(2);
     let bounds = OTHERS[top].map(|k| (a, (res[k].abs() - moved[k]).max(0.0).powi(2)));
