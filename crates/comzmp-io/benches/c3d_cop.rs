@@ -159,6 +159,15 @@ fn bench(c: &mut Criterion) {
         g.bench_function(format!("{name}/lateral_zmp"), |b| {
             b.iter(|| read_and_lateral_zmp(&bytes))
         });
+        g.bench_function(format!("{name}/read_only"), |b| {
+            b.iter(|| {
+                read_c3d(&bytes, "bench.c3d")
+                    .expect("read")
+                    .analog
+                    .values
+                    .len()
+            })
+        });
     }
     g.finish();
 }

@@ -229,14 +229,29 @@ pub fn net_cop_along(plates: &[&PlateAxisLoads], min_total_fz_n: f64) -> Vec<f64
 trait LoadSink {
     /// Append one sample per item of `wrenches` (the plate-frame force and moment about the
     /// surface centre, N and N m, with the upward sign; a map over the analog rows, of known
-    /// length); returns the lab vertical reaction of largest magnitude.
+    /// length); returns the lab vertical reaction of largest magnitude. TYPE 1 plates.
     fn extend_wrenches(
         &mut self,
         pass: &SamplePass<'_>,
         wrenches: impl Iterator<Item = ([f64; 3], [f64; 3])>,
     ) -> f64;
+
     /// Negate every sample (the file stores the action on the plate).
     fn flip(&mut self);
+}
+
+/// A [`LoadSink`] fed from a plate's [`LinearLoads`] (calibrated plates), with the `M` outputs
+/// of the whole loads it keeps.
+trait LinearSink<const M: usize>: LoadSink {
+    /// The outputs of the whole loads kept (force x, y, z, load moment x, y, z: 0 to 5).
+    fn kept(&self) -> [usize; M];
+    /// Append one sample per item of `outputs` (its analog row and the kept outputs, upward
+    /// sign); returns the lab vertical reaction of largest magnitude.
+    fn take<'r>(
+        &mut self,
+        pass: &SamplePass<'_>,
+        outputs: impl Iterator<Item = (&'r [f64], [f64; M])>,
+    ) -> f64;
 }
 
 /// The largest magnitude so far, kept with its sign.
@@ -276,6 +291,26 @@ impl LoadSink for PlateLoads {
     }
 }
 
+impl LinearSink<6> for PlateLoads {
+    fn kept(&self) -> [usize; 6] {
+        [0, 1, 2, 3, 4, 5]
+    }
+    fn take<'r>(
+        &mut self,
+        _: &SamplePass<'_>,
+        outputs: impl Iterator<Item = (&'r [f64], [f64; 6])>,
+    ) -> f64 {
+        let v = self.vertical_axis;
+        let mut peak = 0.0;
+        for (_, [f0, f1, f2, l0, l1, l2]) in outputs {
+            keep_peak(&mut peak, [f0, f1, f2][v]);
+            self.force_n.push([f0, f1, f2]);
+            self.load_moment_n_m.push([l0, l1, l2]);
+        }
+        peak
+    }
+}
+
 fn negate(v: &mut [f64; 3]) {
     *v = [-v[0], -v[1], -v[2]];
 }
@@ -303,6 +338,30 @@ impl LoadSink for WithFull<'_> {
         self.loads.flip();
         self.full.moment_n_m.iter_mut().for_each(negate);
         self.full.free_moment_n_m.iter_mut().for_each(|v| *v = -*v);
+    }
+}
+
+impl LinearSink<6> for WithFull<'_> {
+    fn kept(&self) -> [usize; 6] {
+        [0, 1, 2, 3, 4, 5]
+    }
+    fn take<'r>(
+        &mut self,
+        pass: &SamplePass<'_>,
+        outputs: impl Iterator<Item = (&'r [f64], [f64; 6])>,
+    ) -> f64 {
+        // The loads of [`PlateLoads`] (the same matrix), the plate-frame wrench for the rest.
+        let v = pass.info.vertical_axis;
+        let mut peak = 0.0;
+        for (s, [f0, f1, f2, l0, l1, l2]) in outputs {
+            let force = [f0, f1, f2];
+            keep_peak(&mut peak, force[v]);
+            self.loads.force_n.push(force);
+            self.loads.load_moment_n_m.push([l0, l1, l2]);
+            let (f, m) = pass.wrench(s);
+            pass.full_outputs(f, m, force, self.full);
+        }
+        peak
     }
 }
 
@@ -339,6 +398,32 @@ impl LoadSink for PlateAxisLoads {
                 load_moment_along_n_m: -s.load_moment_along_n_m,
             };
         }
+    }
+}
+
+impl LinearSink<3> for PlateAxisLoads {
+    fn kept(&self) -> [usize; 3] {
+        // The outputs of the whole loads that give the kept components: the same sums as
+        // [`PlateLoads`]'s.
+        [self.vertical_axis, self.axis, 3 + self.axis]
+    }
+    fn take<'r>(
+        &mut self,
+        _: &SamplePass<'_>,
+        outputs: impl Iterator<Item = (&'r [f64], [f64; 3])>,
+    ) -> f64 {
+        let mut peak = 0.0;
+        self.samples.extend(outputs.map(
+            |(_, [vertical_n, force_along_n, load_moment_along_n_m])| {
+                keep_peak(&mut peak, vertical_n);
+                AxisLoad {
+                    vertical_n,
+                    force_along_n,
+                    load_moment_along_n_m,
+                }
+            },
+        ));
+        peak
     }
 }
 
@@ -383,7 +468,7 @@ struct FullOutputs {
 
 /// Append every sample to `out` (empty); returns the plate's sign (the samples carry it) and
 /// what became of its baseline.
-fn loads_into<S: LoadSink>(
+fn loads_into<const M: usize, S: LinearSink<M>>(
     c3d: &C3d,
     info: &PlateInfo,
     opts: &PlateOptions,
@@ -469,7 +554,11 @@ fn loads_into<S: LoadSink>(
     // One pass with the upward sign, the sign fixed after it: the largest vertical load must be
     // an upward reaction in the lab, and flipping a sign is exact (the values equal a pass with
     // the sign applied, to the bit).
-    if pass.run_kind(rows, out) >= 0.0 {
+    let peak = match LinearLoads::of(&pass) {
+        Some(map) => map.select(out.kept()).take_into(&pass, rows, out),
+        None => pass.run_kind(rows, out),
+    };
+    if peak >= 0.0 {
         return (1.0, baseline_state);
     }
     out.flip();
@@ -549,6 +638,46 @@ impl SamplePass<'_> {
         }
     }
 
+    /// The plate-frame wrench of one analog row `s` (N and N m at the surface centre, upward
+    /// sign), by the plate's formulas.
+    #[inline(always)]
+    fn wrench(&self, s: &[f64]) -> ([f64; 3], [f64; 3]) {
+        self.wrench_of_values(&self.values(s))
+    }
+
+    /// The plate channels of analog row `s` in N and N m, less their baselines.
+    #[inline(always)]
+    fn values(&self, s: &[f64]) -> [f64; 8] {
+        let mut v = [0.0; 8];
+        for k in 0..self.n_channels.min(8) {
+            v[k] = (s[self.channels[k]] - self.baseline[k]) * self.factor[k];
+        }
+        v
+    }
+
+    /// The plate-frame wrench of channel values `v` in N and N m.
+    #[inline(always)]
+    fn wrench_of_values(&self, v: &[f64; 8]) -> ([f64; 3], [f64; 3]) {
+        wrench_of_kind(self.info.kind, self.info, self.to_m, v)
+    }
+
+    /// The lab reaction and load moment of channel values `v` in N and N m, by the formulas:
+    /// force x, y, z, load moment x, y, z.
+    fn lab_loads_of_values(&self, v: &[f64; 8]) -> [f64; 6] {
+        let (f, m) = self.wrench_of_values(v);
+        let (force, load) = lab_loads(self.info, f, m);
+        [force[0], force[1], force[2], load[0], load[1], load[2]]
+    }
+
+    /// Outputs `kept` of [`SamplePass::lab_loads_of_values`] of analog row `s` (out of the hot
+    /// loop: the rows whose channels are not all finite).
+    #[cold]
+    #[inline(never)]
+    fn lab_loads_kept<const M: usize>(&self, s: &[f64], kept: [usize; M]) -> [f64; M] {
+        let l = self.lab_loads_of_values(&self.values(s));
+        kept.map(|j| l[j])
+    }
+
     /// Append a sample per row of the analog `rows` to `out` (empty), with the upward sign (+1);
     /// returns the lab vertical force of largest magnitude. `KIND` is the plate type (2 stands
     /// for 2 and 4, whose wrench is the same with or without a calibration matrix); `NK` the
@@ -602,6 +731,135 @@ impl SamplePass<'_> {
         full.cop_m
             .push([cl[0] + centre[0], cl[1] + centre[1], cl[2] + centre[2]]);
         full.free_moment_n_m.push(rotate(r, t)[v_ax]);
+    }
+}
+
+/// The loads of a calibrated plate (TYPE 4) are linear in its channels: a sample's lab reaction
+/// and load moment ([`PlateLoads`]) are a matrix times its channel values less their baselines,
+/// 36 multiply-adds instead of the calibration matrix's 36, two rotations and a cross product:
+/// two thirds of the time a sample for the whole loads, half for the loads along an axis.
+/// (Types 2 and 3 keep their formulas: on their sparse terms these cost less than a dense
+/// matrix, measured.)
+///
+/// The matrix is built from the formulas themselves ([`wrench_of_kind`], [`lab_loads`]): column
+/// `k` is the loads of channel `k` at one file unit (its factor to N or N m) and the others zero.
+/// A sum in another order rounds differently: the loads equal the formulas' to a few units in
+/// the last place of their largest term (`calibrated_loads_are_the_formulas` checks 1e-12 of
+/// it). A sample with a channel that is not a finite number goes through the formulas, so a gap
+/// in a channel spoils the loads it spoils there and no others.
+///
+/// Outputs `j < M` of an analog row `s`: `sum over k of column[k][j] (s[channel[k]] -
+/// baseline[k])`, summed in `k` order from zero ([`LinearLoads::select`] keeps some of them, the
+/// same sums).
+#[derive(Clone, Copy)]
+struct LinearLoads<const M: usize = 6> {
+    /// The plate's analog channels (the first `n`).
+    channel: [usize; 8],
+    /// The first of them where they are consecutive (one bounds check a row).
+    first: Option<usize>,
+    /// Their baselines (file values).
+    baseline: [f64; 8],
+    /// Their coefficients, one per output: for the whole loads the lab reaction (N) x, y, z and
+    /// the load moment $F_v (p - c)$ (N m) x, y, z.
+    column: [[f64; M]; 8],
+    /// Channels.
+    n: usize,
+    /// The outputs of the whole loads (force x, y, z, load moment x, y, z) these are.
+    kept: [usize; M],
+}
+
+impl LinearLoads {
+    /// The matrix of `pass`'s plate where it has a calibration matrix (TYPE 4); `None` for the
+    /// others.
+    fn of(pass: &SamplePass<'_>) -> Option<Self> {
+        pass.info.cal_matrix?;
+        let n = pass.n_channels.min(8);
+        let channel = pass.channels;
+        let consecutive = (1..n).all(|k| channel[k] == channel[0] + k);
+        Some(LinearLoads {
+            channel,
+            first: consecutive.then_some(channel[0]),
+            baseline: pass.baseline,
+            column: std::array::from_fn(|k| {
+                let mut v = [0.0; 8];
+                if k < n {
+                    v[k] = pass.factor[k];
+                }
+                pass.lab_loads_of_values(&v)
+            }),
+            n,
+            kept: [0, 1, 2, 3, 4, 5],
+        })
+    }
+}
+
+impl<const M: usize> LinearLoads<M> {
+    /// Outputs `rows` of these (their terms, sums and order unchanged).
+    fn select<const K: usize>(&self, rows: [usize; K]) -> LinearLoads<K> {
+        LinearLoads {
+            channel: self.channel,
+            first: self.first,
+            baseline: self.baseline,
+            column: self.column.map(|c| rows.map(|j| c[j])),
+            n: self.n,
+            kept: rows.map(|j| self.kept[j]),
+        }
+    }
+
+    /// Feed `sink` the outputs of each analog row of `rows`: the matrix's where the plate's
+    /// channels are finite, the formulas' elsewhere ([`SamplePass::lab_loads_kept`]); returns
+    /// the sink's peak. The channel count is a constant for TYPE 4's 6.
+    #[inline(always)]
+    fn take_into<'r, S: LinearSink<M>>(
+        &self,
+        pass: &SamplePass<'_>,
+        rows: impl Iterator<Item = &'r [f64]>,
+        sink: &mut S,
+    ) -> f64 {
+        macro_rules! go {
+            ($n:literal, $gather:expr) => {
+                sink.take(
+                    pass,
+                    rows.map(|s| {
+                        let raw: [f64; $n] = $gather(s);
+                        let o = self.apply(&raw);
+                        (s, o.unwrap_or_else(|| pass.lab_loads_kept(s, self.kept)))
+                    }),
+                )
+            };
+        }
+        match (self.n, self.first) {
+            (6, Some(c)) => go!(6, |s: &[f64]| {
+                let x = &s[c..c + 6];
+                std::array::from_fn(|k| x[k])
+            }),
+            (6, None) => go!(6, |s: &[f64]| std::array::from_fn(|k| s[self.channel[k]])),
+            _ => go!(8, |s: &[f64]| std::array::from_fn(|k| {
+                if k < self.n {
+                    s[self.channel[k]]
+                } else {
+                    self.baseline[k]
+                }
+            })),
+        }
+    }
+
+    /// The outputs of the plate's channel values `raw` (the first `N`; any beyond `n` equal to
+    /// their baselines), or `None` where one is not finite.
+    #[inline(always)]
+    fn apply<const N: usize>(&self, raw: &[f64; N]) -> Option<[f64; M]> {
+        let mut o = [0.0; M];
+        for ((x, b), ck) in raw.iter().zip(&self.baseline).zip(&self.column) {
+            let u = x - b;
+            for (oj, cj) in o.iter_mut().zip(ck) {
+                *oj += cj * u;
+            }
+        }
+        // A channel that is not finite leaves no output finite (c inf and 0 nan are not), and
+        // finite channels leave them all finite (the coefficients are a few thousand at most):
+        // one test of the outputs, without a branch per output.
+        let finite = o.iter().fold(true, |all, x| all & x.is_finite());
+        finite.then_some(o)
     }
 }
 
@@ -676,4 +934,158 @@ pub fn net_cop(plates: &[&PlateSignals]) -> Vec<[f64; 3]> {
         },
         |sw| sw != 0.0,
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// A calibrated plate in a random pose (any lab axis may be its vertical), with a random
+    /// calibration matrix and origin.
+    fn random_plate(rng: &mut ChaCha8Rng) -> PlateInfo {
+        let mut v = || std::array::from_fn::<f64, 3, _>(|_| rng.random_range(-1.0..1.0));
+        let (a, b) = (v(), v());
+        let x = super::super::unit(a);
+        let z = super::super::unit(cross(x, b));
+        let y = cross(z, x);
+        let vertical_axis = (0..3)
+            .max_by(|&i, &j| z[i].abs().total_cmp(&z[j].abs()))
+            .unwrap();
+        let cal = std::array::from_fn(|i| {
+            std::array::from_fn(|j| {
+                let off = rng.random_range(-0.05..0.05);
+                if i == j { 1.0 + off } else { off }
+            })
+        });
+        PlateInfo {
+            number: 1,
+            kind: 4,
+            corners_m: [[0.0; 3]; 4],
+            origin_stored_m: [0.0; 3],
+            origin_used_m: [
+                rng.random_range(-0.01..0.01),
+                rng.random_range(-0.01..0.01),
+                -rng.random_range(0.02..0.06),
+            ],
+            channels: vec![],
+            cal_matrix: Some(cal),
+            cop_poly: None,
+            lab_from_plate: [[x[0], y[0], z[0]], [x[1], y[1], z[1]], [x[2], y[2], z[2]]],
+            centre_m: [0.3, 0.2, 0.0],
+            vertical_axis,
+            notes: vec![],
+        }
+    }
+
+    #[test]
+    fn calibrated_loads_are_the_formulas() {
+        let mut rng = ChaCha8Rng::seed_from_u64(17);
+        let nch = 10;
+        for trial in 0..40 {
+            let info = random_plate(&mut rng);
+            // Consecutive channels from 2, or scattered ones (the gathered path).
+            let channels: [usize; 8] = if trial % 2 == 0 {
+                [2, 3, 4, 5, 6, 7, 0, 0]
+            } else {
+                [9, 1, 7, 0, 4, 8, 0, 0]
+            };
+            let pass = SamplePass {
+                channels,
+                n_channels: 6,
+                baseline: std::array::from_fn(|k| {
+                    if k < 6 {
+                        rng.random_range(-5.0..5.0)
+                    } else {
+                        0.0
+                    }
+                }),
+                factor: [1.0, 1.0, 1.0, 1e-3, 1e-3, 1e-3, 0.0, 0.0],
+                info: &info,
+                to_m: 1e-3,
+                min_fz_n: 20.0,
+            };
+            let mut rows: Vec<f64> = (0..200 * nch)
+                .map(|i| {
+                    let c = i % nch;
+                    if c == channels[2] {
+                        rng.random_range(-900.0..-50.0)
+                    } else {
+                        rng.random_range(-3e4..3e4)
+                    }
+                })
+                .collect();
+            // Gaps: a not-a-number and infinities in one channel each, at three rows.
+            rows[7 * nch + channels[4]] = f64::NAN;
+            rows[8 * nch + channels[0]] = f64::INFINITY;
+            rows[9 * nch + channels[5]] = f64::NEG_INFINITY;
+            let map = LinearLoads::of(&pass).unwrap();
+            let mut loads = PlateLoads::with_capacity(&info, 200);
+            let peak =
+                map.select(loads.kept())
+                    .take_into(&pass, rows.chunks_exact(nch), &mut loads);
+            assert_eq!(loads.force_n.len(), 200);
+            let mut finite_rows = 0;
+            for (i, s) in rows.chunks_exact(nch).enumerate() {
+                let want = pass.lab_loads_of_values(&pass.values(s));
+                let (f, l) = (loads.force_n[i], loads.load_moment_n_m[i]);
+                let got = [f[0], f[1], f[2], l[0], l[1], l[2]];
+                if want.iter().all(|x| x.is_finite()) {
+                    finite_rows += 1;
+                    // Within 1e-12 of the sum of the terms' magnitudes.
+                    let u: Vec<f64> = (0..6).map(|k| s[channels[k]] - pass.baseline[k]).collect();
+                    for j in 0..6 {
+                        let scale: f64 = (0..6).map(|k| (map.column[k][j] * u[k]).abs()).sum();
+                        assert!(
+                            (got[j] - want[j]).abs() <= 1e-12 * scale,
+                            "trial {trial} row {i} output {j}: {} vs {}",
+                            got[j],
+                            want[j]
+                        );
+                    }
+                } else {
+                    // Rows with a gap are the formulas', to the bit.
+                    assert!(i == 7 || i == 8 || i == 9, "row {i}");
+                    assert_eq!(
+                        got.map(f64::to_bits),
+                        want.map(f64::to_bits),
+                        "trial {trial} row {i}"
+                    );
+                }
+            }
+            assert_eq!(finite_rows, 197);
+            // The peak is the first vertical reaction of largest magnitude.
+            let best = loads
+                .force_n
+                .iter()
+                .map(|f| f[info.vertical_axis])
+                .fold(0.0, |p: f64, v| if v.abs() > p.abs() { v } else { p });
+            assert_eq!(peak.to_bits(), best.to_bits());
+            // Along each axis: the whole loads' components, to the bit.
+            for axis in 0..3 {
+                let mut along = PlateAxisLoads {
+                    samples: Vec::new(),
+                    axis,
+                    centre_m: info.centre_m,
+                    vertical_axis: info.vertical_axis,
+                    sign: 1.0,
+                    baseline: Baseline::None,
+                };
+                map.select(along.kept())
+                    .take_into(&pass, rows.chunks_exact(nch), &mut along);
+                for (q, (f, l)) in along
+                    .samples
+                    .iter()
+                    .zip(loads.force_n.iter().zip(&loads.load_moment_n_m))
+                {
+                    let v = info.vertical_axis;
+                    assert_eq!(
+                        [q.vertical_n, q.force_along_n, q.load_moment_along_n_m].map(f64::to_bits),
+                        [f[v], f[axis], l[axis]].map(f64::to_bits)
+                    );
+                }
+            }
+        }
+    }
 }
