@@ -205,15 +205,18 @@ pub fn net_cop_along(plates: &[&PlateAxisLoads], min_total_fz_n: f64) -> Vec<f64
     if super::common_vertical_axis(numbered).is_err() || plates.iter().any(|p| p.axis != axis) {
         return vec![f64::NAN; n];
     }
-    // The sums of `weighted_mean`, in its order, for the one component.
-    (0..n)
-        .map(|i| {
-            let (mut s, mut sw) = (0.0, 0.0);
-            for p in plates {
-                let q = p.samples[i];
-                s += q.vertical_n * p.centre_m[axis] + q.load_moment_along_n_m;
-                sw += q.vertical_n;
-            }
+    // The sums of `net_cop_wrench`, in its order, for the one component: a plate at a time
+    // over the samples (a pass without a bounds check), each sample's terms in plate order.
+    let mut sums = vec![(0.0, 0.0); n];
+    for p in plates {
+        let c = p.centre_m[axis];
+        for ((s, sw), q) in sums.iter_mut().zip(&p.samples) {
+            *s += q.vertical_n * c + q.load_moment_along_n_m;
+            *sw += q.vertical_n;
+        }
+    }
+    sums.into_iter()
+        .map(|(s, sw)| {
             if sw >= min_total_fz_n && sw.is_finite() {
                 s / sw
             } else {
@@ -873,15 +876,35 @@ impl<const M: usize> LinearLoads<M> {
 /// ([`common_vertical_axis`] says which).
 pub fn net_cop_wrench<P: PlateWrench>(plates: &[&P], min_total_fz_n: f64) -> Vec<[f64; 3]> {
     let n = plates.iter().map(|p| p.samples()).min().unwrap_or(0);
-    weighted_mean(
-        plates,
-        n,
-        |p, i| {
-            let (fv, lm, c) = (p.vertical_at(i), p.load_moment_at(i), p.centre_m());
-            Some((fv, std::array::from_fn(|j| fv * c[j] + lm[j])))
-        },
-        |sw| sw >= min_total_fz_n && sw.is_finite(),
-    )
+    let numbered = plates
+        .iter()
+        .enumerate()
+        .map(|(k, p)| (k + 1, p.vertical_axis()));
+    if super::common_vertical_axis(numbered).is_err() {
+        return vec![[f64::NAN; 3]; n];
+    }
+    // A plate at a time over the samples, each sample's terms in plate order (the sums of
+    // [`weighted_mean`], in its order: [`net_cop_along`] makes the same ones).
+    let mut sums = vec![([0.0; 3], 0.0); n];
+    for p in plates {
+        let c = p.centre_m();
+        for (i, (s, sw)) in sums.iter_mut().enumerate() {
+            let (fv, lm) = (p.vertical_at(i), p.load_moment_at(i));
+            for j in 0..3 {
+                s[j] += fv * c[j] + lm[j];
+            }
+            *sw += fv;
+        }
+    }
+    sums.into_iter()
+        .map(|(s, sw)| {
+            if sw >= min_total_fz_n && sw.is_finite() {
+                [s[0] / sw, s[1] / sw, s[2] / sw]
+            } else {
+                [f64::NAN; 3]
+            }
+        })
+        .collect()
 }
 
 /// Per sample `i < n`, the sum of the plates' `term(p, i) = (weight, weighted point)` over the sum
