@@ -96,11 +96,36 @@ impl Parameters {
     pub fn strings(&self, group: &str, name: &str) -> Option<Vec<String>> {
         self.get(group, name).and_then(Parameter::strings)
     }
-    /// Strings of `NAME`, `NAME2`, `NAME3`, ... concatenated (for label lists over 255 entries).
+    /// Strings of `NAME`, `NAME2`, `NAME3`, ... concatenated (for label lists over 255 entries),
+    /// up to the first number missing (at most `NAME99`); each the first parameter of its name,
+    /// as [`Parameters::get`] finds it.
     pub fn strings_continued(&self, group: &str, name: &str) -> Vec<String> {
-        let mut out = self.strings(group, name).unwrap_or_default();
-        for k in 2..100 {
-            match self.strings(group, &format!("{name}{k}")) {
+        // One pass over the parameters for every part (a lookup a part scanned them all once
+        // more for the part that is missing, at every list of every file).
+        let mut parts: [Option<&Parameter>; 100] = [None; 100];
+        for p in &self.list {
+            let (Some(head), Some(tail)) = (p.name.get(..name.len()), p.name.get(name.len()..))
+            else {
+                continue;
+            };
+            if !head.eq_ignore_ascii_case(name) || !p.group.eq_ignore_ascii_case(group) {
+                continue;
+            }
+            // `NAME` is part 1; `NAME<k>` part k for k written without leading zeros.
+            let k = match tail {
+                "" => Some(1),
+                t if !t.starts_with('0') && t.bytes().all(|b| b.is_ascii_digit()) => {
+                    t.parse::<usize>().ok().filter(|k| (2..100).contains(k))
+                }
+                _ => None,
+            };
+            if let Some(slot) = k.and_then(|k| parts.get_mut(k)) {
+                slot.get_or_insert(p);
+            }
+        }
+        let mut out = parts[1].and_then(Parameter::strings).unwrap_or_default();
+        for part in &parts[2..] {
+            match part.and_then(Parameter::strings) {
                 Some(more) => out.extend(more),
                 None => break,
             }
@@ -227,4 +252,57 @@ pub(crate) fn parse(bytes: &[u8], proc: Processor) -> Result<(Parameters, Vec<St
         })
         .collect();
     Ok((Parameters { groups, list }, warnings))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn labels(group: &str, name: &str, values: &[&str]) -> Parameter {
+        let len = values.iter().map(|v| v.len()).max().unwrap_or(0).max(1);
+        let mut bytes = Vec::new();
+        for v in values {
+            bytes.extend(v.bytes());
+            bytes.extend(std::iter::repeat_n(b' ', len - v.len()));
+        }
+        Parameter {
+            group: group.into(),
+            name: name.into(),
+            dims: vec![len, values.len()],
+            data: ParamData::Char(bytes),
+            description: String::new(),
+        }
+    }
+
+    #[test]
+    fn continued_strings_are_the_parts_in_number_order_to_the_first_missing() {
+        let list = vec![
+            labels("POINT", "LABELS3", &["e"]),
+            labels("POINT", "LABELS", &["a", "b"]),
+            labels("ANALOG", "LABELS2", &["not this group"]),
+            labels("POINT", "labels2", &["c", "d"]),
+            // A second LABELS2: the first one counts, as `get` finds it.
+            labels("POINT", "LABELS2", &["not the first"]),
+            // Leading zeros and parts after a missing number are not parts.
+            labels("POINT", "LABELS03", &["x"]),
+            labels("POINT", "LABELS5", &["y"]),
+            labels("POINT", "LABELSX", &["z"]),
+            // A name with a multibyte character where the number would be.
+            labels("POINT", "LABEL\u{e9}", &["w"]),
+        ];
+        let p = Parameters {
+            groups: vec![],
+            list,
+        };
+        assert_eq!(
+            p.strings_continued("point", "labels"),
+            ["a", "b", "c", "d", "e"]
+        );
+        assert_eq!(p.strings_continued("ANALOG", "LABELS"), ["not this group"]);
+        assert!(p.strings_continued("POINT", "DESCRIPTIONS").is_empty());
+        // A part that is not characters ends the list.
+        let mut p = p;
+        p.list[0].data = ParamData::Int(vec![1]);
+        assert_eq!(p.strings_continued("POINT", "LABELS"), ["a", "b", "c", "d"]);
+    }
 }

@@ -272,14 +272,15 @@ pub fn read_c3d(bytes: &[u8], path: &str) -> Result<C3d, C3dError> {
     let unsigned = prm
         .string("ANALOG", "FORMAT")
         .is_some_and(|f| f.trim().eq_ignore_ascii_case("UNSIGNED"));
-    let labels = prm.strings_continued("ANALOG", "LABELS");
-    let descs = prm.strings_continued("ANALOG", "DESCRIPTIONS");
-    let units = prm.strings_continued("ANALOG", "UNITS");
+    // Each list's strings moved into the channels in order (not copied).
+    let mut labels = prm.strings_continued("ANALOG", "LABELS").into_iter();
+    let mut descs = prm.strings_continued("ANALOG", "DESCRIPTIONS").into_iter();
+    let mut units = prm.strings_continued("ANALOG", "UNITS").into_iter();
     let mut channels = Vec::with_capacity(n_channels);
     let mut factor = Vec::with_capacity(n_channels);
     let mut offset = Vec::with_capacity(n_channels);
     for c in 0..n_channels {
-        let source_unit = units.get(c).cloned().unwrap_or_default();
+        let source_unit = units.next().unwrap_or_default();
         let (si_factor, si_unit, known) = match analog_unit(&source_unit) {
             Some((f, u)) => (f, u.to_string(), true),
             None => (1.0, source_unit.clone(), false),
@@ -292,11 +293,8 @@ pub fn read_c3d(bytes: &[u8], path: &str) -> Result<C3d, C3dError> {
         }
         offset.push(o);
         channels.push(AnalogChannel {
-            label: labels
-                .get(c)
-                .cloned()
-                .unwrap_or_else(|| format!("Channel{}", c + 1)),
-            description: descs.get(c).cloned().unwrap_or_default(),
+            label: labels.next().unwrap_or_else(|| format!("Channel{}", c + 1)),
+            description: descs.next().unwrap_or_default(),
             source_unit,
             si_unit,
             si_factor,
@@ -358,15 +356,12 @@ pub fn read_c3d(bytes: &[u8], path: &str) -> Result<C3d, C3dError> {
         }
     }
 
-    let plabels = prm.strings_continued("POINT", "LABELS");
-    let pdescs = prm.strings_continued("POINT", "DESCRIPTIONS");
+    let mut plabels = prm.strings_continued("POINT", "LABELS").into_iter();
+    let mut pdescs = prm.strings_continued("POINT", "DESCRIPTIONS").into_iter();
     let info = (0..n_points)
         .map(|p| PointInfo {
-            label: plabels
-                .get(p)
-                .cloned()
-                .unwrap_or_else(|| format!("Point{}", p + 1)),
-            description: pdescs.get(p).cloned().unwrap_or_default(),
+            label: plabels.next().unwrap_or_else(|| format!("Point{}", p + 1)),
+            description: pdescs.next().unwrap_or_default(),
         })
         .collect();
 
