@@ -206,25 +206,33 @@ pub fn net_cop_along(plates: &[&PlateAxisLoads], min_total_fz_n: f64) -> Vec<f64
         return vec![f64::NAN; n];
     }
     // The sums of `net_cop_wrench`, in its order, for the one component: a plate at a time
-    // over the samples (a pass without a bounds check), each sample's terms in plate order.
-    let mut sums = vec![(0.0, 0.0); n];
-    for p in plates {
-        let c = p.centre_m[axis];
-        for ((s, sw), q) in sums.iter_mut().zip(&p.samples) {
-            *s += q.vertical_n * c + q.load_moment_along_n_m;
-            *sw += q.vertical_n;
+    // over a block of samples (a pass without a bounds check), each sample's terms in plate
+    // order.
+    let mut out = Vec::with_capacity(n);
+    for start in (0..n).step_by(NET_BLOCK) {
+        let len = NET_BLOCK.min(n - start);
+        let mut sums = [(0.0, 0.0); NET_BLOCK];
+        for p in plates {
+            let c = p.centre_m[axis];
+            for ((s, sw), q) in sums[..len].iter_mut().zip(&p.samples[start..start + len]) {
+                *s += q.vertical_n * c + q.load_moment_along_n_m;
+                *sw += q.vertical_n;
+            }
         }
-    }
-    sums.into_iter()
-        .map(|(s, sw)| {
+        out.extend(sums[..len].iter().map(|&(s, sw)| {
             if sw >= min_total_fz_n && sw.is_finite() {
                 s / sw
             } else {
                 f64::NAN
             }
-        })
-        .collect()
+        }));
+    }
+    out
 }
+
+/// Samples a block of the net COP sums: on the stack (sums for a whole trial would be a buffer
+/// of fresh pages, whose faults cost more than the sums).
+const NET_BLOCK: usize = 256;
 
 /// Where a plate pass puts each sample: [`PlateLoads`] keeps the lab-frame reaction and load
 /// moment, [`WithFull`] those and the rest of [`plate_signals`], [`PlateAxisLoads`] their
@@ -883,28 +891,31 @@ pub fn net_cop_wrench<P: PlateWrench>(plates: &[&P], min_total_fz_n: f64) -> Vec
     if super::common_vertical_axis(numbered).is_err() {
         return vec![[f64::NAN; 3]; n];
     }
-    // A plate at a time over the samples, each sample's terms in plate order (the sums of
+    // A plate at a time over a block of samples, each sample's terms in plate order (the sums of
     // [`weighted_mean`], in its order: [`net_cop_along`] makes the same ones).
-    let mut sums = vec![([0.0; 3], 0.0); n];
-    for p in plates {
-        let c = p.centre_m();
-        for (i, (s, sw)) in sums.iter_mut().enumerate() {
-            let (fv, lm) = (p.vertical_at(i), p.load_moment_at(i));
-            for j in 0..3 {
-                s[j] += fv * c[j] + lm[j];
+    let mut out = Vec::with_capacity(n);
+    for start in (0..n).step_by(NET_BLOCK) {
+        let len = NET_BLOCK.min(n - start);
+        let mut sums = [([0.0; 3], 0.0); NET_BLOCK];
+        for p in plates {
+            let c = p.centre_m();
+            for (k, (s, sw)) in sums[..len].iter_mut().enumerate() {
+                let (fv, lm) = (p.vertical_at(start + k), p.load_moment_at(start + k));
+                for j in 0..3 {
+                    s[j] += fv * c[j] + lm[j];
+                }
+                *sw += fv;
             }
-            *sw += fv;
         }
-    }
-    sums.into_iter()
-        .map(|(s, sw)| {
+        out.extend(sums[..len].iter().map(|&(s, sw)| {
             if sw >= min_total_fz_n && sw.is_finite() {
                 [s[0] / sw, s[1] / sw, s[2] / sw]
             } else {
                 [f64::NAN; 3]
             }
-        })
-        .collect()
+        }));
+    }
+    out
 }
 
 /// Per sample `i < n`, the sum of the plates' `term(p, i) = (weight, weighted point)` over the sum
