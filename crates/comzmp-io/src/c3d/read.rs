@@ -331,28 +331,40 @@ pub fn read_c3d(bytes: &[u8], path: &str) -> Result<C3d, C3dError> {
         offset: &offset,
         factor: &factor,
     };
+    // The residual word: negative marks an invalid point; its low byte is the residual. As a
+    // float (float storage: the test on the float, the byte of its integer part) or as the
+    // integer it is (integer storage: no conversion through a float).
+    let float_word = |r: f32| (r < 0.0, (r as i32) & 0xff);
+    let int_word = |w: i16| (w < 0, i32::from(w) & 0xff);
     match (float_storage, processor) {
-        (true, Processor::Intel) => frames.decode::<4, false>(data, &mut out, |c| {
-            f32::from_le_bytes([c[0], c[1], c[2], c[3]])
-        }),
-        (true, Processor::Mips) => frames.decode::<4, false>(data, &mut out, |c| {
-            f32::from_be_bytes([c[0], c[1], c[2], c[3]])
-        }),
+        (true, Processor::Intel) => {
+            let number = |c: &[u8]| f32::from_le_bytes([c[0], c[1], c[2], c[3]]);
+            frames.decode::<4, false>(data, &mut out, number, |c| float_word(number(c)))
+        }
+        (true, Processor::Mips) => {
+            let number = |c: &[u8]| f32::from_be_bytes([c[0], c[1], c[2], c[3]]);
+            frames.decode::<4, false>(data, &mut out, number, |c| float_word(number(c)))
+        }
         // VAX F float: swap the 16-bit words; the exponent is biased by 2 more than IEEE's.
-        (true, Processor::Dec) => frames.decode::<4, false>(data, &mut out, |c| {
-            f32::from_le_bytes([c[2], c[3], c[0], c[1]]) / 4.0
-        }),
-        (false, Processor::Mips) if wrap != 0.0 => {
-            frames.decode::<2, true>(data, &mut out, |c| i16::from_be_bytes([c[0], c[1]]) as f32)
+        (true, Processor::Dec) => {
+            let number = |c: &[u8]| f32::from_le_bytes([c[2], c[3], c[0], c[1]]) / 4.0;
+            frames.decode::<4, false>(data, &mut out, number, |c| float_word(number(c)))
         }
         (false, Processor::Mips) => {
-            frames.decode::<2, false>(data, &mut out, |c| i16::from_be_bytes([c[0], c[1]]) as f32)
-        }
-        (false, _) if wrap != 0.0 => {
-            frames.decode::<2, true>(data, &mut out, |c| i16::from_le_bytes([c[0], c[1]]) as f32)
+            let word = |c: &[u8]| i16::from_be_bytes([c[0], c[1]]);
+            if wrap != 0.0 {
+                frames.decode::<2, true>(data, &mut out, |c| word(c) as f32, |c| int_word(word(c)))
+            } else {
+                frames.decode::<2, false>(data, &mut out, |c| word(c) as f32, |c| int_word(word(c)))
+            }
         }
         (false, _) => {
-            frames.decode::<2, false>(data, &mut out, |c| i16::from_le_bytes([c[0], c[1]]) as f32)
+            let word = |c: &[u8]| i16::from_le_bytes([c[0], c[1]]);
+            if wrap != 0.0 {
+                frames.decode::<2, true>(data, &mut out, |c| word(c) as f32, |c| int_word(word(c)))
+            } else {
+                frames.decode::<2, false>(data, &mut out, |c| word(c) as f32, |c| int_word(word(c)))
+            }
         }
     }
 
@@ -433,8 +445,9 @@ struct Decoded<'a> {
 }
 
 impl FrameLayout {
-    /// Decode every frame of `data` with `number` (one stored value of `VB` bytes to f32): points
-    /// scaled to m (NaN where the residual word is negative), analog samples as
+    /// Decode every frame of `data` with `number` (one stored value of `VB` bytes to f32) and
+    /// `residual_word` (a point's fourth value: whether it marks the point invalid, and the
+    /// residual's byte): points scaled to m (NaN where invalid), analog samples as
     /// `(raw - offset) * factor`, with `wrap` added to negative raw values where `WRAP` (UNSIGNED
     /// integers). The outputs are pushed a frame at a time.
     #[inline(always)]
@@ -443,6 +456,7 @@ impl FrameLayout {
         data: &[u8],
         out: &mut Decoded<'_>,
         number: impl Fn(&[u8]) -> f32,
+        residual_word: impl Fn(&[u8]) -> (bool, i32),
     ) {
         if self.per_frame == 0 {
             return;
@@ -451,24 +465,27 @@ impl FrameLayout {
         let per_sample = nc.max(1);
         for frame in data.chunks_exact(self.per_frame) {
             let (pts, ana) = frame.split_at(np * 4 * VB);
-            // The residual word: negative marks an invalid point; its low byte is the residual.
-            let points = pts.chunks_exact(4 * VB).map(|q| (q, number(&q[3 * VB..])));
-            out.positions.extend(points.clone().map(|(q, r)| {
-                if r < 0.0 {
-                    [f64::NAN; 3]
-                } else {
-                    [
-                        number(q) as f64 * self.pscale,
-                        number(&q[VB..]) as f64 * self.pscale,
-                        number(&q[2 * VB..]) as f64 * self.pscale,
-                    ]
-                }
-            }));
-            out.residuals.extend(points.map(|(_, r)| {
-                if r < 0.0 {
+            // The residual word: whether the point is invalid, the residual's byte.
+            let points = pts
+                .chunks_exact(4 * VB)
+                .map(|q| (q, residual_word(&q[3 * VB..])));
+            out.positions
+                .extend(points.clone().map(|(q, (invalid, _))| {
+                    if invalid {
+                        [f64::NAN; 3]
+                    } else {
+                        [
+                            number(q) as f64 * self.pscale,
+                            number(&q[VB..]) as f64 * self.pscale,
+                            number(&q[2 * VB..]) as f64 * self.pscale,
+                        ]
+                    }
+                }));
+            out.residuals.extend(points.map(|(_, (invalid, byte))| {
+                if invalid {
                     -1.0
                 } else {
-                    ((r as i32) & 0xff) as f64 * self.rscale
+                    f64::from(byte) * self.rscale
                 }
             }));
             if nc == 0 {
