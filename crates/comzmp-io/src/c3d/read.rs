@@ -339,31 +339,54 @@ pub fn read_c3d(bytes: &[u8], path: &str) -> Result<C3d, C3dError> {
     match (float_storage, processor) {
         (true, Processor::Intel) => {
             let number = |c: &[u8]| f32::from_le_bytes([c[0], c[1], c[2], c[3]]);
-            frames.decode::<4, false>(data, &mut out, number, |c| float_word(number(c)))
+            let value = |c: &[u8]| f64::from(number(c));
+            frames.decode::<4, false>(data, &mut out, value, |c| float_word(number(c)))
         }
         (true, Processor::Mips) => {
             let number = |c: &[u8]| f32::from_be_bytes([c[0], c[1], c[2], c[3]]);
-            frames.decode::<4, false>(data, &mut out, number, |c| float_word(number(c)))
+            let value = |c: &[u8]| f64::from(number(c));
+            frames.decode::<4, false>(data, &mut out, value, |c| float_word(number(c)))
         }
         // VAX F float: swap the 16-bit words; the exponent is biased by 2 more than IEEE's.
         (true, Processor::Dec) => {
             let number = |c: &[u8]| f32::from_le_bytes([c[2], c[3], c[0], c[1]]) / 4.0;
-            frames.decode::<4, false>(data, &mut out, number, |c| float_word(number(c)))
+            let value = |c: &[u8]| f64::from(number(c));
+            frames.decode::<4, false>(data, &mut out, value, |c| float_word(number(c)))
         }
         (false, Processor::Mips) => {
             let word = |c: &[u8]| i16::from_be_bytes([c[0], c[1]]);
             if wrap != 0.0 {
-                frames.decode::<2, true>(data, &mut out, |c| word(c) as f32, |c| int_word(word(c)))
+                frames.decode::<2, true>(
+                    data,
+                    &mut out,
+                    |c| f64::from(word(c)),
+                    |c| int_word(word(c)),
+                )
             } else {
-                frames.decode::<2, false>(data, &mut out, |c| word(c) as f32, |c| int_word(word(c)))
+                frames.decode::<2, false>(
+                    data,
+                    &mut out,
+                    |c| f64::from(word(c)),
+                    |c| int_word(word(c)),
+                )
             }
         }
         (false, _) => {
             let word = |c: &[u8]| i16::from_le_bytes([c[0], c[1]]);
             if wrap != 0.0 {
-                frames.decode::<2, true>(data, &mut out, |c| word(c) as f32, |c| int_word(word(c)))
+                frames.decode::<2, true>(
+                    data,
+                    &mut out,
+                    |c| f64::from(word(c)),
+                    |c| int_word(word(c)),
+                )
             } else {
-                frames.decode::<2, false>(data, &mut out, |c| word(c) as f32, |c| int_word(word(c)))
+                frames.decode::<2, false>(
+                    data,
+                    &mut out,
+                    |c| f64::from(word(c)),
+                    |c| int_word(word(c)),
+                )
             }
         }
     }
@@ -445,7 +468,7 @@ struct Decoded<'a> {
 }
 
 impl FrameLayout {
-    /// Decode every frame of `data` with `number` (one stored value of `VB` bytes to f32) and
+    /// Decode every frame of `data` with `number` (one stored value of `VB` bytes, exactly as f64) and
     /// `residual_word` (a point's fourth value: whether it marks the point invalid, and the
     /// residual's byte): points scaled to m (NaN where invalid), analog samples as
     /// `(raw - offset) * factor`, with `wrap` added to negative raw values where `WRAP` (UNSIGNED
@@ -455,7 +478,7 @@ impl FrameLayout {
         &self,
         data: &[u8],
         out: &mut Decoded<'_>,
-        number: impl Fn(&[u8]) -> f32,
+        number: impl Fn(&[u8]) -> f64,
         residual_word: impl Fn(&[u8]) -> (bool, i32),
     ) {
         if self.per_frame == 0 {
@@ -475,9 +498,9 @@ impl FrameLayout {
                         [f64::NAN; 3]
                     } else {
                         [
-                            number(q) as f64 * self.pscale,
-                            number(&q[VB..]) as f64 * self.pscale,
-                            number(&q[2 * VB..]) as f64 * self.pscale,
+                            number(q) * self.pscale,
+                            number(&q[VB..]) * self.pscale,
+                            number(&q[2 * VB..]) * self.pscale,
                         ]
                     }
                 }));
@@ -497,7 +520,7 @@ impl FrameLayout {
             for sample in ana.chunks_exact(per_sample * VB) {
                 let sample = &sample[..nc * VB];
                 out.values.extend((0..nc).map(|c| {
-                    let x = number(&sample[c * VB..c * VB + VB]) as f64;
+                    let x = number(&sample[c * VB..c * VB + VB]);
                     let x = if WRAP && x < 0.0 { x + self.wrap } else { x };
                     (x - offset[c]) * factor[c]
                 }));
