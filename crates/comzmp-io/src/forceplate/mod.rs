@@ -177,6 +177,9 @@ pub trait PlateWrench {
     fn vertical_at(&self, i: usize) -> f64;
     /// $F_v (p - c)$ at sample `i` (N m, lab frame).
     fn load_moment_at(&self, i: usize) -> [f64; 3];
+    /// Every sample's reaction (N) and $F_v (p - c)$ (N m), lab frame: what
+    /// [`PlateWrench::vertical_at`] and [`PlateWrench::load_moment_at`] read, as slices.
+    fn loads(&self) -> (&[[f64; 3]], &[[f64; 3]]);
 }
 
 macro_rules! plate_wrench_of {
@@ -196,6 +199,9 @@ macro_rules! plate_wrench_of {
             }
             fn load_moment_at(&self, i: usize) -> [f64; 3] {
                 self.load_moment_n_m[i]
+            }
+            fn loads(&self) -> (&[[f64; 3]], &[[f64; 3]]) {
+                (&self.force_n, &self.load_moment_n_m)
             }
         }
     };

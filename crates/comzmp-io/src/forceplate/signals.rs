@@ -898,9 +898,14 @@ pub fn net_cop_wrench<P: PlateWrench>(plates: &[&P], min_total_fz_n: f64) -> Vec
         let len = NET_BLOCK.min(n - start);
         let mut sums = [([0.0; 3], 0.0); NET_BLOCK];
         for p in plates {
-            let c = p.centre_m();
-            for (k, (s, sw)) in sums[..len].iter_mut().enumerate() {
-                let (fv, lm) = (p.vertical_at(start + k), p.load_moment_at(start + k));
+            let (c, (force, load)) = (p.centre_m(), p.loads());
+            // The vertical axis as the compiler can see it is one of three (no check a sample).
+            let v = p.vertical_axis().min(2);
+            let rows = force[start..start + len]
+                .iter()
+                .zip(&load[start..start + len]);
+            for ((s, sw), (f, lm)) in sums[..len].iter_mut().zip(rows) {
+                let fv = f[v];
                 for j in 0..3 {
                     s[j] += fv * c[j] + lm[j];
                 }
