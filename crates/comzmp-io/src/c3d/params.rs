@@ -55,10 +55,18 @@ impl Parameter {
         let ParamData::Char(bytes) = &self.data else {
             return None;
         };
+        // Trailing blanks and NULs are single bytes in UTF-8: trimmed as bytes, then one copy
+        // (the lossy conversion only where the bytes are not UTF-8).
         let decode = |b: &[u8]| {
-            String::from_utf8_lossy(b)
-                .trim_end_matches(['\0', ' '])
-                .to_string()
+            let end = b
+                .iter()
+                .rposition(|&c| c != 0 && c != b' ')
+                .map_or(0, |i| i + 1);
+            let b = &b[..end];
+            match std::str::from_utf8(b) {
+                Ok(s) => s.to_owned(),
+                Err(_) => String::from_utf8_lossy(b).into_owned(),
+            }
         };
         if self.dims.len() <= 1 {
             return Some(vec![decode(bytes)]);
@@ -272,6 +280,19 @@ mod tests {
             data: ParamData::Char(bytes),
             description: String::new(),
         }
+    }
+
+    #[test]
+    fn strings_lose_trailing_blanks_and_nuls_and_keep_the_rest() {
+        let p = Parameter {
+            group: "POINT".into(),
+            name: "LABELS".into(),
+            dims: vec![5, 4],
+            // Trailing blanks and NULs go, inner ones stay; bytes that are not UTF-8 become U+FFFD.
+            data: ParamData::Char(b"a b  \0\0\0\0\0\xffx\xff \0    ".to_vec()),
+            description: String::new(),
+        };
+        assert_eq!(p.strings().unwrap(), ["a b", "", "\u{fffd}x\u{fffd}", ""]);
     }
 
     #[test]
