@@ -8,6 +8,12 @@
 //! ([`net_cop_wrench`]); `lateral_zmp`, the pipeline's ZMP (every plate's loads along one axis and
 //! that component of the same net COP, [`net_cop_along`], what `comzmp process` computes);
 //! `read_only`.
+//!
+//! Each iteration frees what it made. With `COMZMP_BENCH_HOLD=1`, each keeps its result until the
+//! next one is made (as a pipeline holds the trial it works on): the allocator then reuses the
+//! same memory. Freeing everything lets glibc return the heap to the system, and the next read
+//! writes fresh pages (a fault each, about 2 us on the 2-core host of docs/performance.md):
+//! which of the two a run gets has turned on the order of a few small allocations.
 #![allow(missing_docs)]
 
 use comzmp_io::c3d::{C3dWriter, WriteAnalog, WritePlate, read_c3d};
@@ -18,17 +24,29 @@ use comzmp_io::forceplate::{
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use std::path::PathBuf;
 
-fn read_and_cop(bytes: &[u8]) -> usize {
+/// `f` once an iteration, its result dropped in the iteration or (`COMZMP_BENCH_HOLD=1`) at the
+/// next one.
+fn run<T>(b: &mut criterion::Bencher<'_>, mut f: impl FnMut() -> T) {
+    if std::env::var_os("COMZMP_BENCH_HOLD").is_some_and(|v| v == "1") {
+        let mut held: Option<T> = None;
+        b.iter(|| drop(held.replace(f())));
+    } else {
+        b.iter(f);
+    }
+}
+
+fn read_and_cop(bytes: &[u8]) -> impl Sized {
     let c = read_c3d(bytes, "bench.c3d").expect("read");
     let sig: Vec<_> = (1..=plate_count(&c))
         .filter_map(|k| plate_info(&c, k, "bench.c3d").ok())
         .map(|i| plate_signals(&c, &i, &PlateOptions::default()))
         .collect();
     let refs: Vec<_> = sig.iter().collect();
-    net_cop(&refs).len()
+    let net = net_cop(&refs);
+    (c, sig, net)
 }
 
-fn read_and_wrench_cop(bytes: &[u8]) -> usize {
+fn read_and_wrench_cop(bytes: &[u8]) -> impl Sized {
     let c = read_c3d(bytes, "bench.c3d").expect("read");
     let opts = PlateOptions::default();
     let loads: Vec<_> = (1..=plate_count(&c))
@@ -36,10 +54,11 @@ fn read_and_wrench_cop(bytes: &[u8]) -> usize {
         .map(|i| plate_loads(&c, &i, &opts))
         .collect();
     let refs: Vec<_> = loads.iter().collect();
-    net_cop_wrench(&refs, opts.min_fz_n).len()
+    let net = net_cop_wrench(&refs, opts.min_fz_n);
+    (c, loads, net)
 }
 
-fn read_and_lateral_zmp(bytes: &[u8]) -> usize {
+fn read_and_lateral_zmp(bytes: &[u8]) -> impl Sized {
     let c = read_c3d(bytes, "bench.c3d").expect("read");
     let opts = PlateOptions::default();
     let loads: Vec<_> = (1..=plate_count(&c))
@@ -47,7 +66,8 @@ fn read_and_lateral_zmp(bytes: &[u8]) -> usize {
         .map(|i| plate_loads_along(&c, &i, &opts, 0))
         .collect();
     let refs: Vec<_> = loads.iter().collect();
-    net_cop_along(&refs, opts.min_fz_n).len()
+    let net = net_cop_along(&refs, opts.min_fz_n);
+    (c, loads, net)
 }
 
 fn synthetic() -> Vec<u8> {
@@ -113,21 +133,15 @@ fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("c3d_read_net_cop");
     for (name, bytes) in &files {
         g.throughput(Throughput::Bytes(bytes.len() as u64));
-        g.bench_function(name.as_str(), |b| b.iter(|| read_and_cop(bytes)));
+        g.bench_function(name.as_str(), |b| run(b, || read_and_cop(bytes)));
         g.bench_function(format!("{name}/wrench_net_cop"), |b| {
-            b.iter(|| read_and_wrench_cop(bytes))
+            run(b, || read_and_wrench_cop(bytes))
         });
         g.bench_function(format!("{name}/lateral_zmp"), |b| {
-            b.iter(|| read_and_lateral_zmp(bytes))
+            run(b, || read_and_lateral_zmp(bytes))
         });
         g.bench_function(format!("{name}/read_only"), |b| {
-            b.iter(|| {
-                read_c3d(bytes, "bench.c3d")
-                    .expect("read")
-                    .analog
-                    .values
-                    .len()
-            })
+            run(b, || read_c3d(bytes, "bench.c3d").expect("read"))
         });
     }
     g.finish();
@@ -154,19 +168,13 @@ fn bench(c: &mut Criterion) {
         };
         g.throughput(Throughput::Bytes(bytes.len() as u64));
         g.bench_function(format!("{name}/wrench_net_cop"), |b| {
-            b.iter(|| read_and_wrench_cop(&bytes))
+            run(b, || read_and_wrench_cop(&bytes))
         });
         g.bench_function(format!("{name}/lateral_zmp"), |b| {
-            b.iter(|| read_and_lateral_zmp(&bytes))
+            run(b, || read_and_lateral_zmp(&bytes))
         });
         g.bench_function(format!("{name}/read_only"), |b| {
-            b.iter(|| {
-                read_c3d(&bytes, "bench.c3d")
-                    .expect("read")
-                    .analog
-                    .values
-                    .len()
-            })
+            run(b, || read_c3d(&bytes, "bench.c3d").expect("read"))
         });
     }
     g.finish();
