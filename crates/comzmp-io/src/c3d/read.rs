@@ -468,9 +468,9 @@ struct Decoded<'a> {
 }
 
 impl FrameLayout {
-    /// Decode every frame of `data` with `number` (one stored value of `VB` bytes, exactly as f64) and
-    /// `residual_word` (a point's fourth value: whether it marks the point invalid, and the
-    /// residual's byte): points scaled to m (NaN where invalid), analog samples as
+    /// Decode every frame of `data` with `number` (one stored value of `VB` bytes, exactly as
+    /// f64) and `residual_word` (a point's fourth value: whether it marks the point invalid, and
+    /// the residual's byte): points scaled to m (NaN where invalid), analog samples as
     /// `(raw - offset) * factor`, with `wrap` added to negative raw values where `WRAP` (UNSIGNED
     /// integers). The outputs are pushed a frame at a time.
     #[inline(always)]
