@@ -331,64 +331,21 @@ pub fn read_c3d(bytes: &[u8], path: &str) -> Result<C3d, C3dError> {
         offset: &offset,
         factor: &factor,
     };
-    // The residual word: negative marks an invalid point; its low byte is the residual. As a
-    // float (float storage: the test on the float, the byte of its integer part) or as the
-    // integer it is (integer storage: no conversion through a float).
-    let float_word = |r: f32| (r < 0.0, (r as i32) & 0xff);
-    let int_word = |w: i16| (w < 0, i32::from(w) & 0xff);
     match (float_storage, processor) {
-        (true, Processor::Intel) => {
-            let number = |c: &[u8]| f32::from_le_bytes([c[0], c[1], c[2], c[3]]);
-            let value = |c: &[u8]| f64::from(number(c));
-            frames.decode::<4, false>(data, &mut out, value, |c| float_word(number(c)))
-        }
-        (true, Processor::Mips) => {
-            let number = |c: &[u8]| f32::from_be_bytes([c[0], c[1], c[2], c[3]]);
-            let value = |c: &[u8]| f64::from(number(c));
-            frames.decode::<4, false>(data, &mut out, value, |c| float_word(number(c)))
-        }
+        (true, Processor::Intel) => frames.decode_floats(data, &mut out, |c| {
+            f32::from_le_bytes([c[0], c[1], c[2], c[3]])
+        }),
+        (true, Processor::Mips) => frames.decode_floats(data, &mut out, |c| {
+            f32::from_be_bytes([c[0], c[1], c[2], c[3]])
+        }),
         // VAX F float: swap the 16-bit words; the exponent is biased by 2 more than IEEE's.
-        (true, Processor::Dec) => {
-            let number = |c: &[u8]| f32::from_le_bytes([c[2], c[3], c[0], c[1]]) / 4.0;
-            let value = |c: &[u8]| f64::from(number(c));
-            frames.decode::<4, false>(data, &mut out, value, |c| float_word(number(c)))
-        }
+        (true, Processor::Dec) => frames.decode_floats(data, &mut out, |c| {
+            f32::from_le_bytes([c[2], c[3], c[0], c[1]]) / 4.0
+        }),
         (false, Processor::Mips) => {
-            let word = |c: &[u8]| i16::from_be_bytes([c[0], c[1]]);
-            if wrap != 0.0 {
-                frames.decode::<2, true>(
-                    data,
-                    &mut out,
-                    |c| f64::from(word(c)),
-                    |c| int_word(word(c)),
-                )
-            } else {
-                frames.decode::<2, false>(
-                    data,
-                    &mut out,
-                    |c| f64::from(word(c)),
-                    |c| int_word(word(c)),
-                )
-            }
+            frames.decode_integers(data, &mut out, |c| i16::from_be_bytes([c[0], c[1]]))
         }
-        (false, _) => {
-            let word = |c: &[u8]| i16::from_le_bytes([c[0], c[1]]);
-            if wrap != 0.0 {
-                frames.decode::<2, true>(
-                    data,
-                    &mut out,
-                    |c| f64::from(word(c)),
-                    |c| int_word(word(c)),
-                )
-            } else {
-                frames.decode::<2, false>(
-                    data,
-                    &mut out,
-                    |c| f64::from(word(c)),
-                    |c| int_word(word(c)),
-                )
-            }
-        }
+        (false, _) => frames.decode_integers(data, &mut out, |c| i16::from_le_bytes([c[0], c[1]])),
     }
 
     let mut plabels = prm.strings_continued("POINT", "LABELS").into_iter();
@@ -468,6 +425,36 @@ struct Decoded<'a> {
 }
 
 impl FrameLayout {
+    /// [`FrameLayout::decode`] of float storage, `number` a stored value; the residual word
+    /// tested as a float, its byte that of its integer part.
+    fn decode_floats(&self, data: &[u8], out: &mut Decoded<'_>, number: impl Fn(&[u8]) -> f32) {
+        self.decode::<4, false>(
+            data,
+            out,
+            |c| f64::from(number(c)),
+            |c| {
+                let r = number(c);
+                (r < 0.0, (r as i32) & 0xff)
+            },
+        )
+    }
+
+    /// [`FrameLayout::decode`] of integer storage, `word` a stored value; the residual word
+    /// read as the integer it is (no conversion through a float), UNSIGNED analog samples
+    /// wrapped where `wrap` says.
+    fn decode_integers(&self, data: &[u8], out: &mut Decoded<'_>, word: impl Fn(&[u8]) -> i16) {
+        let value = |c: &[u8]| f64::from(word(c));
+        let residual = |c: &[u8]| {
+            let w = word(c);
+            (w < 0, i32::from(w) & 0xff)
+        };
+        if self.wrap != 0.0 {
+            self.decode::<2, true>(data, out, value, residual)
+        } else {
+            self.decode::<2, false>(data, out, value, residual)
+        }
+    }
+
     /// Decode every frame of `data` with `number` (one stored value of `VB` bytes, exactly as
     /// f64) and `residual_word` (a point's fourth value: whether it marks the point invalid, and
     /// the residual's byte): points scaled to m (NaN where invalid), analog samples as

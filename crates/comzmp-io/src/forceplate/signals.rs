@@ -311,12 +311,9 @@ impl LinearSink<6> for PlateLoads {
         _: &SamplePass<'_>,
         outputs: impl Iterator<Item = (&'r [f64], [f64; 6])>,
     ) -> f64 {
-        let v = self.vertical_axis;
         let mut peak = 0.0;
-        for (_, [f0, f1, f2, l0, l1, l2]) in outputs {
-            keep_peak(&mut peak, [f0, f1, f2][v]);
-            self.force_n.push([f0, f1, f2]);
-            self.load_moment_n_m.push([l0, l1, l2]);
+        for (_, loads) in outputs {
+            self.push_loads(loads, &mut peak);
         }
         peak
     }
@@ -362,13 +359,9 @@ impl LinearSink<6> for WithFull<'_> {
         outputs: impl Iterator<Item = (&'r [f64], [f64; 6])>,
     ) -> f64 {
         // The loads of [`PlateLoads`] (the same matrix), the plate-frame wrench for the rest.
-        let v = pass.info.vertical_axis;
         let mut peak = 0.0;
-        for (s, [f0, f1, f2, l0, l1, l2]) in outputs {
-            let force = [f0, f1, f2];
-            keep_peak(&mut peak, force[v]);
-            self.loads.force_n.push(force);
-            self.loads.load_moment_n_m.push([l0, l1, l2]);
+        for (s, loads) in outputs {
+            let force = self.loads.push_loads(loads, &mut peak);
             let (f, m) = pass.wrench(s);
             pass.full_outputs(f, m, force, self.full);
         }
@@ -439,6 +432,17 @@ impl LinearSink<3> for PlateAxisLoads {
 }
 
 impl PlateLoads {
+    /// Push one sample's reaction and load moment (`[force x, y, z, load moment x, y, z]`), its
+    /// vertical reaction kept in `peak` ([`keep_peak`]); returns the reaction.
+    #[inline(always)]
+    fn push_loads(&mut self, [f0, f1, f2, l0, l1, l2]: [f64; 6], peak: &mut f64) -> [f64; 3] {
+        let force = [f0, f1, f2];
+        keep_peak(peak, force[self.vertical_axis]);
+        self.force_n.push(force);
+        self.load_moment_n_m.push([l0, l1, l2]);
+        force
+    }
+
     /// Push the lab-frame reaction and load moment of one sample's plate-frame wrench `(f, m)`,
     /// its vertical reaction kept in `peak` ([`keep_peak`]); returns the reaction.
     #[inline(always)]
