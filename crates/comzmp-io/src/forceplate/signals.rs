@@ -453,11 +453,8 @@ impl PlateLoads {
         m: [f64; 3],
         peak: &mut f64,
     ) -> [f64; 3] {
-        let (force, load) = lab_loads(info, f, m);
-        keep_peak(peak, force[info.vertical_axis]);
-        self.force_n.push(force);
-        self.load_moment_n_m.push(load);
-        force
+        let ([f0, f1, f2], [l0, l1, l2]) = lab_loads(info, f, m);
+        self.push_loads([f0, f1, f2, l0, l1, l2], peak)
     }
 
     /// No samples yet, room for `n`, the plate's geometry from `info`.
@@ -768,41 +765,38 @@ impl SamplePass<'_> {
 /// same sums).
 #[derive(Clone, Copy)]
 struct LinearLoads<const M: usize = 6> {
-    /// The plate's analog channels (the first `n`).
-    channel: [usize; 8],
+    /// The plate's six analog channels.
+    channel: [usize; 6],
     /// The first of them where they are consecutive (one bounds check a row).
     first: Option<usize>,
     /// Their baselines (file values).
-    baseline: [f64; 8],
+    baseline: [f64; 6],
     /// Their coefficients, one per output: for the whole loads the lab reaction (N) x, y, z and
     /// the load moment $F_v (p - c)$ (N m) x, y, z.
-    column: [[f64; M]; 8],
-    /// Channels.
-    n: usize,
+    column: [[f64; M]; 6],
     /// The outputs of the whole loads (force x, y, z, load moment x, y, z) these are.
     kept: [usize; M],
 }
 
 impl LinearLoads {
-    /// The matrix of `pass`'s plate where it has a calibration matrix (TYPE 4); `None` for the
-    /// others.
+    /// The matrix of `pass`'s plate where it has a calibration matrix (TYPE 4, six channels);
+    /// `None` for the others.
     fn of(pass: &SamplePass<'_>) -> Option<Self> {
         pass.info.cal_matrix?;
-        let n = pass.n_channels.min(8);
-        let channel = pass.channels;
-        let consecutive = (1..n).all(|k| channel[k] == channel[0] + k);
+        if pass.n_channels != 6 {
+            return None;
+        }
+        let channel: [usize; 6] = std::array::from_fn(|k| pass.channels[k]);
+        let consecutive = (1..6).all(|k| channel[k] == channel[0] + k);
         Some(LinearLoads {
             channel,
             first: consecutive.then_some(channel[0]),
-            baseline: pass.baseline,
+            baseline: std::array::from_fn(|k| pass.baseline[k]),
             column: std::array::from_fn(|k| {
                 let mut v = [0.0; 8];
-                if k < n {
-                    v[k] = pass.factor[k];
-                }
+                v[k] = pass.factor[k];
                 pass.lab_loads_of_values(&v)
             }),
-            n,
             kept: [0, 1, 2, 3, 4, 5],
         })
     }
@@ -816,14 +810,13 @@ impl<const M: usize> LinearLoads<M> {
             first: self.first,
             baseline: self.baseline,
             column: self.column.map(|c| rows.map(|j| c[j])),
-            n: self.n,
             kept: rows.map(|j| self.kept[j]),
         }
     }
 
     /// Feed `sink` the outputs of each analog row of `rows`: the matrix's where the plate's
     /// channels are finite, the formulas' elsewhere ([`SamplePass::lab_loads_kept`]); returns
-    /// the sink's peak. The channel count is a constant for TYPE 4's 6.
+    /// the sink's peak.
     #[inline(always)]
     fn take_into<'r, S: LinearSink<M>>(
         &self,
@@ -832,37 +825,28 @@ impl<const M: usize> LinearLoads<M> {
         sink: &mut S,
     ) -> f64 {
         macro_rules! go {
-            ($n:literal, $gather:expr) => {
+            ($gather:expr) => {
                 sink.take(
                     pass,
                     rows.map(|s| {
-                        let raw: [f64; $n] = $gather(s);
-                        let o = self.apply(&raw);
+                        let o = self.apply(&$gather(s));
                         (s, o.unwrap_or_else(|| pass.lab_loads_kept(s, self.kept)))
                     }),
                 )
             };
         }
-        match (self.n, self.first) {
-            (6, Some(c)) => go!(6, |s: &[f64]| {
+        match self.first {
+            Some(c) => go!(|s: &[f64]| {
                 let x = &s[c..c + 6];
                 std::array::from_fn(|k| x[k])
             }),
-            (6, None) => go!(6, |s: &[f64]| std::array::from_fn(|k| s[self.channel[k]])),
-            _ => go!(8, |s: &[f64]| std::array::from_fn(|k| {
-                if k < self.n {
-                    s[self.channel[k]]
-                } else {
-                    self.baseline[k]
-                }
-            })),
+            None => go!(|s: &[f64]| std::array::from_fn(|k| s[self.channel[k]])),
         }
     }
 
-    /// The outputs of the plate's channel values `raw` (the first `N`; any beyond `n` equal to
-    /// their baselines), or `None` where one is not finite.
+    /// The outputs of the plate's channel values `raw`, or `None` where one is not finite.
     #[inline(always)]
-    fn apply<const N: usize>(&self, raw: &[f64; N]) -> Option<[f64; M]> {
+    fn apply(&self, raw: &[f64; 6]) -> Option<[f64; M]> {
         let mut o = [0.0; M];
         for ((x, b), ck) in raw.iter().zip(&self.baseline).zip(&self.column) {
             let u = x - b;
@@ -895,8 +879,8 @@ pub fn net_cop_wrench<P: PlateWrench>(plates: &[&P], min_total_fz_n: f64) -> Vec
     if super::common_vertical_axis(numbered).is_err() {
         return vec![[f64::NAN; 3]; n];
     }
-    // A plate at a time over a block of samples, each sample's terms in plate order (the sums of
-    // [`weighted_mean`], in its order: [`net_cop_along`] makes the same ones).
+    // A plate at a time over a block of samples, each sample's terms in plate order from zero
+    // ([`net_cop_along`] makes the same sums for its component).
     let mut out = Vec::with_capacity(n);
     for start in (0..n).step_by(NET_BLOCK) {
         let len = NET_BLOCK.min(n - start);
