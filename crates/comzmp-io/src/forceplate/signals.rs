@@ -230,6 +230,9 @@ pub fn net_cop_along(plates: &[&PlateAxisLoads], min_total_fz_n: f64) -> Vec<f64
     out
 }
 
+/// Samples a block of [`SamplePass::formula_blocks`] (its columns on the stack, 11 kB).
+const LOAD_BLOCK: usize = 128;
+
 /// Samples a block of the net COP sums: on the stack (sums for a whole trial would be a buffer
 /// of fresh pages, whose faults cost more than the sums).
 const NET_BLOCK: usize = 256;
@@ -263,6 +266,12 @@ trait LinearSink<const M: usize>: LoadSink {
         pass: &SamplePass<'_>,
         outputs: impl Iterator<Item = (&'r [f64], [f64; M])>,
     ) -> f64;
+    /// Append one sample per analog row of `values` (`nch` values a row) and return the peak,
+    /// where this sink has a pass by columns for `pass`'s plate ([`PlateLoads`]:
+    /// [`SamplePass::formula_blocks`]); `None`, and nothing appended, elsewhere.
+    fn take_by_columns(&mut self, _: &SamplePass<'_>, _: &[f64], _: usize) -> Option<f64> {
+        None
+    }
 }
 
 /// The largest magnitude so far, kept with its sign.
@@ -316,6 +325,15 @@ impl LinearSink<6> for PlateLoads {
             self.push_loads(loads, &mut peak);
         }
         peak
+    }
+    fn take_by_columns(
+        &mut self,
+        pass: &SamplePass<'_>,
+        values: &[f64],
+        nch: usize,
+    ) -> Option<f64> {
+        pass.formula_columns_apply()
+            .then(|| pass.formula_blocks(values, nch, self))
     }
 }
 
@@ -562,13 +580,17 @@ fn loads_into<const M: usize, S: LinearSink<M>>(
         to_m,
         min_fz_n,
     };
-    let rows = a.values.chunks_exact(nch.max(1)).take(n);
+    let values = &a.values[..(n * nch).min(a.values.len())];
+    let rows = values.chunks_exact(nch.max(1));
     // One pass with the upward sign, the sign fixed after it: the largest vertical load must be
     // an upward reaction in the lab, and flipping a sign is exact (the values equal a pass with
     // the sign applied, to the bit).
     let peak = match LinearLoads::of(&pass) {
         Some(map) => map.select(out.kept()).take_into(&pass, rows, out),
-        None => pass.run_kind(rows, out),
+        None => match out.take_by_columns(&pass, values, nch) {
+            Some(peak) => peak,
+            None => pass.run_kind(rows, out),
+        },
     };
     if peak >= 0.0 {
         return (1.0, baseline_state);
@@ -688,6 +710,76 @@ impl SamplePass<'_> {
     fn lab_loads_kept<const M: usize>(&self, s: &[f64], kept: [usize; M]) -> [f64; M] {
         let l = self.lab_loads_of_values(&self.values(s));
         kept.map(|j| l[j])
+    }
+
+    /// Whether [`SamplePass::formula_blocks`] computes this plate's loads: six channels and the
+    /// wrench of TYPE 2 (types 2 and 4 without a calibration matrix).
+    fn formula_columns_apply(&self) -> bool {
+        self.n_channels == 6 && self.info.cal_matrix.is_none() && !matches!(self.info.kind, 1 | 3)
+    }
+
+    /// Append to `out` (empty) the whole loads of each analog row of `values` (`nch` values a
+    /// row) with the upward sign, by the formulas of [`wrench_of_kind`] (TYPE 2) and
+    /// [`lab_loads`]; returns the lab vertical reaction of largest magnitude. A block of rows at
+    /// a time: the plate's channels gathered into columns, then each step of the formulas down
+    /// the columns, two samples an instruction (a row at a time the coefficients did not fit the
+    /// registers and were reloaded for every sample: 10.5 -> 8.7 ns a plate sample on Eb015pi).
+    /// The same operations in the same order as a row at a time: the same values to the bit.
+    fn formula_blocks(&self, values: &[f64], nch: usize, out: &mut PlateLoads) -> f64 {
+        let nch = nch.max(1);
+        let channel: [usize; 5] = std::array::from_fn(|k| self.channels[k]);
+        let b = LOAD_BLOCK;
+        // The five channels the loads use (not the moment about the vertical), in N and N m
+        // less their baselines, then the moment about the surface centre in place of the stored
+        // one; the outputs (force x, y, z, load moment x, y, z).
+        let mut x = [[0.0; LOAD_BLOCK]; 5];
+        let mut y = [[0.0; LOAD_BLOCK]; 6];
+        let o = self.info.origin_used_m;
+        let r = &self.info.lab_from_plate;
+        let k = r[self.info.vertical_axis][2];
+        let mut peak = 0.0;
+        for rows in values.chunks(nch * b) {
+            let len = rows.len() / nch;
+            for (i, s) in (0..b).zip(rows.chunks_exact(nch)) {
+                for (col, &c) in x.iter_mut().zip(&channel) {
+                    col[i] = s[c];
+                }
+            }
+            for ((x, bl), f) in x.iter_mut().zip(self.baseline).zip(self.factor) {
+                x[..len].iter_mut().for_each(|x| *x = (*x - bl) * f);
+            }
+            // The stored moment plus cross(f, origin), as wrench_of_kind.
+            let [f0, f1, f2, m0, m1] = x.each_mut().map(|c| &mut c[..len]);
+            for i in 0..len {
+                m0[i] += f1[i] * o[2] - f2[i] * o[1];
+                m1[i] += f2[i] * o[0] - f0[i] * o[2];
+            }
+            let [f0, f1, f2, m0, m1] = x.each_ref().map(|c| &c[..len]);
+            for (j, y) in y.iter_mut().enumerate() {
+                let y = &mut y[..len];
+                if j < 3 {
+                    // Row j of rotate(r, f).
+                    let [a, b, c] = r[j];
+                    for i in 0..len {
+                        y[i] = a * f0[i] + b * f1[i] + c * f2[i];
+                    }
+                } else {
+                    // k times row j - 3 of rotate(r, [-m_y, m_x, 0]).
+                    let [a, b, c] = r[j - 3];
+                    for i in 0..len {
+                        y[i] = k * (a * -m1[i] + b * m0[i] + c * 0.0);
+                    }
+                }
+            }
+            let [f0, f1, f2, l0, l1, l2] = y.each_ref().map(|c| &c[..len]);
+            for &v in [f0, f1, f2][out.vertical_axis] {
+                keep_peak(&mut peak, v);
+            }
+            out.force_n.extend((0..len).map(|i| [f0[i], f1[i], f2[i]]));
+            out.load_moment_n_m
+                .extend((0..len).map(|i| [l0[i], l1[i], l2[i]]));
+        }
+        peak
     }
 
     /// Append a sample per row of the analog `rows` to `out` (empty), with the upward sign (+1);
@@ -1003,6 +1095,82 @@ mod tests {
             centre_m: [0.3, 0.2, 0.0],
             vertical_axis,
             notes: vec![],
+        }
+    }
+
+    #[test]
+    fn formula_blocks_are_the_rows_to_the_bit() {
+        // TYPE 2 plates in random poses, channels consecutive or scattered, 300 rows (two full
+        // blocks and a part) with gaps: the pass by columns equals the pass a row at a time.
+        let mut rng = ChaCha8Rng::seed_from_u64(29);
+        let nch = 10;
+        for trial in 0..20 {
+            let mut info = random_plate(&mut rng);
+            info.kind = 2;
+            info.cal_matrix = None;
+            let channels: [usize; 8] = if trial % 2 == 0 {
+                [3, 4, 5, 6, 7, 8, 0, 0]
+            } else {
+                [9, 1, 7, 0, 4, 8, 0, 0]
+            };
+            let pass = SamplePass {
+                channels,
+                n_channels: 6,
+                baseline: std::array::from_fn(|k| {
+                    if k < 6 {
+                        rng.random_range(-5.0..5.0)
+                    } else {
+                        0.0
+                    }
+                }),
+                factor: std::array::from_fn(|k| match k {
+                    0..3 => 1.0,
+                    3..6 => rng.random_range(1e-4..1e-2),
+                    _ => 0.0,
+                }),
+                info: &info,
+                to_m: 1e-3,
+                min_fz_n: 20.0,
+            };
+            assert!(pass.formula_columns_apply());
+            let n = 300;
+            let mut rows: Vec<f64> = (0..n * nch)
+                .map(|i| {
+                    if i % nch == channels[2] {
+                        rng.random_range(-900.0..-50.0)
+                    } else {
+                        rng.random_range(-3e4..3e4)
+                    }
+                })
+                .collect();
+            rows[7 * nch + channels[4]] = f64::NAN;
+            rows[130 * nch + channels[0]] = f64::INFINITY;
+            rows[299 * nch + channels[3]] = f64::NEG_INFINITY;
+            // A row equal to the baselines (zero loads, signed zeros).
+            for k in 0..6 {
+                rows[200 * nch + channels[k]] = pass.baseline[k];
+            }
+            let mut by_rows = PlateLoads::with_capacity(&info, n);
+            let peak_rows = pass.run_kind(rows.chunks_exact(nch), &mut by_rows);
+            let mut by_columns = PlateLoads::with_capacity(&info, n);
+            let peak_columns = by_columns
+                .take_by_columns(&pass, &rows, nch)
+                .expect("a pass by columns");
+            assert_eq!(peak_columns.to_bits(), peak_rows.to_bits(), "trial {trial}");
+            assert_eq!(by_columns.force_n.len(), n);
+            let bits = |v: &[[f64; 3]]| -> Vec<[u64; 3]> {
+                v.iter().map(|x| x.map(f64::to_bits)).collect()
+            };
+            assert_eq!(
+                bits(&by_columns.force_n),
+                bits(&by_rows.force_n),
+                "trial {trial}"
+            );
+            assert_eq!(
+                bits(&by_columns.load_moment_n_m),
+                bits(&by_rows.load_moment_n_m),
+                "trial {trial}"
+            );
         }
     }
 
