@@ -7,7 +7,9 @@
 //! cop` computes); `wrench_net_cop`, every plate's loads and the net COP of the summed wrench
 //! ([`net_cop_wrench`]); `lateral_zmp`, the pipeline's ZMP (every plate's loads along one axis and
 //! that component of the same net COP, [`net_cop_along`], what `comzmp process` computes);
-//! `read_only`.
+//! `read_only`. The `_kept` variants read and compute into buffers kept from one iteration to
+//! the next ([`read_c3d_into`], [`plate_loads_into`], ...), as a pipeline that works through
+//! trials one after another can.
 //!
 //! Each iteration frees what it made. With `COMZMP_BENCH_HOLD=1`, each keeps its result until the
 //! next one is made (as a pipeline holds the trial it works on): the allocator then reuses the
@@ -16,10 +18,11 @@
 //! which of the two a run gets has turned on the order of a few small allocations.
 #![allow(missing_docs)]
 
-use comzmp_io::c3d::{C3dWriter, WriteAnalog, WritePlate, read_c3d};
+use comzmp_io::c3d::{C3d, C3dWriter, WriteAnalog, WritePlate, read_c3d, read_c3d_into};
 use comzmp_io::forceplate::{
-    PlateOptions, net_cop, net_cop_along, net_cop_wrench, plate_count, plate_info, plate_loads,
-    plate_loads_along, plate_signals,
+    PlateAxisLoads, PlateLoads, PlateOptions, net_cop, net_cop_along, net_cop_along_into,
+    net_cop_wrench, net_cop_wrench_into, plate_count, plate_info, plate_loads, plate_loads_along,
+    plate_loads_along_into, plate_loads_into, plate_signals,
 };
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use std::path::PathBuf;
@@ -68,6 +71,61 @@ fn read_and_lateral_zmp(bytes: &[u8]) -> impl Sized {
     let refs: Vec<_> = loads.iter().collect();
     let net = net_cop_along(&refs, opts.min_fz_n);
     (c, loads, net)
+}
+
+/// The buffers a pipeline keeps from one trial to the next.
+struct Kept {
+    c3d: C3d,
+    loads: Vec<PlateLoads>,
+    along: Vec<PlateAxisLoads>,
+    net: Vec<[f64; 3]>,
+    net_along: Vec<f64>,
+}
+
+impl Kept {
+    fn new(bytes: &[u8]) -> Self {
+        Kept {
+            c3d: read_c3d(bytes, "bench.c3d").expect("read"),
+            loads: Vec::new(),
+            along: Vec::new(),
+            net: Vec::new(),
+            net_along: Vec::new(),
+        }
+    }
+
+    /// [`read_and_wrench_cop`] into the kept buffers; returns the net COP's length.
+    fn wrench_cop(&mut self, bytes: &[u8]) -> usize {
+        read_c3d_into(bytes, "bench.c3d", &mut self.c3d).expect("read");
+        let c = &self.c3d;
+        let opts = PlateOptions::default();
+        let infos: Vec<_> = (1..=plate_count(c))
+            .filter_map(|k| plate_info(c, k, "bench.c3d").ok())
+            .collect();
+        self.loads.resize_with(infos.len(), PlateLoads::default);
+        for (i, out) in infos.iter().zip(&mut self.loads) {
+            plate_loads_into(c, i, &opts, out);
+        }
+        let refs: Vec<_> = self.loads.iter().collect();
+        net_cop_wrench_into(&refs, opts.min_fz_n, &mut self.net);
+        self.net.len()
+    }
+
+    /// [`read_and_lateral_zmp`] into the kept buffers; returns the ZMP's length.
+    fn lateral_zmp(&mut self, bytes: &[u8]) -> usize {
+        read_c3d_into(bytes, "bench.c3d", &mut self.c3d).expect("read");
+        let c = &self.c3d;
+        let opts = PlateOptions::default();
+        let infos: Vec<_> = (1..=plate_count(c))
+            .filter_map(|k| plate_info(c, k, "bench.c3d").ok())
+            .collect();
+        self.along.resize_with(infos.len(), PlateAxisLoads::default);
+        for (i, out) in infos.iter().zip(&mut self.along) {
+            plate_loads_along_into(c, i, &opts, 0, out);
+        }
+        let refs: Vec<_> = self.along.iter().collect();
+        net_cop_along_into(&refs, opts.min_fz_n, &mut self.net_along);
+        self.net_along.len()
+    }
 }
 
 fn synthetic() -> Vec<u8> {
@@ -143,6 +201,13 @@ fn bench(c: &mut Criterion) {
         g.bench_function(format!("{name}/read_only"), |b| {
             run(b, || read_c3d(bytes, "bench.c3d").expect("read"))
         });
+        let mut kept = Kept::new(bytes);
+        g.bench_function(format!("{name}/wrench_net_cop_kept"), |b| {
+            b.iter(|| kept.wrench_cop(bytes))
+        });
+        g.bench_function(format!("{name}/lateral_zmp_kept"), |b| {
+            b.iter(|| kept.lateral_zmp(bytes))
+        });
     }
     g.finish();
     // The smaller sample files with plates (every processor, plate types 2, 3 and 4): the net COP
@@ -175,6 +240,13 @@ fn bench(c: &mut Criterion) {
         });
         g.bench_function(format!("{name}/read_only"), |b| {
             run(b, || read_c3d(&bytes, "bench.c3d").expect("read"))
+        });
+        let mut kept = Kept::new(&bytes);
+        g.bench_function(format!("{name}/wrench_net_cop_kept"), |b| {
+            b.iter(|| kept.wrench_cop(&bytes))
+        });
+        g.bench_function(format!("{name}/lateral_zmp_kept"), |b| {
+            b.iter(|| kept.lateral_zmp(&bytes))
         });
     }
     g.finish();

@@ -25,7 +25,7 @@ mod read;
 mod write;
 
 pub use params::{ParamData, Parameter, Parameters};
-pub use read::read_c3d;
+pub use read::{read_c3d, read_c3d_into};
 pub use write::{C3dWriter, WriteAnalog, WritePlate};
 
 /// The number formats of C3D files (the processor that wrote them).
@@ -575,6 +575,22 @@ mod tests {
             "{:?}",
             c.warnings
         );
+    }
+
+    #[test]
+    fn a_failed_read_into_leaves_the_trial_it_had() {
+        let bytes = sample().to_bytes().unwrap();
+        let mut kept = read_c3d(&bytes, "a.c3d").unwrap();
+        let before = format!("{kept:?}");
+        let cut = &bytes[..bytes.len() - 512];
+        assert!(read_c3d_into(cut, "cut.c3d", &mut kept).is_err());
+        assert!(read_c3d_into(&bytes[..100], "tiny.c3d", &mut kept).is_err());
+        assert_eq!(format!("{kept:?}"), before);
+        // A good read replaces it all, in the memory it had.
+        let capacity = kept.analog.values.capacity();
+        read_c3d_into(&bytes, "a.c3d", &mut kept).unwrap();
+        assert_eq!(format!("{kept:?}"), before);
+        assert_eq!(kept.analog.values.capacity(), capacity);
     }
 
     #[test]

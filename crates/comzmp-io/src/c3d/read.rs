@@ -62,6 +62,21 @@ fn unsigned_count(v: i64) -> usize {
 
 /// Read a C3D file from its bytes; `path` names it in errors.
 pub fn read_c3d(bytes: &[u8], path: &str) -> Result<C3d, C3dError> {
+    read_reusing(bytes, path, None)
+}
+
+/// [`read_c3d`] into `out`, reusing the memory of its large buffers (the points' positions and
+/// residuals, the analog values): reading trial after trial into one `C3d` allocates them once.
+/// A fresh buffer for every trial can cost a page fault for every page of it, where the
+/// allocator has returned the last one to the system (docs/performance.md: about a millisecond
+/// for a 10 MB trial). `out` becomes what [`read_c3d`] returns; on an error it is left as it was.
+pub fn read_c3d_into(bytes: &[u8], path: &str, out: &mut C3d) -> Result<(), C3dError> {
+    *out = read_reusing(bytes, path, Some(out))?;
+    Ok(())
+}
+
+/// [`read_c3d`], its large buffers taken from `reuse` (once the file has passed every check).
+fn read_reusing(bytes: &[u8], path: &str, reuse: Option<&mut C3d>) -> Result<C3d, C3dError> {
     if bytes.len() < 512 {
         return Err(malformed(
             path,
@@ -324,10 +339,24 @@ pub fn read_c3d(bytes: &[u8], path: &str) -> Result<C3d, C3dError> {
     };
     // Each value is pushed once into a buffer of its final size: zero-filling them first (a
     // memset of reused heap memory) cost a third of reading a 10 MB trial.
+    let (mut positions, mut residuals, mut values) = match reuse {
+        Some(c) => (
+            std::mem::take(&mut c.points.positions_m),
+            std::mem::take(&mut c.points.residuals_m),
+            std::mem::take(&mut c.analog.values),
+        ),
+        None => (Vec::new(), Vec::new(), Vec::new()),
+    };
+    positions.clear();
+    positions.reserve_exact(n_frames * n_points);
+    residuals.clear();
+    residuals.reserve_exact(n_frames * n_points);
+    values.clear();
+    values.reserve_exact(n_frames * spf * n_channels);
     let mut out = Decoded {
-        positions: Vec::with_capacity(n_frames * n_points),
-        residuals: Vec::with_capacity(n_frames * n_points),
-        values: Vec::with_capacity(n_frames * spf * n_channels),
+        positions,
+        residuals,
+        values,
         offset: &offset,
         factor: &factor,
     };

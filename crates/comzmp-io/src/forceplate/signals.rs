@@ -136,9 +136,31 @@ pub fn plate_signals(c3d: &C3d, info: &PlateInfo, opts: &PlateOptions) -> PlateS
 /// [`plate_signals`]'s to the bit), without its COP, moment and free moment: what the net COP of
 /// the feet and the assist force need, at about half the cost.
 pub fn plate_loads(c3d: &C3d, info: &PlateInfo, opts: &PlateOptions) -> PlateLoads {
-    let mut out = PlateLoads::with_capacity(info, c3d.analog.n_samples());
-    (out.sign, out.baseline) = loads_into(c3d, info, opts, &mut out);
+    let mut out = PlateLoads::with_capacity(info, 0);
+    plate_loads_into(c3d, info, opts, &mut out);
     out
+}
+
+/// [`plate_loads`] into `out`, reusing the memory of its buffers (as [`read_c3d_into`] does:
+/// for a pipeline that computes trial after trial).
+///
+/// [`read_c3d_into`]: crate::c3d::read_c3d_into
+pub fn plate_loads_into(c3d: &C3d, info: &PlateInfo, opts: &PlateOptions, out: &mut PlateLoads) {
+    let n = c3d.analog.n_samples();
+    let (mut force_n, mut load_moment_n_m) = (
+        std::mem::take(&mut out.force_n),
+        std::mem::take(&mut out.load_moment_n_m),
+    );
+    force_n.clear();
+    force_n.reserve_exact(n);
+    load_moment_n_m.clear();
+    load_moment_n_m.reserve_exact(n);
+    *out = PlateLoads {
+        force_n,
+        load_moment_n_m,
+        ..PlateLoads::with_capacity(info, 0)
+    };
+    (out.sign, out.baseline) = loads_into(c3d, info, opts, out);
 }
 
 /// One sample of [`PlateAxisLoads`].
@@ -179,36 +201,59 @@ pub fn plate_loads_along(
     opts: &PlateOptions,
     axis: usize,
 ) -> PlateAxisLoads {
-    let n = c3d.analog.n_samples();
-    let mut out = PlateAxisLoads {
-        samples: Vec::with_capacity(n),
+    let mut out = PlateAxisLoads::default();
+    plate_loads_along_into(c3d, info, opts, axis, &mut out);
+    out
+}
+
+/// [`plate_loads_along`] into `out`, reusing the memory of its buffer (as [`plate_loads_into`]).
+pub fn plate_loads_along_into(
+    c3d: &C3d,
+    info: &PlateInfo,
+    opts: &PlateOptions,
+    axis: usize,
+    out: &mut PlateAxisLoads,
+) {
+    let mut samples = std::mem::take(&mut out.samples);
+    samples.clear();
+    samples.reserve_exact(c3d.analog.n_samples());
+    *out = PlateAxisLoads {
+        samples,
         axis,
         centre_m: info.centre_m,
         vertical_axis: info.vertical_axis,
         sign: 1.0,
         baseline: Baseline::None,
     };
-    (out.sign, out.baseline) = loads_into(c3d, info, opts, &mut out);
-    out
+    (out.sign, out.baseline) = loads_into(c3d, info, opts, out);
 }
 
 /// Component `axis` of [`net_cop_wrench`] of the plates (m, lab frame), to the bit, from their
 /// loads along it ([`plate_loads_along`]); NaN throughout when the plates disagree on the
 /// vertical or on the axis.
 pub fn net_cop_along(plates: &[&PlateAxisLoads], min_total_fz_n: f64) -> Vec<f64> {
+    let mut out = Vec::new();
+    net_cop_along_into(plates, min_total_fz_n, &mut out);
+    out
+}
+
+/// [`net_cop_along`] into `out` (its contents replaced, its memory reused).
+pub fn net_cop_along_into(plates: &[&PlateAxisLoads], min_total_fz_n: f64, out: &mut Vec<f64>) {
     let n = plates.iter().map(|p| p.samples.len()).min().unwrap_or(0);
+    out.clear();
+    out.reserve_exact(n);
     let numbered = plates
         .iter()
         .enumerate()
         .map(|(k, p)| (k + 1, p.vertical_axis));
     let axis = plates.first().map_or(0, |p| p.axis);
     if super::common_vertical_axis(numbered).is_err() || plates.iter().any(|p| p.axis != axis) {
-        return vec![f64::NAN; n];
+        out.resize(n, f64::NAN);
+        return;
     }
     // The sums of `net_cop_wrench`, in its order, for the one component: a plate at a time
     // over a block of samples (a pass without a bounds check), each sample's terms in plate
     // order.
-    let mut out = Vec::with_capacity(n);
     for start in (0..n).step_by(NET_BLOCK) {
         let len = NET_BLOCK.min(n - start);
         let mut sums = [(0.0, 0.0); NET_BLOCK];
@@ -227,7 +272,6 @@ pub fn net_cop_along(plates: &[&PlateAxisLoads], min_total_fz_n: f64) -> Vec<f64
             }
         }));
     }
-    out
 }
 
 /// Samples a block of [`SamplePass::formula_blocks`] (its columns on the stack, 11 kB).
@@ -963,17 +1007,30 @@ impl<const M: usize> LinearLoads<M> {
 /// `min_total_fz_n`, and throughout when the plates disagree on the vertical
 /// ([`common_vertical_axis`] says which).
 pub fn net_cop_wrench<P: PlateWrench>(plates: &[&P], min_total_fz_n: f64) -> Vec<[f64; 3]> {
+    let mut out = Vec::new();
+    net_cop_wrench_into(plates, min_total_fz_n, &mut out);
+    out
+}
+
+/// [`net_cop_wrench`] into `out` (its contents replaced, its memory reused).
+pub fn net_cop_wrench_into<P: PlateWrench>(
+    plates: &[&P],
+    min_total_fz_n: f64,
+    out: &mut Vec<[f64; 3]>,
+) {
     let n = plates.iter().map(|p| p.samples()).min().unwrap_or(0);
+    out.clear();
+    out.reserve_exact(n);
     let numbered = plates
         .iter()
         .enumerate()
         .map(|(k, p)| (k + 1, p.vertical_axis()));
     if super::common_vertical_axis(numbered).is_err() {
-        return vec![[f64::NAN; 3]; n];
+        out.resize(n, [f64::NAN; 3]);
+        return;
     }
     // A plate at a time over a block of samples, each sample's terms in plate order from zero
     // ([`net_cop_along`] makes the same sums for its component).
-    let mut out = Vec::with_capacity(n);
     for start in (0..n).step_by(NET_BLOCK) {
         let len = NET_BLOCK.min(n - start);
         let mut sums = [([0.0; 3], 0.0); NET_BLOCK];
@@ -1000,7 +1057,6 @@ pub fn net_cop_wrench<P: PlateWrench>(plates: &[&P], min_total_fz_n: f64) -> Vec
             }
         }));
     }
-    out
 }
 
 /// Per sample `i < n`, the sum of the plates' `term(p, i) = (weight, weighted point)` over the sum

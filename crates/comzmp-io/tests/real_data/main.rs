@@ -387,6 +387,108 @@ fn every_sample_file_reads() {
     }
 }
 
+/// The parts of a trial, the large buffers as bits (NaN equal to NaN), the rest as printed.
+fn trial_bits(c: &C3d) -> (Vec<[u64; 3]>, Vec<u64>, Vec<u64>, String) {
+    let rest = format!(
+        "{:?} {} {} {:?} {:?} {} {} {:?} {} {} {:?} {:?}",
+        c.processor,
+        c.float_storage,
+        c.first_frame,
+        c.parameters,
+        c.points.info,
+        c.points.rate_hz,
+        c.points.to_m,
+        c.points.source_unit,
+        c.analog.rate_hz,
+        c.analog.samples_per_frame,
+        c.analog.channels,
+        (&c.events, &c.warnings),
+    );
+    (
+        c.points
+            .positions_m
+            .iter()
+            .map(|p| p.map(f64::to_bits))
+            .collect(),
+        c.points.residuals_m.iter().map(|v| v.to_bits()).collect(),
+        c.analog.values.iter().map(|v| v.to_bits()).collect(),
+        rest,
+    )
+}
+
+#[test]
+fn reading_into_kept_buffers_equals_reading_anew() {
+    use comzmp_io::c3d::{read_c3d, read_c3d_into};
+    use comzmp_io::forceplate::{
+        PlateAxisLoads, PlateLoads, net_cop_along_into, net_cop_wrench_into,
+        plate_loads_along_into, plate_loads_into,
+    };
+    // Large and small files, every processor and plate type, in an order that grows and shrinks
+    // the kept buffers, twice round.
+    let files = [
+        "c3d/btk/PiG_Calibration-FlatFoot-Hole.c3d",
+        "c3d/c3d.org/sample01/Eb015pi.c3d",
+        "c3d/c3d.org/sample10/TYPE-4a.c3d",
+        "c3d/c3d.org/sample01/Eb015vr.c3d",
+        "c3d/btk/FunctionalStatic.c3d",
+        "c3d/c3d.org/sample10/TYPE-3.c3d",
+        "c3d/c3d.org/sample01/Eb015si.c3d",
+        "c3d/c3d.org/sample10/TYPE-2a.c3d",
+    ];
+    let opts = PlateOptions::default();
+    let Some(mut kept) = read(files[0]) else {
+        return;
+    };
+    let (mut loads, mut along) = (Vec::<PlateLoads>::new(), Vec::<PlateAxisLoads>::new());
+    let (mut net, mut net_along) = (Vec::new(), Vec::new());
+    for rel in files.iter().chain(&files) {
+        let Some(path) = data(rel) else { return };
+        let bytes = std::fs::read(&path).expect("read");
+        let fresh = read_c3d(&bytes, rel).unwrap_or_else(|e| panic!("{e}"));
+        read_c3d_into(&bytes, rel, &mut kept).unwrap_or_else(|e| panic!("{e}"));
+        assert!(trial_bits(&kept) == trial_bits(&fresh), "{rel}");
+        let infos: Vec<_> = (1..=plate_count(&fresh))
+            .filter_map(|k| plate_info(&fresh, k, rel).ok())
+            .collect();
+        loads.resize_with(loads.len().max(infos.len()), PlateLoads::default);
+        along.resize_with(along.len().max(infos.len()), PlateAxisLoads::default);
+        for (k, info) in infos.iter().enumerate() {
+            // As printed: every value to the bit (NaN and the sign of zero included).
+            plate_loads_into(&kept, info, &opts, &mut loads[k]);
+            let want = plate_loads(&fresh, info, &opts);
+            assert_eq!(
+                format!("{:?}", loads[k]),
+                format!("{want:?}"),
+                "{rel} plate {k}"
+            );
+            plate_loads_along_into(&kept, info, &opts, 1, &mut along[k]);
+            let want = plate_loads_along(&fresh, info, &opts, 1);
+            assert_eq!(format!("{:?}", along[k]), format!("{want:?}"), "{rel}");
+        }
+        let fresh_loads: Vec<_> = infos
+            .iter()
+            .map(|i| plate_loads(&fresh, i, &opts))
+            .collect();
+        net_cop_wrench_into(
+            &loads[..infos.len()].iter().collect::<Vec<_>>(),
+            opts.min_fz_n,
+            &mut net,
+        );
+        let want = net_cop_wrench(&fresh_loads.iter().collect::<Vec<_>>(), opts.min_fz_n);
+        let bits =
+            |v: &[[f64; 3]]| -> Vec<[u64; 3]> { v.iter().map(|q| q.map(f64::to_bits)).collect() };
+        assert_eq!(bits(&net), bits(&want), "{rel}");
+        net_cop_along_into(
+            &along[..infos.len()].iter().collect::<Vec<_>>(),
+            opts.min_fz_n,
+            &mut net_along,
+        );
+        let want: Vec<u64> = want.iter().map(|q| q[1].to_bits()).collect();
+        let got: Vec<u64> = net_along.iter().map(|v| v.to_bits()).collect();
+        assert_eq!(got, want, "{rel}");
+    }
+}
+
 #[test]
 fn every_sample_file_round_trips_through_the_writer() {
     use comzmp_io::c3d::{C3dWriter, read_c3d};
