@@ -44,6 +44,7 @@ pub mod session;
 pub mod simulated;
 pub mod sway;
 pub mod table;
+mod wide;
 
 /// The largest input file read (bytes): a C3D file of an hour at 2 kHz with 64 analog channels is
 /// under 2 GiB; anything larger is a mistake (a disk image, a device) that would exhaust memory.

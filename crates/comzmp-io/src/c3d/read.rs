@@ -360,22 +360,13 @@ fn read_reusing(bytes: &[u8], path: &str, reuse: Option<&mut C3d>) -> Result<C3d
         offset: &offset,
         factor: &factor,
     };
-    match (float_storage, processor) {
-        (true, Processor::Intel) => frames.decode_floats(data, &mut out, |c| {
-            f32::from_le_bytes([c[0], c[1], c[2], c[3]])
-        }),
-        (true, Processor::Mips) => frames.decode_floats(data, &mut out, |c| {
-            f32::from_be_bytes([c[0], c[1], c[2], c[3]])
-        }),
-        // VAX F float: swap the 16-bit words; the exponent is biased by 2 more than IEEE's.
-        (true, Processor::Dec) => frames.decode_floats(data, &mut out, |c| {
-            f32::from_le_bytes([c[2], c[3], c[0], c[1]]) / 4.0
-        }),
-        (false, Processor::Mips) => {
-            frames.decode_integers(data, &mut out, |c| i16::from_be_bytes([c[0], c[1]]))
-        }
-        (false, _) => frames.decode_integers(data, &mut out, |c| i16::from_le_bytes([c[0], c[1]])),
-    }
+    crate::wide::widest(Decode {
+        frames: &frames,
+        data,
+        out: &mut out,
+        float_storage,
+        processor,
+    });
 
     let mut plabels = prm.strings_continued("POINT", "LABELS").into_iter();
     let mut pdescs = prm.strings_continued("POINT", "DESCRIPTIONS").into_iter();
@@ -433,6 +424,46 @@ fn read_events(prm: &Parameters) -> Vec<Event> {
         .collect()
 }
 
+/// [`FrameLayout`]'s decoding of `data` into `out`, by the file's number format, compiled for
+/// the processor's widest vector instructions ([`crate::wide`]).
+struct Decode<'a, 'o> {
+    frames: &'a FrameLayout,
+    data: &'a [u8],
+    out: &'a mut Decoded<'o>,
+    float_storage: bool,
+    processor: Processor,
+}
+
+impl crate::wide::Kernel for Decode<'_, '_> {
+    type Output = ();
+    #[inline(always)]
+    fn run(self) {
+        let Decode {
+            frames,
+            data,
+            out,
+            float_storage,
+            processor,
+        } = self;
+        match (float_storage, processor) {
+            (true, Processor::Intel) => {
+                frames.decode_floats(data, out, |c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+            }
+            (true, Processor::Mips) => {
+                frames.decode_floats(data, out, |c| f32::from_be_bytes([c[0], c[1], c[2], c[3]]))
+            }
+            // VAX F float: swap the 16-bit words; the exponent is biased by 2 more than IEEE's.
+            (true, Processor::Dec) => frames.decode_floats(data, out, |c| {
+                f32::from_le_bytes([c[2], c[3], c[0], c[1]]) / 4.0
+            }),
+            (false, Processor::Mips) => {
+                frames.decode_integers(data, out, |c| i16::from_be_bytes([c[0], c[1]]))
+            }
+            (false, _) => frames.decode_integers(data, out, |c| i16::from_le_bytes([c[0], c[1]])),
+        }
+    }
+}
+
 /// The layout of a frame of the data section and the scales of its values.
 struct FrameLayout {
     per_frame: usize,
@@ -456,6 +487,7 @@ struct Decoded<'a> {
 impl FrameLayout {
     /// [`FrameLayout::decode`] of float storage, `number` a stored value; the residual word
     /// tested as a float, its byte that of its integer part.
+    #[inline(always)]
     fn decode_floats(&self, data: &[u8], out: &mut Decoded<'_>, number: impl Fn(&[u8]) -> f32) {
         self.decode::<4, false>(
             data,
@@ -471,6 +503,7 @@ impl FrameLayout {
     /// [`FrameLayout::decode`] of integer storage, `word` a stored value; the residual word
     /// read as the integer it is (no conversion through a float), UNSIGNED analog samples
     /// wrapped where `wrap` says.
+    #[inline(always)]
     fn decode_integers(&self, data: &[u8], out: &mut Decoded<'_>, word: impl Fn(&[u8]) -> i16) {
         let value = |c: &[u8]| f64::from(word(c));
         let residual = |c: &[u8]| {
@@ -540,6 +573,87 @@ impl FrameLayout {
                     let x = if WRAP && x < 0.0 { x + self.wrap } else { x };
                     (x - offset[c]) * factor[c]
                 }));
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::wide::{Kernel, widest};
+    use rand::{RngExt, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    #[test]
+    fn the_widest_instructions_decode_the_same_values() {
+        // Random frames (every bit pattern: NaNs, infinities, invalid points) in every number
+        // format, decoded with the processor's widest instructions and as compiled for the
+        // baseline.
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        for (float_storage, processor) in [
+            (true, Processor::Intel),
+            (true, Processor::Mips),
+            (true, Processor::Dec),
+            (false, Processor::Intel),
+            (false, Processor::Mips),
+        ] {
+            for wrap in [0.0, 65536.0] {
+                let (n_points, n_channels, spf, n_frames) = (7, 11, 3, 50);
+                let vb = if float_storage { 4 } else { 2 };
+                let per_frame = (4 * n_points + spf * n_channels) * vb;
+                let data: Vec<u8> = (0..per_frame * n_frames).map(|_| rng.random()).collect();
+                let offset: Vec<f64> = (0..n_channels)
+                    .map(|_| rng.random_range(-9.0..9.0))
+                    .collect();
+                let factor: Vec<f64> = (0..n_channels)
+                    .map(|_| rng.random_range(-2.0..2.0))
+                    .collect();
+                let frames = FrameLayout {
+                    per_frame,
+                    n_points,
+                    n_channels,
+                    pscale: 1e-3,
+                    rscale: 1e-3,
+                    wrap,
+                };
+                let decode = |wide: bool| {
+                    let mut out = Decoded {
+                        positions: Vec::new(),
+                        residuals: Vec::new(),
+                        values: Vec::new(),
+                        offset: &offset,
+                        factor: &factor,
+                    };
+                    let kernel = Decode {
+                        frames: &frames,
+                        data: &data,
+                        out: &mut out,
+                        float_storage,
+                        processor,
+                    };
+                    if wide {
+                        widest(kernel)
+                    } else {
+                        kernel.run()
+                    }
+                    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                    (
+                        out.positions
+                            .iter()
+                            .flatten()
+                            .map(|x| x.to_bits())
+                            .collect::<Vec<_>>(),
+                        bits(&out.residuals),
+                        bits(&out.values),
+                    )
+                };
+                let (wide, narrow) = (decode(true), decode(false));
+                assert_eq!(wide.2.len(), n_frames * spf * n_channels);
+                assert_eq!(
+                    wide, narrow,
+                    "{processor:?} float {float_storage} wrap {wrap}"
+                );
             }
         }
     }

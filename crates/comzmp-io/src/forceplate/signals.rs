@@ -274,8 +274,11 @@ pub fn net_cop_along_into(plates: &[&PlateAxisLoads], min_total_fz_n: f64, out: 
     }
 }
 
-/// Samples a block of [`SamplePass::formula_blocks`] (its columns on the stack, 11 kB).
+/// Samples a block of [`SamplePass::blocks`] (its columns on the stack, 12 kB).
 const LOAD_BLOCK: usize = 128;
+
+/// Six columns of a block: a plate's channels, or its whole loads.
+type Columns = [[f64; LOAD_BLOCK]; 6];
 
 /// Samples a block of the net COP sums: on the stack (sums for a whole trial would be a buffer
 /// of fresh pages, whose faults cost more than the sums).
@@ -311,9 +314,15 @@ trait LinearSink<const M: usize>: LoadSink {
         outputs: impl Iterator<Item = (&'r [f64], [f64; M])>,
     ) -> f64;
     /// Append one sample per analog row of `values` (`nch` values a row) and return the peak,
-    /// where this sink has a pass by columns for `pass`'s plate ([`PlateLoads`]:
-    /// [`SamplePass::formula_blocks`]); `None`, and nothing appended, elsewhere.
-    fn take_by_columns(&mut self, _: &SamplePass<'_>, _: &[f64], _: usize) -> Option<f64> {
+    /// where this sink has a pass by columns for `pass`'s plate, by its matrix `map` where it has
+    /// one ([`PlateLoads`]: [`SamplePass::blocks`]); `None`, and nothing appended, elsewhere.
+    fn take_by_columns(
+        &mut self,
+        _: &SamplePass<'_>,
+        _: Option<&LinearLoads>,
+        _: &[f64],
+        _: usize,
+    ) -> Option<f64> {
         None
     }
 }
@@ -322,6 +331,21 @@ trait LinearSink<const M: usize>: LoadSink {
 #[inline(always)]
 fn keep_peak(peak: &mut f64, v: f64) {
     if v.abs() > peak.abs() {
+        *peak = v;
+    }
+}
+
+/// [`keep_peak`] of each of `values` in turn, the same value to the bit: their largest magnitude
+/// (a reduction the compiler takes several values at a time; `max` passes over NaN, as the
+/// comparison does), then the first value of that magnitude where it beats the peak's.
+#[inline(always)]
+fn keep_peak_of(peak: &mut f64, values: &[f64]) {
+    let largest = values.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    if largest > peak.abs()
+        && let Some(&v) = values
+            .iter()
+            .find(|v| v.abs().to_bits() == largest.to_bits())
+    {
         *peak = v;
     }
 }
@@ -338,6 +362,7 @@ fn lab_loads(info: &PlateInfo, f: [f64; 3], m: [f64; 3]) -> ([f64; 3], [f64; 3])
 }
 
 impl LoadSink for PlateLoads {
+    #[inline(always)]
     fn extend_wrenches(
         &mut self,
         pass: &SamplePass<'_>,
@@ -359,6 +384,7 @@ impl LinearSink<6> for PlateLoads {
     fn kept(&self) -> [usize; 6] {
         [0, 1, 2, 3, 4, 5]
     }
+    #[inline(always)]
     fn take<'r>(
         &mut self,
         _: &SamplePass<'_>,
@@ -370,14 +396,15 @@ impl LinearSink<6> for PlateLoads {
         }
         peak
     }
+    #[inline(always)]
     fn take_by_columns(
         &mut self,
         pass: &SamplePass<'_>,
+        map: Option<&LinearLoads>,
         values: &[f64],
         nch: usize,
     ) -> Option<f64> {
-        pass.formula_columns_apply()
-            .then(|| pass.formula_blocks(values, nch, self))
+        (map.is_some() || pass.formula_columns_apply()).then(|| pass.blocks(map, values, nch, self))
     }
 }
 
@@ -392,6 +419,7 @@ struct WithFull<'a> {
 }
 
 impl LoadSink for WithFull<'_> {
+    #[inline(always)]
     fn extend_wrenches(
         &mut self,
         pass: &SamplePass<'_>,
@@ -415,6 +443,7 @@ impl LinearSink<6> for WithFull<'_> {
     fn kept(&self) -> [usize; 6] {
         [0, 1, 2, 3, 4, 5]
     }
+    #[inline(always)]
     fn take<'r>(
         &mut self,
         pass: &SamplePass<'_>,
@@ -432,6 +461,7 @@ impl LinearSink<6> for WithFull<'_> {
 }
 
 impl LoadSink for PlateAxisLoads {
+    #[inline(always)]
     fn extend_wrenches(
         &mut self,
         pass: &SamplePass<'_>,
@@ -473,6 +503,7 @@ impl LinearSink<3> for PlateAxisLoads {
         // [`PlateLoads`]'s.
         [self.vertical_axis, self.axis, 3 + self.axis]
     }
+    #[inline(always)]
     fn take<'r>(
         &mut self,
         _: &SamplePass<'_>,
@@ -625,22 +656,52 @@ fn loads_into<const M: usize, S: LinearSink<M>>(
         min_fz_n,
     };
     let values = &a.values[..(n * nch).min(a.values.len())];
-    let rows = values.chunks_exact(nch.max(1));
     // One pass with the upward sign, the sign fixed after it: the largest vertical load must be
     // an upward reaction in the lab, and flipping a sign is exact (the values equal a pass with
     // the sign applied, to the bit).
-    let peak = match LinearLoads::of(&pass) {
-        Some(map) => map.select(out.kept()).take_into(&pass, rows, out),
-        None => match out.take_by_columns(&pass, values, nch) {
-            Some(peak) => peak,
-            None => pass.run_kind(rows, out),
-        },
-    };
+    let peak = crate::wide::widest(PlatePass::<S, M> {
+        pass: &pass,
+        values,
+        nch,
+        out,
+    });
     if peak >= 0.0 {
         return (1.0, baseline_state);
     }
     out.flip();
     (-1.0, baseline_state)
+}
+
+/// One plate's pass over the analog rows `values` (`nch` values a row) into `out`, compiled for
+/// the widest vector instructions ([`crate::wide`]): by its matrix (calibrated plates), by
+/// columns where the sink has a pass by columns, else a row at a time; returns the peak.
+struct PlatePass<'p, 'a, S, const M: usize> {
+    pass: &'p SamplePass<'a>,
+    values: &'p [f64],
+    nch: usize,
+    out: &'p mut S,
+}
+
+impl<const M: usize, S: LinearSink<M>> crate::wide::Kernel for PlatePass<'_, '_, S, M> {
+    type Output = f64;
+    #[inline(always)]
+    fn run(self) -> f64 {
+        let PlatePass {
+            pass,
+            values,
+            nch,
+            out,
+        } = self;
+        let rows = values.chunks_exact(nch.max(1));
+        let map = LinearLoads::of(pass);
+        if let Some(peak) = out.take_by_columns(pass, map.as_ref(), values, nch) {
+            return peak;
+        }
+        match map {
+            Some(map) => map.select(out.kept()).take_into(pass, rows, out),
+            None => pass.run_kind(rows, out),
+        }
+    }
 }
 
 /// The plate-frame wrench at the surface centre (N, N m) of one sample's channel values in N and
@@ -705,6 +766,7 @@ struct SamplePass<'a> {
 impl SamplePass<'_> {
     /// [`SamplePass::run`] with the plate's type and channel count as constants where they are
     /// the type's own (6, or 8 for TYPE 3).
+    #[inline(always)]
     fn run_kind<'r, S: LoadSink>(&self, rows: impl Iterator<Item = &'r [f64]>, out: &mut S) -> f64 {
         match (self.info.kind, self.n_channels) {
             (3, 8) => self.run::<3, 8, S>(rows, out),
@@ -756,69 +818,48 @@ impl SamplePass<'_> {
         kept.map(|j| l[j])
     }
 
-    /// Whether [`SamplePass::formula_blocks`] computes this plate's loads: six channels and the
+    /// Whether [`SamplePass::formula_columns`] computes this plate's loads: six channels and the
     /// wrench of TYPE 2 (types 2 and 4 without a calibration matrix).
     fn formula_columns_apply(&self) -> bool {
         self.n_channels == 6 && self.info.cal_matrix.is_none() && !matches!(self.info.kind, 1 | 3)
     }
 
     /// Append to `out` (empty) the whole loads of each analog row of `values` (`nch` values a
-    /// row) with the upward sign, by the formulas of [`wrench_of_kind`] (TYPE 2) and
-    /// [`lab_loads`]; returns the lab vertical reaction of largest magnitude. A block of rows at
-    /// a time: the plate's channels gathered into columns, then each step of the formulas down
-    /// the columns, two samples an instruction (a row at a time the coefficients did not fit the
-    /// registers and were reloaded for every sample: 10.5 -> 8.7 ns a plate sample on Eb015pi).
-    /// The same operations in the same order as a row at a time: the same values to the bit.
-    fn formula_blocks(&self, values: &[f64], nch: usize, out: &mut PlateLoads) -> f64 {
+    /// row) with the upward sign, by `map` (a calibrated plate's matrix) or by the formulas of
+    /// [`wrench_of_kind`] (TYPE 2) and [`lab_loads`]; returns the lab vertical reaction of
+    /// largest magnitude. A block of rows at a time: the plate's channels gathered into columns,
+    /// then each step down the columns ([`SamplePass::formula_columns`],
+    /// [`LinearLoads::columns`]), where the compiler keeps the coefficients in registers for the
+    /// block and works on several samples an instruction (a row at a time they did not fit the
+    /// registers: Eb015pi's formulas 10.5 -> 8.7 ns a plate sample on SSE2).
+    #[inline(always)]
+    fn blocks(
+        &self,
+        map: Option<&LinearLoads>,
+        values: &[f64],
+        nch: usize,
+        out: &mut PlateLoads,
+    ) -> f64 {
         let nch = nch.max(1);
-        let channel: [usize; 5] = std::array::from_fn(|k| self.channels[k]);
-        let b = LOAD_BLOCK;
-        // The five channels the loads use (not the moment about the vertical), in N and N m
-        // less their baselines, then the moment about the surface centre in place of the stored
-        // one; the outputs (force x, y, z, load moment x, y, z).
-        let mut x = [[0.0; LOAD_BLOCK]; 5];
+        let channel: [usize; 6] = std::array::from_fn(|k| self.channels[k]);
+        // The formulas' loads do not use the sixth channel (the moment about the vertical).
+        let used = if map.is_some() { 6 } else { 5 };
+        let mut x = [[0.0; LOAD_BLOCK]; 6];
         let mut y = [[0.0; LOAD_BLOCK]; 6];
-        let o = self.info.origin_used_m;
-        let r = &self.info.lab_from_plate;
-        let k = r[self.info.vertical_axis][2];
         let mut peak = 0.0;
-        for rows in values.chunks(nch * b) {
+        for rows in values.chunks(nch * LOAD_BLOCK) {
             let len = rows.len() / nch;
-            for (i, s) in (0..b).zip(rows.chunks_exact(nch)) {
-                for (col, &c) in x.iter_mut().zip(&channel) {
+            for (i, s) in (0..LOAD_BLOCK).zip(rows.chunks_exact(nch)) {
+                for (col, &c) in x[..used].iter_mut().zip(&channel) {
                     col[i] = s[c];
                 }
             }
-            for ((x, bl), f) in x.iter_mut().zip(self.baseline).zip(self.factor) {
-                x[..len].iter_mut().for_each(|x| *x = (*x - bl) * f);
-            }
-            // The stored moment plus cross(f, origin), as wrench_of_kind.
-            let [f0, f1, f2, m0, m1] = x.each_mut().map(|c| &mut c[..len]);
-            for i in 0..len {
-                m0[i] += f1[i] * o[2] - f2[i] * o[1];
-                m1[i] += f2[i] * o[0] - f0[i] * o[2];
-            }
-            let [f0, f1, f2, m0, m1] = x.each_ref().map(|c| &c[..len]);
-            for (j, y) in y.iter_mut().enumerate() {
-                let y = &mut y[..len];
-                if j < 3 {
-                    // Row j of rotate(r, f).
-                    let [a, b, c] = r[j];
-                    for i in 0..len {
-                        y[i] = a * f0[i] + b * f1[i] + c * f2[i];
-                    }
-                } else {
-                    // k times row j - 3 of rotate(r, [-m_y, m_x, 0]).
-                    let [a, b, c] = r[j - 3];
-                    for i in 0..len {
-                        y[i] = k * (a * -m1[i] + b * m0[i] + c * 0.0);
-                    }
-                }
+            match map {
+                Some(map) => map.columns(self, rows, nch, &mut x, len, &mut y),
+                None => self.formula_columns(&mut x, len, &mut y),
             }
             let [f0, f1, f2, l0, l1, l2] = y.each_ref().map(|c| &c[..len]);
-            for &v in [f0, f1, f2][out.vertical_axis] {
-                keep_peak(&mut peak, v);
-            }
+            keep_peak_of(&mut peak, [f0, f1, f2][out.vertical_axis]);
             out.force_n.extend((0..len).map(|i| [f0[i], f1[i], f2[i]]));
             out.load_moment_n_m
                 .extend((0..len).map(|i| [l0[i], l1[i], l2[i]]));
@@ -826,10 +867,49 @@ impl SamplePass<'_> {
         peak
     }
 
+    /// The whole loads (force x, y, z, load moment x, y, z) of a block of `len` rows from the
+    /// plate's channel columns `x` (file values of the first five: the loads do not use the
+    /// moment about the vertical; made N and N m less their baselines in place) by the formulas
+    /// of [`wrench_of_kind`] (TYPE 2) and [`lab_loads`]: the same operations in the same order
+    /// as a row at a time, so the same values to the bit.
+    #[inline(always)]
+    fn formula_columns(&self, x: &mut Columns, len: usize, y: &mut Columns) {
+        let o = self.info.origin_used_m;
+        let r = &self.info.lab_from_plate;
+        let k = r[self.info.vertical_axis][2];
+        for ((x, bl), f) in x[..5].iter_mut().zip(self.baseline).zip(self.factor) {
+            x[..len].iter_mut().for_each(|x| *x = (*x - bl) * f);
+        }
+        // The stored moment plus cross(f, origin), as wrench_of_kind.
+        let [f0, f1, f2, m0, m1, _] = x.each_mut().map(|c| &mut c[..len]);
+        for i in 0..len {
+            m0[i] += f1[i] * o[2] - f2[i] * o[1];
+            m1[i] += f2[i] * o[0] - f0[i] * o[2];
+        }
+        let [f0, f1, f2, m0, m1, _] = x.each_ref().map(|c| &c[..len]);
+        for (j, y) in y.iter_mut().enumerate() {
+            let y = &mut y[..len];
+            if j < 3 {
+                // Row j of rotate(r, f).
+                let [a, b, c] = r[j];
+                for i in 0..len {
+                    y[i] = a * f0[i] + b * f1[i] + c * f2[i];
+                }
+            } else {
+                // k times row j - 3 of rotate(r, [-m_y, m_x, 0]).
+                let [a, b, c] = r[j - 3];
+                for i in 0..len {
+                    y[i] = k * (a * -m1[i] + b * m0[i] + c * 0.0);
+                }
+            }
+        }
+    }
+
     /// Append a sample per row of the analog `rows` to `out` (empty), with the upward sign (+1);
     /// returns the lab vertical force of largest magnitude. `KIND` is the plate type (2 stands
     /// for 2 and 4, whose wrench is the same with or without a calibration matrix); `NK` the
     /// number of channels, 0 for `self.n_channels`.
+    #[inline(always)]
     fn run<'r, const KIND: i64, const NK: usize, S: LoadSink>(
         &self,
         rows: impl Iterator<Item = &'r [f64]>,
@@ -996,6 +1076,51 @@ impl<const M: usize> LinearLoads<M> {
         let finite = o.iter().fold(true, |all, x| all & x.is_finite());
         finite.then_some(o)
     }
+
+    /// The outputs of a block of `len` analog `rows` (`nch` values a row) from the plate's six
+    /// channel columns `x` (file values, less their baselines in place), each output down the
+    /// columns: [`LinearLoads::apply`]'s sums in its order (the same values to the bit), the
+    /// formulas' ([`SamplePass::lab_loads_kept`]) in a row whose outputs are not all finite.
+    #[inline(always)]
+    fn columns(
+        &self,
+        pass: &SamplePass<'_>,
+        rows: &[f64],
+        nch: usize,
+        x: &mut Columns,
+        len: usize,
+        y: &mut [[f64; LOAD_BLOCK]; M],
+    ) {
+        for (x, b) in x.iter_mut().zip(&self.baseline) {
+            x[..len].iter_mut().for_each(|x| *x -= b);
+        }
+        let u = x.each_ref().map(|c| &c[..len]);
+        for (j, y) in y.iter_mut().enumerate() {
+            let c: [f64; 6] = std::array::from_fn(|k| self.column[k][j]);
+            for (i, y) in y[..len].iter_mut().enumerate() {
+                let mut sum = 0.0;
+                for k in 0..6 {
+                    sum += c[k] * u[k][i];
+                }
+                *y = sum;
+            }
+        }
+        // One test of the block without a branch a sample, then the rows where it fails.
+        let finite = y
+            .iter()
+            .all(|c| c[..len].iter().fold(true, |all, v| all & v.is_finite()));
+        if finite {
+            return;
+        }
+        for (i, s) in rows.chunks_exact(nch.max(1)).take(len).enumerate() {
+            if !y.iter().all(|c| c[i].is_finite()) {
+                let l = pass.lab_loads_kept(s, self.kept);
+                for (c, l) in y.iter_mut().zip(l) {
+                    c[i] = l;
+                }
+            }
+        }
+    }
 }
 
 /// Net COP (m, lab frame) of several coplanar plates from their summed wrench:
@@ -1014,6 +1139,34 @@ pub fn net_cop_wrench<P: PlateWrench>(plates: &[&P], min_total_fz_n: f64) -> Vec
 
 /// [`net_cop_wrench`] into `out` (its contents replaced, its memory reused).
 pub fn net_cop_wrench_into<P: PlateWrench>(
+    plates: &[&P],
+    min_total_fz_n: f64,
+    out: &mut Vec<[f64; 3]>,
+) {
+    crate::wide::widest(NetCopWrench {
+        plates,
+        min_total_fz_n,
+        out,
+    })
+}
+
+/// [`net_cop_wrench_into`]'s pass as a [`crate::wide::Kernel`].
+struct NetCopWrench<'a, 'p, P> {
+    plates: &'a [&'p P],
+    min_total_fz_n: f64,
+    out: &'a mut Vec<[f64; 3]>,
+}
+
+impl<P: PlateWrench> crate::wide::Kernel for NetCopWrench<'_, '_, P> {
+    type Output = ();
+    #[inline(always)]
+    fn run(self) {
+        net_cop_wrench_sums(self.plates, self.min_total_fz_n, self.out)
+    }
+}
+
+#[inline(always)]
+fn net_cop_wrench_sums<P: PlateWrench>(
     plates: &[&P],
     min_total_fz_n: f64,
     out: &mut Vec<[f64; 3]>,
@@ -1155,7 +1308,145 @@ mod tests {
     }
 
     #[test]
-    fn formula_blocks_are_the_rows_to_the_bit() {
+    fn the_peak_of_a_block_is_the_peak_kept_value_by_value() {
+        // Ties of magnitude with either sign, NaNs, infinities and signed zeros, from various
+        // starting peaks: the same value, to the bit.
+        let mut rng = ChaCha8Rng::seed_from_u64(41);
+        let pool = [
+            0.0,
+            -0.0,
+            3.0,
+            -3.0,
+            7.5,
+            -7.5,
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            1e-300,
+        ];
+        for _ in 0..2000 {
+            let n = rng.random_range(0..12);
+            let values: Vec<f64> = (0..n)
+                .map(|_| pool[rng.random_range(0..pool.len())])
+                .collect();
+            let start = [0.0, -3.0, 7.5, -0.0][rng.random_range(0..4)];
+            let (mut one, mut block) = (start, start);
+            for &v in &values {
+                keep_peak(&mut one, v);
+            }
+            keep_peak_of(&mut block, &values);
+            assert_eq!(block.to_bits(), one.to_bits(), "{values:?} from {start}");
+        }
+    }
+
+    #[test]
+    fn the_widest_instructions_give_the_same_values() {
+        // Each plate pass and the net COP, dispatched to the processor's widest instructions
+        // and run as compiled for the baseline, on random plates of types 2 and 4 with gaps.
+        use crate::wide::{Kernel, widest};
+        let mut rng = ChaCha8Rng::seed_from_u64(31);
+        let nch = 9;
+        for trial in 0..12 {
+            let mut info = random_plate(&mut rng);
+            if trial % 2 == 0 {
+                info.kind = 2;
+                info.cal_matrix = None;
+            }
+            let pass = SamplePass {
+                channels: [8, 1, 2, 3, 6, 5, 0, 0],
+                n_channels: 6,
+                baseline: std::array::from_fn(|k| {
+                    if k < 6 {
+                        rng.random_range(-5.0..5.0)
+                    } else {
+                        0.0
+                    }
+                }),
+                factor: [1.0, 1.0, 1.0, 1e-3, 1e-3, 1e-3, 0.0, 0.0],
+                info: &info,
+                to_m: 1e-3,
+                min_fz_n: 20.0,
+            };
+            let mut rows: Vec<f64> = (0..333 * nch)
+                .map(|_| rng.random_range(-3e4..3e4))
+                .collect();
+            rows[40 * nch + 2] = f64::NAN;
+            rows[41 * nch + 6] = f64::INFINITY;
+            let both = |run: &dyn Fn(&mut PlateLoads, &mut PlateAxisLoads) -> (f64, f64)| {
+                let mut loads = PlateLoads::with_capacity(&info, 0);
+                let mut along = PlateAxisLoads {
+                    axis: trial % 3,
+                    vertical_axis: info.vertical_axis,
+                    ..PlateAxisLoads::default()
+                };
+                let peaks = run(&mut loads, &mut along);
+                format!("{peaks:?} {loads:?} {along:?}")
+            };
+            let narrow = both(&|l, a| {
+                let (values, out) = (&rows[..], l);
+                let p = PlatePass::<_, 6> {
+                    pass: &pass,
+                    values,
+                    nch,
+                    out,
+                }
+                .run();
+                let q = PlatePass::<_, 3> {
+                    pass: &pass,
+                    values,
+                    nch,
+                    out: a,
+                }
+                .run();
+                (p, q)
+            });
+            let wide = both(&|l, a| {
+                let (values, out) = (&rows[..], l);
+                let p = widest(PlatePass::<_, 6> {
+                    pass: &pass,
+                    values,
+                    nch,
+                    out,
+                });
+                let q = widest(PlatePass::<_, 3> {
+                    pass: &pass,
+                    values,
+                    nch,
+                    out: a,
+                });
+                (p, q)
+            });
+            assert_eq!(wide, narrow, "trial {trial}");
+            // The net COP of this plate and a shifted copy.
+            let mut a = PlateLoads::with_capacity(&info, 0);
+            PlatePass::<_, 6> {
+                pass: &pass,
+                values: &rows,
+                nch,
+                out: &mut a,
+            }
+            .run();
+            let mut b = a.clone();
+            b.force_n.rotate_left(7);
+            let plates = [&a, &b];
+            let (mut wide, mut narrow) = (Vec::new(), Vec::new());
+            widest(NetCopWrench {
+                plates: &plates,
+                min_total_fz_n: 20.0,
+                out: &mut wide,
+            });
+            NetCopWrench {
+                plates: &plates,
+                min_total_fz_n: 20.0,
+                out: &mut narrow,
+            }
+            .run();
+            assert_eq!(format!("{wide:?}"), format!("{narrow:?}"), "trial {trial}");
+        }
+    }
+
+    #[test]
+    fn the_formulas_by_columns_are_the_rows_to_the_bit() {
         // TYPE 2 plates in random poses, channels consecutive or scattered, 300 rows (two full
         // blocks and a part) with gaps: the pass by columns equals the pass a row at a time.
         let mut rng = ChaCha8Rng::seed_from_u64(29);
@@ -1210,7 +1501,7 @@ mod tests {
             let peak_rows = pass.run_kind(rows.chunks_exact(nch), &mut by_rows);
             let mut by_columns = PlateLoads::with_capacity(&info, n);
             let peak_columns = by_columns
-                .take_by_columns(&pass, &rows, nch)
+                .take_by_columns(&pass, None, &rows, nch)
                 .expect("a pass by columns");
             assert_eq!(peak_columns.to_bits(), peak_rows.to_bits(), "trial {trial}");
             assert_eq!(by_columns.force_n.len(), n);
@@ -1306,6 +1597,18 @@ mod tests {
                 }
             }
             assert_eq!(finite_rows, 197);
+            // The pass by columns gives the rows' values to the bit (the same sums in the same
+            // order; the same rows through the formulas).
+            let mut by_columns = PlateLoads::with_capacity(&info, 200);
+            let peak_columns = by_columns
+                .take_by_columns(&pass, Some(&map), &rows, nch)
+                .expect("a pass by columns");
+            assert_eq!(peak_columns.to_bits(), peak.to_bits());
+            assert_eq!(
+                format!("{by_columns:?}"),
+                format!("{loads:?}"),
+                "trial {trial}"
+            );
             // The peak is the first vertical reaction of largest magnitude.
             let best = loads
                 .force_n
