@@ -93,14 +93,18 @@ impl Kept {
         }
     }
 
+    /// Read `bytes` into the kept trial; its plates.
+    fn read(&mut self, bytes: &[u8]) -> Vec<comzmp_io::forceplate::PlateInfo> {
+        read_c3d_into(bytes, "bench.c3d", &mut self.c3d).expect("read");
+        (1..=plate_count(&self.c3d))
+            .filter_map(|k| plate_info(&self.c3d, k, "bench.c3d").ok())
+            .collect()
+    }
+
     /// [`read_and_wrench_cop`] into the kept buffers; returns the net COP's length.
     fn wrench_cop(&mut self, bytes: &[u8]) -> usize {
-        read_c3d_into(bytes, "bench.c3d", &mut self.c3d).expect("read");
-        let c = &self.c3d;
-        let opts = PlateOptions::default();
-        let infos: Vec<_> = (1..=plate_count(c))
-            .filter_map(|k| plate_info(c, k, "bench.c3d").ok())
-            .collect();
+        let infos = self.read(bytes);
+        let (c, opts) = (&self.c3d, PlateOptions::default());
         self.loads.resize_with(infos.len(), PlateLoads::default);
         for (i, out) in infos.iter().zip(&mut self.loads) {
             plate_loads_into(c, i, &opts, out);
@@ -112,12 +116,8 @@ impl Kept {
 
     /// [`read_and_lateral_zmp`] into the kept buffers; returns the ZMP's length.
     fn lateral_zmp(&mut self, bytes: &[u8]) -> usize {
-        read_c3d_into(bytes, "bench.c3d", &mut self.c3d).expect("read");
-        let c = &self.c3d;
-        let opts = PlateOptions::default();
-        let infos: Vec<_> = (1..=plate_count(c))
-            .filter_map(|k| plate_info(c, k, "bench.c3d").ok())
-            .collect();
+        let infos = self.read(bytes);
+        let (c, opts) = (&self.c3d, PlateOptions::default());
         self.along.resize_with(infos.len(), PlateAxisLoads::default);
         for (i, out) in infos.iter().zip(&mut self.along) {
             plate_loads_along_into(c, i, &opts, 0, out);

@@ -1307,6 +1307,30 @@ mod tests {
         }
     }
 
+    /// A pass over six channels `channels` of `info` with random baselines and `factor`.
+    fn random_pass<'a>(
+        rng: &mut ChaCha8Rng,
+        info: &'a PlateInfo,
+        channels: [usize; 8],
+        factor: [f64; 8],
+    ) -> SamplePass<'a> {
+        SamplePass {
+            channels,
+            n_channels: 6,
+            baseline: std::array::from_fn(|k| {
+                if k < 6 {
+                    rng.random_range(-5.0..5.0)
+                } else {
+                    0.0
+                }
+            }),
+            factor,
+            info,
+            to_m: 1e-3,
+            min_fz_n: 20.0,
+        }
+    }
+
     #[test]
     fn the_peak_of_a_block_is_the_peak_kept_value_by_value() {
         // Ties of magnitude with either sign, NaNs, infinities and signed zeros, from various
@@ -1352,21 +1376,12 @@ mod tests {
                 info.kind = 2;
                 info.cal_matrix = None;
             }
-            let pass = SamplePass {
-                channels: [8, 1, 2, 3, 6, 5, 0, 0],
-                n_channels: 6,
-                baseline: std::array::from_fn(|k| {
-                    if k < 6 {
-                        rng.random_range(-5.0..5.0)
-                    } else {
-                        0.0
-                    }
-                }),
-                factor: [1.0, 1.0, 1.0, 1e-3, 1e-3, 1e-3, 0.0, 0.0],
-                info: &info,
-                to_m: 1e-3,
-                min_fz_n: 20.0,
-            };
+            let pass = random_pass(
+                &mut rng,
+                &info,
+                [8, 1, 2, 3, 6, 5, 0, 0],
+                [1.0, 1.0, 1.0, 1e-3, 1e-3, 1e-3, 0.0, 0.0],
+            );
             let mut rows: Vec<f64> = (0..333 * nch)
                 .map(|_| rng.random_range(-3e4..3e4))
                 .collect();
@@ -1460,25 +1475,12 @@ mod tests {
             } else {
                 [9, 1, 7, 0, 4, 8, 0, 0]
             };
-            let pass = SamplePass {
-                channels,
-                n_channels: 6,
-                baseline: std::array::from_fn(|k| {
-                    if k < 6 {
-                        rng.random_range(-5.0..5.0)
-                    } else {
-                        0.0
-                    }
-                }),
-                factor: std::array::from_fn(|k| match k {
-                    0..3 => 1.0,
-                    3..6 => rng.random_range(1e-4..1e-2),
-                    _ => 0.0,
-                }),
-                info: &info,
-                to_m: 1e-3,
-                min_fz_n: 20.0,
-            };
+            let factor = std::array::from_fn(|k| match k {
+                0..3 => 1.0,
+                3..6 => rng.random_range(1e-4..1e-2),
+                _ => 0.0,
+            });
+            let pass = random_pass(&mut rng, &info, channels, factor);
             assert!(pass.formula_columns_apply());
             let n = 300;
             let mut rows: Vec<f64> = (0..n * nch)
@@ -1533,21 +1535,12 @@ mod tests {
             } else {
                 [9, 1, 7, 0, 4, 8, 0, 0]
             };
-            let pass = SamplePass {
+            let pass = random_pass(
+                &mut rng,
+                &info,
                 channels,
-                n_channels: 6,
-                baseline: std::array::from_fn(|k| {
-                    if k < 6 {
-                        rng.random_range(-5.0..5.0)
-                    } else {
-                        0.0
-                    }
-                }),
-                factor: [1.0, 1.0, 1.0, 1e-3, 1e-3, 1e-3, 0.0, 0.0],
-                info: &info,
-                to_m: 1e-3,
-                min_fz_n: 20.0,
-            };
+                [1.0, 1.0, 1.0, 1e-3, 1e-3, 1e-3, 0.0, 0.0],
+            );
             let mut rows: Vec<f64> = (0..200 * nch)
                 .map(|i| {
                     let c = i % nch;
