@@ -68,8 +68,9 @@ pub fn read_c3d(bytes: &[u8], path: &str) -> Result<C3d, C3dError> {
 /// [`read_c3d`] into `out`, reusing the memory of its large buffers (the points' positions and
 /// residuals, the analog values): reading trial after trial into one `C3d` allocates them once.
 /// A fresh buffer for every trial can cost a page fault for every page of it, where the
-/// allocator has returned the last one to the system (docs/performance.md: about a millisecond
-/// for a 10 MB trial). `out` becomes what [`read_c3d`] returns; on an error it is left as it was.
+/// allocator has returned the last one to the system (docs/performance.md: a 10 MB trial with
+/// its plates' loads in 19.5 ms so, in 4 ms into kept buffers). `out` becomes what [`read_c3d`]
+/// returns; on an error it is left as it was.
 pub fn read_c3d_into(bytes: &[u8], path: &str, out: &mut C3d) -> Result<(), C3dError> {
     *out = read_reusing(bytes, path, Some(out))?;
     Ok(())
