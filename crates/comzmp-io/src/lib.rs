@@ -46,6 +46,16 @@ pub mod sway;
 pub mod table;
 mod wide;
 
+/// The memory of `v`, taken out of it and emptied, with room for `n` values: how the `_into`
+/// functions ([`c3d::read_c3d_into`], [`forceplate::plate_loads_into`], ...) reuse a caller's
+/// buffers.
+pub(crate) fn emptied<T>(v: &mut Vec<T>, n: usize) -> Vec<T> {
+    let mut v = std::mem::take(v);
+    v.clear();
+    v.reserve_exact(n);
+    v
+}
+
 /// The largest input file read (bytes): a C3D file of an hour at 2 kHz with 64 analog channels is
 /// under 2 GiB; anything larger is a mistake (a disk image, a device) that would exhaust memory.
 pub const MAX_INPUT_BYTES: u64 = 4 << 30;

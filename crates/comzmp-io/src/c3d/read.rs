@@ -340,20 +340,19 @@ fn read_reusing(bytes: &[u8], path: &str, reuse: Option<&mut C3d>) -> Result<C3d
     };
     // Each value is pushed once into a buffer of its final size: zero-filling them first (a
     // memset of reused heap memory) cost a third of reading a 10 MB trial.
-    let (mut positions, mut residuals, mut values) = match reuse {
+    let (n_point_values, n_analog_values) = (n_frames * n_points, n_frames * spf * n_channels);
+    let (positions, residuals, values) = match reuse {
         Some(c) => (
-            std::mem::take(&mut c.points.positions_m),
-            std::mem::take(&mut c.points.residuals_m),
-            std::mem::take(&mut c.analog.values),
+            crate::emptied(&mut c.points.positions_m, n_point_values),
+            crate::emptied(&mut c.points.residuals_m, n_point_values),
+            crate::emptied(&mut c.analog.values, n_analog_values),
         ),
-        None => (Vec::new(), Vec::new(), Vec::new()),
+        None => (
+            Vec::with_capacity(n_point_values),
+            Vec::with_capacity(n_point_values),
+            Vec::with_capacity(n_analog_values),
+        ),
     };
-    positions.clear();
-    positions.reserve_exact(n_frames * n_points);
-    residuals.clear();
-    residuals.reserve_exact(n_frames * n_points);
-    values.clear();
-    values.reserve_exact(n_frames * spf * n_channels);
     let mut out = Decoded {
         positions,
         residuals,

@@ -40,7 +40,9 @@
 
 use crate::c3d::C3d;
 
+mod net;
 mod signals;
+pub use net::*;
 pub use signals::*;
 
 /// Errors describing a force platform.

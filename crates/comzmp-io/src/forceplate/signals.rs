@@ -147,17 +147,9 @@ pub fn plate_loads(c3d: &C3d, info: &PlateInfo, opts: &PlateOptions) -> PlateLoa
 /// [`read_c3d_into`]: crate::c3d::read_c3d_into
 pub fn plate_loads_into(c3d: &C3d, info: &PlateInfo, opts: &PlateOptions, out: &mut PlateLoads) {
     let n = c3d.analog.n_samples();
-    let (mut force_n, mut load_moment_n_m) = (
-        std::mem::take(&mut out.force_n),
-        std::mem::take(&mut out.load_moment_n_m),
-    );
-    force_n.clear();
-    force_n.reserve_exact(n);
-    load_moment_n_m.clear();
-    load_moment_n_m.reserve_exact(n);
     *out = PlateLoads {
-        force_n,
-        load_moment_n_m,
+        force_n: crate::emptied(&mut out.force_n, n),
+        load_moment_n_m: crate::emptied(&mut out.load_moment_n_m, n),
         ..PlateLoads::with_capacity(info, 0)
     };
     (out.sign, out.baseline) = loads_into(c3d, info, opts, out);
@@ -214,11 +206,8 @@ pub fn plate_loads_along_into(
     axis: usize,
     out: &mut PlateAxisLoads,
 ) {
-    let mut samples = std::mem::take(&mut out.samples);
-    samples.clear();
-    samples.reserve_exact(c3d.analog.n_samples());
     *out = PlateAxisLoads {
-        samples,
+        samples: crate::emptied(&mut out.samples, c3d.analog.n_samples()),
         axis,
         centre_m: info.centre_m,
         vertical_axis: info.vertical_axis,
@@ -228,61 +217,11 @@ pub fn plate_loads_along_into(
     (out.sign, out.baseline) = loads_into(c3d, info, opts, out);
 }
 
-/// Component `axis` of [`net_cop_wrench`] of the plates (m, lab frame), to the bit, from their
-/// loads along it ([`plate_loads_along`]); NaN throughout when the plates disagree on the
-/// vertical or on the axis.
-pub fn net_cop_along(plates: &[&PlateAxisLoads], min_total_fz_n: f64) -> Vec<f64> {
-    let mut out = Vec::new();
-    net_cop_along_into(plates, min_total_fz_n, &mut out);
-    out
-}
-
-/// [`net_cop_along`] into `out` (its contents replaced, its memory reused).
-pub fn net_cop_along_into(plates: &[&PlateAxisLoads], min_total_fz_n: f64, out: &mut Vec<f64>) {
-    let n = plates.iter().map(|p| p.samples.len()).min().unwrap_or(0);
-    out.clear();
-    out.reserve_exact(n);
-    let numbered = plates
-        .iter()
-        .enumerate()
-        .map(|(k, p)| (k + 1, p.vertical_axis));
-    let axis = plates.first().map_or(0, |p| p.axis);
-    if super::common_vertical_axis(numbered).is_err() || plates.iter().any(|p| p.axis != axis) {
-        out.resize(n, f64::NAN);
-        return;
-    }
-    // The sums of `net_cop_wrench`, in its order, for the one component: a plate at a time
-    // over a block of samples (a pass without a bounds check), each sample's terms in plate
-    // order.
-    for start in (0..n).step_by(NET_BLOCK) {
-        let len = NET_BLOCK.min(n - start);
-        let mut sums = [(0.0, 0.0); NET_BLOCK];
-        for p in plates {
-            let c = p.centre_m[axis];
-            for ((s, sw), q) in sums[..len].iter_mut().zip(&p.samples[start..start + len]) {
-                *s += q.vertical_n * c + q.load_moment_along_n_m;
-                *sw += q.vertical_n;
-            }
-        }
-        out.extend(sums[..len].iter().map(|&(s, sw)| {
-            if sw >= min_total_fz_n && sw.is_finite() {
-                s / sw
-            } else {
-                f64::NAN
-            }
-        }));
-    }
-}
-
 /// Samples a block of [`SamplePass::blocks`] (its columns on the stack, 12 kB).
 const LOAD_BLOCK: usize = 128;
 
 /// Six columns of a block: a plate's channels, or its whole loads.
 type Columns = [[f64; LOAD_BLOCK]; 6];
-
-/// Samples a block of the net COP sums: on the stack (sums for a whole trial would be a buffer
-/// of fresh pages, whose faults cost more than the sums).
-const NET_BLOCK: usize = 256;
 
 /// Where a plate pass puts each sample: [`PlateLoads`] keeps the lab-frame reaction and load
 /// moment, [`WithFull`] those and the rest of [`plate_signals`], [`PlateAxisLoads`] their
@@ -1123,147 +1062,6 @@ impl<const M: usize> LinearLoads<M> {
     }
 }
 
-/// Net COP (m, lab frame) of several coplanar plates from their summed wrench:
-/// $\sum F_{v,i} (c_i + (p_i - c_i)) / \sum F_{v,i}$ with $F_{v,i} (p_i - c_i)$ from the moments
-/// ([`PlateSignals::load_moment_n_m`]), $F_v$ along the plates' vertical axis (its component of the
-/// result is the floor's height). It is the load-weighted mean of the plate COPs, but it stays
-/// continuous as a foot unloads (a plate carrying a few newtons still counts, with its small weight,
-/// where [`net_cop`] drops it and jumps); NaN where the plates together carry under
-/// `min_total_fz_n`, and throughout when the plates disagree on the vertical
-/// ([`common_vertical_axis`] says which).
-pub fn net_cop_wrench<P: PlateWrench>(plates: &[&P], min_total_fz_n: f64) -> Vec<[f64; 3]> {
-    let mut out = Vec::new();
-    net_cop_wrench_into(plates, min_total_fz_n, &mut out);
-    out
-}
-
-/// [`net_cop_wrench`] into `out` (its contents replaced, its memory reused).
-pub fn net_cop_wrench_into<P: PlateWrench>(
-    plates: &[&P],
-    min_total_fz_n: f64,
-    out: &mut Vec<[f64; 3]>,
-) {
-    crate::wide::widest(NetCopWrench {
-        plates,
-        min_total_fz_n,
-        out,
-    })
-}
-
-/// [`net_cop_wrench_into`]'s pass as a [`crate::wide::Kernel`].
-struct NetCopWrench<'a, 'p, P> {
-    plates: &'a [&'p P],
-    min_total_fz_n: f64,
-    out: &'a mut Vec<[f64; 3]>,
-}
-
-impl<P: PlateWrench> crate::wide::Kernel for NetCopWrench<'_, '_, P> {
-    type Output = ();
-    #[inline(always)]
-    fn run(self) {
-        net_cop_wrench_sums(self.plates, self.min_total_fz_n, self.out)
-    }
-}
-
-#[inline(always)]
-fn net_cop_wrench_sums<P: PlateWrench>(
-    plates: &[&P],
-    min_total_fz_n: f64,
-    out: &mut Vec<[f64; 3]>,
-) {
-    let n = plates.iter().map(|p| p.samples()).min().unwrap_or(0);
-    out.clear();
-    out.reserve_exact(n);
-    let numbered = plates
-        .iter()
-        .enumerate()
-        .map(|(k, p)| (k + 1, p.vertical_axis()));
-    if super::common_vertical_axis(numbered).is_err() {
-        out.resize(n, [f64::NAN; 3]);
-        return;
-    }
-    // A plate at a time over a block of samples, each sample's terms in plate order from zero
-    // ([`net_cop_along`] makes the same sums for its component).
-    for start in (0..n).step_by(NET_BLOCK) {
-        let len = NET_BLOCK.min(n - start);
-        let mut sums = [([0.0; 3], 0.0); NET_BLOCK];
-        for p in plates {
-            let (c, (force, load)) = (p.centre_m(), p.loads());
-            // The vertical axis as the compiler can see it is one of three (no check a sample).
-            let v = p.vertical_axis().min(2);
-            let rows = force[start..start + len]
-                .iter()
-                .zip(&load[start..start + len]);
-            for ((s, sw), (f, lm)) in sums[..len].iter_mut().zip(rows) {
-                let fv = f[v];
-                for j in 0..3 {
-                    s[j] += fv * c[j] + lm[j];
-                }
-                *sw += fv;
-            }
-        }
-        out.extend(sums[..len].iter().map(|&(s, sw)| {
-            if sw >= min_total_fz_n && sw.is_finite() {
-                [s[0] / sw, s[1] / sw, s[2] / sw]
-            } else {
-                [f64::NAN; 3]
-            }
-        }));
-    }
-}
-
-/// Per sample `i < n`, the sum of the plates' `term(p, i) = (weight, weighted point)` over the sum
-/// of their weights (plates whose term is `None` left out), where `keep(total weight)` holds; NaN
-/// elsewhere, and throughout when the plates disagree on the vertical.
-fn weighted_mean<P: PlateWrench>(
-    plates: &[&P],
-    n: usize,
-    term: impl Fn(&P, usize) -> Option<(f64, [f64; 3])>,
-    keep: impl Fn(f64) -> bool,
-) -> Vec<[f64; 3]> {
-    let numbered = plates
-        .iter()
-        .enumerate()
-        .map(|(k, p)| (k + 1, p.vertical_axis()));
-    if super::common_vertical_axis(numbered).is_err() {
-        return vec![[f64::NAN; 3]; n];
-    }
-    (0..n)
-        .map(|i| {
-            let (mut s, mut sw) = ([0.0; 3], 0.0);
-            for (w, wp) in plates.iter().filter_map(|p| term(p, i)) {
-                for j in 0..3 {
-                    s[j] += wp[j];
-                }
-                sw += w;
-            }
-            if keep(sw) {
-                [s[0] / sw, s[1] / sw, s[2] / sw]
-            } else {
-                [f64::NAN; 3]
-            }
-        })
-        .collect()
-}
-
-/// Net COP (m, lab frame) of several plates: weighted by the vertical load over the plates whose
-/// COP is defined; NaN throughout when the plates disagree on the vertical.
-pub fn net_cop(plates: &[&PlateSignals]) -> Vec<[f64; 3]> {
-    let n = plates.iter().map(|p| p.cop_m.len()).min().unwrap_or(0);
-    weighted_mean(
-        plates,
-        n,
-        |p, i| {
-            let c = p.cop_m[i];
-            let w = p.vertical_n(i);
-            c.iter()
-                .all(|v| v.is_finite())
-                .then(|| (w, c.map(|v| w * v)))
-        },
-        |sw| sw != 0.0,
-    )
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1367,6 +1165,7 @@ mod tests {
     fn the_widest_instructions_give_the_same_values() {
         // Each plate pass and the net COP, dispatched to the processor's widest instructions
         // and run as compiled for the baseline, on random plates of types 2 and 4 with gaps.
+        use super::super::net::NetCopWrench;
         use crate::wide::{Kernel, widest};
         let mut rng = ChaCha8Rng::seed_from_u64(31);
         let nch = 9;
