@@ -1,5 +1,6 @@
 //! A plate's signals: the `FORCE_PLATFORM:ZERO` baseline, force, moment, COP and free moment
-//! in the lab frame, and the net COP of several plates.
+//! in the lab frame, and its loads alone (whole, or along one axis), the net COP's inputs
+//! (`net.rs`).
 
 use super::*;
 
