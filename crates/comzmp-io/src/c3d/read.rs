@@ -360,13 +360,14 @@ fn read_reusing(bytes: &[u8], path: &str, reuse: Option<&mut C3d>) -> Result<C3d
         offset: &offset,
         factor: &factor,
     };
-    crate::wide::widest(Decode {
+    Decode {
         frames: &frames,
         data,
         out: &mut out,
         float_storage,
         processor,
-    });
+    }
+    .run(true);
 
     let mut plabels = prm.strings_continued("POINT", "LABELS").into_iter();
     let mut pdescs = prm.strings_continued("POINT", "DESCRIPTIONS").into_iter();
@@ -424,8 +425,7 @@ fn read_events(prm: &Parameters) -> Vec<Event> {
         .collect()
 }
 
-/// [`FrameLayout`]'s decoding of `data` into `out`, by the file's number format, compiled for
-/// the processor's widest vector instructions ([`crate::wide`]).
+/// [`FrameLayout`]'s decoding of `data` into `out`, by the file's number format.
 struct Decode<'a, 'o> {
     frames: &'a FrameLayout,
     data: &'a [u8],
@@ -434,10 +434,20 @@ struct Decode<'a, 'o> {
     processor: Processor,
 }
 
-impl crate::wide::Kernel for Decode<'_, '_> {
-    type Output = ();
-    #[inline(always)]
-    fn run(self) {
+impl Decode<'_, '_> {
+    /// Decode, compiled for the processor's widest vector instructions ([`crate::wide`]) where
+    /// `widest`, for the baseline where not (the tests compare the two). Each number format is
+    /// a kernel of its own: in one kernel for all five, the compiler stopped inlining the loops
+    /// of some (the Intel floats' analog loop stayed out of line, with the baseline's
+    /// instructions).
+    fn run(self, widest: bool) {
+        fn go<K: crate::wide::Kernel>(kernel: K, widest: bool) -> K::Output {
+            if widest {
+                crate::wide::widest(kernel)
+            } else {
+                kernel.run()
+            }
+        }
         let Decode {
             frames,
             data,
@@ -446,21 +456,85 @@ impl crate::wide::Kernel for Decode<'_, '_> {
             processor,
         } = self;
         match (float_storage, processor) {
-            (true, Processor::Intel) => {
-                frames.decode_floats(data, out, |c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
-            }
-            (true, Processor::Mips) => {
-                frames.decode_floats(data, out, |c| f32::from_be_bytes([c[0], c[1], c[2], c[3]]))
-            }
+            (true, Processor::Intel) => go(
+                Floats {
+                    frames,
+                    data,
+                    out,
+                    number: |c: &[u8]| f32::from_le_bytes([c[0], c[1], c[2], c[3]]),
+                },
+                widest,
+            ),
+            (true, Processor::Mips) => go(
+                Floats {
+                    frames,
+                    data,
+                    out,
+                    number: |c: &[u8]| f32::from_be_bytes([c[0], c[1], c[2], c[3]]),
+                },
+                widest,
+            ),
             // VAX F float: swap the 16-bit words; the exponent is biased by 2 more than IEEE's.
-            (true, Processor::Dec) => frames.decode_floats(data, out, |c| {
-                f32::from_le_bytes([c[2], c[3], c[0], c[1]]) / 4.0
-            }),
-            (false, Processor::Mips) => {
-                frames.decode_integers(data, out, |c| i16::from_be_bytes([c[0], c[1]]))
-            }
-            (false, _) => frames.decode_integers(data, out, |c| i16::from_le_bytes([c[0], c[1]])),
+            (true, Processor::Dec) => go(
+                Floats {
+                    frames,
+                    data,
+                    out,
+                    number: |c: &[u8]| f32::from_le_bytes([c[2], c[3], c[0], c[1]]) / 4.0,
+                },
+                widest,
+            ),
+            (false, Processor::Mips) => go(
+                Integers {
+                    frames,
+                    data,
+                    out,
+                    word: |c: &[u8]| i16::from_be_bytes([c[0], c[1]]),
+                },
+                widest,
+            ),
+            (false, _) => go(
+                Integers {
+                    frames,
+                    data,
+                    out,
+                    word: |c: &[u8]| i16::from_le_bytes([c[0], c[1]]),
+                },
+                widest,
+            ),
         }
+    }
+}
+
+/// [`FrameLayout::decode_floats`] as a kernel, `number` a stored value.
+struct Floats<'a, 'o, F> {
+    frames: &'a FrameLayout,
+    data: &'a [u8],
+    out: &'a mut Decoded<'o>,
+    number: F,
+}
+
+impl<F: Fn(&[u8]) -> f32> crate::wide::Kernel for Floats<'_, '_, F> {
+    type Output = ();
+    #[inline(always)]
+    fn run(self) {
+        self.frames.decode_floats(self.data, self.out, self.number)
+    }
+}
+
+/// [`FrameLayout::decode_integers`] as a kernel, `word` a stored value.
+struct Integers<'a, 'o, W> {
+    frames: &'a FrameLayout,
+    data: &'a [u8],
+    out: &'a mut Decoded<'o>,
+    word: W,
+}
+
+impl<W: Fn(&[u8]) -> i16> crate::wide::Kernel for Integers<'_, '_, W> {
+    type Output = ();
+    #[inline(always)]
+    fn run(self) {
+        self.frames.decode_integers(self.data, self.out, self.word)
     }
 }
 
@@ -521,7 +595,9 @@ impl FrameLayout {
     /// f64) and `residual_word` (a point's fourth value: whether it marks the point invalid, and
     /// the residual's byte): points scaled to m (NaN where invalid), analog samples as
     /// `(raw - offset) * factor`, with `wrap` added to negative raw values where `WRAP` (UNSIGNED
-    /// integers). The outputs are pushed a frame at a time.
+    /// integers). The points, and the analog samples of float storage, go through blocks on the
+    /// stack ([`PointBlock`], [`AnalogBlock`]) copied onto the outputs when full; integer
+    /// samples go straight onto theirs, a frame at a time.
     #[inline(always)]
     fn decode<const VB: usize, const WRAP: bool>(
         &self,
@@ -530,58 +606,138 @@ impl FrameLayout {
         number: impl Fn(&[u8]) -> f64,
         residual_word: impl Fn(&[u8]) -> (bool, i32),
     ) {
-        if self.per_frame == 0 {
+        if self.per_frame == 0 || data.is_empty() {
             return;
         }
         let (np, nc) = (self.n_points, self.n_channels);
-        let per_sample = nc.max(1);
+        // The analog samples of a frame, and their channels' offsets and factors in that order.
+        let frame_values = self.per_frame / VB - 4 * np;
+        let samples = frame_values.checked_div(nc).unwrap_or(0);
+        let (offset, factor) = (
+            out.offset[..nc].repeat(samples),
+            out.factor[..nc].repeat(samples),
+        );
+        let mut block = PointBlock {
+            xyz: [[0.0; 3]; POINT_BLOCK + 1],
+            residuals: [0.0; POINT_BLOCK],
+            n: 0,
+        };
+        let mut analog = AnalogBlock {
+            values: [0.0; ANALOG_BLOCK],
+            n: 0,
+        };
         for frame in data.chunks_exact(self.per_frame) {
             let (pts, ana) = frame.split_at(np * 4 * VB);
-            // The residual word: whether the point is invalid, the residual's byte.
-            let points = pts
-                .chunks_exact(4 * VB)
-                .map(|q| (q, residual_word(&q[3 * VB..])));
-            out.positions
-                .extend(points.clone().map(|(q, (invalid, _))| {
-                    if invalid {
-                        [f64::NAN; 3]
-                    } else {
-                        [
-                            number(q) * self.pscale,
-                            number(&q[VB..]) * self.pscale,
-                            number(&q[2 * VB..]) * self.pscale,
-                        ]
-                    }
-                }));
-            out.residuals.extend(points.map(|(_, (invalid, byte))| {
-                if invalid {
-                    -1.0
-                } else {
-                    f64::from(byte) * self.rscale
+            let ana = &ana[..frame_values * VB];
+            for part in pts.chunks(4 * VB * POINT_BLOCK) {
+                let m = part.len() / (4 * VB);
+                if block.n + m > POINT_BLOCK {
+                    block.flush(out);
                 }
-            }));
-            if nc == 0 {
+                let n = block.n;
+                let xyz = &mut block.xyz.as_flattened_mut()[3 * n..3 * (n + m) + 1];
+                let residuals = &mut block.residuals[n..n + m];
+                for ((q, r), i) in part.chunks_exact(4 * VB).zip(residuals).zip(0..) {
+                    // All four words, the fourth written where the next point's x goes: a
+                    // point converts and scales at once.
+                    let v = [
+                        number(q) * self.pscale,
+                        number(&q[VB..]) * self.pscale,
+                        number(&q[2 * VB..]) * self.pscale,
+                        number(&q[3 * VB..]) * self.pscale,
+                    ];
+                    // The residual word: whether the point is invalid, the residual's byte.
+                    let (invalid, byte) = residual_word(&q[3 * VB..]);
+                    xyz[3 * i..3 * i + 4].copy_from_slice(&if invalid { [f64::NAN; 4] } else { v });
+                    *r = if invalid {
+                        -1.0
+                    } else {
+                        f64::from(byte) * self.rscale
+                    };
+                }
+                block.n += m;
+            }
+            // A frame's samples in one loop, the factors tiled to the frame's length (a loop a
+            // sample paid its setup for every few values).
+            let value = |(v, (o, f)): (&[u8], (&f64, &f64))| {
+                let x = number(v);
+                let x = if WRAP && x < 0.0 { x + self.wrap } else { x };
+                (x - o) * f
+            };
+            if VB == 2 {
+                // Integers straight onto the output: the compiler inlines this loop and works
+                // on four values at once.
+                let values = ana.chunks_exact(VB).zip(offset.iter().zip(&factor));
+                out.values.extend(values.map(value));
                 continue;
             }
-            // Indexed by channel over a range of known length: the compiler converts and scales
-            // the values in pairs, with no capacity check per value.
-            let (offset, factor) = (&out.offset[..nc], &out.factor[..nc]);
-            for sample in ana.chunks_exact(per_sample * VB) {
-                let sample = &sample[..nc * VB];
-                out.values.extend((0..nc).map(|c| {
-                    let x = number(&sample[c * VB..c * VB + VB]);
-                    let x = if WRAP && x < 0.0 { x + self.wrap } else { x };
-                    (x - offset[c]) * factor[c]
-                }));
+            // Floats into the block on the stack, then copied: their loop onto the output the
+            // compiler kept out of line, with the baseline's instructions (Eb015pr's read 20 %
+            // slower).
+            let parts = ana.chunks(VB * ANALOG_BLOCK);
+            for (part, (offset, factor)) in
+                parts.zip(offset.chunks(ANALOG_BLOCK).zip(factor.chunks(ANALOG_BLOCK)))
+            {
+                if analog.n + offset.len() > ANALOG_BLOCK {
+                    analog.flush(&mut out.values);
+                }
+                let at = &mut analog.values[analog.n..analog.n + offset.len()];
+                let values = part.chunks_exact(VB).zip(offset.iter().zip(factor));
+                for (y, v) in at.iter_mut().zip(values) {
+                    *y = value(v);
+                }
+                analog.n += offset.len();
             }
         }
+        analog.flush(&mut out.values);
+        block.flush(out);
+    }
+}
+
+/// Analog values decoded at a time on the stack, then copied onto the output at once (2 KB,
+/// which stays in the first-level cache with the frame being decoded).
+const ANALOG_BLOCK: usize = 256;
+
+/// Decoded analog values waiting to be copied onto the output.
+struct AnalogBlock {
+    values: [f64; ANALOG_BLOCK],
+    n: usize,
+}
+
+impl AnalogBlock {
+    /// Copy the values onto `out` and empty the block.
+    #[inline(always)]
+    fn flush(&mut self, out: &mut Vec<f64>) {
+        out.extend_from_slice(&self.values[..self.n]);
+        self.n = 0;
+    }
+}
+
+/// Points decoded at a time on the stack, then copied onto the outputs at once (4 KB with their
+/// residuals).
+const POINT_BLOCK: usize = 128;
+
+/// Decoded points waiting to be copied onto the outputs: `n` points' coordinates, the spare
+/// point after the last for its fourth word (written with the three coordinates).
+struct PointBlock {
+    xyz: [[f64; 3]; POINT_BLOCK + 1],
+    residuals: [f64; POINT_BLOCK],
+    n: usize,
+}
+
+impl PointBlock {
+    /// Copy the points onto `out`'s and empty the block.
+    #[inline(always)]
+    fn flush(&mut self, out: &mut Decoded<'_>) {
+        out.positions.extend_from_slice(&self.xyz[..self.n]);
+        out.residuals.extend_from_slice(&self.residuals[..self.n]);
+        self.n = 0;
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::wide::{Kernel, widest};
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
@@ -632,11 +788,7 @@ mod tests {
                         float_storage,
                         processor,
                     };
-                    if wide {
-                        widest(kernel)
-                    } else {
-                        kernel.run()
-                    }
+                    kernel.run(wide);
                     let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
                     (
                         out.positions
@@ -654,6 +806,98 @@ mod tests {
                     wide, narrow,
                     "{processor:?} float {float_storage} wrap {wrap}"
                 );
+            }
+        }
+    }
+
+    #[test]
+    fn frames_larger_than_the_blocks_decode_value_by_value() {
+        // More points and more analog values a frame than a block holds, a frame count that
+        // leaves the blocks part full: every value as the format's definition gives it, one
+        // at a time.
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        let (n_points, n_channels, spf, n_frames) = (POINT_BLOCK + 45, 70, 5, 7);
+        for float_storage in [false, true] {
+            for wrap in [0.0, 65536.0] {
+                let vb = if float_storage { 4 } else { 2 };
+                let per_frame = (4 * n_points + spf * n_channels) * vb;
+                let data: Vec<u8> = (0..per_frame * n_frames).map(|_| rng.random()).collect();
+                let offset: Vec<f64> = (0..n_channels)
+                    .map(|_| rng.random_range(-9.0..9.0))
+                    .collect();
+                let factor: Vec<f64> = (0..n_channels)
+                    .map(|_| rng.random_range(-2.0..2.0))
+                    .collect();
+                let (pscale, rscale) = (0.1, 0.01);
+                let frames = FrameLayout {
+                    per_frame,
+                    n_points,
+                    n_channels,
+                    pscale,
+                    rscale,
+                    wrap: if float_storage { 0.0 } else { wrap },
+                };
+                let mut out = Decoded {
+                    positions: Vec::new(),
+                    residuals: Vec::new(),
+                    values: Vec::new(),
+                    offset: &offset,
+                    factor: &factor,
+                };
+                Decode {
+                    frames: &frames,
+                    data: &data,
+                    out: &mut out,
+                    float_storage,
+                    processor: Processor::Intel,
+                }
+                .run(true);
+                // The k-th stored number of a frame, and whether it is negative.
+                let number = |frame: &[u8], k: usize| -> f64 {
+                    let b = &frame[k * vb..];
+                    if float_storage {
+                        f64::from(f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+                    } else {
+                        f64::from(i16::from_le_bytes([b[0], b[1]]))
+                    }
+                };
+                let same =
+                    |a: f64, b: f64| a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan());
+                assert_eq!(out.positions.len(), n_frames * n_points);
+                assert_eq!(out.values.len(), n_frames * spf * n_channels);
+                for (f, frame) in data.chunks_exact(per_frame).enumerate() {
+                    for p in 0..n_points {
+                        let r = number(frame, 4 * p + 3);
+                        // Negative marks the point invalid; the residual is the low byte.
+                        let (invalid, byte) = (r < 0.0, (r as i32) & 0xff);
+                        let at = f * n_points + p;
+                        for (axis, got) in out.positions[at].iter().enumerate() {
+                            let want = if invalid {
+                                f64::NAN
+                            } else {
+                                number(frame, 4 * p + axis) * pscale
+                            };
+                            assert!(same(*got, want), "frame {f} point {p} axis {axis}");
+                        }
+                        let want = if invalid {
+                            -1.0
+                        } else {
+                            f64::from(byte) * rscale
+                        };
+                        assert!(same(out.residuals[at], want), "frame {f} point {p}");
+                    }
+                    for sample in 0..spf {
+                        for c in 0..n_channels {
+                            let mut x = number(frame, 4 * n_points + sample * n_channels + c);
+                            if !float_storage && x < 0.0 {
+                                x += wrap;
+                            }
+                            let want = (x - offset[c]) * factor[c];
+                            let got = out.values[(f * spf + sample) * n_channels + c];
+                            assert!(same(got, want), "frame {f} sample {sample} channel {c}");
+                        }
+                    }
+                }
             }
         }
     }
