@@ -254,13 +254,20 @@ pub fn length_unit(u: &str) -> Option<f64> {
 
 /// SI factor and SI unit of an analog unit string, if known.
 pub fn analog_unit(u: &str) -> Option<(f64, &'static str)> {
-    let t: String = u
-        .trim()
-        .chars()
-        .filter(|c| !matches!(c, ' ' | '.' | '*' | '·'))
-        .collect::<String>()
-        .to_ascii_lowercase();
-    Some(match t.as_str() {
+    // The unit without its separators, in ASCII lower case, on the stack (it is looked up for
+    // every channel of every file read): none known is longer than 16 bytes.
+    let mut buf = [0u8; 16];
+    let mut len = 0;
+    for c in u.trim().chars() {
+        if matches!(c, ' ' | '.' | '*' | '·') {
+            continue;
+        }
+        let end = len + c.len_utf8();
+        c.to_ascii_lowercase().encode_utf8(buf.get_mut(len..end)?);
+        len = end;
+    }
+    let t = std::str::from_utf8(&buf[..len]).ok()?;
+    Some(match t {
         // "Nt" is the unit string of older Vicon and Motion Analysis files.
         "n" | "nt" | "newton" | "newtons" => (1.0, "N"),
         "kn" => (1e3, "N"),
@@ -494,6 +501,46 @@ mod tests {
         let c2 = read_c3d(&again.to_bytes().unwrap(), "ff.c3d").unwrap();
         assert_eq!(c2.first_frame, 16);
         assert_eq!(analog_unit("Nt"), Some((1.0, "N")));
+    }
+
+    #[test]
+    fn analog_units_with_separators_and_cases() {
+        for (u, want) in [
+            (" N.m ", Some((1.0, "N m"))),
+            ("N*mm", Some((1e-3, "N m"))),
+            ("n·cm", Some((1e-2, "N m"))),
+            ("NEWTONS", Some((1.0, "N"))),
+            ("kN", Some((1e3, "N"))),
+            ("µV", Some((1e-6, "V"))),
+            ("M/S^2", Some((1.0, "m/s^2"))),
+            ("d.u.", None),
+            ("", None),
+            ("newtons newtons newtons", None),
+        ] {
+            assert_eq!(analog_unit(u), want, "{u:?}");
+        }
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn analog_units_are_found_as_by_their_text_without_separators_in_lower_case(
+            u in "[ .*·µ/^2NnMmKkCcVvGgTtEeWwSsOoRrAaDdUu]{0,24}"
+        ) {
+            // The definition: the string's separators dropped, ASCII lower case, then the
+            // table (the function looks it up without allocating).
+            let t: String = u
+                .trim()
+                .chars()
+                .filter(|c| !matches!(c, ' ' | '.' | '*' | '·'))
+                .collect::<String>()
+                .to_ascii_lowercase();
+            let known = ["n", "nt", "newton", "newtons", "kn", "nm", "nmm", "ncm", "mm", "m",
+                "cm", "v", "mv", "uv", "µv", "deg", "rad", "m/s", "m/s^2", "m/s2", "g"];
+            proptest::prop_assert_eq!(analog_unit(&u).is_some(), known.contains(&t.as_str()));
+            if let Some(k) = known.iter().find(|k| **k == t) {
+                proptest::prop_assert_eq!(analog_unit(&u), analog_unit(k));
+            }
+        }
     }
 
     #[test]

@@ -55,24 +55,53 @@ impl Parameter {
         let ParamData::Char(bytes) = &self.data else {
             return None;
         };
-        // Trailing blanks and NULs are single bytes in UTF-8: trimmed as bytes, then one copy
-        // (the lossy conversion only where the bytes are not UTF-8).
-        let decode = |b: &[u8]| {
-            let end = b
-                .iter()
-                .rposition(|&c| c != 0 && c != b' ')
-                .map_or(0, |i| i + 1);
-            let b = &b[..end];
-            match std::str::from_utf8(b) {
-                Ok(s) => s.to_owned(),
-                Err(_) => String::from_utf8_lossy(b).into_owned(),
-            }
-        };
         if self.dims.len() <= 1 {
-            return Some(vec![decode(bytes)]);
+            return Some(vec![char_string(bytes)]);
         }
         let len = self.dims[0].max(1);
-        Some(bytes.chunks(len).map(decode).collect())
+        Some(bytes.chunks(len).map(char_string).collect())
+    }
+    /// The first of [`Parameter::strings`] (without making the others).
+    pub fn first_string(&self) -> Option<String> {
+        let ParamData::Char(bytes) = &self.data else {
+            return None;
+        };
+        if self.dims.len() <= 1 {
+            return Some(char_string(bytes));
+        }
+        bytes.chunks(self.dims[0].max(1)).next().map(char_string)
+    }
+    /// The first of [`Parameter::ints`].
+    pub fn first_int(&self) -> Option<i64> {
+        match &self.data {
+            ParamData::Int(v) => v.first().map(|&x| x as i64),
+            ParamData::Byte(v) => v.first().map(|&x| x as i64),
+            ParamData::Float(v) => v.first().map(|&x| x as i64),
+            ParamData::Char(_) => None,
+        }
+    }
+    /// The first of [`Parameter::floats`].
+    pub fn first_float(&self) -> Option<f64> {
+        match &self.data {
+            ParamData::Int(v) => v.first().map(|&x| x as f64),
+            ParamData::Byte(v) => v.first().map(|&x| x as f64),
+            ParamData::Float(v) => v.first().map(|&x| x as f64),
+            ParamData::Char(_) => None,
+        }
+    }
+}
+
+/// One string of a character parameter: trailing blanks and NULs (single bytes in UTF-8) trimmed
+/// as bytes, then one copy (the lossy conversion only where the bytes are not UTF-8).
+fn char_string(b: &[u8]) -> String {
+    let end = b
+        .iter()
+        .rposition(|&c| c != 0 && c != b' ')
+        .map_or(0, |i| i + 1);
+    let b = &b[..end];
+    match std::str::from_utf8(b) {
+        Ok(s) => s.to_owned(),
+        Err(_) => String::from_utf8_lossy(b).into_owned(),
     }
 }
 
@@ -142,15 +171,15 @@ impl Parameters {
     }
     /// The first integer of a parameter.
     pub fn int(&self, group: &str, name: &str) -> Option<i64> {
-        self.ints(group, name).and_then(|v| v.first().copied())
+        self.get(group, name).and_then(Parameter::first_int)
     }
     /// The first float of a parameter.
     pub fn float(&self, group: &str, name: &str) -> Option<f64> {
-        self.floats(group, name).and_then(|v| v.first().copied())
+        self.get(group, name).and_then(Parameter::first_float)
     }
     /// The first string of a parameter.
     pub fn string(&self, group: &str, name: &str) -> Option<String> {
-        self.strings(group, name).and_then(|v| v.into_iter().next())
+        self.get(group, name).and_then(Parameter::first_string)
     }
 }
 
@@ -279,6 +308,49 @@ mod tests {
             dims: vec![len, values.len()],
             data: ParamData::Char(bytes),
             description: String::new(),
+        }
+    }
+
+    #[test]
+    fn the_first_value_is_the_first_of_all_the_values() {
+        // Random parameters of every type and shape (empty ones, one-dimensional and
+        // multi-dimensional characters, blanks, bytes that are not UTF-8).
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        for _ in 0..2000 {
+            let ndims = rng.random_range(0..4);
+            let dims: Vec<usize> = (0..ndims).map(|_| rng.random_range(0..4)).collect();
+            let n: usize = dims.iter().product();
+            let data = match rng.random_range(0..4) {
+                0 => ParamData::Char(
+                    (0..n)
+                        .map(|_| {
+                            *[b' ', 0, b'a', b'Z', 0xff, 0xc3]
+                                .get(rng.random_range(0..6))
+                                .unwrap()
+                        })
+                        .collect(),
+                ),
+                1 => ParamData::Byte((0..n).map(|_| rng.random()).collect()),
+                2 => ParamData::Int((0..n).map(|_| rng.random()).collect()),
+                _ => ParamData::Float((0..n).map(|_| f32::from_bits(rng.random())).collect()),
+            };
+            let p = Parameter {
+                group: "G".into(),
+                name: "P".into(),
+                dims,
+                data,
+                description: String::new(),
+            };
+            assert_eq!(p.first_int(), p.ints().and_then(|v| v.first().copied()));
+            assert_eq!(
+                p.first_float().map(f64::to_bits),
+                p.floats().and_then(|v| v.first().map(|x| x.to_bits()))
+            );
+            assert_eq!(
+                p.first_string(),
+                p.strings().and_then(|v| v.into_iter().next())
+            );
         }
     }
 
