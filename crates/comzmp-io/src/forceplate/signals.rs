@@ -789,9 +789,10 @@ impl SamplePass<'_> {
         let mut peak = 0.0;
         for rows in values.chunks(nch * LOAD_BLOCK) {
             let len = rows.len() / nch;
-            for (i, s) in (0..LOAD_BLOCK).zip(rows.chunks_exact(nch)) {
-                for (col, &c) in x[..used].iter_mut().zip(&channel) {
-                    col[i] = s[c];
+            // A channel at a time: its index checked once for the block, not at every row.
+            for (col, &c) in x[..used].iter_mut().zip(&channel) {
+                for (x, s) in col.iter_mut().zip(rows.chunks_exact(nch)) {
+                    *x = s[c];
                 }
             }
             match map {
