@@ -223,6 +223,8 @@ const LOAD_BLOCK: usize = 128;
 
 /// Six columns of a block: a plate's channels, or its whole loads.
 type Columns = [[f64; LOAD_BLOCK]; 6];
+/// A block's channel columns (up to eight: TYPE 3).
+type Inputs = [[f64; LOAD_BLOCK]; 8];
 
 /// Where a plate pass puts each sample: [`PlateLoads`] keeps the lab-frame reaction and load
 /// moment, [`WithFull`] those and the rest of [`plate_signals`], [`PlateAxisLoads`] their
@@ -759,14 +761,18 @@ impl SamplePass<'_> {
     }
 
     /// Whether [`SamplePass::formula_columns`] computes this plate's loads: six channels and the
-    /// wrench of TYPE 2 (types 2 and 4 without a calibration matrix).
+    /// wrench of TYPE 2 (types 2 and 4 without a calibration matrix), or eight and TYPE 3's.
     fn formula_columns_apply(&self) -> bool {
-        self.n_channels == 6 && self.info.cal_matrix.is_none() && !matches!(self.info.kind, 1 | 3)
+        match self.info.kind {
+            3 => self.n_channels == 8,
+            1 => false,
+            _ => self.n_channels == 6 && self.info.cal_matrix.is_none(),
+        }
     }
 
     /// Append to `out` (empty) the whole loads of each analog row of `values` (`nch` values a
     /// row) with the upward sign, by `map` (a calibrated plate's matrix) or by the formulas of
-    /// [`wrench_of_kind`] (TYPE 2) and [`lab_loads`]; returns the lab vertical reaction of
+    /// [`wrench_of_kind`] (TYPE 2 or 3) and [`lab_loads`]; returns the lab vertical reaction of
     /// largest magnitude. A block of rows at a time: the plate's channels gathered into columns,
     /// then each step down the columns ([`SamplePass::formula_columns`],
     /// [`LinearLoads::columns`]), where the compiler keeps the coefficients in registers for the
@@ -781,10 +787,14 @@ impl SamplePass<'_> {
         out: &mut PlateLoads,
     ) -> f64 {
         let nch = nch.max(1);
-        let channel: [usize; 6] = std::array::from_fn(|k| self.channels[k]);
-        // The formulas' loads do not use the sixth channel (the moment about the vertical).
-        let used = if map.is_some() { 6 } else { 5 };
-        let mut x = [[0.0; LOAD_BLOCK]; 6];
+        // The formulas' loads do not use TYPE 2's sixth channel (the moment about the vertical).
+        let used = match (map, self.info.kind) {
+            (Some(_), _) => 6,
+            (None, 3) => 8,
+            (None, _) => 5,
+        };
+        let channel = self.channels;
+        let mut x: Inputs = [[0.0; LOAD_BLOCK]; 8];
         let mut y = [[0.0; LOAD_BLOCK]; 6];
         let mut peak = 0.0;
         for rows in values.chunks(nch * LOAD_BLOCK) {
@@ -797,6 +807,7 @@ impl SamplePass<'_> {
             }
             match map {
                 Some(map) => map.columns(self, rows, nch, &mut x, len, &mut y),
+                None if self.info.kind == 3 => self.formula_columns_3(&mut x, len, &mut y),
                 None => self.formula_columns(&mut x, len, &mut y),
             }
             let [f0, f1, f2, l0, l1, l2] = y.each_ref().map(|c| &c[..len]);
@@ -814,20 +825,60 @@ impl SamplePass<'_> {
     /// of [`wrench_of_kind`] (TYPE 2) and [`lab_loads`]: the same operations in the same order
     /// as a row at a time, so the same values to the bit.
     #[inline(always)]
-    fn formula_columns(&self, x: &mut Columns, len: usize, y: &mut Columns) {
+    fn formula_columns(&self, x: &mut Inputs, len: usize, y: &mut Columns) {
         let o = self.info.origin_used_m;
-        let r = &self.info.lab_from_plate;
-        let k = r[self.info.vertical_axis][2];
         for ((x, bl), f) in x[..5].iter_mut().zip(self.baseline).zip(self.factor) {
             x[..len].iter_mut().for_each(|x| *x = (*x - bl) * f);
         }
         // The stored moment plus cross(f, origin), as wrench_of_kind.
-        let [f0, f1, f2, m0, m1, _] = x.each_mut().map(|c| &mut c[..len]);
+        let [f0, f1, f2, m0, m1, ..] = x.each_mut().map(|c| &mut c[..len]);
         for i in 0..len {
             m0[i] += f1[i] * o[2] - f2[i] * o[1];
             m1[i] += f2[i] * o[0] - f0[i] * o[2];
         }
-        let [f0, f1, f2, m0, m1, _] = x.each_ref().map(|c| &c[..len]);
+        let [f0, f1, f2, m0, m1, ..] = x.each_ref().map(|c| &c[..len]);
+        self.lab_columns([f0, f1, f2], [m0, m1], y);
+    }
+
+    /// [`SamplePass::formula_columns`] of a TYPE 3 plate (eight channels, all used: the
+    /// formulas of [`wrench_of_kind`]'s TYPE 3 in their order).
+    #[inline(always)]
+    fn formula_columns_3(&self, x: &mut Inputs, len: usize, y: &mut Columns) {
+        let o = self.info.origin_used_m;
+        let (a_, b_) = (o[0], o[1]);
+        for ((x, bl), f) in x.iter_mut().zip(self.baseline).zip(self.factor) {
+            x[..len].iter_mut().for_each(|x| *x = (*x - bl) * f);
+        }
+        let v = x.each_ref().map(|c| &c[..len]);
+        let mut w = [[0.0; LOAD_BLOCK]; 5];
+        let [f0, f1, f2, m0, m1] = w.each_mut().map(|c| &mut c[..len]);
+        for i in 0..len {
+            let f = [
+                v[0][i] + v[1][i],
+                v[2][i] + v[3][i],
+                v[4][i] + v[5][i] + v[6][i] + v[7][i],
+            ];
+            // The moment about the vertical is not used by the loads.
+            let m = [
+                b_ * (v[4][i] + v[5][i] - v[6][i] - v[7][i]),
+                a_ * (-v[4][i] + v[5][i] + v[6][i] - v[7][i]),
+            ];
+            let d = [f[1] * o[2] - f[2] * 0.0, f[2] * 0.0 - f[0] * o[2]];
+            (f0[i], f1[i], f2[i]) = (f[0], f[1], f[2]);
+            (m0[i], m1[i]) = (m[0] + d[0], m[1] + d[1]);
+        }
+        let [f0, f1, f2, m0, m1] = w.each_ref().map(|c| &c[..len]);
+        self.lab_columns([f0, f1, f2], [m0, m1], y);
+    }
+
+    /// [`lab_loads`] down the columns: the plate-frame force `f` and the moment's first two
+    /// components `m` (all the load moment uses) into the lab reaction and load moment `y`.
+    #[inline(always)]
+    fn lab_columns(&self, f: [&[f64]; 3], m: [&[f64]; 2], y: &mut Columns) {
+        let r = &self.info.lab_from_plate;
+        let k = r[self.info.vertical_axis][2];
+        let len = f[0].len();
+        let ([f0, f1, f2], [m0, m1]) = (f, m);
         for (j, y) in y.iter_mut().enumerate() {
             let y = &mut y[..len];
             if j < 3 {
@@ -1028,7 +1079,7 @@ impl<const M: usize> LinearLoads<M> {
         pass: &SamplePass<'_>,
         rows: &[f64],
         nch: usize,
-        x: &mut Columns,
+        x: &mut Inputs,
         len: usize,
         y: &mut [[f64; LOAD_BLOCK]; M],
     ) {
@@ -1263,30 +1314,43 @@ mod tests {
 
     #[test]
     fn the_formulas_by_columns_are_the_rows_to_the_bit() {
-        // TYPE 2 plates in random poses, channels consecutive or scattered, 300 rows (two full
-        // blocks and a part) with gaps: the pass by columns equals the pass a row at a time.
+        // TYPE 2 and TYPE 3 plates in random poses, channels consecutive or scattered, 300 rows
+        // (two full blocks and a part) with gaps: the pass by columns equals the pass a row at
+        // a time.
         let mut rng = ChaCha8Rng::seed_from_u64(29);
         let nch = 10;
-        for trial in 0..20 {
+        for trial in 0..40 {
+            let kind = if trial < 20 { 2 } else { 3 };
             let mut info = random_plate(&mut rng);
-            info.kind = 2;
+            info.kind = kind;
             info.cal_matrix = None;
-            let channels: [usize; 8] = if trial % 2 == 0 {
-                [3, 4, 5, 6, 7, 8, 0, 0]
-            } else {
-                [9, 1, 7, 0, 4, 8, 0, 0]
+            let channels: [usize; 8] = match (kind, trial % 2) {
+                (2, 0) => [3, 4, 5, 6, 7, 8, 0, 0],
+                (2, _) => [9, 1, 7, 0, 4, 8, 0, 0],
+                (_, 0) => [2, 3, 4, 5, 6, 7, 8, 9],
+                _ => [9, 1, 7, 0, 4, 8, 3, 5],
             };
-            let factor = std::array::from_fn(|k| match k {
-                0..3 => 1.0,
-                3..6 => rng.random_range(1e-4..1e-2),
+            // TYPE 2's moments in N mm; TYPE 3's eight channels are forces.
+            let factor = std::array::from_fn(|k| match (kind, k) {
+                (3, _) | (_, 0..3) => 1.0,
+                (_, 3..6) => rng.random_range(1e-4..1e-2),
                 _ => 0.0,
             });
-            let pass = random_pass(&mut rng, &info, channels, factor);
+            let mut pass = random_pass(&mut rng, &info, channels, factor);
+            if kind == 3 {
+                pass.n_channels = 8;
+                pass.baseline = std::array::from_fn(|_| rng.random_range(-20.0..20.0));
+            }
             assert!(pass.formula_columns_apply());
+            let vertical: &[usize] = if kind == 3 {
+                &channels[4..8]
+            } else {
+                &channels[2..3]
+            };
             let n = 300;
             let mut rows: Vec<f64> = (0..n * nch)
                 .map(|i| {
-                    if i % nch == channels[2] {
+                    if vertical.contains(&(i % nch)) {
                         rng.random_range(-900.0..-50.0)
                     } else {
                         rng.random_range(-3e4..3e4)
@@ -1297,7 +1361,7 @@ mod tests {
             rows[130 * nch + channels[0]] = f64::INFINITY;
             rows[299 * nch + channels[3]] = f64::NEG_INFINITY;
             // A row equal to the baselines (zero loads, signed zeros).
-            for k in 0..6 {
+            for k in 0..pass.n_channels {
                 rows[200 * nch + channels[k]] = pass.baseline[k];
             }
             let mut by_rows = PlateLoads::with_capacity(&info, n);
