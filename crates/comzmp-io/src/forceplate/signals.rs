@@ -218,11 +218,9 @@ pub fn plate_loads_along_into(
     (out.sign, out.baseline) = loads_into(c3d, info, opts, out);
 }
 
-/// Samples a block of [`SamplePass::blocks`] (its columns on the stack, 12 kB).
+/// Samples a block of [`SamplePass::blocks`] (its columns on the stack, 14 to 19 kB).
 const LOAD_BLOCK: usize = 128;
 
-/// Six columns of a block: a plate's channels, or its whole loads.
-type Columns = [[f64; LOAD_BLOCK]; 6];
 /// A block's channel columns (up to eight: TYPE 3).
 type Inputs = [[f64; LOAD_BLOCK]; 8];
 
@@ -346,7 +344,18 @@ impl LinearSink<6> for PlateLoads {
         values: &[f64],
         nch: usize,
     ) -> Option<f64> {
-        (map.is_some() || pass.formula_columns_apply()).then(|| pass.blocks(map, values, nch, self))
+        if map.is_none() && !pass.formula_columns_apply() {
+            return None;
+        }
+        let (forces, moments) = (&mut self.force_n, &mut self.load_moment_n_m);
+        let all = [0, 1, 2, 3, 4, 5];
+        Some(
+            pass.blocks(map, values, nch, all, self.vertical_axis, |y, len| {
+                let [f0, f1, f2, l0, l1, l2] = y.each_ref().map(|c| &c[..len]);
+                forces.extend((0..len).map(|i| [f0[i], f1[i], f2[i]]));
+                moments.extend((0..len).map(|i| [l0[i], l1[i], l2[i]]));
+            }),
+        )
     }
 }
 
@@ -463,6 +472,30 @@ impl LinearSink<3> for PlateAxisLoads {
             },
         ));
         peak
+    }
+    #[inline(always)]
+    fn take_by_columns(
+        &mut self,
+        pass: &SamplePass<'_>,
+        map: Option<&LinearLoads>,
+        values: &[f64],
+        nch: usize,
+    ) -> Option<f64> {
+        if map.is_none() && !pass.formula_columns_apply() {
+            return None;
+        }
+        // Only the three outputs kept, of the matrix's rows or of the formulas' last step.
+        let kept = self.kept();
+        let map = map.map(|m| m.select(kept));
+        let samples = &mut self.samples;
+        Some(pass.blocks(map.as_ref(), values, nch, kept, 0, |y, len| {
+            let [v, f, l] = y.each_ref().map(|c| &c[..len]);
+            samples.extend((0..len).map(|i| AxisLoad {
+                vertical_n: v[i],
+                force_along_n: f[i],
+                load_moment_along_n_m: l[i],
+            }));
+        }))
     }
 }
 
@@ -779,12 +812,14 @@ impl SamplePass<'_> {
     /// block and works on several samples an instruction (a row at a time they did not fit the
     /// registers: Eb015pi's formulas 10.5 -> 8.7 ns a plate sample on SSE2).
     #[inline(always)]
-    fn blocks(
+    fn blocks<const M: usize>(
         &self,
-        map: Option<&LinearLoads>,
+        map: Option<&LinearLoads<M>>,
         values: &[f64],
         nch: usize,
-        out: &mut PlateLoads,
+        outputs: [usize; M],
+        vertical: usize,
+        mut emit: impl FnMut(&[[f64; LOAD_BLOCK]; M], usize),
     ) -> f64 {
         let nch = nch.max(1);
         // The formulas' loads do not use TYPE 2's sixth channel (the moment about the vertical).
@@ -795,7 +830,7 @@ impl SamplePass<'_> {
         };
         let channel = self.channels;
         let mut x: Inputs = [[0.0; LOAD_BLOCK]; 8];
-        let mut y = [[0.0; LOAD_BLOCK]; 6];
+        let mut y = [[0.0; LOAD_BLOCK]; M];
         let mut peak = 0.0;
         for rows in values.chunks(nch * LOAD_BLOCK) {
             let len = rows.len() / nch;
@@ -807,14 +842,11 @@ impl SamplePass<'_> {
             }
             match map {
                 Some(map) => map.columns(self, rows, nch, &mut x, len, &mut y),
-                None if self.info.kind == 3 => self.formula_columns_3(&mut x, len, &mut y),
-                None => self.formula_columns(&mut x, len, &mut y),
+                None if self.info.kind == 3 => self.formula_columns_3(&mut x, len, outputs, &mut y),
+                None => self.formula_columns(&mut x, len, outputs, &mut y),
             }
-            let [f0, f1, f2, l0, l1, l2] = y.each_ref().map(|c| &c[..len]);
-            keep_peak_of(&mut peak, [f0, f1, f2][out.vertical_axis]);
-            out.force_n.extend((0..len).map(|i| [f0[i], f1[i], f2[i]]));
-            out.load_moment_n_m
-                .extend((0..len).map(|i| [l0[i], l1[i], l2[i]]));
+            keep_peak_of(&mut peak, &y[vertical][..len]);
+            emit(&y, len);
         }
         peak
     }
@@ -825,7 +857,13 @@ impl SamplePass<'_> {
     /// of [`wrench_of_kind`] (TYPE 2) and [`lab_loads`]: the same operations in the same order
     /// as a row at a time, so the same values to the bit.
     #[inline(always)]
-    fn formula_columns(&self, x: &mut Inputs, len: usize, y: &mut Columns) {
+    fn formula_columns<const M: usize>(
+        &self,
+        x: &mut Inputs,
+        len: usize,
+        outputs: [usize; M],
+        y: &mut [[f64; LOAD_BLOCK]; M],
+    ) {
         let o = self.info.origin_used_m;
         for ((x, bl), f) in x[..5].iter_mut().zip(self.baseline).zip(self.factor) {
             x[..len].iter_mut().for_each(|x| *x = (*x - bl) * f);
@@ -837,13 +875,19 @@ impl SamplePass<'_> {
             m1[i] += f2[i] * o[0] - f0[i] * o[2];
         }
         let [f0, f1, f2, m0, m1, ..] = x.each_ref().map(|c| &c[..len]);
-        self.lab_columns([f0, f1, f2], [m0, m1], y);
+        self.lab_columns([f0, f1, f2], [m0, m1], outputs, y);
     }
 
     /// [`SamplePass::formula_columns`] of a TYPE 3 plate (eight channels, all used: the
     /// formulas of [`wrench_of_kind`]'s TYPE 3 in their order).
     #[inline(always)]
-    fn formula_columns_3(&self, x: &mut Inputs, len: usize, y: &mut Columns) {
+    fn formula_columns_3<const M: usize>(
+        &self,
+        x: &mut Inputs,
+        len: usize,
+        outputs: [usize; M],
+        y: &mut [[f64; LOAD_BLOCK]; M],
+    ) {
         let o = self.info.origin_used_m;
         let (a_, b_) = (o[0], o[1]);
         for ((x, bl), f) in x.iter_mut().zip(self.baseline).zip(self.factor) {
@@ -868,18 +912,25 @@ impl SamplePass<'_> {
             (m0[i], m1[i]) = (m[0] + d[0], m[1] + d[1]);
         }
         let [f0, f1, f2, m0, m1] = w.each_ref().map(|c| &c[..len]);
-        self.lab_columns([f0, f1, f2], [m0, m1], y);
+        self.lab_columns([f0, f1, f2], [m0, m1], outputs, y);
     }
 
     /// [`lab_loads`] down the columns: the plate-frame force `f` and the moment's first two
-    /// components `m` (all the load moment uses) into the lab reaction and load moment `y`.
+    /// components `m` (all the load moment uses) into `outputs` of the lab reaction and load
+    /// moment (force x, y, z, load moment x, y, z), `y`.
     #[inline(always)]
-    fn lab_columns(&self, f: [&[f64]; 3], m: [&[f64]; 2], y: &mut Columns) {
+    fn lab_columns<const M: usize>(
+        &self,
+        f: [&[f64]; 3],
+        m: [&[f64]; 2],
+        outputs: [usize; M],
+        y: &mut [[f64; LOAD_BLOCK]; M],
+    ) {
         let r = &self.info.lab_from_plate;
         let k = r[self.info.vertical_axis][2];
         let len = f[0].len();
         let ([f0, f1, f2], [m0, m1]) = (f, m);
-        for (j, y) in y.iter_mut().enumerate() {
+        for (&j, y) in outputs.iter().zip(y) {
             let y = &mut y[..len];
             if j < 3 {
                 // Row j of rotate(r, f).
@@ -889,7 +940,7 @@ impl SamplePass<'_> {
                 }
             } else {
                 // k times row j - 3 of rotate(r, [-m_y, m_x, 0]).
-                let [a, b, c] = r[j - 3];
+                let [a, b, c] = r[(j - 3).min(2)];
                 for i in 0..len {
                     y[i] = k * (a * -m1[i] + b * m0[i] + c * 0.0);
                 }
@@ -1385,7 +1436,31 @@ mod tests {
                 bits(&by_rows.load_moment_n_m),
                 "trial {trial}"
             );
+            // Along each axis, by columns (the three outputs alone) and a row at a time.
+            for axis in 0..3 {
+                let along = || PlateAxisLoads {
+                    axis,
+                    vertical_axis: info.vertical_axis,
+                    ..PlateAxisLoads::default()
+                };
+                let (mut by_rows, mut by_columns) = (along(), along());
+                let peak_rows = pass.run_kind(rows.chunks_exact(nch), &mut by_rows);
+                let peak_columns = by_columns
+                    .take_by_columns(&pass, None, &rows, nch)
+                    .expect("a pass by columns");
+                assert_eq!(peak_columns.to_bits(), peak_rows.to_bits(), "trial {trial}");
+                assert_eq!(by_columns.samples.len(), n);
+                assert_eq!(axis_bits(&by_columns), axis_bits(&by_rows), "trial {trial}");
+            }
         }
+    }
+
+    /// The bits of every sample of `a`.
+    fn axis_bits(a: &PlateAxisLoads) -> Vec<[u64; 3]> {
+        a.samples
+            .iter()
+            .map(|q| [q.vertical_n, q.force_along_n, q.load_moment_along_n_m].map(f64::to_bits))
+            .collect()
     }
 
     #[test]
@@ -1484,8 +1559,19 @@ mod tests {
                     sign: 1.0,
                     baseline: Baseline::None,
                 };
-                map.select(along.kept())
-                    .take_into(&pass, rows.chunks_exact(nch), &mut along);
+                let peak_rows =
+                    map.select(along.kept())
+                        .take_into(&pass, rows.chunks_exact(nch), &mut along);
+                // By columns, the three outputs alone: the same values to the bit.
+                let mut by_columns = PlateAxisLoads {
+                    samples: Vec::new(),
+                    ..along.clone()
+                };
+                let peak_columns = by_columns
+                    .take_by_columns(&pass, Some(&map), &rows, nch)
+                    .expect("a pass by columns");
+                assert_eq!(peak_columns.to_bits(), peak_rows.to_bits());
+                assert_eq!(axis_bits(&by_columns), axis_bits(&along), "trial {trial}");
                 for (q, (f, l)) in along
                     .samples
                     .iter()
