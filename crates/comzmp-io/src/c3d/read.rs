@@ -611,7 +611,7 @@ impl FrameLayout {
         }
         let (np, nc) = (self.n_points, self.n_channels);
         // The analog samples of a frame, and their channels' offsets and factors in that order.
-        let frame_values = self.per_frame / VB - 4 * np;
+        let frame_values = (self.per_frame / VB).saturating_sub(4 * np);
         let samples = frame_values.checked_div(nc).unwrap_or(0);
         let (offset, factor) = (
             out.offset[..nc].repeat(samples),
@@ -672,8 +672,8 @@ impl FrameLayout {
                 continue;
             }
             // Floats into the block on the stack, then copied: their loop onto the output the
-            // compiler kept out of line, with the baseline's instructions (Eb015pr's read 20 %
-            // slower).
+            // compiler kept out of line, with the baseline's instructions (Eb015pr's read took
+            // a quarter more instructions so).
             let parts = ana.chunks(VB * ANALOG_BLOCK);
             for (part, (offset, factor)) in
                 parts.zip(offset.chunks(ANALOG_BLOCK).zip(factor.chunks(ANALOG_BLOCK)))

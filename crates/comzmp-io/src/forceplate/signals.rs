@@ -291,7 +291,7 @@ fn keep_peak_of(peak: &mut f64, values: &[f64]) {
 }
 
 /// A plate's lab-frame reaction and load moment from its plate-frame wrench `(f, m)`:
-/// Fv_lab (p - c)_lab = sign fv_lab R (-m_y, m_x, 0) / f_z, with fv_lab / f_z = R[v][2] for a
+/// Fv_lab (p - c)_lab = sign fv_lab R (-m_y, m_x, 0) / f_z, with fv_lab / f_z = `R[v][2]` for a
 /// horizontal plate.
 #[inline(always)]
 fn lab_loads(info: &PlateInfo, f: [f64; 3], m: [f64; 3]) -> ([f64; 3], [f64; 3]) {
@@ -803,10 +803,12 @@ impl SamplePass<'_> {
         }
     }
 
-    /// Append to `out` (empty) the whole loads of each analog row of `values` (`nch` values a
-    /// row) with the upward sign, by `map` (a calibrated plate's matrix) or by the formulas of
-    /// [`wrench_of_kind`] (TYPE 2 or 3) and [`lab_loads`]; returns the lab vertical reaction of
-    /// largest magnitude. A block of rows at a time: the plate's channels gathered into columns,
+    /// Hand `emit` the loads `outputs` (of force x, y, z, load moment x, y, z; `map`'s rows
+    /// where it is given) of each block of analog rows of `values` (`nch` values a row) with the
+    /// upward sign, by `map` (a calibrated plate's matrix) or by the formulas of
+    /// [`wrench_of_kind`] (TYPE 2 or 3) and [`lab_loads`]; returns the lab vertical reaction
+    /// (output `vertical`) of largest magnitude. A block of rows at a time: the plate's channels
+    /// gathered into columns,
     /// then each step down the columns ([`SamplePass::formula_columns`],
     /// [`LinearLoads::columns`]), where the compiler keeps the coefficients in registers for the
     /// block and works on several samples an instruction (a row at a time they did not fit the
