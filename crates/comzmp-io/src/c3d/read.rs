@@ -441,6 +441,30 @@ impl Decode<'_, '_> {
     /// of some (the Intel floats' analog loop stayed out of line, with the baseline's
     /// instructions).
     fn run(self, widest: bool) {
+        // A kernel for each format: `number` and `word` are distinct closures, each decode
+        // compiled with its own.
+        fn floats(d: Decode<'_, '_>, widest: bool, number: impl Fn(&[u8]) -> f32) {
+            go(
+                Floats {
+                    frames: d.frames,
+                    data: d.data,
+                    out: d.out,
+                    number,
+                },
+                widest,
+            )
+        }
+        fn integers(d: Decode<'_, '_>, widest: bool, word: impl Fn(&[u8]) -> i16) {
+            go(
+                Integers {
+                    frames: d.frames,
+                    data: d.data,
+                    out: d.out,
+                    word,
+                },
+                widest,
+            )
+        }
         fn go<K: crate::wide::Kernel>(kernel: K, widest: bool) -> K::Output {
             if widest {
                 crate::wide::widest(kernel)
@@ -448,60 +472,21 @@ impl Decode<'_, '_> {
                 kernel.run()
             }
         }
-        let Decode {
-            frames,
-            data,
-            out,
-            float_storage,
-            processor,
-        } = self;
-        match (float_storage, processor) {
-            (true, Processor::Intel) => go(
-                Floats {
-                    frames,
-                    data,
-                    out,
-                    number: |c: &[u8]| f32::from_le_bytes([c[0], c[1], c[2], c[3]]),
-                },
-                widest,
-            ),
-            (true, Processor::Mips) => go(
-                Floats {
-                    frames,
-                    data,
-                    out,
-                    number: |c: &[u8]| f32::from_be_bytes([c[0], c[1], c[2], c[3]]),
-                },
-                widest,
-            ),
+        match (self.float_storage, self.processor) {
+            (true, Processor::Intel) => floats(self, widest, |c| {
+                f32::from_le_bytes([c[0], c[1], c[2], c[3]])
+            }),
+            (true, Processor::Mips) => floats(self, widest, |c| {
+                f32::from_be_bytes([c[0], c[1], c[2], c[3]])
+            }),
             // VAX F float: swap the 16-bit words; the exponent is biased by 2 more than IEEE's.
-            (true, Processor::Dec) => go(
-                Floats {
-                    frames,
-                    data,
-                    out,
-                    number: |c: &[u8]| f32::from_le_bytes([c[2], c[3], c[0], c[1]]) / 4.0,
-                },
-                widest,
-            ),
-            (false, Processor::Mips) => go(
-                Integers {
-                    frames,
-                    data,
-                    out,
-                    word: |c: &[u8]| i16::from_be_bytes([c[0], c[1]]),
-                },
-                widest,
-            ),
-            (false, _) => go(
-                Integers {
-                    frames,
-                    data,
-                    out,
-                    word: |c: &[u8]| i16::from_le_bytes([c[0], c[1]]),
-                },
-                widest,
-            ),
+            (true, Processor::Dec) => floats(self, widest, |c| {
+                f32::from_le_bytes([c[2], c[3], c[0], c[1]]) / 4.0
+            }),
+            (false, Processor::Mips) => {
+                integers(self, widest, |c| i16::from_be_bytes([c[0], c[1]]))
+            }
+            (false, _) => integers(self, widest, |c| i16::from_le_bytes([c[0], c[1]])),
         }
     }
 }

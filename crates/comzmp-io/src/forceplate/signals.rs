@@ -344,18 +344,15 @@ impl LinearSink<6> for PlateLoads {
         values: &[f64],
         nch: usize,
     ) -> Option<f64> {
-        if map.is_none() && !pass.formula_columns_apply() {
-            return None;
-        }
         let (forces, moments) = (&mut self.force_n, &mut self.load_moment_n_m);
         let all = [0, 1, 2, 3, 4, 5];
-        Some(
+        pass.by_columns(map).then(|| {
             pass.blocks(map, values, nch, all, self.vertical_axis, |y, len| {
                 let [f0, f1, f2, l0, l1, l2] = y.each_ref().map(|c| &c[..len]);
                 forces.extend((0..len).map(|i| [f0[i], f1[i], f2[i]]));
                 moments.extend((0..len).map(|i| [l0[i], l1[i], l2[i]]));
-            }),
-        )
+            })
+        })
     }
 }
 
@@ -481,21 +478,20 @@ impl LinearSink<3> for PlateAxisLoads {
         values: &[f64],
         nch: usize,
     ) -> Option<f64> {
-        if map.is_none() && !pass.formula_columns_apply() {
-            return None;
-        }
         // Only the three outputs kept, of the matrix's rows or of the formulas' last step.
         let kept = self.kept();
-        let map = map.map(|m| m.select(kept));
         let samples = &mut self.samples;
-        Some(pass.blocks(map.as_ref(), values, nch, kept, 0, |y, len| {
-            let [v, f, l] = y.each_ref().map(|c| &c[..len]);
-            samples.extend((0..len).map(|i| AxisLoad {
-                vertical_n: v[i],
-                force_along_n: f[i],
-                load_moment_along_n_m: l[i],
-            }));
-        }))
+        pass.by_columns(map).then(|| {
+            let map = map.map(|m| m.select(kept));
+            pass.blocks(map.as_ref(), values, nch, kept, 0, |y, len| {
+                let [v, f, l] = y.each_ref().map(|c| &c[..len]);
+                samples.extend((0..len).map(|i| AxisLoad {
+                    vertical_n: v[i],
+                    force_along_n: f[i],
+                    load_moment_along_n_m: l[i],
+                }));
+            })
+        })
     }
 }
 
@@ -793,6 +789,12 @@ impl SamplePass<'_> {
         kept.map(|j| l[j])
     }
 
+    /// Whether [`SamplePass::blocks`] computes this plate's loads: by its matrix `map`, or by
+    /// the formulas where they go by columns.
+    fn by_columns(&self, map: Option<&LinearLoads>) -> bool {
+        map.is_some() || self.formula_columns_apply()
+    }
+
     /// Whether [`SamplePass::formula_columns`] computes this plate's loads: six channels and the
     /// wrench of TYPE 2 (types 2 and 4 without a calibration matrix), or eight and TYPE 3's.
     fn formula_columns_apply(&self) -> bool {
@@ -867,9 +869,7 @@ impl SamplePass<'_> {
         y: &mut [[f64; LOAD_BLOCK]; M],
     ) {
         let o = self.info.origin_used_m;
-        for ((x, bl), f) in x[..5].iter_mut().zip(self.baseline).zip(self.factor) {
-            x[..len].iter_mut().for_each(|x| *x = (*x - bl) * f);
-        }
+        self.in_newtons(&mut x[..5], len);
         // The stored moment plus cross(f, origin), as wrench_of_kind.
         let [f0, f1, f2, m0, m1, ..] = x.each_mut().map(|c| &mut c[..len]);
         for i in 0..len {
@@ -878,6 +878,15 @@ impl SamplePass<'_> {
         }
         let [f0, f1, f2, m0, m1, ..] = x.each_ref().map(|c| &c[..len]);
         self.lab_columns([f0, f1, f2], [m0, m1], outputs, y);
+    }
+
+    /// The channel columns `x` (file values, the first `len` of each) less their baselines, in
+    /// N and N m, in place ([`SamplePass::values`] down the columns).
+    #[inline(always)]
+    fn in_newtons(&self, x: &mut [[f64; LOAD_BLOCK]], len: usize) {
+        for ((x, bl), f) in x.iter_mut().zip(self.baseline).zip(self.factor) {
+            x[..len].iter_mut().for_each(|x| *x = (*x - bl) * f);
+        }
     }
 
     /// [`SamplePass::formula_columns`] of a TYPE 3 plate (eight channels, all used: the
@@ -892,9 +901,7 @@ impl SamplePass<'_> {
     ) {
         let o = self.info.origin_used_m;
         let (a_, b_) = (o[0], o[1]);
-        for ((x, bl), f) in x.iter_mut().zip(self.baseline).zip(self.factor) {
-            x[..len].iter_mut().for_each(|x| *x = (*x - bl) * f);
-        }
+        self.in_newtons(x, len);
         let v = x.each_ref().map(|c| &c[..len]);
         let mut w = [[0.0; LOAD_BLOCK]; 5];
         let [f0, f1, f2, m0, m1] = w.each_mut().map(|c| &mut c[..len]);
