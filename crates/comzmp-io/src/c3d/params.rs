@@ -117,9 +117,11 @@ pub struct Parameters {
 impl Parameters {
     /// A parameter by group and name (case-insensitive).
     pub fn get(&self, group: &str, name: &str) -> Option<&Parameter> {
+        // The name first: most names differ in length from the one sought, and a group's
+        // parameters all match its name (a read makes some sixty lookups, a plate a dozen).
         self.list
             .iter()
-            .find(|p| p.group.eq_ignore_ascii_case(group) && p.name.eq_ignore_ascii_case(name))
+            .find(|p| p.name.eq_ignore_ascii_case(name) && p.group.eq_ignore_ascii_case(group))
     }
     /// Integers of a parameter.
     pub fn ints(&self, group: &str, name: &str) -> Option<Vec<i64>> {
@@ -351,6 +353,45 @@ mod tests {
                 p.first_string(),
                 p.strings().and_then(|v| v.into_iter().next())
             );
+        }
+    }
+
+    #[test]
+    fn a_lookup_finds_the_first_parameter_of_that_group_and_name_in_any_case() {
+        // Random lists where names repeat across groups and within one, in mixed case; each
+        // lookup against the definition (the first parameter whose group and name both match
+        // ignoring ASCII case).
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        // The words are ASCII: their Unicode lower case is their ASCII lower case.
+        let same = |a: &str, b: &str| a.to_lowercase() == b.to_lowercase();
+        let words = [
+            "POINT", "point", "Used", "USED", "RATE", "ANALOG", "analog", "SCALE", "US",
+        ];
+        for _ in 0..500 {
+            let list: Vec<Parameter> = (0..rng.random_range(0..12))
+                .map(|k| Parameter {
+                    group: words[rng.random_range(0..words.len())].into(),
+                    name: words[rng.random_range(0..words.len())].into(),
+                    dims: vec![],
+                    data: ParamData::Int(vec![k]),
+                    description: String::new(),
+                })
+                .collect();
+            let prm = Parameters {
+                groups: vec![],
+                list,
+            };
+            for group in words {
+                for name in words {
+                    let expected = prm
+                        .list
+                        .iter()
+                        .position(|p| same(&p.group, group) && same(&p.name, name));
+                    let found = prm.get(group, name).map(|p| p.first_int());
+                    assert_eq!(found, expected.map(|k| Some(k as i64)), "{group}:{name}");
+                }
+            }
         }
     }
 
