@@ -902,25 +902,22 @@ impl SamplePass<'_> {
         let o = self.info.origin_used_m;
         let (a_, b_) = (o[0], o[1]);
         self.in_newtons(x, len);
-        let v = x.each_ref().map(|c| &c[..len]);
-        let mut w = [[0.0; LOAD_BLOCK]; 5];
-        let [f0, f1, f2, m0, m1] = w.each_mut().map(|c| &mut c[..len]);
+        // A sample's force and moment from its eight values, written over its first five (no
+        // block of its own to zero for each block).
+        let [v0, v1, v2, v3, v4, v5, v6, v7] = x.each_mut().map(|c| &mut c[..len]);
         for i in 0..len {
-            let f = [
-                v[0][i] + v[1][i],
-                v[2][i] + v[3][i],
-                v[4][i] + v[5][i] + v[6][i] + v[7][i],
-            ];
+            let v = [v0[i], v1[i], v2[i], v3[i], v4[i], v5[i], v6[i], v7[i]];
+            let f = [v[0] + v[1], v[2] + v[3], v[4] + v[5] + v[6] + v[7]];
             // The moment about the vertical is not used by the loads.
             let m = [
-                b_ * (v[4][i] + v[5][i] - v[6][i] - v[7][i]),
-                a_ * (-v[4][i] + v[5][i] + v[6][i] - v[7][i]),
+                b_ * (v[4] + v[5] - v[6] - v[7]),
+                a_ * (-v[4] + v[5] + v[6] - v[7]),
             ];
             let d = [f[1] * o[2] - f[2] * 0.0, f[2] * 0.0 - f[0] * o[2]];
-            (f0[i], f1[i], f2[i]) = (f[0], f[1], f[2]);
-            (m0[i], m1[i]) = (m[0] + d[0], m[1] + d[1]);
+            (v0[i], v1[i], v2[i]) = (f[0], f[1], f[2]);
+            (v3[i], v4[i]) = (m[0] + d[0], m[1] + d[1]);
         }
-        let [f0, f1, f2, m0, m1] = w.each_ref().map(|c| &c[..len]);
+        let [f0, f1, f2, m0, m1, ..] = x.each_ref().map(|c| &c[..len]);
         self.lab_columns([f0, f1, f2], [m0, m1], outputs, y);
     }
 
