@@ -1144,14 +1144,17 @@ impl<const M: usize> LinearLoads<M> {
             x[..len].iter_mut().for_each(|x| *x -= b);
         }
         let u = x.each_ref().map(|c| &c[..len]);
-        for (j, y) in y.iter_mut().enumerate() {
-            let c: [f64; 6] = std::array::from_fn(|k| self.column[k][j]);
-            for (i, y) in y[..len].iter_mut().enumerate() {
+        // A sample's six values once for all the outputs (an output at a time loaded them for
+        // each): each output's sum in its order, the same values to the bit.
+        let c: [[f64; 6]; M] = std::array::from_fn(|j| std::array::from_fn(|k| self.column[k][j]));
+        for i in 0..len {
+            let v: [f64; 6] = std::array::from_fn(|k| u[k][i]);
+            for (y, c) in y.iter_mut().zip(&c) {
                 let mut sum = 0.0;
                 for k in 0..6 {
-                    sum += c[k] * u[k][i];
+                    sum += c[k] * v[k];
                 }
-                *y = sum;
+                y[i] = sum;
             }
         }
         // One test of the block without a branch a sample, then the rows where it fails.
