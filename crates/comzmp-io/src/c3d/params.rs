@@ -52,14 +52,22 @@ impl Parameter {
     /// The values as strings: a character array of dimensions `[len, n...]` gives `n...` strings,
     /// trailing blanks trimmed.
     pub fn strings(&self) -> Option<Vec<String>> {
+        self.strings_at_most(usize::MAX)
+    }
+    /// The first `n` of [`Parameter::strings`] (without making the others).
+    fn strings_at_most(&self, n: usize) -> Option<Vec<String>> {
         let ParamData::Char(bytes) = &self.data else {
             return None;
         };
         if self.dims.len() <= 1 {
-            return Some(vec![char_string(bytes)]);
+            return Some(if n == 0 {
+                vec![]
+            } else {
+                vec![char_string(bytes)]
+            });
         }
         let len = self.dims[0].max(1);
-        Some(bytes.chunks(len).map(char_string).collect())
+        Some(bytes.chunks(len).take(n).map(char_string).collect())
     }
     /// The first of [`Parameter::strings`] (without making the others).
     pub fn first_string(&self) -> Option<String> {
@@ -139,6 +147,11 @@ impl Parameters {
     /// up to the first number missing (at most `NAME99`); each the first parameter of its name,
     /// as [`Parameters::get`] finds it.
     pub fn strings_continued(&self, group: &str, name: &str) -> Vec<String> {
+        self.strings_continued_at_most(group, name, usize::MAX)
+    }
+    /// The first `n` of [`Parameters::strings_continued`] (without making the others: a file's
+    /// label lists often have room for more points and channels than it uses).
+    pub fn strings_continued_at_most(&self, group: &str, name: &str, n: usize) -> Vec<String> {
         // One pass over the parameters for every part (a lookup a part scanned them all once
         // more for the part that is missing, at every list of every file).
         let mut parts: [Option<&Parameter>; 100] = [None; 100];
@@ -162,9 +175,14 @@ impl Parameters {
                 slot.get_or_insert(p);
             }
         }
-        let mut out = parts[1].and_then(Parameter::strings).unwrap_or_default();
+        let mut out = parts[1]
+            .and_then(|p| p.strings_at_most(n))
+            .unwrap_or_default();
         for part in &parts[2..] {
-            match part.and_then(Parameter::strings) {
+            if out.len() >= n {
+                break;
+            }
+            match part.and_then(|p| p.strings_at_most(n - out.len())) {
                 Some(more) => out.extend(more),
                 None => break,
             }
@@ -434,6 +452,28 @@ mod tests {
         );
         assert_eq!(p.strings_continued("ANALOG", "LABELS"), ["not this group"]);
         assert!(p.strings_continued("POINT", "DESCRIPTIONS").is_empty());
+        // The first n of them, whatever the parts' lengths (a one-dimensional part is one
+        // string).
+        let all = p.strings_continued("POINT", "LABELS");
+        for n in 0..=all.len() + 2 {
+            let first = p.strings_continued_at_most("POINT", "LABELS", n);
+            assert_eq!(first, all[..n.min(all.len())], "{n}");
+        }
+        let mut one = p.clone();
+        one.list[1].dims = vec![1];
+        one.list[1].data = ParamData::Char(b"ab ".to_vec());
+        assert_eq!(
+            one.strings_continued("POINT", "LABELS"),
+            ["ab", "c", "d", "e"]
+        );
+        assert!(
+            one.strings_continued_at_most("POINT", "LABELS", 0)
+                .is_empty()
+        );
+        assert_eq!(
+            one.strings_continued_at_most("POINT", "LABELS", 2),
+            ["ab", "c"]
+        );
         // A part that is not characters ends the list.
         let mut p = p;
         p.list[0].data = ParamData::Int(vec![1]);
