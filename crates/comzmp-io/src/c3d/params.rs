@@ -81,19 +81,37 @@ impl Parameter {
     }
     /// The first of [`Parameter::ints`].
     pub fn first_int(&self) -> Option<i64> {
-        match &self.data {
-            ParamData::Int(v) => v.first().map(|&x| x as i64),
-            ParamData::Byte(v) => v.first().map(|&x| x as i64),
-            ParamData::Float(v) => v.first().map(|&x| x as i64),
-            ParamData::Char(_) => None,
-        }
+        self.int_at(0)
     }
     /// The first of [`Parameter::floats`].
     pub fn first_float(&self) -> Option<f64> {
+        self.float_at(0)
+    }
+    /// Value `i` of [`Parameter::ints`] (without making the others).
+    pub fn int_at(&self, i: usize) -> Option<i64> {
         match &self.data {
-            ParamData::Int(v) => v.first().map(|&x| x as f64),
-            ParamData::Byte(v) => v.first().map(|&x| x as f64),
-            ParamData::Float(v) => v.first().map(|&x| x as f64),
+            ParamData::Int(v) => v.get(i).map(|&x| x as i64),
+            ParamData::Byte(v) => v.get(i).map(|&x| x as i64),
+            ParamData::Float(v) => v.get(i).map(|&x| x as i64),
+            ParamData::Char(_) => None,
+        }
+    }
+    /// Value `i` of [`Parameter::floats`] (without making the others).
+    pub fn float_at(&self, i: usize) -> Option<f64> {
+        match &self.data {
+            ParamData::Int(v) => v.get(i).map(|&x| x as f64),
+            ParamData::Byte(v) => v.get(i).map(|&x| x as f64),
+            ParamData::Float(v) => v.get(i).map(|&x| x as f64),
+            ParamData::Char(_) => None,
+        }
+    }
+    /// How many values [`Parameter::ints`] and [`Parameter::floats`] have (`None` for
+    /// characters), without making them.
+    pub fn n_numbers(&self) -> Option<usize> {
+        match &self.data {
+            ParamData::Int(v) => Some(v.len()),
+            ParamData::Byte(v) => Some(v.len()),
+            ParamData::Float(v) => Some(v.len()),
             ParamData::Char(_) => None,
         }
     }
@@ -371,6 +389,15 @@ mod tests {
                 p.first_string(),
                 p.strings().and_then(|v| v.into_iter().next())
             );
+            // Every value in place, and the count, as the lists have them (past the end none).
+            assert_eq!(p.n_numbers(), p.ints().map(|v| v.len()));
+            for i in 0..p.n_numbers().unwrap_or(0) + 2 {
+                assert_eq!(p.int_at(i), p.ints().and_then(|v| v.get(i).copied()));
+                assert_eq!(
+                    p.float_at(i).map(f64::to_bits),
+                    p.floats().and_then(|v| v.get(i).map(|x| x.to_bits()))
+                );
+            }
         }
     }
 

@@ -38,7 +38,7 @@
 //! C3D user guide, force platform section; Kistler 9281/9287 manual (force plate formulae);
 //! Kaneta, Murai, Sugihara, section III (ZMP = net COP of the feet plates).
 
-use crate::c3d::C3d;
+use crate::c3d::{C3d, Parameter};
 
 mod net;
 mod signals;
@@ -282,8 +282,7 @@ pub fn plate_count(c3d: &C3d) -> usize {
     let typed = c3d
         .parameters
         .get("FORCE_PLATFORM", "TYPE")
-        .and_then(|p| p.ints())
-        .map(|v| v.len())
+        .and_then(Parameter::n_numbers)
         .unwrap_or(0);
     used.min(typed)
 }
@@ -309,8 +308,8 @@ pub fn plate_info(c3d: &C3d, number: usize, path: &str) -> Result<PlateInfo, Pla
     let idx = number - 1;
     let prm = &c3d.parameters;
     let kind = prm
-        .ints("FORCE_PLATFORM", "TYPE")
-        .and_then(|v| v.get(idx).copied())
+        .get("FORCE_PLATFORM", "TYPE")
+        .and_then(|p| p.int_at(idx))
         .ok_or_else(|| bad("FORCE_PLATFORM:TYPE has no entry for it".into()))?;
     let nch = match kind {
         1 | 2 | 4 => 6,
@@ -323,34 +322,29 @@ pub fn plate_info(c3d: &C3d, number: usize, path: &str) -> Result<PlateInfo, Pla
     };
     let to_m = c3d.points.to_m;
     let corners = prm
-        .floats("FORCE_PLATFORM", "CORNERS")
-        .filter(|v| v.len() >= 12 * (idx + 1))
+        .get("FORCE_PLATFORM", "CORNERS")
+        .filter(|p| p.n_numbers().is_some_and(|n| n >= 12 * (idx + 1)))
         .ok_or_else(|| bad("FORCE_PLATFORM:CORNERS is missing or too short".into()))?;
     let mut corners_m = [[0.0; 3]; 4];
     for (k, c) in corners_m.iter_mut().enumerate() {
         for (j, v) in c.iter_mut().enumerate() {
-            *v = corners[idx * 12 + k * 3 + j] * to_m;
+            *v = corners.float_at(idx * 12 + k * 3 + j).unwrap_or(f64::NAN) * to_m;
         }
     }
     let origin = prm
-        .floats("FORCE_PLATFORM", "ORIGIN")
-        .filter(|v| v.len() >= 3 * (idx + 1))
+        .get("FORCE_PLATFORM", "ORIGIN")
+        .filter(|p| p.n_numbers().is_some_and(|n| n >= 3 * (idx + 1)))
         .ok_or_else(|| bad("FORCE_PLATFORM:ORIGIN is missing or too short".into()))?;
-    let origin_stored_m = [
-        origin[3 * idx] * to_m,
-        origin[3 * idx + 1] * to_m,
-        origin[3 * idx + 2] * to_m,
-    ];
+    let origin_stored_m: [f64; 3] =
+        std::array::from_fn(|j| origin.float_at(3 * idx + j).unwrap_or(f64::NAN) * to_m);
     let chan_param = prm
         .get("FORCE_PLATFORM", "CHANNEL")
         .ok_or_else(|| bad("FORCE_PLATFORM:CHANNEL is missing".into()))?;
     let stride = chan_param.dims.first().copied().unwrap_or(nch).max(1);
-    let all = chan_param.ints().unwrap_or_default();
     let mut channels = Vec::with_capacity(nch);
     for k in 0..nch {
-        let c = all
-            .get(idx * stride + k)
-            .copied()
+        let c = chan_param
+            .int_at(idx * stride + k)
             .filter(|_| k < stride)
             .ok_or_else(|| {
                 bad(format!(
@@ -400,9 +394,8 @@ pub fn plate_info(c3d: &C3d, number: usize, path: &str) -> Result<PlateInfo, Pla
         let p = prm.get("FORCE_PLATFORM", "CAL_MATRIX").ok_or_else(|| {
             bad("TYPE 4 needs FORCE_PLATFORM:CAL_MATRIX, which is missing".into())
         })?;
-        let v = p.floats().unwrap_or_default();
         let skip = p.dims.iter().take(2).product::<usize>();
-        if skip != 36 || v.len() < 36 * (idx + 1) {
+        if skip != 36 || p.n_numbers().unwrap_or(0) < 36 * (idx + 1) {
             return Err(bad(format!(
                 "CAL_MATRIX has dimensions {:?}; TYPE 4 needs 6 x 6 per plate",
                 p.dims
@@ -412,7 +405,7 @@ pub fn plate_info(c3d: &C3d, number: usize, path: &str) -> Result<PlateInfo, Pla
         for (i, row) in m.iter_mut().enumerate() {
             for (j, x) in row.iter_mut().enumerate() {
                 // Stored with the first index fastest: element (i, j) at j * 6 + i.
-                *x = v[36 * idx + j * 6 + i];
+                *x = p.float_at(36 * idx + j * 6 + i).unwrap_or(f64::NAN);
             }
         }
         Some(m)
@@ -420,13 +413,9 @@ pub fn plate_info(c3d: &C3d, number: usize, path: &str) -> Result<PlateInfo, Pla
         None
     };
     let cop_poly = if kind == 3 {
-        prm.floats("FORCE_PLATFORM", "FPCOPPOLY")
-            .filter(|v| v.len() >= 12 * (idx + 1))
-            .map(|v| {
-                let mut a = [0.0; 12];
-                a.copy_from_slice(&v[12 * idx..12 * idx + 12]);
-                a
-            })
+        prm.get("FORCE_PLATFORM", "FPCOPPOLY")
+            .filter(|p| p.n_numbers().is_some_and(|n| n >= 12 * (idx + 1)))
+            .map(|p| std::array::from_fn(|k| p.float_at(12 * idx + k).unwrap_or(f64::NAN)))
     } else {
         None
     };

@@ -554,74 +554,59 @@ fn loads_into<const M: usize, S: LinearSink<M>>(
     let a = &c3d.analog;
     let nch = a.channels.len();
     let n = a.n_samples();
-    // Baseline of each plate channel (file values), subtracted before any formula (all are linear).
-    let window_mean: Option<Vec<f64>> = zero_window(c3d, opts.zero).map(|(lo, hi)| {
-        info.channels
-            .iter()
-            .map(|&c| (lo..hi).map(|i| a.values[i * nch + c]).sum::<f64>() / (hi - lo) as f64)
-            .collect()
-    });
     let ch = &info.channels;
+    // A plate has at most eight channels (TYPE 3): its per-channel values in arrays (no
+    // allocation a plate), zero past its channels.
+    let nk = ch.len().min(8);
+    let per_channel = |f: &dyn Fn(usize, usize) -> f64| -> [f64; 8] {
+        std::array::from_fn(|k| if k < nk { f(k, ch[k]) } else { 0.0 })
+    };
+    // Baseline of each plate channel (file values), subtracted before any formula (all are linear).
+    let window_mean = zero_window(c3d, opts.zero).map(|(lo, hi)| {
+        per_channel(&|_, c| (lo..hi).map(|i| a.values[i * nch + c]).sum::<f64>() / (hi - lo) as f64)
+    });
     let r = &info.lab_from_plate;
     let v_ax = info.vertical_axis;
     // File-unit values of the plate channels, converted to N and N m.
-    let fac: Vec<f64> = match info.kind {
-        2 => (0..6)
-            .map(|k| {
-                if k < 3 {
+    let fac = match info.kind {
+        2 => per_channel(&|k, c| if k < 3 { 1.0 } else { moment_factor(c3d, c) }),
+        // CAL_MATRIX acts on the file's values; its moment rows come out in N x point unit.
+        4 => per_channel(&|_, c| 1.0 / a.channels[c].si_factor),
+        1 => per_channel(&|k, c| match k {
+            3 | 4 => {
+                let c = &a.channels[c];
+                if c.unit_known && c.si_unit == "m" {
                     1.0
                 } else {
-                    moment_factor(c3d, ch[k])
+                    c3d.points.to_m / c.si_factor
                 }
-            })
-            .collect(),
-        4 => {
-            // CAL_MATRIX acts on the file's values; its moment rows come out in N x point unit.
-            ch.iter().map(|&c| 1.0 / a.channels[c].si_factor).collect()
-        }
-        1 => (0..6)
-            .map(|k| match k {
-                3 | 4 => {
-                    let c = &a.channels[ch[k]];
-                    if c.unit_known && c.si_unit == "m" {
-                        1.0
-                    } else {
-                        c3d.points.to_m / c.si_factor
-                    }
-                }
-                5 => moment_factor(c3d, ch[k]),
-                _ => 1.0,
-            })
-            .collect(),
-        _ => vec![1.0; ch.len()],
+            }
+            5 => moment_factor(c3d, c),
+            _ => 1.0,
+        }),
+        _ => per_channel(&|_, _| 1.0),
     };
-    let nk = ch.len().min(8);
     let to_m = c3d.points.to_m;
     let wrench = |v: &[f64; 8]| wrench_of_kind(info.kind, info, to_m, v);
     // The window's mean wrench is the wrench of its mean sample (the formulas are linear): a
     // vertical load there is the subject, not an offset.
     let (baseline, baseline_state) = match window_mean {
-        None => (vec![0.0; ch.len()], Baseline::None),
+        None => ([0.0; 8], Baseline::None),
         Some(mean) => {
-            let mut v = [0.0; 8];
-            for k in 0..nk {
-                v[k] = mean[k] * fac[k];
-            }
+            let v: [f64; 8] = std::array::from_fn(|k| mean[k] * fac[k]);
             let window_fz_n = rotate(r, wrench(&v).0)[v_ax].abs();
             if opts.zero == ZeroPolicy::Auto && window_fz_n >= LOADED_ZERO_N {
-                (vec![0.0; ch.len()], Baseline::SkippedLoaded { window_fz_n })
+                ([0.0; 8], Baseline::SkippedLoaded { window_fz_n })
             } else {
                 (mean, Baseline::Subtracted)
             }
         }
     };
-    let padded =
-        |v: &[f64]| -> [f64; 8] { std::array::from_fn(|k| v.get(k).copied().unwrap_or(0.0)) };
     let pass = SamplePass {
         channels: std::array::from_fn(|k| ch.get(k).copied().unwrap_or(0)),
         n_channels: nk,
-        baseline: padded(&baseline[..nk]),
-        factor: padded(&fac[..nk]),
+        baseline,
+        factor: fac,
         info,
         to_m,
         min_fz_n,
