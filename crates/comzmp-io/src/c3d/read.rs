@@ -288,17 +288,12 @@ fn read_reusing(bytes: &[u8], path: &str, reuse: Option<&mut C3d>) -> Result<C3d
     let unsigned = prm
         .string("ANALOG", "FORMAT")
         .is_some_and(|f| f.trim().eq_ignore_ascii_case("UNSIGNED"));
-    // Each list's strings moved into the channels in order (not copied), only as many as there
-    // are channels.
-    let mut labels = prm
-        .strings_continued_at_most("ANALOG", "LABELS", n_channels)
-        .into_iter();
-    let mut descs = prm
-        .strings_continued_at_most("ANALOG", "DESCRIPTIONS", n_channels)
-        .into_iter();
-    let mut units = prm
-        .strings_continued_at_most("ANALOG", "UNITS", n_channels)
-        .into_iter();
+    // Each list's strings moved into the channels (and the points) in order, not copied, only
+    // as many as there are channels (points).
+    let list = |group, name, n| prm.strings_continued_at_most(group, name, n).into_iter();
+    let mut labels = list("ANALOG", "LABELS", n_channels);
+    let mut descs = list("ANALOG", "DESCRIPTIONS", n_channels);
+    let mut units = list("ANALOG", "UNITS", n_channels);
     let mut channels = Vec::with_capacity(n_channels);
     let mut factor = Vec::with_capacity(n_channels);
     let mut offset = Vec::with_capacity(n_channels);
@@ -376,12 +371,8 @@ fn read_reusing(bytes: &[u8], path: &str, reuse: Option<&mut C3d>) -> Result<C3d
     }
     .run(true);
 
-    let mut plabels = prm
-        .strings_continued_at_most("POINT", "LABELS", n_points)
-        .into_iter();
-    let mut pdescs = prm
-        .strings_continued_at_most("POINT", "DESCRIPTIONS", n_points)
-        .into_iter();
+    let mut plabels = list("POINT", "LABELS", n_points);
+    let mut pdescs = list("POINT", "DESCRIPTIONS", n_points);
     let info = (0..n_points)
         .map(|p| PointInfo {
             label: plabels.next().unwrap_or_else(|| format!("Point{}", p + 1)),
