@@ -89,12 +89,9 @@ impl Parameter {
     }
     /// Value `i` of [`Parameter::ints`] (without making the others).
     pub fn int_at(&self, i: usize) -> Option<i64> {
-        match &self.data {
-            ParamData::Int(v) => v.get(i).map(|&x| x as i64),
-            ParamData::Byte(v) => v.get(i).map(|&x| x as i64),
-            ParamData::Float(v) => v.get(i).map(|&x| x as i64),
-            ParamData::Char(_) => None,
-        }
+        // Through the float: every stored number is exact as f64 (16-bit integers, bytes, f32),
+        // and f64 to i64 rounds toward zero and saturates as f32 to i64 does.
+        self.float_at(i).map(|x| x as i64)
     }
     /// Value `i` of [`Parameter::floats`] (without making the others).
     pub fn float_at(&self, i: usize) -> Option<f64> {
